@@ -1,0 +1,80 @@
+"""The library entry point: `run(protocol) -> Result`, usable from a notebook as from the CLI."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from . import model
+from .protocol import Protocol, load_protocol
+from .result import Result, StageRecord, provenance
+from .sequencer import Progress, run_stages, stitch
+
+
+def run(protocol: Protocol | str | Path, *, overrides: list[str] | None = None, accuracy: str | None = None, progress: Progress | None = None) -> Result:
+    """Run a protocol (a Protocol, or the path of a protocol file) and return its Result."""
+    if not isinstance(protocol, Protocol):
+        protocol = load_protocol(protocol, overrides, accuracy)
+    runs, ctx = run_stages(protocol, progress)
+    raw = stitch(runs)
+    data = derive_fields(ctx.par, ctx.path, raw)
+    stages = [_record(run, data, ctx.par.I0) for run in runs]
+    return Result(data, stages, provenance(protocol), warnings=list(protocol.material.warnings))
+
+
+def derive_fields(par: model.ModelParameters, path: model.StressPath, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Every dataset of the result from (time, gamma, q, gamma_dot), in one vectorised evaluation."""
+    gamma = raw["shear_strain"]
+    q = raw["deviatoric_stress"]
+    rate = raw["shear_strain_rate"]
+    p = path.p(q)
+    qs = model.quasi_static_stress(par, gamma, p)
+    qv = model.viscous_stress(par, gamma, rate, p, qs)
+    return {
+        "time": raw["time"],
+        "stage": raw["stage"],
+        "axial_strain": gamma / model.GAMMA_PER_AXIAL,
+        "shear_strain": gamma,
+        "shear_strain_rate": rate,
+        "deviatoric_stress": q,
+        "mean_effective_stress": p,
+        "quasi_static_stress": qs,
+        "viscous_stress": qv,
+        "friction": q / (model.SQRT3 * p),
+        "mobilized_friction": qs / (model.SQRT3 * p),
+        "inertial_number": model.inertial_number(par, rate, p),
+    }
+
+
+def _record(run, data: dict[str, np.ndarray], I0: float) -> StageRecord:
+    out = run.output
+    sel = data["stage"] == run.index
+    I = data["inertial_number"][sel]
+    if out.t.size:
+        t_end, gamma, q, _ = out.end
+        t_end += run.t_start
+        eps = gamma / model.GAMMA_PER_AXIAL
+    else:
+        # A stage that could not start: it ends where the previous one did.
+        before = data["time"] <= run.t_start
+        t_end = run.t_start
+        eps = float(data["axial_strain"][before][-1])
+        q = float(data["deviatoric_stress"][before][-1])
+    qq = np.abs(data["deviatoric_stress"][sel])
+    qv = np.abs(data["viscous_stress"][sel])
+    share = float(np.max(np.where(qq > 0, qv / np.where(qq > 0, qq, 1.0), 0.0))) if qq.size else 0.0
+    return StageRecord(
+        index=run.index,
+        kind=run.kind,
+        label=run.label,
+        start_time=run.t_start,
+        end_time=t_end,
+        reason=out.reason,
+        status=out.status,
+        axial_strain_end=eps,
+        q_end=q,
+        max_inertial_ratio=float(I.max() / I0) if I.size else 0.0,
+        max_viscous_share=share,
+        notes="\n".join(out.notes),
+    )

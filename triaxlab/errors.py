@@ -1,0 +1,61 @@
+"""Errors a user can act on, and the exit codes that tell them apart."""
+
+from __future__ import annotations
+
+EXIT_OK = 0
+EXIT_INVALID_INPUT = 2
+EXIT_MODEL_LIMIT = 3
+EXIT_SIGINT = 130
+EXIT_SIGTERM = 143
+
+
+def format_path(path: tuple) -> str:
+    """('stages', 2, 'until', 'q') -> 'stages[2].until.q'."""
+    text = ""
+    for part in path:
+        if isinstance(part, int):
+            text += f"[{part}]"
+        else:
+            text += f".{part}" if text else str(part)
+    return text
+
+
+class InputError(Exception):
+    """Invalid protocol, material or option. One line: where, what, and what to change."""
+
+    exit_code = EXIT_INVALID_INPUT
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        file: str | None = None,
+        line: int | None = None,
+        path: tuple = (),
+    ) -> None:
+        super().__init__(message)
+        self.message = message
+        self.file = file
+        self.line = line
+        self.path = path
+
+    def located(self, *, file: str | None = None, line: int | None = None, path: tuple | None = None) -> "InputError":
+        """Fill in location details that were not known where the error was raised."""
+        return InputError(
+            self.message,
+            file=self.file or file,
+            line=self.line if self.line is not None else line,
+            path=self.path or (path or ()),
+        )
+
+    def __str__(self) -> str:
+        where = ""
+        if self.file:
+            where = self.file
+            if self.line is not None:
+                where += f":{self.line}"
+            where += ": "
+        field = format_path(self.path)
+        if field:
+            where += f"{field}: "
+        return where + self.message

@@ -1,0 +1,269 @@
+"""Material parameters: loading, units, physical checks and derived values."""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from . import units
+from .errors import InputError
+from .resources import shipped_dir
+from .model import SQRT3, ModelParameters, small_strain_modulus
+from .yamlsource import Document, load_file
+
+
+#: field -> (dimension, required, description)
+FIELDS: dict[str, tuple[units.Dimension | None, bool, str]] = {
+    "e_min": (units.DIMENSIONLESS, True, "minimum void ratio"),
+    "e_max": (units.DIMENSIONLESS, True, "maximum void ratio"),
+    "relative_density": (units.DIMENSIONLESS, True, "relative density Dr"),
+    "d50": (units.LENGTH, True, "mean particle diameter d"),
+    "particle_density": (units.DENSITY, True, "particle density rho_s"),
+    "M": (units.DIMENSIONLESS, True, "critical stress ratio"),
+    "A0": (units.DIMENSIONLESS, True, "stiffness constant of Eq. (10)"),
+    "gamma_r1": (units.DIMENSIONLESS, True, "reference strain of Eq. (11)"),
+    "gamma_r2": (units.DIMENSIONLESS, False, "reference strain of Eq. (10); Eq. (12) when omitted"),
+    "m0": (units.DIMENSIONLESS, True, "small-strain pressure exponent"),
+    "m1": (units.DIMENSIONLESS, True, "large-strain pressure exponent"),
+    "p_ref": (units.PRESSURE, True, "reference pressure p_a"),
+    "mu1": (units.DIMENSIONLESS, True, "upper-limit friction coefficient"),
+    "I0": (units.DIMENSIONLESS, True, "inertial-number constant, as printed"),
+    "I0_pressure_unit": (None, False, "unit p' had in Eq. (4) when I0 was fitted: Pa or kPa"),
+}
+TEXT_FIELDS = {"name", "description", "source"}
+I0_UNITS = {"Pa": 1.0, "kPa": 1e3}
+EQ12_TOLERANCE = 0.02
+
+
+@dataclass(frozen=True)
+class Material:
+    name: str
+    e_min: float
+    e_max: float
+    relative_density: float
+    d50: float
+    particle_density: float
+    M: float
+    A0: float
+    gamma_r1: float
+    gamma_r2: float
+    m0: float
+    m1: float
+    p_ref: float
+    mu1: float
+    I0: float
+    I0_pressure_unit: str = "Pa"
+    gamma_r2_derived: bool = False
+    description: str = ""
+    source: Any = None
+    warnings: tuple[str, ...] = field(default=(), compare=False)
+
+    @property
+    def void_ratio(self) -> float:
+        return self.e_max - self.relative_density * (self.e_max - self.e_min)
+
+    @property
+    def mu_s(self) -> float:
+        return self.M / SQRT3
+
+    @property
+    def I0_si(self) -> float:
+        """I0 for Eq. (4) evaluated in SI: I_SI = I_fit / sqrt(unit/Pa)."""
+        return self.I0 / math.sqrt(I0_UNITS[self.I0_pressure_unit])
+
+    @property
+    def gamma_r2_eq12(self) -> float:
+        return eq12_gamma_r2(self.M, self.void_ratio, self.A0)
+
+    @property
+    def implied_critical_ratio(self) -> float:
+        """The ratio q^s/p' tends to at large strain with the gamma_r2 in use (m1 = 1)."""
+        return SQRT3 * self.A0 * self.gamma_r2 / (1.0 + self.void_ratio) ** 3
+
+    def model(self, *, viscous: bool = True, cap_quasi_static: bool = True) -> ModelParameters:
+        return ModelParameters(
+            void_ratio=self.void_ratio,
+            d50=self.d50,
+            particle_density=self.particle_density,
+            M=self.M,
+            A0=self.A0,
+            gamma_r1=self.gamma_r1,
+            gamma_r2=self.gamma_r2,
+            m0=self.m0,
+            m1=self.m1,
+            p_ref=self.p_ref,
+            mu1=self.mu1,
+            I0=self.I0_si,
+            viscous=viscous,
+            cap_quasi_static=cap_quasi_static,
+        )
+
+    def as_si_dict(self) -> dict[str, Any]:
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("warnings",)}
+        out["void_ratio"] = self.void_ratio
+        out["I0_si"] = self.I0_si
+        return out
+
+    def derived(self) -> dict[str, tuple[float, str]]:
+        """Derived values with their units, for display."""
+        return {
+            "void_ratio": (self.void_ratio, "1"),
+            "gamma_r2": (self.gamma_r2, "1"),
+            "gamma_r2_eq12": (self.gamma_r2_eq12, "1"),
+            "implied_critical_ratio": (self.implied_critical_ratio, "1"),
+            "mu_s": (self.mu_s, "1"),
+            "I0_si": (self.I0_si, "1"),
+            "G0_at_100kPa": (small_strain_modulus(self.model(), 100e3), "Pa"),
+        }
+
+
+def eq12_gamma_r2(M: float, void_ratio: float, A0: float) -> float:
+    """Eq. (12): gamma_r2 = M (1+e)^3 / (sqrt(3) A0), which makes q^s -> M p' for m1 = 1."""
+    return M * (1.0 + void_ratio) ** 3 / (SQRT3 * A0)
+
+
+def shipped_names() -> list[str]:
+    return sorted(p.stem for p in shipped_dir("materials").glob("*.yaml"))
+
+
+def _unknown_key(doc: Document, key: str, allowed, path: tuple) -> InputError:
+    hint = difflib.get_close_matches(key, list(allowed), n=1)
+    suggestion = f"; did you mean '{hint[0]}'?" if hint else f"; allowed: {', '.join(sorted(allowed))}"
+    return doc.error(f"unknown material field '{key}'{suggestion}", path + (key,))
+
+
+def material_from_mapping(raw: dict, doc: Document, path: tuple, default_name: str = "inline") -> Material:
+    """Build and check a Material from a mapping of field -> value (units allowed)."""
+    allowed = set(FIELDS) | TEXT_FIELDS
+    values: dict[str, Any] = {}
+    for key, value in raw.items():
+        if key not in allowed:
+            raise _unknown_key(doc, key, allowed, path)
+        if key in TEXT_FIELDS:
+            continue
+        dim = FIELDS[key][0]
+        if dim is None:
+            if value not in I0_UNITS:
+                raise doc.error(f"expected one of {', '.join(I0_UNITS)}, got {value!r}", path + (key,))
+            values[key] = value
+            continue
+        try:
+            values[key] = units.to_si(value, dim)
+        except units.UnitError as exc:
+            raise doc.error(f"{exc}", path + (key,)) from None
+    missing = [k for k, (_, required, _) in FIELDS.items() if required and k not in values]
+    if missing:
+        desc = ", ".join(f"{k} ({FIELDS[k][2]})" for k in missing)
+        raise doc.error(f"material is missing {desc}", path)
+    _check_physical(values, doc, path)
+
+    void_ratio = values["e_max"] - values["relative_density"] * (values["e_max"] - values["e_min"])
+    eq12 = eq12_gamma_r2(values["M"], void_ratio, values["A0"])
+    warnings: list[str] = []
+    derived = "gamma_r2" not in values
+    if derived:
+        values["gamma_r2"] = eq12
+    else:
+        given = values["gamma_r2"]
+        if abs(given - eq12) > EQ12_TOLERANCE * eq12:
+            implied = SQRT3 * values["A0"] * given / (1.0 + void_ratio) ** 3
+            warnings.append(
+                f"{default_name}: gamma_r2 = {given * 100:.3g} % differs from Eq. (12) "
+                f"({eq12 * 100:.3g} %) by {abs(given / eq12 - 1) * 100:.1f} %; it implies a critical "
+                f"ratio q^s/p' -> {implied:.3f} instead of M = {values['M']:.3g} "
+                f"(the cap q^s <= M p' still holds)"
+            )
+    name = raw.get("name", default_name)
+    return Material(
+        name=str(name),
+        gamma_r2_derived=derived,
+        description=str(raw.get("description", "")),
+        source=raw.get("source"),
+        warnings=tuple(warnings),
+        **values,
+    )
+
+
+def _check_physical(values: dict[str, float], doc: Document, path: tuple) -> None:
+    def fail(key: str, message: str) -> None:
+        raise doc.error(message, path + (key,))
+
+    for key in ("d50", "particle_density", "A0", "gamma_r1", "p_ref", "mu1", "I0", "m1", "M"):
+        if key in values and not values[key] > 0:
+            fail(key, f"must be positive ({FIELDS[key][2]}), got {values[key]:g}")
+    if "gamma_r2" in values and not values["gamma_r2"] > 0:
+        fail("gamma_r2", f"must be positive, got {values['gamma_r2']:g}")
+    if not 0.0 <= values["relative_density"] <= 1.0:
+        fail("relative_density", f"must lie in [0, 1] (0 % to 100 %), got {values['relative_density']:g}")
+    if not values["e_min"] > 0:
+        fail("e_min", f"must be positive, got {values['e_min']:g}")
+    if not values["e_min"] < values["e_max"]:
+        fail("e_max", f"must be larger than e_min ({values['e_min']:g}), got {values['e_max']:g}")
+    if not 0.0 <= values["m0"] <= 1.0:
+        fail("m0", f"must lie in [0, 1], got {values['m0']:g}")
+    if values["M"] >= 3.0:
+        fail("M", f"must be below 3 (q = M p' has no drained solution otherwise), got {values['M']:g}")
+
+
+def load_material_file(path: str | Path, name: str | None = None) -> Material:
+    doc = load_file(path)
+    if not isinstance(doc.data, dict):
+        raise doc.error("a material file must be a mapping of field: value", ())
+    return material_from_mapping(doc.data, doc, (), default_name=name or Path(path).stem)
+
+
+def _looks_like_path(text: str) -> bool:
+    return text.endswith((".yaml", ".yml")) or "/" in text or "\\" in text
+
+
+def resolve_material(spec: Any, doc: Document, path: tuple, base_dir: Path | None = None) -> Material:
+    """A material given as a shipped name, a file path, an inline mapping or {base: ..., overrides}."""
+    if isinstance(spec, str):
+        return _load_named(spec, doc, path, base_dir)
+    if isinstance(spec, dict):
+        if "base" in spec:
+            base = _load_named(str(spec["base"]), doc, path + ("base",), base_dir)
+            merged = dict(_raw_of(base, doc, path, base_dir))
+            merged.update({k: v for k, v in spec.items() if k != "base"})
+            if "gamma_r2" not in spec and base.gamma_r2_derived:
+                merged.pop("gamma_r2", None)
+            return material_from_mapping(merged, doc, path, default_name=str(spec.get("name", base.name)))
+        return material_from_mapping(spec, doc, path)
+    raise doc.error("expected a material name, a path to a material file, or a mapping of parameters", path)
+
+
+def _shipped_path(name: str, base_dir: Path | None) -> Path | None:
+    if _looks_like_path(name):
+        candidate = Path(name)
+        if not candidate.is_absolute() and base_dir is not None and not candidate.exists():
+            candidate = base_dir / candidate
+        return candidate
+    candidate = shipped_dir("materials") / f"{name}.yaml"
+    return candidate if candidate.exists() else None
+
+
+def _load_named(name: str, doc: Document, path: tuple, base_dir: Path | None) -> Material:
+    file = _shipped_path(name, base_dir)
+    if file is None:
+        hint = difflib.get_close_matches(name, shipped_names(), n=1)
+        suggestion = f"did you mean '{hint[0]}'? " if hint else ""
+        raise doc.error(
+            f"unknown material '{name}'; {suggestion}shipped materials: {', '.join(shipped_names())}, "
+            "or give a path to a material file",
+            path,
+        )
+    if not file.exists():
+        raise doc.error(f"material file '{file}' not found", path)
+    return load_material_file(file, name=Path(name).stem)
+
+
+def _raw_of(material: Material, doc: Document, path: tuple, base_dir: Path | None) -> dict:
+    """The base material's fields in SI, as a mapping that overrides can update."""
+    raw: dict[str, Any] = {k: getattr(material, k) for k in FIELDS}
+    raw["name"] = material.name
+    if material.source is not None:
+        raw["source"] = material.source
+    return raw

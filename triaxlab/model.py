@@ -1,0 +1,253 @@
+"""The unified rate- and pressure-dependent model (Eqs. 4-16 of the paper), in SI.
+
+Pure numerics: every function accepts floats or numpy arrays and does no I/O.
+Conventions: compression positive, triaxial and incompressible, so
+gamma = (sqrt(3)/2) * axial strain and mu = q / (sqrt(3) p').
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+SQRT3 = math.sqrt(3.0)
+GAMMA_PER_AXIAL = SQRT3 / 2.0
+
+#: Runaway threshold on r = I/(I0+I): beyond it the flow is collisional (mu -> mu1).
+RUNAWAY_R = 1.0 - 1e-6
+
+
+def _is_array(*values) -> bool:
+    return any(isinstance(v, np.ndarray) for v in values)
+
+
+def _minimum(a, b):
+    return np.minimum(a, b) if _is_array(a, b) else min(a, b)
+
+
+def _log(x):
+    return np.log(x) if _is_array(x) else math.log(x)
+
+
+def _sign(x):
+    return np.sign(x) if _is_array(x) else (x > 0) - (x < 0)
+
+
+@dataclass(frozen=True)
+class ModelParameters:
+    """The numbers the equations need, all SI. Built from a Material by `Material.model()`."""
+
+    void_ratio: float
+    d50: float
+    particle_density: float
+    M: float
+    A0: float
+    gamma_r1: float
+    gamma_r2: float
+    m0: float
+    m1: float
+    p_ref: float
+    mu1: float
+    I0: float
+    viscous: bool = True
+    cap_quasi_static: bool = True
+
+    @property
+    def stiffness_scale(self) -> float:
+        """p_a / (1+e)^3 of Eq. (9)."""
+        return self.p_ref / (1.0 + self.void_ratio) ** 3
+
+    @property
+    def mu_s(self) -> float:
+        return self.M / SQRT3
+
+    def with_options(self, **changes) -> "ModelParameters":
+        from dataclasses import replace
+
+        return replace(self, **changes)
+
+
+# --- quasi-static part, Eqs. (9)-(11), (14) ---------------------------------
+
+
+def exponent_m(par: ModelParameters, gamma):
+    """m(gamma) = m0 + (m1 - m0)/(1 + gamma_r1/|gamma|), written so gamma = 0 gives m0."""
+    g = abs(gamma)
+    return par.m0 + (par.m1 - par.m0) * g / (g + par.gamma_r1)
+
+
+def shear_modulus(par: ModelParameters, gamma, p):
+    """G(gamma, p') of Eq. (9) with A(gamma) of Eq. (10)."""
+    g = abs(gamma)
+    A = par.A0 / (1.0 + g / par.gamma_r2)
+    return A * par.stiffness_scale * (p / par.p_ref) ** exponent_m(par, gamma)
+
+
+def small_strain_modulus(par: ModelParameters, p):
+    """G0 = G(0, p')."""
+    return par.A0 * par.stiffness_scale * (p / par.p_ref) ** par.m0
+
+
+def quasi_static_stress(par: ModelParameters, gamma, p):
+    """q^s = sqrt(3) G gamma, bounded by |q^s| <= M p' (Eq. 6) unless the cap is switched off."""
+    qs = SQRT3 * shear_modulus(par, gamma, p) * gamma
+    if not par.cap_quasi_static:
+        return qs
+    limit = par.M * p
+    return _sign(gamma) * _minimum(abs(qs), limit)
+
+
+def quasi_static_slope(par: ModelParameters, gamma, p):
+    """d q^s / d gamma at fixed p' (zero on the plateau of the cap)."""
+    g = abs(gamma)
+    G = shear_modulus(par, gamma, p)
+    dm = (par.m1 - par.m0) * par.gamma_r1 / (g + par.gamma_r1) ** 2
+    slope = SQRT3 * G * (par.gamma_r2 / (par.gamma_r2 + g) + g * dm * _log(p / par.p_ref))
+    if not par.cap_quasi_static:
+        return slope
+    capped = SQRT3 * G * g >= par.M * p
+    if _is_array(capped):
+        return np.where(capped, 0.0, slope)
+    return 0.0 if capped else slope
+
+
+def mobilized_friction(par: ModelParameters, gamma, p):
+    return quasi_static_stress(par, gamma, p) / (SQRT3 * p)
+
+
+# --- viscous part, Eqs. (4), (8), (15), (16) ---------------------------------
+
+
+def inertial_number(par: ModelParameters, rate, p):
+    """I = |gamma_dot| d sqrt(rho_s / p'), Eq. (4), in SI."""
+    return abs(rate) * par.d50 * (par.particle_density / p) ** 0.5
+
+
+def rate_fraction(par: ModelParameters, rate, p):
+    """r = I/(I0 + I), in [0, 1)."""
+    I = inertial_number(par, rate, p)
+    return I / (par.I0 + I)
+
+
+def viscous_stress(par: ModelParameters, gamma, rate, p, qs=None):
+    """q^v = sqrt(3) (mu1 - |mu_m|) p' r sign(gamma_dot).
+
+    |mu_m| keeps the law symmetric under a change of loading direction; for
+    compression it is the paper's mu_m.
+    """
+    if not par.viscous:
+        return 0.0 * rate
+    if qs is None:
+        qs = quasi_static_stress(par, gamma, p)
+    capacity = SQRT3 * par.mu1 * p - abs(qs)
+    return capacity * rate_fraction(par, rate, p) * _sign(rate)
+
+
+def deviatoric_stress(par: ModelParameters, gamma, rate, p):
+    """q = q^s + q^v at a given strain, strain rate and p'."""
+    qs = quasi_static_stress(par, gamma, p)
+    return qs + viscous_stress(par, gamma, rate, p, qs)
+
+
+def rate_scale(par: ModelParameters, p):
+    """sqrt(p'/rho_s)/d: the rate that makes I = 1."""
+    return (p / par.particle_density) ** 0.5 / par.d50
+
+
+def stress_fraction(par: ModelParameters, gamma, q, p):
+    """r that makes q = q^s + q^v: (q - q^s)/(sqrt(3) p' (mu1 - |mu_m|)), signed.
+
+    Returns (r, qs). |r| >= 1 is runaway; a sign opposite to q - q^s (mu_m above
+    mu1) has no physical rate.
+    """
+    qs = quasi_static_stress(par, gamma, p)
+    capacity = SQRT3 * par.mu1 * p - abs(qs)
+    return (q - qs) / capacity, qs
+
+
+def rate_from_fraction(par: ModelParameters, r, p):
+    """gamma_dot = sign(r) I0 |r|/(1 - |r|) sqrt(p'/rho_s)/d, the inverse of Eq. (15)."""
+    a = abs(r)
+    return _sign(r) * par.I0 * a / (1.0 - a) * rate_scale(par, p)
+
+
+def rate_from_stress(par: ModelParameters, gamma, q, p):
+    """Strain rate at which the model carries q at strain gamma (stress control).
+
+    Arrays: NaN where no physical rate exists (|r| >= 1 or mu_m >= mu1).
+    """
+    r, qs = stress_fraction(par, gamma, q, p)
+    if _is_array(r):
+        valid = (np.abs(r) < 1.0) & (SQRT3 * par.mu1 * p > np.abs(qs))
+        r_safe = np.where(valid, r, 0.0)
+        return np.where(valid, rate_from_fraction(par, r_safe, p), np.nan)
+    if abs(r) >= 1.0 or SQRT3 * par.mu1 * p <= abs(qs):
+        return math.nan
+    return rate_from_fraction(par, r, p)
+
+
+def rate_jacobian(par: ModelParameters, gamma, q, p):
+    """d gamma_dot / d gamma at fixed q and p' (scalar stress control)."""
+    qs = quasi_static_stress(par, gamma, p)
+    capacity = SQRT3 * par.mu1 * p - abs(qs)
+    r = (q - qs) / capacity
+    slope = quasi_static_slope(par, gamma, p)
+    dr = slope * (-capacity + _sign(qs) * (q - qs)) / capacity**2
+    return par.I0 / (1.0 - abs(r)) ** 2 * rate_scale(par, p) * dr
+
+
+# --- stress paths ----------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StressPath:
+    """p'(q): drained (sigma3 constant, p' = sigma3 + q/3) or constant p'."""
+
+    kind: str  # "drained" | "constant_p"
+    confining: float  # sigma3 for drained, p' for constant_p
+
+    def p(self, q):
+        if self.kind == "drained":
+            return self.confining + q / 3.0
+        return self.confining + 0.0 * q
+
+    @property
+    def dp_dq(self) -> float:
+        return 1.0 / 3.0 if self.kind == "drained" else 0.0
+
+
+def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=None):
+    """Solve q = q^s(gamma, p'(q)) + q^v(gamma, rate, p'(q)) for q (strain control).
+
+    Explicit for constant p'. Drained: a vectorised Newton iteration on the
+    scalar residual, which is monotone in q for M < 3, solved to 1e-13 relative.
+    """
+    gamma = np.asarray(gamma, dtype=float)
+    rate = np.broadcast_to(np.asarray(rate, dtype=float), gamma.shape)
+    if path.kind != "drained":
+        return deviatoric_stress(par, gamma, rate, path.p(0.0 * gamma))
+    sigma3 = path.confining
+    q = np.array(quasi_static_stress(par, gamma, sigma3 + 0.0 * gamma), dtype=float) if q_guess is None else np.array(q_guess, dtype=float)
+    # q must keep p' > 0.
+    q_floor = -3.0 * sigma3 * (1.0 - 1e-12)
+    q = np.maximum(q, 0.5 * q_floor)
+    scale = max(sigma3, 1e-300)
+    for _ in range(100):
+        p = sigma3 + q / 3.0
+        h = q - deviatoric_stress(par, gamma, rate, p)
+        dq = 1e-7 * (np.abs(q) + scale)
+        p2 = sigma3 + (q + dq) / 3.0
+        h2 = (q + dq) - deviatoric_stress(par, gamma, rate, p2)
+        dh = (h2 - h) / dq
+        dh = np.where(dh > 1e-3, dh, 1e-3)
+        step = h / dh
+        q_new = q - step
+        # Keep p' positive: halve the way to the floor instead of crossing it.
+        q_new = np.where(q_new <= q_floor, 0.5 * (q + q_floor), q_new)
+        done = np.abs(q_new - q) <= 1e-14 * (np.abs(q_new) + scale)
+        q = q_new
+        if bool(np.all(done)):
+            break
+    return q

@@ -1,0 +1,389 @@
+"""The protocol schema (version 1): typed stages, until-conditions, units, and validation errors."""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from . import units
+from .errors import InputError
+from .materials import Material, resolve_material
+from .overrides import apply_overrides
+from .yamlsource import Document, load_file, parse_text
+
+SCHEMA_VERSION = 1
+STAGE_KINDS = ("strain_rate", "creep", "stress_rate", "relaxation")
+
+CONDITION_DIMENSIONS = {
+    "axial_strain": units.DIMENSIONLESS,
+    "q": units.PRESSURE,
+    "p": units.PRESSURE,
+    "time": units.TIME,
+    "strain_rate_below": units.RATE,
+    "strain_rate_above": units.RATE,
+}
+#: the conditions that can end each kind of stage; the rest never change during it
+STAGE_CONDITIONS = {
+    "strain_rate": ("axial_strain", "q", "p", "time"),
+    "creep": ("axial_strain", "time", "strain_rate_below", "strain_rate_above"),
+    "stress_rate": ("axial_strain", "q", "p", "time", "strain_rate_below", "strain_rate_above"),
+    "relaxation": ("time",),
+}
+WHY_NEVER = {
+    "strain_rate": "the strain rate is held constant in a strain_rate stage",
+    "creep": "q (and so p') is held constant in a creep stage",
+    "relaxation": "q and the strain rate do not change after the instant drop of a relaxation stage",
+}
+
+ACCURACY_PRESETS: dict[str, dict[str, float]] = {
+    "fast": {"rtol": 1e-5, "atol": 1e-11},
+    "default": {"rtol": 1e-8, "atol": 1e-14},
+    "high": {"rtol": 1e-10, "atol": 1e-16},
+    "reference": {"rtol": 1e-12, "atol": 1e-18},
+}
+
+
+@dataclass(frozen=True)
+class Condition:
+    kind: str
+    value: float  # SI
+
+
+@dataclass(frozen=True)
+class Stage:
+    kind: str
+    label: str  # where it came from, e.g. "stages[3]" or "stages[4].repeat.stages[0] (2/3)"
+    rate: float | None = None  # axial strain rate (1/s) or stress rate (Pa/s)
+    q: float | None = None  # creep: absolute target
+    dq: float | None = None  # creep: step from the current q
+    duration: float | None = None
+    until: tuple[Condition, ...] = ()
+    line: int | None = None
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    accuracy: str = "default"
+    rtol: float = ACCURACY_PRESETS["default"]["rtol"]
+    atol: float = ACCURACY_PRESETS["default"]["atol"]
+
+    @classmethod
+    def preset(cls, name: str) -> "SolverSettings":
+        return cls(name, **ACCURACY_PRESETS[name])
+
+
+@dataclass(frozen=True)
+class OutputSettings:
+    max_interval: float | None = None  # s
+    max_strain_interval: float = 2e-4  # axial strain between samples under strain control
+    points_per_decade: int = 20
+
+
+@dataclass(frozen=True)
+class Protocol:
+    name: str
+    description: str
+    material: Material
+    path: str  # drained | constant_p
+    confining: float  # sigma3 (drained) or p' (constant_p), Pa
+    stages: tuple[Stage, ...]
+    solver: SolverSettings = SolverSettings()
+    viscous: bool = True
+    cap_quasi_static: bool = True
+    output: OutputSettings = OutputSettings()
+    source_file: str | None = None
+    source_text: str = ""
+    document: Any = None  # the protocol as given, overrides applied
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(self.source_text.encode("utf-8")).hexdigest()
+
+    def resolved(self) -> dict[str, Any]:
+        """The protocol with materials and overrides merged, all values SI."""
+        return {
+            "triaxlab": SCHEMA_VERSION,
+            "name": self.name,
+            "description": self.description,
+            "material": self.material.as_si_dict(),
+            "path": self.path,
+            "initial": {"cell_pressure" if self.path == "drained" else "p": self.confining},
+            "solver": asdict(self.solver),
+            "model": {"viscous": self.viscous, "cap_quasi_static": self.cap_quasi_static},
+            "output": asdict(self.output),
+            "stages": [
+                {k: v for k, v in asdict(s).items() if v not in (None, ())} | {"until": [asdict(c) for c in s.until]}
+                for s in self.stages
+            ],
+        }
+
+    def resolved_json(self) -> str:
+        return json.dumps(self.resolved(), sort_keys=True, default=str)
+
+    def with_solver(self, solver: SolverSettings) -> "Protocol":
+        from dataclasses import replace
+
+        return replace(self, solver=solver)
+
+
+# --- validation helpers ----------------------------------------------------------
+
+
+class _Checker:
+    def __init__(self, doc: Document):
+        self.doc = doc
+
+    def error(self, message: str, path: tuple) -> InputError:
+        return self.doc.error(message, path)
+
+    def mapping(self, value: Any, path: tuple, what: str) -> dict:
+        if not isinstance(value, dict):
+            raise self.error(f"expected a mapping ({what}), got {_kind(value)}", path)
+        return value
+
+    def keys(self, mapping: dict, allowed, path: tuple, required=()) -> None:
+        for key in mapping:
+            if key not in allowed:
+                hint = difflib.get_close_matches(str(key), list(allowed), n=1)
+                tail = f"; did you mean '{hint[0]}'?" if hint else f"; allowed: {', '.join(allowed)}"
+                raise self.error(f"unknown key '{key}'{tail}", path + (key,))
+        for key in required:
+            if key not in mapping:
+                raise self.error(f"missing required key '{key}'", path)
+
+    def quantity(self, value: Any, dim: units.Dimension, path: tuple, *, positive=False, nonzero=False) -> float:
+        try:
+            number = units.to_si(value, dim)
+        except units.UnitError as exc:
+            raise self.error(str(exc), path) from None
+        if positive and not number > 0:
+            raise self.error(f"must be positive, got {value!r}; give {units.describe(dim)}", path)
+        if nonzero and number == 0:
+            raise self.error(f"must not be zero; give {units.describe(dim)}", path)
+        return number
+
+
+def _kind(value: Any) -> str:
+    if value is None:
+        return "nothing"
+    return {dict: "a mapping", list: "a list", str: f"the text {value!r}", bool: "a boolean"}.get(
+        type(value), f"{type(value).__name__} {value!r}"
+    )
+
+
+# --- the schema --------------------------------------------------------------------
+
+TOP_KEYS = ("triaxlab", "name", "description", "material", "path", "initial", "solver", "model", "output", "stages")
+
+
+def load_protocol(source: str | Path, overrides: list[str] | None = None, accuracy: str | None = None) -> Protocol:
+    """Load, merge overrides into and validate a protocol file."""
+    doc = load_file(source)
+    return protocol_from_document(doc, overrides, accuracy, base_dir=Path(source).resolve().parent)
+
+
+def protocol_from_text(text: str, overrides: list[str] | None = None, accuracy: str | None = None, file: str = "<protocol>") -> Protocol:
+    return protocol_from_document(parse_text(text, file), overrides, accuracy, base_dir=Path.cwd())
+
+
+def protocol_from_document(
+    doc: Document, overrides: list[str] | None = None, accuracy: str | None = None, base_dir: Path | None = None
+) -> Protocol:
+    text = _document_text(doc)
+    if overrides:
+        doc = apply_overrides(doc, overrides)
+    check = _Checker(doc)
+    data = check.mapping(doc.data, (), "a protocol")
+    if "triaxlab" not in data:
+        raise check.error(f"missing 'triaxlab: {SCHEMA_VERSION}' (the schema version) at the top", ())
+    if data["triaxlab"] != SCHEMA_VERSION or isinstance(data["triaxlab"], bool):
+        raise check.error(
+            f"unsupported schema version {data['triaxlab']!r}; this triaxlab reads version {SCHEMA_VERSION}",
+            ("triaxlab",),
+        )
+    check.keys(data, TOP_KEYS, (), required=("material", "initial", "stages"))
+
+    material = resolve_material(data["material"], doc, ("material",), base_dir)
+    path_kind = data.get("path", "drained")
+    if path_kind not in ("drained", "constant_p"):
+        raise check.error(f"expected 'drained' or 'constant_p', got {path_kind!r}", ("path",))
+
+    initial = check.mapping(data["initial"], ("initial",), "the isotropic start")
+    key = "cell_pressure" if path_kind == "drained" else "p"
+    other = "p" if key == "cell_pressure" else "cell_pressure"
+    if other in initial and key not in initial:
+        raise check.error(f"a {path_kind} path starts from '{key}', not '{other}'", ("initial", other))
+    check.keys(initial, (key,), ("initial",), required=(key,))
+    confining = check.quantity(initial[key], units.PRESSURE, ("initial", key), positive=True)
+
+    solver = _solver(check, data.get("solver"), accuracy)
+    viscous, cap = _model_options(check, data.get("model"))
+    output = _output(check, data.get("output"))
+    stages = tuple(_stages(check, data["stages"], ("stages",)))
+    if not stages:
+        raise check.error("the protocol has no stages; add at least one", ("stages",))
+    return Protocol(
+        name=str(data.get("name") or (Path(doc.file).stem if doc.file else "protocol")),
+        description=str(data.get("description", "")).strip(),
+        material=material,
+        path=path_kind,
+        confining=confining,
+        stages=stages,
+        solver=solver,
+        viscous=viscous,
+        cap_quasi_static=cap,
+        output=output,
+        source_file=doc.file,
+        source_text=text,
+        document=doc.data,
+    )
+
+
+def _document_text(doc: Document) -> str:
+    if doc.file and Path(doc.file).is_file():
+        return Path(doc.file).read_text(encoding="utf-8")
+    return json.dumps(doc.data, sort_keys=True, default=str)
+
+
+def _solver(check: _Checker, raw: Any, accuracy: str | None) -> SolverSettings:
+    raw = {} if raw is None else check.mapping(raw, ("solver",), "solver settings")
+    check.keys(raw, ("accuracy", "rtol", "atol"), ("solver",))
+    name = accuracy or raw.get("accuracy", "default")
+    where = ("solver", "accuracy")
+    if name not in ACCURACY_PRESETS:
+        hint = difflib.get_close_matches(str(name), list(ACCURACY_PRESETS), n=1)
+        tail = f"; did you mean '{hint[0]}'?" if hint else ""
+        raise check.error(f"unknown accuracy {name!r}: expected one of {', '.join(ACCURACY_PRESETS)}{tail}", where)
+    settings = dict(ACCURACY_PRESETS[name])
+    custom = False
+    for tol in ("rtol", "atol"):
+        if tol in raw and accuracy is None:
+            value = check.quantity(raw[tol], units.DIMENSIONLESS, ("solver", tol), positive=True)
+            if tol == "rtol" and not 1e-14 <= value <= 0.1:
+                raise check.error(f"must lie between 1e-14 and 0.1, got {value:g}", ("solver", tol))
+            settings[tol] = value
+            custom = True
+    return SolverSettings(name if not custom else f"{name}+custom", settings["rtol"], settings["atol"])
+
+
+def _model_options(check: _Checker, raw: Any) -> tuple[bool, bool]:
+    raw = {} if raw is None else check.mapping(raw, ("model",), "model options")
+    check.keys(raw, ("viscous", "cap_quasi_static"), ("model",))
+    out = []
+    for key in ("viscous", "cap_quasi_static"):
+        value = raw.get(key, True)
+        if not isinstance(value, bool):
+            raise check.error(f"expected true or false, got {_kind(value)}", ("model", key))
+        out.append(value)
+    return out[0], out[1]
+
+
+def _output(check: _Checker, raw: Any) -> OutputSettings:
+    raw = {} if raw is None else check.mapping(raw, ("output",), "output settings")
+    check.keys(raw, ("max_interval", "max_strain_interval", "points_per_decade"), ("output",))
+    defaults = OutputSettings()
+    max_interval = None
+    if raw.get("max_interval") is not None:
+        max_interval = check.quantity(raw["max_interval"], units.TIME, ("output", "max_interval"), positive=True)
+    strain = defaults.max_strain_interval
+    if "max_strain_interval" in raw:
+        strain = check.quantity(raw["max_strain_interval"], units.DIMENSIONLESS, ("output", "max_strain_interval"), positive=True)
+    per_decade = raw.get("points_per_decade", defaults.points_per_decade)
+    if isinstance(per_decade, bool) or not isinstance(per_decade, int) or not 1 <= per_decade <= 1000:
+        raise check.error(f"expected a whole number from 1 to 1000, got {_kind(per_decade)}", ("output", "points_per_decade"))
+    return OutputSettings(max_interval, strain, per_decade)
+
+
+def _stages(check: _Checker, raw: Any, path: tuple, repeat_tag: str = ""):
+    if not isinstance(raw, list):
+        raise check.error(f"expected a list of stages, got {_kind(raw)}", path)
+    for i, entry in enumerate(raw):
+        where = path + (i,)
+        if not isinstance(entry, dict) or len(entry) != 1:
+            raise check.error(
+                f"a stage is a mapping with one key, the stage kind ({', '.join(STAGE_KINDS + ('repeat',))})", where
+            )
+        (kind, body), = entry.items()
+        if kind == "repeat":
+            yield from _repeat(check, body, where + ("repeat",), repeat_tag)
+            continue
+        if kind not in STAGE_KINDS:
+            hint = difflib.get_close_matches(str(kind), list(STAGE_KINDS) + ["repeat"], n=1)
+            tail = f"; did you mean '{hint[0]}'?" if hint else ""
+            raise check.error(f"unknown stage kind '{kind}': expected one of {', '.join(STAGE_KINDS)}, repeat{tail}", where)
+        yield _stage(check, kind, body, where + (kind,), repeat_tag)
+
+
+def _repeat(check: _Checker, body: Any, where: tuple, tag: str):
+    body = check.mapping(body, where, "times and stages")
+    check.keys(body, ("times", "stages"), where, required=("times", "stages"))
+    times = body["times"]
+    if isinstance(times, bool) or not isinstance(times, int) or times < 1:
+        raise check.error(f"'times' must be a whole number of at least 1, got {_kind(times)}", where + ("times",))
+    inner = list(_stages(check, body["stages"], where + ("stages",), tag))  # validate once
+    if not inner:
+        raise check.error("a repeat needs at least one stage", where + ("stages",))
+    for n in range(times):
+        suffix = f"{tag} ({n + 1}/{times})"
+        for stage in _stages(check, body["stages"], where + ("stages",), suffix):
+            yield stage
+
+
+def _stage(check: _Checker, kind: str, body: Any, where: tuple, tag: str) -> Stage:
+    from .errors import format_path
+
+    body = check.mapping(body, where, f"the {kind} stage's settings")
+    allowed = {
+        "strain_rate": ("rate", "until", "duration"),
+        "creep": ("q", "dq", "until", "duration"),
+        "stress_rate": ("rate", "until", "duration"),
+        "relaxation": ("until", "duration"),
+    }[kind]
+    check.keys(body, allowed, where)
+    fields: dict[str, Any] = {}
+    if kind in ("strain_rate", "stress_rate"):
+        if "rate" not in body:
+            example = "0.0625 %/min" if kind == "strain_rate" else "2 kPa/min"
+            raise check.error(f"missing required key 'rate' (for example rate: {example})", where)
+        dim = units.RATE if kind == "strain_rate" else units.PRESSURE_RATE
+        fields["rate"] = check.quantity(body["rate"], dim, where + ("rate",), nonzero=True)
+    if kind == "creep":
+        if ("q" in body) == ("dq" in body):
+            raise check.error("a creep stage needs exactly one of 'q' (the held stress) or 'dq' (a step from the current q)", where)
+        if "q" in body:
+            fields["q"] = check.quantity(body["q"], units.PRESSURE, where + ("q",))
+        else:
+            fields["dq"] = check.quantity(body["dq"], units.PRESSURE, where + ("dq",))
+    if "duration" in body:
+        fields["duration"] = check.quantity(body["duration"], units.TIME, where + ("duration",), positive=True)
+    until = ()
+    if "until" in body:
+        until = _until(check, kind, body["until"], where + ("until",))
+    if not until and "duration" not in body:
+        raise check.error("a stage needs 'until' or 'duration' (or both) to know when it ends", where)
+    return Stage(kind=kind, label=format_path(where[:-1]) + tag, until=until, line=check.doc.line_of(where), **fields)
+
+
+def _until(check: _Checker, kind: str, raw: Any, where: tuple) -> tuple[Condition, ...]:
+    raw = check.mapping(raw, where, "one or more conditions")
+    if not raw:
+        raise check.error("'until' is empty; give at least one condition", where)
+    check.keys(raw, tuple(CONDITION_DIMENSIONS), where)
+    conditions = []
+    for name, value in raw.items():
+        if name not in STAGE_CONDITIONS[kind]:
+            raise check.error(
+                f"'{name}' can never end a {kind} stage: {WHY_NEVER.get(kind, '')}; "
+                f"use one of {', '.join(STAGE_CONDITIONS[kind])}",
+                where + (name,),
+            )
+        positive = name in ("time", "strain_rate_below", "strain_rate_above")
+        number = check.quantity(value, CONDITION_DIMENSIONS[name], where + (name,), positive=positive)
+        if name == "p" and not number > 0:
+            raise check.error(f"p' must be positive, got {value!r}", where + (name,))
+        conditions.append(Condition(name, number))
+    return tuple(conditions)

@@ -1,0 +1,237 @@
+"""The Result of a run: the datasets of the contract, the stage table, and HDF5 input/output."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .errors import EXIT_MODEL_LIMIT, EXIT_OK, InputError
+
+#: dataset -> (units, long_name), in the order they are written
+DATASETS: dict[str, tuple[str, str]] = {
+    "time": ("s", "time since the start of the protocol"),
+    "stage": ("1", "index of the stage each sample belongs to"),
+    "axial_strain": ("1", "axial strain (compression positive)"),
+    "shear_strain": ("1", "shear strain gamma = sqrt(3)/2 * axial strain"),
+    "shear_strain_rate": ("1/s", "shear strain rate"),
+    "deviatoric_stress": ("Pa", "deviatoric stress q"),
+    "mean_effective_stress": ("Pa", "mean effective stress p'"),
+    "quasi_static_stress": ("Pa", "quasi-static deviatoric stress q^s (reference curve)"),
+    "viscous_stress": ("Pa", "viscous deviatoric stress q^v"),
+    "friction": ("1", "friction coefficient mu = q/(sqrt(3) p')"),
+    "mobilized_friction": ("1", "mobilized friction coefficient mu_m"),
+    "inertial_number": ("1", "inertial number I"),
+}
+STAGE_COLUMNS = (
+    "kind", "label", "start_time", "end_time", "reason", "status",
+    "axial_strain_end", "q_end", "max_inertial_ratio", "max_viscous_share", "notes",
+)
+
+
+@dataclass
+class StageRecord:
+    index: int
+    kind: str
+    label: str
+    start_time: float
+    end_time: float
+    reason: str
+    status: str
+    axial_strain_end: float
+    q_end: float
+    max_inertial_ratio: float  # largest I / I0 in the stage
+    max_viscous_share: float  # largest |q^v| / |q| in the stage
+    notes: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in ("index",) + STAGE_COLUMNS}
+
+
+@dataclass
+class Result:
+    data: dict[str, np.ndarray]
+    stages: list[StageRecord]
+    attrs: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def status(self) -> str:
+        for s in self.stages:
+            if s.status != "ok":
+                return s.status
+        return "complete"
+
+    @property
+    def complete(self) -> bool:
+        return self.status == "complete"
+
+    @property
+    def exit_code(self) -> int:
+        return EXIT_OK if self.complete else EXIT_MODEL_LIMIT
+
+    @property
+    def stopped_reason(self) -> str | None:
+        for s in self.stages:
+            if s.status != "ok":
+                return f"stage {s.index} ({s.label}): {s.reason}"
+        return None
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.data[name]
+
+    def stage_slice(self, index: int) -> np.ndarray:
+        return self.data["stage"] == index
+
+    # --- summaries -----------------------------------------------------------
+
+    def summary_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.attrs.get("name"),
+            "status": self.status,
+            "exit_code": self.exit_code,
+            "stopped": self.stopped_reason,
+            "samples": int(self.data["time"].size),
+            "end_time_s": float(self.data["time"][-1]),
+            "axial_strain_end": float(self.data["axial_strain"][-1]),
+            "q_end_Pa": float(self.data["deviatoric_stress"][-1]),
+            "stages": [s.as_dict() for s in self.stages],
+            "warnings": list(self.warnings),
+        }
+
+    def summary_lines(self) -> list[str]:
+        lines = []
+        for s in self.stages:
+            lines.append(
+                f"{s.index:3d} {s.kind:<12} t = {_fmt_time(s.end_time):>10}  eps_a = {s.axial_strain_end * 100:8.4f} %  "
+                f"q = {s.q_end / 1e3:9.3f} kPa  {s.reason}"
+            )
+            if s.notes:
+                lines.extend(f"      note: {n}" for n in s.notes.split("\n"))
+        return lines
+
+    # --- HDF5 ------------------------------------------------------------------
+
+    def write_hdf5(self, path: str | Path, *, overwrite: bool = False) -> Path:
+        """Write atomically: a temporary file beside the destination, then a rename."""
+        import h5py
+
+        dest = Path(path)
+        check_destination(dest, overwrite)
+        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".part", dir=dest.parent or ".")
+        os.close(fd)
+        try:
+            with h5py.File(tmp, "w") as f:
+                self._write(f)
+            with open(tmp, "rb") as fh:
+                os.fsync(fh.fileno())
+            if overwrite:
+                os.replace(tmp, dest)
+            else:
+                os.link(tmp, dest)  # fails if the destination appeared meanwhile: never clobber
+                os.unlink(tmp)
+        except FileExistsError:
+            os.unlink(tmp)
+            raise InputError("exists already; pass --overwrite to replace it, or choose another -o", file=str(dest)) from None
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return dest
+
+    def _write(self, f) -> None:
+        import h5py
+
+        time = f.create_dataset("time", data=self.data["time"])
+        time.make_scale("time")
+        for name, (unit, long_name) in DATASETS.items():
+            ds = time if name == "time" else f.create_dataset(name, data=self.data[name])
+            ds.attrs["units"] = unit
+            ds.attrs["long_name"] = long_name
+            if name != "time":
+                ds.dims[0].attach_scale(time)
+        g = f.create_group("stages")
+        n = len(self.stages)
+        idx = g.create_dataset("index", data=np.arange(n, dtype=np.int32))
+        idx.make_scale("index")
+        text = h5py.string_dtype("utf-8")
+        units = {"start_time": "s", "end_time": "s", "axial_strain_end": "1", "q_end": "Pa",
+                 "max_inertial_ratio": "1", "max_viscous_share": "1"}
+        for col in STAGE_COLUMNS:
+            values = [getattr(s, col) for s in self.stages]
+            if col in units:
+                ds = g.create_dataset(col, data=np.array(values, dtype=float))
+                ds.attrs["units"] = units[col]
+            else:
+                ds = g.create_dataset(col, data=np.array(values, dtype=object), dtype=text)
+            ds.dims[0].attach_scale(idx)
+        for key, value in self.attrs.items():
+            f.attrs[key] = value
+        f.attrs["status"] = self.status
+        f.attrs["complete"] = np.int8(self.complete)
+        if self.stopped_reason:
+            f.attrs["stopped"] = self.stopped_reason
+
+    @classmethod
+    def read_hdf5(cls, path: str | Path) -> "Result":
+        import h5py
+
+        with h5py.File(path, "r") as f:
+            data = {name: f[name][()] for name in DATASETS}
+            g = f["stages"]
+            cols = {c: g[c][()] for c in STAGE_COLUMNS}
+            stages = []
+            for i in range(g["index"].shape[0]):
+                row = {c: (cols[c][i].decode() if isinstance(cols[c][i], bytes) else cols[c][i]) for c in STAGE_COLUMNS}
+                for c in ("start_time", "end_time", "axial_strain_end", "q_end", "max_inertial_ratio", "max_viscous_share"):
+                    row[c] = float(row[c])
+                stages.append(StageRecord(index=i, **row))
+            attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        for k in ("status", "complete", "stopped"):
+            attrs.pop(k, None)
+        return cls(data, stages, attrs)
+
+
+def check_destination(dest: Path, overwrite: bool) -> None:
+    if dest.exists() and not overwrite:
+        raise InputError("exists already; pass --overwrite to replace it, or choose another -o", file=str(dest))
+    parent = dest.parent if str(dest.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError("the output folder does not exist; create it or choose another -o", file=str(dest))
+
+
+def provenance(protocol, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    attrs = {
+        "triaxlab_version": __version__,
+        "name": protocol.name,
+        "description": protocol.description,
+        "protocol_file": protocol.source_file or "",
+        "protocol": protocol.source_text,
+        "protocol_document": json.dumps(protocol.document, sort_keys=True, default=str),
+        "protocol_resolved": protocol.resolved_json(),
+        "protocol_sha256": protocol.sha256,
+        "material": protocol.material.name,
+        "stress_path": protocol.path,
+        "solver": json.dumps({"accuracy": protocol.solver.accuracy, "rtol": protocol.solver.rtol, "atol": protocol.solver.atol, "method": "Rosenbrock 4(3), scalar"}),
+        "model": json.dumps({"viscous": protocol.viscous, "cap_quasi_static": protocol.cap_quasi_static}),
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    }
+    attrs.update(extra or {})
+    return attrs
+
+
+def _fmt_time(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.4g} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.4g} min"
+    if seconds < 2 * 86400:
+        return f"{seconds / 3600:.4g} h"
+    return f"{seconds / 86400:.4g} d"

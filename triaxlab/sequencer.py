@@ -1,0 +1,87 @@
+"""Runs a protocol's stages in order, carrying the state from one to the next."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .model import StressPath
+from .protocol import Protocol
+from .solve.common import Context, StageOutput, State
+from .solve.strain import solve_relaxation, solve_strain_rate
+from .solve.stress import solve_creep, solve_stress_rate
+
+SOLVERS = {
+    "strain_rate": solve_strain_rate,
+    "relaxation": solve_relaxation,
+    "creep": solve_creep,
+    "stress_rate": solve_stress_rate,
+}
+
+Progress = Callable[[int, int, str], None]
+
+
+@dataclass
+class StageRun:
+    index: int
+    kind: str
+    label: str
+    t_start: float
+    output: StageOutput
+
+
+def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[list[StageRun], Context]:
+    par = protocol.material.model(viscous=protocol.viscous, cap_quasi_static=protocol.cap_quasi_static)
+    ctx = Context(par, StressPath(protocol.path, protocol.confining), protocol.solver, protocol.output, protocol.source_file)
+    state = State()
+    runs: list[StageRun] = []
+    n = len(protocol.stages)
+    for i, stage in enumerate(protocol.stages):
+        if progress:
+            progress(i, n, stage.kind)
+        out = SOLVERS[stage.kind](ctx, stage, state)
+        runs.append(StageRun(i, stage.kind, stage.label, state.t, out))
+        if out.t.size:
+            t_end, gamma, q, rate = out.end
+            state = State(state.t + t_end, gamma, q, rate)
+        if out.status != "ok":
+            break
+    if progress:
+        progress(n, n, "done")
+    return runs, ctx
+
+
+def stitch(runs: list[StageRun]) -> dict[str, np.ndarray]:
+    """One time axis for the whole run, starting at the isotropic state.
+
+    A stage's first sample repeats the previous stage's last time; it is kept only
+    where some quantity jumps there (a rate jump, a load step, a relaxation drop).
+    """
+    t = [np.zeros(1)]
+    gamma = [np.zeros(1)]
+    q = [np.zeros(1)]
+    rate = [np.zeros(1)]
+    stage = [np.zeros(1, dtype=np.int32)]
+    last = (0.0, 0.0, 0.0, 0.0)
+    for run in runs:
+        out = run.output
+        if not out.t.size:
+            continue
+        first = (out.gamma[0], out.q[0], out.rate[0])
+        keep = 0 if (first != last[1:]) else 1
+        sl = slice(keep, None)
+        t.append(run.t_start + out.t[sl])
+        gamma.append(out.gamma[sl])
+        q.append(out.q[sl])
+        rate.append(out.rate[sl])
+        stage.append(np.full(out.t[sl].size, run.index, dtype=np.int32))
+        last = (float(out.t[-1]), float(out.gamma[-1]), float(out.q[-1]), float(out.rate[-1]))
+    return {
+        "time": np.concatenate(t),
+        "shear_strain": np.concatenate(gamma),
+        "deviatoric_stress": np.concatenate(q),
+        "shear_strain_rate": np.concatenate(rate),
+        "stage": np.concatenate(stage),
+    }

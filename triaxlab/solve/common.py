@@ -1,0 +1,93 @@
+"""What every stage solver receives and returns."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from ..model import GAMMA_PER_AXIAL, ModelParameters, StressPath
+from ..protocol import OutputSettings, SolverSettings, Stage
+
+#: Axial strain beyond which a stage stops: far outside what a triaxial specimen can take.
+AXIAL_STRAIN_LIMIT = 1.0
+
+
+@dataclass(frozen=True)
+class Context:
+    par: ModelParameters
+    path: StressPath
+    solver: SolverSettings
+    output: OutputSettings
+    file: str | None = None
+
+
+@dataclass(frozen=True)
+class State:
+    """What carries over from stage to stage."""
+
+    t: float = 0.0
+    gamma: float = 0.0
+    q: float = 0.0
+    rate: float = 0.0  # shear strain rate at the end of the last stage
+
+
+@dataclass
+class StageOutput:
+    t: np.ndarray  # since the stage start; t[0] = 0 is the stage's first sample
+    gamma: np.ndarray
+    q: np.ndarray
+    rate: np.ndarray
+    reason: str
+    status: str = "ok"  # ok | runaway | model_limit | limit
+    notes: list[str] = field(default_factory=list)
+    stats: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def end(self) -> tuple[float, float, float, float]:
+        return float(self.t[-1]), float(self.gamma[-1]), float(self.q[-1]), float(self.rate[-1])
+
+
+def stage_error(ctx: Context, stage: Stage, message: str, key: tuple = ()) -> InputError:
+    """An input error found once the stage's starting state is known (a condition that can never be met)."""
+    from ..errors import format_path
+
+    label = stage.label + (("." + format_path(key)) if key else "")
+    return InputError(message, file=ctx.file, line=stage.line, path=(label,))
+
+
+def condition(stage: Stage, kind: str) -> float | None:
+    for c in stage.until:
+        if c.kind == kind:
+            return c.value
+    return None
+
+
+def time_limit(stage: Stage) -> float:
+    """The stage's hard cap: the shorter of duration and until.time."""
+    limits = [v for v in (stage.duration, condition(stage, "time")) if v is not None]
+    return min(limits) if limits else math.inf
+
+
+def time_reason(stage: Stage, t_end: float) -> str:
+    if stage.duration is not None and t_end >= stage.duration:
+        return "duration"
+    return "until: time"
+
+
+def axial(gamma):
+    return gamma / GAMMA_PER_AXIAL
+
+
+def gamma_of_axial(eps):
+    return eps * GAMMA_PER_AXIAL
+
+
+def fmt_strain(gamma: float) -> str:
+    return f"{axial(gamma) * 100:.4g} %"
+
+
+def fmt_stress(q: float) -> str:
+    return f"{q / 1e3:.4g} kPa"

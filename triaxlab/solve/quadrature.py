@@ -1,0 +1,108 @@
+"""The exact solution of creep at constant q: t(gamma) = integral of dgamma / f(gamma).
+
+At constant q (and so constant p') the rate equation is autonomous, so time is a
+quadrature over strain. Written in u = ln(gamma_eq - gamma), the integrand stays
+finite up to the quasi-static state gamma_eq. This is the yardstick for the
+step-controlled solver and the `reference` accuracy preset.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model import rate_from_stress
+from .roots import illinois
+
+
+class CreepQuadrature:
+    """t(gamma) and its inverse for creep from gamma0 at fixed q, p towards gamma_eq."""
+
+    def __init__(self, par, q: float, p: float, gamma0: float, gamma_eq: float, epsrel: float = 1e-13):
+        self.par, self.q, self.p = par, q, p
+        self.gamma0, self.gamma_eq = gamma0, gamma_eq
+        self.sign = 1.0 if gamma_eq > gamma0 else -1.0
+        self.epsrel = epsrel
+
+    def rate(self, gamma: float) -> float:
+        return float(rate_from_stress(self.par, gamma, self.q, self.p))
+
+    def _integrand(self, u: float) -> float:
+        dist = math.exp(u)
+        return dist / abs(self.rate(self.gamma_eq - self.sign * dist))
+
+    def _u(self, gamma: float) -> float:
+        return math.log(abs(self.gamma_eq - gamma))
+
+    def time_between(self, g_a: float, g_b: float) -> float:
+        from scipy.integrate import quad
+
+        ua, ub = self._u(g_a), self._u(g_b)
+        value, _ = quad(self._integrand, ub, ua, epsabs=0.0, epsrel=self.epsrel, limit=200)
+        return value
+
+    def time(self, gamma: float) -> float:
+        return self.time_between(self.gamma0, gamma)
+
+    def strain_at(self, times: np.ndarray) -> np.ndarray:
+        """gamma(t) for increasing times, each by a bracketed root of t(gamma) - T."""
+        out = np.empty(len(times))
+        g_prev, t_prev = self.gamma0, 0.0
+        for i, T in enumerate(times):
+            if T <= t_prev:
+                out[i] = g_prev
+                continue
+            # Bracket in u: from the previous strain towards gamma_eq.
+            u_hi = self._u(g_prev)
+            u_lo = u_hi - 1.0
+            fn = lambda u: t_prev + self._segment(g_prev, u) - T  # noqa: E731
+            f_lo = fn(u_lo)
+            while f_lo < 0:
+                u_lo -= 2.0 * (u_hi - u_lo)
+                f_lo = fn(u_lo)
+            u = illinois(fn, u_lo, u_hi, f_lo, t_prev - T, xtol=1e-15)
+            g_prev = self.gamma_eq - self.sign * math.exp(u)
+            t_prev = T
+            out[i] = g_prev
+        return out
+
+    def _segment(self, g_a: float, u_b: float) -> float:
+        from scipy.integrate import quad
+
+        value, _ = quad(self._integrand, u_b, self._u(g_a), epsabs=0.0, epsrel=self.epsrel, limit=200)
+        return value
+
+
+def creep_reference(ctx, stage, state, q: float, p: float, t_cap: float):
+    """The reference solution of a creep stage, or None where the quadrature does not apply."""
+    from ..sampling import SampleClock
+    from .common import StageOutput, condition, gamma_of_axial, time_reason
+    from .stress import equilibrium_strain
+
+    gamma_eq = equilibrium_strain(ctx, state.gamma, q, p)
+    if gamma_eq is None or gamma_eq == state.gamma:
+        return None
+    quad = CreepQuadrature(ctx.par, q, p, state.gamma, gamma_eq)
+    ends = []
+    if math.isfinite(t_cap):
+        ends.append((t_cap, time_reason(stage, t_cap)))
+    eps_target = condition(stage, "axial_strain")
+    if eps_target is not None:
+        g_t = gamma_of_axial(eps_target)
+        ends.append((quad.time(g_t), "until: axial_strain"))
+    below = condition(stage, "strain_rate_below")
+    if below is not None:
+        g0, ge = state.gamma, gamma_eq
+        fn = lambda g: abs(quad.rate(g)) - below  # noqa: E731
+        g_b = illinois(fn, g0, ge - (ge - g0) * 1e-15, fn(g0), -below, xtol=1e-15)
+        ends.append((quad.time(g_b), "until: strain_rate_below"))
+    if condition(stage, "strain_rate_above") is not None or not ends:
+        return None
+    t_end, reason = min(ends)
+    clock = SampleClock(first=min(1e-3 * t_end, 1.0), per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or math.inf)
+    times = np.array([0.0] + [t for t in clock.between(0.0, t_end) if t < t_end] + [t_end])
+    gamma = quad.strain_at(times)
+    qv = np.full(times.size, q)
+    rate = rate_from_stress(ctx.par, gamma, qv, np.full(times.size, p))
+    return StageOutput(times, gamma, qv, rate, reason)

@@ -1,0 +1,252 @@
+"""A scalar, adaptive, A-stable Rosenbrock integrator of order 4 with an embedded order-3 estimate.
+
+The stress-controlled rate equation is one stiff scalar ODE, so the linear
+algebra of a Rosenbrock step reduces to divisions: each step costs three
+right-hand-side evaluations and one analytic derivative, all plain float
+arithmetic. Coefficients: Shampine's (1982) parameter set, gamma = 1/2.
+
+Output samples are interpolated with cubic Hermite polynomials from the step
+ends (values and slopes); terminal events are located on that interpolant and
+then re-solved exactly with a step that ends on the event.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+from .roots import illinois
+
+GAM = 0.5
+A21 = 2.0
+A31, A32 = 48.0 / 25.0, 6.0 / 25.0
+C21 = -8.0
+C31, C32 = 372.0 / 25.0, 12.0 / 5.0
+C41, C42, C43 = -112.0 / 125.0, -54.0 / 125.0, -2.0 / 5.0
+B1, B2, B3, B4 = 19.0 / 9.0, 0.5, 25.0 / 108.0, 125.0 / 108.0
+E1, E2, E3, E4 = 17.0 / 54.0, 7.0 / 36.0, 0.0, 125.0 / 108.0
+C1X, C2X, C3X, C4X = 0.5, -1.5, 121.0 / 50.0, 29.0 / 250.0
+A2X, A3X = 1.0, 3.0 / 5.0
+
+SAFETY = 0.9
+GROW_MAX = 5.0
+SHRINK_MIN = 0.2
+
+Rhs = Callable[[float, float], float]
+
+
+@dataclass
+class Event:
+    """A terminal condition g(t, y, ydot) = 0 crossed in the given direction (+1 up, -1 down, 0 any)."""
+
+    name: str
+    g: Callable[[float, float, float], float]
+    direction: int = 0
+
+
+@dataclass
+class Solution:
+    t: list[float] = field(default_factory=list)
+    y: list[float] = field(default_factory=list)
+    t_end: float = 0.0
+    y_end: float = 0.0
+    ydot_end: float = 0.0
+    status: str = "end"  # "end" | "event" | "failed"
+    event: str | None = None
+    message: str = ""
+    nfev: int = 0
+    njev: int = 0
+    nsteps: int = 0
+    nrejected: int = 0
+
+
+class StepFailure(Exception):
+    pass
+
+
+class Rosenbrock4:
+    def __init__(
+        self,
+        fun: Rhs,
+        jac: Rhs,
+        *,
+        rtol: float,
+        atol: float,
+        autonomous: bool = True,
+    ) -> None:
+        self.fun = fun
+        self.jac = jac
+        self.rtol = rtol
+        self.atol = atol
+        self.autonomous = autonomous
+        self.nfev = 0
+        self.njev = 0
+
+    def _f(self, t: float, y: float) -> float:
+        self.nfev += 1
+        value = self.fun(t, y)
+        if not math.isfinite(value):
+            raise StepFailure
+        return value
+
+    def step(self, t: float, y: float, f0: float, h: float) -> tuple[float, float]:
+        """One step of size h from (t, y) with slope f0: returns (y_new, error estimate)."""
+        self.njev += 1
+        J = self.jac(t, y)
+        if self.autonomous:
+            dfdt = 0.0
+        else:
+            dt = 1e-7 * (abs(t) + abs(h)) + 1e-300
+            dfdt = (self._f(t + dt, y) - f0) / dt
+        a = 1.0 / (GAM * h) - J
+        if a == 0.0 or not math.isfinite(a):
+            raise StepFailure
+        g1 = (f0 + h * C1X * dfdt) / a
+        f1 = self._f(t + A2X * h, y + A21 * g1)
+        g2 = (f1 + C21 * g1 / h + h * C2X * dfdt) / a
+        f2 = self._f(t + A3X * h, y + A31 * g1 + A32 * g2)
+        g3 = (f2 + (C31 * g1 + C32 * g2) / h + h * C3X * dfdt) / a
+        g4 = (f2 + (C41 * g1 + C42 * g2 + C43 * g3) / h + h * C4X * dfdt) / a
+        y_new = y + B1 * g1 + B2 * g2 + B3 * g3 + B4 * g4
+        err = E1 * g1 + E2 * g2 + E3 * g3 + E4 * g4
+        if not math.isfinite(y_new):
+            raise StepFailure
+        return y_new, err
+
+    def fixed_steps(self, t0: float, y0: float, t1: float, n: int) -> float:
+        """n equal steps from t0 to t1, no error control (for convergence-order checks)."""
+        h = (t1 - t0) / n
+        t, y = t0, y0
+        for _ in range(n):
+            f0 = self._f(t, y)
+            y, _ = self.step(t, y, f0, h)
+            t += h
+        return y
+
+    def solve(
+        self,
+        t0: float,
+        y0: float,
+        t_max: float,
+        sample_times: Callable[[float, float], list[float]],
+        events: list[Event] = (),
+        h0: float | None = None,
+        max_steps: int = 1_000_000,
+    ) -> Solution:
+        """Integrate from t0 to t_max (or the first event), sampling at sample_times(ta, tb] on the way."""
+        sol = Solution()
+        t, y = t0, y0
+        try:
+            f = self._f(t, y)
+        except StepFailure:
+            sol.status, sol.message = "failed", "the rate is undefined at the start"
+            sol.t_end, sol.y_end = t, y
+            return sol
+        g_prev = [ev.g(t, y, f) for ev in events]
+        h = h0 if h0 else self._initial_step(t, y, f, t_max)
+        steps = 0
+        while t < t_max:
+            if steps >= max_steps:
+                sol.status, sol.message = "failed", f"more than {max_steps} steps"
+                break
+            h = min(h, t_max - t)
+            last = h >= t_max - t
+            ratio = None
+            try:
+                y_new, err = self.step(t, y, f, h)
+                scale = self.atol + self.rtol * max(abs(y), abs(y_new))
+                ratio = abs(err) / scale
+                if ratio > 1.0:
+                    raise StepFailure
+                t_new = t_max if last else t + h
+                f_new = self._f(t_new, y_new)
+            except StepFailure:
+                sol.nrejected += 1
+                h *= 0.25 if ratio is None else max(SHRINK_MIN, min(0.5, SAFETY * _pow(ratio)))
+                if h <= 1e-14 * max(abs(t), 1e-300):
+                    sol.status, sol.message = "failed", f"step size underflow at t = {t:.6g} s"
+                    break
+                continue
+            steps += 1
+            # Event detection at the new step end.
+            hit = None
+            for k, ev in enumerate(events):
+                g_new = ev.g(t_new, y_new, f_new)
+                if _crossed(g_prev[k], g_new, ev.direction):
+                    t_hit = self._locate(ev, t, y, f, t_new, y_new, f_new)
+                    if hit is None or t_hit < hit[0]:
+                        hit = (t_hit, k)
+                g_prev[k] = g_new
+            if hit is not None:
+                t_hit, k = hit
+                y_hit, f_hit = self._land(t, y, f, t_hit)
+                self._emit(sol, sample_times(t, t_hit), t, y, f, t_hit, y_hit, f_hit, exclude_end=True)
+                sol.t_end, sol.y_end, sol.ydot_end = t_hit, y_hit, f_hit
+                sol.status, sol.event = "event", events[k].name
+                self._finish(sol, steps)
+                return sol
+            self._emit(sol, sample_times(t, t_new), t, y, f, t_new, y_new, f_new, exclude_end=t_new >= t_max)
+            t, y, f = t_new, y_new, f_new
+            h *= min(GROW_MAX, max(SHRINK_MIN, SAFETY * _pow(ratio)))
+        sol.t_end, sol.y_end, sol.ydot_end = t, y, f
+        self._finish(sol, steps)
+        return sol
+
+    def _finish(self, sol: Solution, steps: int) -> None:
+        sol.nsteps = steps
+        sol.nfev = self.nfev
+        sol.njev = self.njev
+
+    def _initial_step(self, t: float, y: float, f: float, t_max: float) -> float:
+        scale = self.atol + self.rtol * abs(y)
+        J = abs(self.jac(t, y))
+        h = 0.01 * scale / abs(f) if f != 0.0 else 1.0
+        h = max(h, 1e-6 / J if J > 0 else h)
+        if J > 0:
+            h = min(h, 0.1 / J)
+        return min(h, t_max - t)
+
+    def _land(self, t: float, y: float, f: float, t_hit: float) -> tuple[float, float]:
+        """An exact step from (t, y) to t_hit: the event sample is not an interpolant."""
+        if t_hit <= t:
+            return y, f
+        y_hit, _ = self.step(t, y, f, t_hit - t)
+        return y_hit, self._f(t_hit, y_hit)
+
+    def _locate(self, ev: Event, t0, y0, f0, t1, y1, f1) -> float:
+        """Root of g along the step, each trial point an exact sub-step from the step start."""
+
+        def g_at(c: float) -> float:
+            yc, fc = self._land(t0, y0, f0, c)
+            return ev.g(c, yc, fc)
+
+        return illinois(g_at, t0, t1, ev.g(t0, y0, f0), ev.g(t1, y1, f1), xtol=1e-13, ftol=0.0, maxiter=60)
+
+    @staticmethod
+    def _emit(sol: Solution, times, t0, y0, f0, t1, y1, f1, exclude_end: bool) -> None:
+        h = t1 - t0
+        for ts in times:
+            if exclude_end and ts >= t1:
+                continue
+            s = (ts - t0) / h
+            h00 = (1 + 2 * s) * (1 - s) ** 2
+            h10 = s * (1 - s) ** 2
+            h01 = s * s * (3 - 2 * s)
+            h11 = s * s * (s - 1)
+            sol.t.append(ts)
+            sol.y.append(h00 * y0 + h10 * h * f0 + h01 * y1 + h11 * h * f1)
+
+
+def _pow(ratio: float) -> float:
+    if ratio == 0.0:
+        return GROW_MAX / SAFETY
+    return ratio ** -0.25
+
+
+def _crossed(g0: float, g1: float, direction: int) -> bool:
+    if direction > 0:
+        return g0 < 0.0 <= g1
+    if direction < 0:
+        return g0 > 0.0 >= g1
+    return (g0 < 0.0 <= g1) or (g0 > 0.0 >= g1)

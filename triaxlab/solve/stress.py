@@ -1,0 +1,348 @@
+"""Stress control: q(t) is prescribed, the strain follows from the rate inverse of Eq. (15).
+
+dgamma/dt = f(gamma, t) is one stiff scalar ODE, integrated by the Rosenbrock
+method with error control. A load step is carried by q^v at t = 0+ (the strain
+cannot jump). With `viscous: false` the stage is solved algebraically instead
+(instant quasi-static equilibrium).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model import (
+    RUNAWAY_R,
+    SQRT3,
+    quasi_static_stress,
+    rate_from_stress,
+    rate_jacobian,
+    stress_fraction,
+)
+from ..protocol import Stage
+from ..sampling import SampleClock
+from .common import (
+    AXIAL_STRAIN_LIMIT,
+    Context,
+    StageOutput,
+    State,
+    axial,
+    condition,
+    fmt_strain,
+    fmt_stress,
+    gamma_of_axial,
+    stage_error,
+    time_limit,
+    time_reason,
+)
+from .rosenbrock import Event, Rosenbrock4
+
+GAMMA_LIMIT = gamma_of_axial(AXIAL_STRAIN_LIMIT)
+RUNAWAY_REASON = "runaway: mu reached mu1"
+
+
+def _validity(ctx: Context, gamma: float, q: float, p: float) -> tuple[str, str] | None:
+    """Why no physical rate exists at this state, as (status, reason), or None."""
+    r, qs = stress_fraction(ctx.par, gamma, q, p)
+    mu = q / (SQRT3 * p)
+    if SQRT3 * ctx.par.mu1 * p <= abs(qs) and q != qs:
+        return (
+            "model_limit",
+            f"model limit: mu_m = {abs(qs) / (SQRT3 * p):.4g} is at or above mu1 = {ctx.par.mu1:.4g}; "
+            "the rate inverse has no physical solution under stress control",
+        )
+    if abs(r) >= RUNAWAY_R:
+        return "runaway", f"{RUNAWAY_REASON} (mu = {abs(mu):.4g}, mu1 = {ctx.par.mu1:.4g})"
+    return None
+
+
+def equilibrium_strain(ctx: Context, gamma0: float, q: float, p: float) -> float | None:
+    """First strain from gamma0, in the direction of creep, where q^s = q; None if there is none."""
+    par = ctx.par
+    qs0 = quasi_static_stress(par, gamma0, p)
+    if qs0 == q:
+        return gamma0
+    direction = 1.0 if q > qs0 else -1.0
+    span = GAMMA_LIMIT * 1.5
+    grid = gamma0 + direction * np.concatenate([[0.0], np.logspace(-12, math.log10(span), 1200)])
+    g = quasi_static_stress(par, grid, p) - q
+    sign0 = math.copysign(1.0, g[0])
+    crossed = np.nonzero(np.sign(g) != sign0)[0]
+    if crossed.size == 0:
+        return None
+    k = int(crossed[0])
+    from .roots import illinois
+
+    return illinois(lambda x: float(quasi_static_stress(par, x, p)) - q, float(grid[k - 1]), float(grid[k]), float(g[k - 1]), float(g[k]), xtol=1e-15)
+
+
+def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray, gamma_hint: float) -> np.ndarray:
+    """Quasi-static equilibrium strain for each q (rate-independent model), by vectorised bisection."""
+    par = ctx.par
+    q = np.asarray(q, dtype=float)
+    sign = np.where(q < 0, -1.0, 1.0)
+    target = np.abs(q)
+    lo = np.zeros_like(q)
+    hi = np.full_like(q, GAMMA_LIMIT * 1.5)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        above = quasi_static_stress(par, mid, p) >= target
+        hi = np.where(above, mid, hi)
+        lo = np.where(above, lo, mid)
+        if np.all(hi - lo <= 1e-15 * np.maximum(hi, 1e-300)):
+            break
+    return sign * hi
+
+
+def _quasi_static_capacity_exceeded(ctx: Context, q, p) -> bool:
+    return bool(np.any(np.abs(q) > ctx.par.M * p)) if ctx.par.cap_quasi_static else False
+
+
+def _events(ctx: Context, stage: Stage, q_of_t, p_of_t) -> list[Event]:
+    par = ctx.par
+    events: list[Event] = []
+    eps_target = condition(stage, "axial_strain")
+    if eps_target is not None:
+        g_t = gamma_of_axial(eps_target)
+        events.append(Event("until: axial_strain", lambda t, y, f, g_t=g_t: y - g_t))
+    below = condition(stage, "strain_rate_below")
+    if below is not None:
+        events.append(Event("until: strain_rate_below", lambda t, y, f, v=below: abs(f) - v, direction=-1))
+    above = condition(stage, "strain_rate_above")
+    if above is not None:
+        events.append(Event("until: strain_rate_above", lambda t, y, f, v=above: abs(f) - v, direction=+1))
+
+    def runaway(t, y, f):
+        q = q_of_t(t)
+        r, _ = stress_fraction(par, y, q, p_of_t(t))
+        return abs(r) - RUNAWAY_R
+
+    events.append(Event(RUNAWAY_REASON, runaway, direction=+1))
+    events.append(Event("strain limit", lambda t, y, f: abs(y) - GAMMA_LIMIT, direction=+1))
+    return events
+
+
+def _met_at_start(stage: Stage, gamma0: float, rate0: float) -> str | None:
+    eps_target = condition(stage, "axial_strain")
+    if eps_target is not None and gamma_of_axial(eps_target) == gamma0:
+        return "until: axial_strain"
+    below = condition(stage, "strain_rate_below")
+    if below is not None and abs(rate0) <= below:
+        return "until: strain_rate_below"
+    above = condition(stage, "strain_rate_above")
+    if above is not None and abs(rate0) >= above:
+        return "until: strain_rate_above"
+    return None
+
+
+def _single_sample(state_gamma: float, q: float, rate: float, reason: str, status: str = "ok") -> StageOutput:
+    return StageOutput(np.zeros(1), np.array([state_gamma]), np.array([q]), np.array([rate]), reason, status)
+
+
+def _empty(reason: str, status: str) -> StageOutput:
+    z = np.zeros(0)
+    return StageOutput(z, z, z, z, reason, status)
+
+
+def solve_creep(ctx: Context, stage: Stage, state: State) -> StageOutput:
+    q = stage.q if stage.q is not None else state.q + stage.dq
+    p = float(ctx.path.p(q))
+    if p <= 0:
+        raise stage_error(ctx, stage, f"q = {fmt_stress(q)} makes p' = {fmt_stress(p)} non-positive; the cell pressure cannot carry it", ("q" if stage.q is not None else "dq",))
+    t_cap = time_limit(stage)
+    if not ctx.par.viscous:
+        return _creep_quasi_static(ctx, stage, state, q, p, t_cap)
+    invalid = _validity(ctx, state.gamma, q, p)
+    if invalid:
+        return _empty(invalid[1], invalid[0])
+
+    gamma_eq = equilibrium_strain(ctx, state.gamma, q, p)
+    rate0 = float(rate_from_stress(ctx.par, state.gamma, q, p))
+    started = _met_at_start(stage, state.gamma, rate0)
+    if started:
+        return _single_sample(state.gamma, q, rate0, started)
+    _check_reachable(ctx, stage, state, gamma_eq, rate0, t_cap)
+
+    fun = lambda t, y: rate_from_stress(ctx.par, y, q, p)  # noqa: E731
+    jac = lambda t, y: rate_jacobian(ctx.par, y, q, p)  # noqa: E731
+    out = _integrate(ctx, stage, state, fun, jac, t_cap, lambda t: q, lambda t: p, autonomous=True, q_fixed=q)
+    if gamma_eq is None:
+        qs_end = float(quasi_static_stress(ctx.par, out.gamma[-1], p))
+        out.notes.append(
+            f"steady flow: q = {fmt_stress(q)} exceeds every quasi-static state (q^s <= {fmt_stress(qs_end)}); "
+            f"the strain rate tends to {abs(out.rate[-1]):.3g} 1/s"
+        )
+        if out.reason == "strain limit":
+            out.reason = f"steady flow: no quasi-static state at q = {fmt_stress(q)}; axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %"
+            out.status = "limit"
+    return out
+
+
+def _check_reachable(ctx: Context, stage: Stage, state: State, gamma_eq: float | None, rate0: float, t_cap: float) -> None:
+    """A creep stage without a time cap needs a condition that its approach to equilibrium meets."""
+    if math.isfinite(t_cap) or gamma_eq is None:
+        return
+    reachable = []
+    if condition(stage, "strain_rate_below") is not None:
+        reachable.append(True)
+    eps_target = condition(stage, "axial_strain")
+    if eps_target is not None:
+        g_t = gamma_of_axial(eps_target)
+        lo, hi = sorted((state.gamma, gamma_eq))
+        reachable.append(lo <= g_t < hi or g_t == state.gamma)
+        if not reachable[-1]:
+            raise stage_error(
+                ctx,
+                stage,
+                f"axial strain {eps_target * 100:.4g} % is never reached: the creep settles at "
+                f"{fmt_strain(gamma_eq)}; add a duration or change the target",
+                ("until", "axial_strain"),
+            )
+    if condition(stage, "strain_rate_above") is not None and not any(reachable):
+        raise stage_error(
+            ctx,
+            stage,
+            f"the strain rate only falls during this creep (it starts at {abs(rate0):.3g} 1/s), so "
+            "strain_rate_above is never met; add a duration",
+            ("until", "strain_rate_above"),
+        )
+
+
+def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
+    q0, rate_q = state.q, stage.rate
+    t_cap = time_limit(stage)
+    reason_cap = time_reason(stage, t_cap) if math.isfinite(t_cap) else ""
+    for kind in ("q", "p"):
+        target = condition(stage, kind)
+        if target is None:
+            continue
+        if kind == "p":
+            if ctx.path.kind != "drained":
+                raise stage_error(ctx, stage, "p' is constant on a constant_p path, so 'p' can never end this stage", ("until", "p"))
+            target = 3.0 * (target - ctx.path.confining)
+        t_hit = (target - q0) / rate_q
+        if t_hit < 0:
+            raise stage_error(
+                ctx,
+                stage,
+                f"{kind} target is behind the current q = {fmt_stress(q0)} for a rate of {rate_q / 1e3 * 60:.4g} kPa/min; "
+                "change the target or the sign of the rate",
+                ("until", kind),
+            )
+        if t_hit <= t_cap:
+            t_cap, reason_cap = t_hit, f"until: {kind}"
+    q_of_t = lambda t: q0 + rate_q * t  # noqa: E731
+    p_of_t = lambda t: float(ctx.path.p(q0 + rate_q * t))  # noqa: E731
+    if not math.isfinite(t_cap):
+        # Only strain or rate conditions: the ramp ends at the latest where p' would vanish or mu reaches mu1.
+        t_cap = _ramp_horizon(ctx, q0, rate_q)
+    if not ctx.par.viscous:
+        return _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason_cap)
+    invalid = _validity(ctx, state.gamma, q0, p_of_t(0.0))
+    if invalid:
+        return _empty(invalid[1], invalid[0])
+    rate0 = float(rate_from_stress(ctx.par, state.gamma, q0, p_of_t(0.0)))
+    started = _met_at_start(stage, state.gamma, rate0)
+    if started:
+        return _single_sample(state.gamma, q0, rate0, started)
+
+    fun = lambda t, y: rate_from_stress(ctx.par, y, q_of_t(t), p_of_t(t))  # noqa: E731
+    jac = lambda t, y: rate_jacobian(ctx.par, y, q_of_t(t), p_of_t(t))  # noqa: E731
+    out = _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, autonomous=False)
+    if out.reason == "":
+        out.reason = reason_cap or "end of ramp"
+    return out
+
+
+def _ramp_horizon(ctx: Context, q0: float, rate_q: float) -> float:
+    """Time at which the ramp would make mu = mu1 (or p' = 0): the ODE stops before it by the runaway event."""
+    par = ctx.par
+    if ctx.path.kind == "drained":
+        s3 = ctx.path.confining
+        # q = sqrt3 mu1 (s3 + q/3)  ->  q (1 - mu1/sqrt3) = sqrt3 mu1 s3
+        k = SQRT3 * par.mu1
+        q_lim = k * s3 / (1.0 - k / 3.0) if k < 3.0 else math.inf
+        q_lim_neg = -k * s3 / (1.0 + k / 3.0)
+    else:
+        q_lim = SQRT3 * par.mu1 * ctx.path.confining
+        q_lim_neg = -q_lim
+    end = q_lim if rate_q > 0 else q_lim_neg
+    return abs((end - q0) / rate_q) * 1.0000001 if math.isfinite(end) else 1e15
+
+
+def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous: bool, q_fixed: float | None = None) -> StageOutput:
+    par = ctx.par
+    if q_fixed is not None and ctx.solver.accuracy == "reference":
+        from .quadrature import creep_reference
+
+        ref = creep_reference(ctx, stage, state, q_fixed, p_of_t(0.0), t_cap)
+        if ref is not None:
+            return ref
+    solver = Rosenbrock4(fun, jac, rtol=ctx.solver.rtol, atol=ctx.solver.atol, autonomous=autonomous)
+    J0 = abs(jac(0.0, state.gamma))
+    tau = 1.0 / J0 if J0 > 0 else 1.0
+    first = tau * 1e-2
+    if math.isfinite(t_cap):
+        first = min(first, t_cap * 1e-3)
+    clock = SampleClock(first=first, per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or math.inf)
+    events = _events(ctx, stage, q_of_t, p_of_t)
+    horizon = t_cap if math.isfinite(t_cap) else 1e15
+    sol = solver.solve(0.0, state.gamma, horizon, clock.between, events)
+    t = np.array([0.0] + sol.t + [sol.t_end])
+    gamma = np.array([state.gamma] + sol.y + [sol.y_end])
+    if t.size >= 2 and t[-1] == t[-2]:
+        t, gamma = t[:-1], gamma[:-1]
+    q = np.array([q_of_t(x) for x in t]) if q_fixed is None else np.full(t.size, q_fixed)
+    p = ctx.path.p(q)
+    rate = rate_from_stress(par, gamma, q, p)
+    if sol.status == "event" and sol.event == RUNAWAY_REASON:
+        # The last sample sits on the threshold; its rate is the collisional limit's edge.
+        rate[-1] = sol.ydot_end
+    reason = sol.event if sol.status == "event" else (time_reason(stage, t_cap) if math.isfinite(t_cap) and sol.t_end >= t_cap else "")
+    out = StageOutput(t, gamma, q, rate, reason or "")
+    if sol.status == "failed":
+        out.status, out.reason = "model_limit", f"solver failure: {sol.message}"
+    elif sol.event == RUNAWAY_REASON:
+        out.status = "runaway"
+        out.reason = f"{RUNAWAY_REASON} at q = {fmt_stress(q[-1])} (mu = {q[-1] / (SQRT3 * p[-1]):.4g}, mu1 = {par.mu1:.4g})"
+    elif sol.event == "strain limit":
+        out.status = "limit"
+        out.reason = f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %"
+    out.stats = {"nfev": sol.nfev, "njev": sol.njev, "nsteps": sol.nsteps, "nrejected": sol.nrejected}
+    return out
+
+
+def _creep_quasi_static(ctx: Context, stage: Stage, state: State, q: float, p: float, t_cap: float) -> StageOutput:
+    """Rate-independent model: the strain jumps to the quasi-static state at once."""
+    if _quasi_static_capacity_exceeded(ctx, q, p):
+        return _empty(f"model limit: q = {fmt_stress(q)} exceeds the quasi-static capacity M p' = {fmt_stress(ctx.par.M * p)}", "model_limit")
+    gamma = float(strain_at_stress(ctx, np.array([q]), np.array([p]), state.gamma)[0])
+    if not math.isfinite(t_cap):
+        return _single_sample(gamma, q, 0.0, "until: strain_rate_below" if condition(stage, "strain_rate_below") else "quasi-static")
+    times = np.array([0.0, t_cap])
+    return StageOutput(times, np.full(2, gamma), np.full(2, q), np.zeros(2), time_reason(stage, t_cap))
+
+
+def _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason) -> StageOutput:
+    n = 200
+    t = np.linspace(0.0, t_cap, n + 1)
+    q = np.array([q_of_t(x) for x in t])
+    p = ctx.path.p(q)
+    over = np.abs(q) > ctx.par.M * p if ctx.par.cap_quasi_static else np.zeros(q.size, bool)
+    status = "ok"
+    if np.any(over):
+        k = int(np.argmax(over))
+        t, q, p = t[:k], q[:k], p[:k]
+        status, reason = "model_limit", f"model limit: q exceeds the quasi-static capacity M p' at t = {float(t[-1]) if t.size else 0.0:.4g} s"
+    gamma = strain_at_stress(ctx, q, p, state.gamma)
+    rate = np.gradient(gamma, t) if t.size > 1 else np.zeros_like(t)
+    eps_target = condition(stage, "axial_strain")
+    if eps_target is not None and t.size:
+        eps = axial(gamma)
+        hit = np.nonzero((eps - eps_target) * math.copysign(1.0, eps_target - axial(state.gamma)) >= 0)[0]
+        if hit.size:
+            k = int(hit[0]) + 1
+            t, q, gamma, rate = t[:k], q[:k], gamma[:k], rate[:k]
+            reason, status = "until: axial_strain", "ok"
+    return StageOutput(t, gamma, q, rate, reason or "end of ramp", status)
