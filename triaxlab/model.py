@@ -32,7 +32,7 @@ def _log(x):
 
 
 def _sign(x):
-    return np.sign(x) if _is_array(x) else (x > 0) - (x < 0)
+    return np.sign(x) if _is_array(x) else float(x > 0) - float(x < 0)
 
 
 @dataclass(frozen=True)

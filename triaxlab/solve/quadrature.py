@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from ..model import rate_from_stress
+from ..model import rate_from_stress, rate_jacobian
 from .roots import illinois
 
 
@@ -24,55 +24,47 @@ class CreepQuadrature:
         self.gamma0, self.gamma_eq = gamma0, gamma_eq
         self.sign = 1.0 if gamma_eq > gamma0 else -1.0
         self.epsrel = epsrel
+        self.slope_eq = abs(float(rate_jacobian(par, gamma_eq, q, p)))
 
     def rate(self, gamma: float) -> float:
         return float(rate_from_stress(self.par, gamma, self.q, self.p))
 
     def _integrand(self, u: float) -> float:
         dist = math.exp(u)
+        if dist < 1e-9 * abs(self.gamma_eq) or dist < 1e-300:
+            # Within rounding of gamma_eq, q - q^s is noise: the linear limit of the rate takes over.
+            return 1.0 / self.slope_eq
         return dist / abs(self.rate(self.gamma_eq - self.sign * dist))
 
     def _u(self, gamma: float) -> float:
         return math.log(abs(self.gamma_eq - gamma))
 
-    def time_between(self, g_a: float, g_b: float) -> float:
-        from scipy.integrate import quad
-
-        ua, ub = self._u(g_a), self._u(g_b)
-        value, _ = quad(self._integrand, ub, ua, epsabs=0.0, epsrel=self.epsrel, limit=200)
-        return value
-
     def time(self, gamma: float) -> float:
-        return self.time_between(self.gamma0, gamma)
+        """Time to creep from gamma0 to gamma."""
+        return self._between_u(self._u(gamma), self._u(self.gamma0))
 
     def strain_at(self, times: np.ndarray) -> np.ndarray:
-        """gamma(t) for increasing times, each by a bracketed root of t(gamma) - T."""
+        """gamma(t) for increasing times, each by a bracketed root of t(u) - T in u."""
         out = np.empty(len(times))
-        g_prev, t_prev = self.gamma0, 0.0
+        u_prev, t_prev = self._u(self.gamma0), 0.0
         for i, T in enumerate(times):
-            if T <= t_prev:
-                out[i] = g_prev
-                continue
-            # Bracket in u: from the previous strain towards gamma_eq.
-            u_hi = self._u(g_prev)
-            u_lo = u_hi - 1.0
-            fn = lambda u: t_prev + self._segment(g_prev, u) - T  # noqa: E731
-            f_lo = fn(u_lo)
-            while f_lo < 0:
-                u_lo -= 2.0 * (u_hi - u_lo)
+            if T > t_prev:
+                fn = lambda u: t_prev + self._between_u(u, u_prev) - T  # noqa: E731
+                u_lo = u_prev - 1.0
                 f_lo = fn(u_lo)
-            u = illinois(fn, u_lo, u_hi, f_lo, t_prev - T, xtol=1e-15)
-            g_prev = self.gamma_eq - self.sign * math.exp(u)
-            t_prev = T
-            out[i] = g_prev
+                while f_lo < 0:
+                    u_lo -= 4.0
+                    f_lo = fn(u_lo)
+                u_prev = illinois(fn, u_lo, u_prev, f_lo, t_prev - T, xtol=1e-15)
+                t_prev = T
+            out[i] = self.gamma_eq - self.sign * math.exp(u_prev)
         return out
 
-    def _segment(self, g_a: float, u_b: float) -> float:
+    def _between_u(self, u_a: float, u_b: float) -> float:
         from scipy.integrate import quad
 
-        value, _ = quad(self._integrand, u_b, self._u(g_a), epsabs=0.0, epsrel=self.epsrel, limit=200)
+        value, _ = quad(self._integrand, u_a, u_b, epsabs=0.0, epsrel=self.epsrel, limit=200)
         return value
-
 
 def creep_reference(ctx, stage, state, q: float, p: float, t_cap: float):
     """The reference solution of a creep stage, or None where the quadrature does not apply."""

@@ -1,0 +1,107 @@
+"""Creep under a held q against the exact quadrature t(gamma) = integral dgamma / f(gamma).
+
+The reference here is written independently of the package's solvers: scipy's
+quad and brentq on the model's rate function, in u = ln(gamma_eq - gamma) so the
+integrand stays finite up to the quasi-static state.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+from scipy.optimize import brentq
+
+import triaxlab
+from triaxlab import model
+
+from helpers import make_protocol
+
+CASES = {
+    # name: (material, sigma3, stages before the creep, creep step, duration)
+    "yurakucho-10kPa": ("yurakucho", "10 kPa", "", "q: 12 kPa", "300 s"),
+    "miho-50kPa-after-loading": ("miho", "50 kPa", "- strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}", "dq: 20 kPa", "1 h"),
+    "toyoura-400kPa-big-step": ("toyoura", "400 kPa", "", "q: 600 kPa", "1 d"),
+}
+
+
+def run_case(name, accuracy="default"):
+    mat, s3, before, step, duration = CASES[name]
+    proto = make_protocol(
+        f"""
+        triaxlab: 1
+        material: {mat}
+        initial: {{cell_pressure: {s3}}}
+        solver: {{accuracy: {accuracy}}}
+        stages:
+          {before}
+          - creep: {{{step}, duration: {duration}}}
+        """
+    )
+    return proto, triaxlab.run(proto)
+
+
+def strain_error(par, q, p, times, gamma):
+    """Relative error of each solver sample (t_i, gamma_i) against the exact solution.
+
+    The exact time to reach gamma_i is a quadrature (cumulative over the samples);
+    a time error dt maps to a strain error f(gamma_i) dt, to first order.
+    """
+    rate = lambda g: model.rate_from_stress(par, g, q, p)  # noqa: E731
+    gamma0 = float(gamma[0])
+    gamma_eq = brentq(lambda g: model.quasi_static_stress(par, g, p) - q, gamma0, 1.0, xtol=1e-300, rtol=1e-15)
+    slope_eq = abs(model.rate_jacobian(par, gamma_eq, q, p))
+
+    def integrand(u):
+        d = math.exp(u)
+        if d < 1e-9 * gamma_eq:
+            # So close to gamma_eq that q - q^s is rounding noise: the linear limit of the rate takes over.
+            return 1.0 / slope_eq
+        return d / rate(gamma_eq - d)
+
+    gamma = np.asarray(gamma)
+    dist = gamma_eq - gamma
+    # Samples within 1e-9 of gamma_eq (or past it): the exact solution is there too.
+    near = dist < 1e-9 * gamma_eq
+    far = np.nonzero(~near)[0]
+    err = np.abs(dist) / np.abs(gamma)
+    u = np.log(dist[far])
+    t_exact = np.zeros(far.size)
+    for i in range(1, far.size):
+        t_exact[i] = t_exact[i - 1] + quad(integrand, u[i], u[i - 1], epsabs=0, epsrel=1e-13, limit=200)[0]
+    f = np.array([rate(g) for g in gamma[far]])
+    err[far] = np.abs(f * (np.asarray(times)[far] - t_exact)) / np.maximum(np.abs(gamma[far]), 1e-300)
+    err[0] = 0.0  # the start is given, not computed
+    return err
+
+
+def creep_error(name, accuracy):
+    proto, result = run_case(name, accuracy)
+    creep = len(proto.stages) - 1
+    # The held q marks the creep samples (stage 0 also holds the isotropic start).
+    sel = (result["stage"] == creep) & (result["deviatoric_stress"] == result["deviatoric_stress"][-1])
+    t = result["time"][sel] - result.stages[creep].start_time
+    gamma = result["shear_strain"][sel]
+    q = float(result["deviatoric_stress"][sel][0])
+    p = float(result["mean_effective_stress"][sel][0])
+    par = proto.material.model()
+    return strain_error(par, q, p, t, gamma), t
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_default_accuracy_within_1e6_everywhere(name):
+    rel, t = creep_error(name, "default")
+    assert t.size > 20  # interior samples are checked, not only the end
+    assert rel.max() <= 1e-6, f"max relative error {rel.max():.3g}"
+    assert rel[-1] <= 1e-6
+
+
+def test_error_shrinks_with_tolerance():
+    errors = {acc: creep_error("miho-50kPa-after-loading", acc)[0].max() for acc in ("fast", "default", "high")}
+    assert errors["fast"] > errors["default"] > errors["high"]
+    assert errors["fast"] < 1e-3
+
+
+def test_reference_preset_matches_quadrature():
+    rel, _ = creep_error("yurakucho-10kPa", "reference")
+    assert rel.max() < 2e-9  # the floor of this test's own quadrature, not of the preset

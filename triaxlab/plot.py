@@ -1,0 +1,68 @@
+"""Plots of a run. matplotlib is imported here only, and only when a plot is asked for."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .result import Result
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_result(result: Result, stem: str | Path) -> list[Path]:
+    """Write <stem>_q_strain.png, <stem>_strain_time.png and <stem>_rate_time.png; return their paths."""
+    plt = _pyplot()
+    stem = Path(stem)
+    d = result.data
+    eps = d["axial_strain"] * 100
+    t = d["time"]
+    title = str(result.attrs.get("name", ""))
+    paths = []
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    ax.plot(eps, d["deviatoric_stress"] / 1e3, "k-", lw=1.2, label="simulated q")
+    ax.plot(eps, d["quasi_static_stress"] / 1e3, "g-", lw=1.0, label="quasi-static reference q$^s$")
+    ax.set_xlabel("axial strain $\\varepsilon_a$ (%)")
+    ax.set_ylabel("deviatoric stress q (kPa)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    paths.append(_save(fig, stem, "q_strain"))
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    ax.plot(t, eps, "k-", lw=1.2)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("axial strain $\\varepsilon_a$ (%)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    paths.append(_save(fig, stem, "strain_time"))
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    rate = np.abs(d["shear_strain_rate"])
+    shown = rate > 0
+    ax.plot(t[shown], np.log10(rate[shown]), "k.", ms=2)
+    ax.axhline(-8, color="0.5", ls="--", lw=0.8, label="quasi-static threshold 1e-8 1/s")
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("log$_{10}$ shear strain rate (1/s)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    paths.append(_save(fig, stem, "rate_time"))
+    return paths
+
+
+def _save(fig, stem: Path, suffix: str) -> Path:
+    path = stem.parent / f"{stem.name}_{suffix}.png"
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    _pyplot().close(fig)
+    return path
