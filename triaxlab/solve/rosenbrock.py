@@ -226,6 +226,7 @@ class Rosenbrock4:
     @staticmethod
     def _emit(sol: Solution, times, t0, y0, f0, t1, y1, f1, exclude_end: bool) -> None:
         h = t1 - t0
+        lo, hi = min(y0, y1), max(y0, y1)
         for ts in times:
             if exclude_end and ts >= t1:
                 continue
@@ -235,7 +236,8 @@ class Rosenbrock4:
             h01 = s * s * (3 - 2 * s)
             h11 = s * s * (s - 1)
             sol.t.append(ts)
-            sol.y.append(h00 * y0 + h10 * h * f0 + h01 * y1 + h11 * h * f1)
+            # Clipped to the step's ends: the interpolant must not overshoot a monotone solution.
+            sol.y.append(min(hi, max(lo, h00 * y0 + h10 * h * f0 + h01 * y1 + h11 * h * f1)))
 
 
 def _pow(ratio: float) -> float:

@@ -249,10 +249,7 @@ def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
 
     fun = lambda t, y: rate_from_stress(ctx.par, y, q_of_t(t), p_of_t(t))  # noqa: E731
     jac = lambda t, y: rate_jacobian(ctx.par, y, q_of_t(t), p_of_t(t))  # noqa: E731
-    out = _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, autonomous=False)
-    if out.reason == "":
-        out.reason = reason_cap or "end of ramp"
-    return out
+    return _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, autonomous=False, cap_reason=reason_cap or "end of ramp")
 
 
 def _ramp_horizon(ctx: Context, q0: float, rate_q: float) -> float:
@@ -271,7 +268,7 @@ def _ramp_horizon(ctx: Context, q0: float, rate_q: float) -> float:
     return abs((end - q0) / rate_q) * 1.0000001 if math.isfinite(end) else 1e15
 
 
-def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous: bool, q_fixed: float | None = None) -> StageOutput:
+def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous: bool, q_fixed: float | None = None, cap_reason: str | None = None) -> StageOutput:
     par = ctx.par
     if q_fixed is not None and ctx.solver.accuracy == "reference":
         from .quadrature import creep_reference
@@ -294,15 +291,28 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
     if t.size >= 2 and t[-1] == t[-2]:
         t, gamma = t[:-1], gamma[:-1]
     q = np.array([q_of_t(x) for x in t]) if q_fixed is None else np.full(t.size, q_fixed)
+    if q_fixed is not None:
+        # A held q gives a monotone strain; rounding next to the quasi-static state must not reverse it.
+        direction = 1.0 if gamma[-1] >= gamma[0] else -1.0
+        gamma = direction * np.maximum.accumulate(direction * gamma)
     p = ctx.path.p(q)
     rate = rate_from_stress(par, gamma, q, p)
     if sol.status == "event" and sol.event == RUNAWAY_REASON:
         # The last sample sits on the threshold; its rate is the collisional limit's edge.
         rate[-1] = sol.ydot_end
-    reason = sol.event if sol.status == "event" else (time_reason(stage, t_cap) if math.isfinite(t_cap) and sol.t_end >= t_cap else "")
+    if sol.status == "event":
+        reason = sol.event
+    else:
+        reason = cap_reason or (time_reason(stage, t_cap) if math.isfinite(t_cap) else "")
     out = StageOutput(t, gamma, q, rate, reason or "")
     if sol.status == "failed":
-        out.status, out.reason = "model_limit", f"solver failure: {sol.message}"
+        # Steps fail where trial stages leave the model's domain: next to mu1 that is the runaway.
+        r_end, qs_end = stress_fraction(par, sol.y_end, q[-1], p[-1])
+        if abs(r_end) > 0.99:
+            out.status = "runaway"
+            out.reason = f"{RUNAWAY_REASON} at q = {fmt_stress(q[-1])} (mu = {q[-1] / (SQRT3 * p[-1]):.4g}, mu1 = {par.mu1:.4g}, I/I0 = {abs(r_end) / (1 - abs(r_end)):.3g})"
+        else:
+            out.status, out.reason = "model_limit", f"solver failure: {sol.message}"
     elif sol.event == RUNAWAY_REASON:
         out.status = "runaway"
         out.reason = f"{RUNAWAY_REASON} at q = {fmt_stress(q[-1])} (mu = {q[-1] / (SQRT3 * p[-1]):.4g}, mu1 = {par.mu1:.4g})"

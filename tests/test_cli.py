@@ -1,0 +1,179 @@
+"""The command line: exit codes, messages with file, line and field, and nothing lost on error."""
+
+import json
+
+import h5py
+import pytest
+from typer.testing import CliRunner
+
+from triaxlab.cli import app
+from triaxlab.resources import shipped_dir
+
+runner = CliRunner()
+QUICKSTART = shipped_dir("protocols") / "quickstart.yaml"
+
+GOOD = """\
+triaxlab: 1
+material: miho
+initial: {cell_pressure: 50 kPa}
+stages:
+  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}
+  - creep: {dq: 10 kPa, duration: 10 min}
+"""
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def test_run_writes_result_and_summary(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    res = invoke("run", QUICKSTART)
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "quickstart.h5").exists()  # default name: <stem>.h5 in the working directory
+    assert "until: axial_strain" in res.output
+    assert "creep" in res.output and "relaxation" in res.output
+    with h5py.File(tmp_path / "quickstart.h5") as f:
+        assert f.attrs["status"] == "complete"
+
+
+def test_existing_output_is_refused_and_untouched(tmp_path):
+    out = tmp_path / "r.h5"
+    out.write_bytes(b"precious")
+    res = invoke("run", QUICKSTART, "-o", out)
+    assert res.exit_code == 2
+    assert "--overwrite" in res.output
+    assert out.read_bytes() == b"precious"
+    res = invoke("run", QUICKSTART, "-o", out, "--overwrite", "--quiet")
+    assert res.exit_code == 0 and res.output.strip() == ""
+    assert h5py.is_hdf5(out)
+    assert [p.name for p in tmp_path.iterdir()] == ["r.h5"]  # no temporary file left behind
+
+
+def test_json_summary(tmp_path):
+    res = invoke("run", QUICKSTART, "-o", tmp_path / "r.h5", "--json")
+    assert res.exit_code == 0
+    summary = json.loads(res.stdout)
+    assert summary["status"] == "complete"
+    assert len(summary["stages"]) == 6
+    assert summary["stages"][0]["reason"] == "until: axial_strain"
+
+
+def test_set_override_with_units(tmp_path):
+    res = invoke("run", QUICKSTART, "-o", tmp_path / "r.h5", "--json", "--set", "initial.cell_pressure=20 kPa")
+    assert res.exit_code == 0, res.output
+    with h5py.File(tmp_path / "r.h5") as f:
+        p0 = f["mean_effective_stress"][0]
+        assert p0 == pytest.approx(20e3)
+        assert "20 kPa" in f.attrs["protocol_document"]
+
+
+def test_runaway_exits_3_and_keeps_partial_results(tmp_path, write_protocol):
+    path = write_protocol(GOOD.replace("dq: 10 kPa", "q: 400 kPa"))
+    out = tmp_path / "r.h5"
+    res = invoke("run", path, "-o", out)
+    assert res.exit_code == 3
+    assert "runaway: mu reached mu1" in res.output
+    with h5py.File(out) as f:
+        assert f.attrs["status"] == "runaway"
+        assert f.attrs["complete"] == 0
+        assert "runaway" in f["stages/reason"][-1].decode()
+
+
+def test_plot_writes_pngs(tmp_path, write_protocol):
+    res = invoke("run", write_protocol(GOOD), "-o", tmp_path / "r.h5", "--plot")
+    assert res.exit_code == 0, res.output
+    for suffix in ("q_strain", "strain_time", "rate_time"):
+        png = tmp_path / f"r_{suffix}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_validate(write_protocol):
+    res = invoke("validate", write_protocol(GOOD))
+    assert res.exit_code == 0 and "ok:" in res.output
+    res = invoke("validate", write_protocol(GOOD.replace("{rate:", "{rat:")))
+    assert res.exit_code == 2 and "did you mean 'rate'" in res.output
+
+
+def test_materials_list_and_show():
+    res = invoke("materials")
+    assert res.exit_code == 0
+    for name in ("miho", "toyoura", "yurakucho"):
+        assert name in res.output
+    res = invoke("materials", "show", "yurakucho")
+    assert res.exit_code == 0
+    assert "0.24 mm" in res.output and "G0 at 100 kPa" in res.output
+    assert "implies a critical ratio" in res.output  # the gamma_r2 / Eq. (12) warning
+    res = invoke("materials", "show", "mihoo")
+    assert res.exit_code == 2 and "did you mean 'miho'" in res.output
+
+
+BAD = [
+    # (protocol text or None for a special file, fragment the message must contain, line)
+    ("triaxlab: 2\n" + GOOD.split("\n", 1)[1], "unsupported schema version 2", 1),
+    (GOOD.replace("initial:", "intial:"), "did you mean 'initial'", 3),
+    (GOOD.replace("50 kPa", "50 m"), "expected a pressure", 3),
+    (GOOD.replace("50 kPa", "50 kPaa"), "unknown unit 'kPaa'", 3),
+    (GOOD.replace("duration: 10 min", "duration: -10 min"), "must be positive", 6),
+    (GOOD.replace("0.0625 %/min", "0.0625 kPa"), "expected a rate", 5),
+    (GOOD.replace("strain_rate:", "strain_rat:"), "did you mean 'strain_rate'", 5),
+    (GOOD.replace("material: miho", "material: sand"), "unknown material 'sand'", 2),
+    (GOOD.replace("material: miho", "material: {base: miho, relative_density: 120 %}"), "relative_density: must lie in [0, 1]", 2),
+    (GOOD.replace("material: miho", "material: {base: miho, e_min: 1.2}"), "must be larger than e_min", 2),
+    (GOOD.replace("material: miho", "material: {base: miho, mu1: -1}"), "material.mu1: must be positive", 2),
+    (GOOD.replace("axial_strain: 0.5 %", "q: 10 MPa"), "q never reaches", 5),
+    (GOOD.replace("  - creep: {dq: 10 kPa, duration: 10 min}\n", "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.1 %}}\n"), "is behind the current", 6),
+    (GOOD.replace("{dq: 10 kPa, duration: 10 min}", "{dq: 10 kPa, until: {q: 1 kPa}}"), "'q' can never end a creep stage", 6),
+    (GOOD.replace("stages:", "stages:\n  - repeat: {times: 0, stages: []}"), "'times' must be a whole number of at least 1", 5),
+    ("stages: [\n", "YAML syntax error", 2),
+    ("", "the file is empty", None),
+    (GOOD.replace("{dq: 10 kPa, duration: 10 min}", "{dq: 10 kPa}"), "needs 'until' or 'duration'", 6),
+]
+
+
+@pytest.mark.parametrize("text,fragment,line", BAD)
+def test_bad_protocols(tmp_path, write_protocol, text, fragment, line):
+    path = write_protocol(text)
+    out = tmp_path / "out.h5"
+    res = invoke("run", path, "-o", out)
+    assert res.exit_code == 2, res.output
+    assert fragment in res.output
+    message = [l for l in res.output.splitlines() if l.startswith("error:")]
+    assert len(message) == 1
+    where = f"{path}:{line}:" if line else f"{path}:"
+    assert where in message[0]
+    assert "Traceback" not in res.output
+    assert not out.exists()
+
+
+def test_missing_and_binary_files(tmp_path):
+    res = invoke("run", tmp_path / "nope.yaml", "-o", tmp_path / "o.h5")
+    assert res.exit_code == 2 and "file not found" in res.output
+    binary = tmp_path / "b.yaml"
+    binary.write_bytes(b"\x00\x01\x02binary")
+    res = invoke("run", binary, "-o", tmp_path / "o.h5")
+    assert res.exit_code == 2 and "binary file" in res.output
+    assert not (tmp_path / "o.h5").exists()
+
+
+@pytest.mark.parametrize(
+    "option,fragment",
+    [
+        ("initial.cell_pressure", "expected KEY=VALUE"),
+        ("initial.cell_pressure=20 m", "expected a pressure"),
+        ("stages[9].creep.dq=1 kPa", "out of range"),
+        ("material.I0=abc", "is not a number followed by a unit"),
+        ("bad..key=1", "bad key"),
+    ],
+)
+def test_bad_set_options(tmp_path, option, fragment):
+    res = invoke("run", QUICKSTART, "-o", tmp_path / "o.h5", "--set", option)
+    assert res.exit_code == 2, res.output
+    assert fragment in res.output
+    assert f"--set {option}" in res.output
+    assert not (tmp_path / "o.h5").exists()
+
+
+def test_bad_accuracy_option(tmp_path):
+    res = invoke("run", QUICKSTART, "-o", tmp_path / "o.h5", "--accuracy", "defualt")
+    assert res.exit_code == 2 and "did you mean 'default'" in res.output

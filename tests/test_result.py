@@ -1,0 +1,75 @@
+"""The result file: datasets, units, stage table, provenance, and an xarray round trip."""
+
+import hashlib
+
+import h5py
+import numpy as np
+import pytest
+
+import triaxlab
+from triaxlab.result import DATASETS, Result
+from triaxlab.resources import shipped_dir
+
+QUICKSTART = shipped_dir("protocols") / "quickstart.yaml"
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    result = triaxlab.run(QUICKSTART)
+    path = tmp_path_factory.mktemp("res") / "quick.h5"
+    result.write_hdf5(path)
+    return result, path
+
+
+def test_datasets_units_and_scale(written):
+    result, path = written
+    with h5py.File(path) as f:
+        for name, (unit, long_name) in DATASETS.items():
+            assert f[name].attrs["units"] == unit
+            assert f[name].attrs["long_name"] == long_name
+            assert np.array_equal(f[name][()], result[name])
+        assert f["time"].is_scale
+        assert f["deviatoric_stress"].dims[0][0] == f["time"]
+        assert list(f["stages/reason"].asstr()[()])[:2] == ["until: axial_strain"] * 2
+        assert list(f["stages/kind"].asstr()[()]) == ["strain_rate"] * 3 + ["creep", "relaxation", "strain_rate"]
+
+
+def test_provenance(written):
+    _, path = written
+    text = QUICKSTART.read_text()
+    with h5py.File(path) as f:
+        assert f.attrs["protocol"] == text
+        assert f.attrs["protocol_sha256"] == hashlib.sha256(text.encode()).hexdigest()
+        assert f.attrs["triaxlab_version"] == triaxlab.__version__
+        assert '"rtol": 1e-08' in f.attrs["solver"]
+        assert '"I0_si"' in f.attrs["protocol_resolved"]
+        assert "created" in f.attrs
+
+
+def test_round_trip(written):
+    result, path = written
+    back = Result.read_hdf5(path)
+    for name in DATASETS:
+        assert np.array_equal(back[name], result[name])
+    assert [s.reason for s in back.stages] == [s.reason for s in result.stages]
+    assert back.stages[3].end_time == pytest.approx(result.stages[3].end_time)
+
+
+def test_xarray_opens_it(written):
+    xr = pytest.importorskip("xarray")
+    result, path = written
+    ds = xr.open_dataset(path, engine="h5netcdf")
+    assert ds["deviatoric_stress"].dims == ("time",)
+    assert ds["deviatoric_stress"].attrs["units"] == "Pa"
+    np.testing.assert_array_equal(ds["axial_strain"].values, result["axial_strain"])
+    ds.close()
+
+
+def test_stage_table_reports_regime(written):
+    result, _ = written
+    s = result.stages
+    # I ~ rate / sqrt(p'): the x10 rate jump raises I/I0 tenfold, less the rise of p'.
+    p_min = [result["mean_effective_stress"][result["stage"] == i].min() for i in (0, 1)]
+    expected = 10 * s[0].max_inertial_ratio * np.sqrt(p_min[0] / p_min[1])
+    assert s[1].max_inertial_ratio == pytest.approx(expected, rel=1e-9)
+    assert 0 < s[0].max_viscous_share < s[1].max_viscous_share < 1

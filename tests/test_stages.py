@@ -1,0 +1,206 @@
+"""Stage mechanics: exact until-conditions, jumps at stage boundaries, runaway and model limits."""
+
+import math
+
+import numpy as np
+import pytest
+
+import triaxlab
+from triaxlab import model
+
+from helpers import make_protocol
+
+HEAD = """
+triaxlab: 1
+material: {material}
+initial: {{cell_pressure: {s3}}}
+stages:
+"""
+
+
+def run(stages: str, material="miho", s3="50 kPa", extra=""):  # noqa: C901
+    text = HEAD.format(material=material, s3=s3) + stages
+    if extra:
+        text = extra + text.replace("triaxlab: 1\n", "")
+        text = "triaxlab: 1\n" + text
+    proto = make_protocol(text)
+    return proto, triaxlab.run(proto)
+
+
+def boundary(result, stage):
+    """Index of the first sample of `stage`."""
+    return int(np.argmax(result["stage"] == stage))
+
+
+def test_until_axial_strain_is_exact():
+    _, r = run("  - strain_rate: {rate: 0.1 %/min, until: {axial_strain: 0.7 %}}\n")
+    assert r["axial_strain"][-1] == pytest.approx(0.007, rel=1e-13)
+    assert r.stages[0].reason == "until: axial_strain"
+
+
+def test_until_q_in_strain_control_is_located():
+    _, r = run("  - strain_rate: {rate: 0.1 %/min, until: {q: 120 kPa}}\n")
+    assert r["deviatoric_stress"][-1] == pytest.approx(120e3, rel=1e-9)
+    assert np.all(r["deviatoric_stress"][:-1] < 120e3)
+    assert r.stages[0].reason == "until: q"
+
+
+def test_until_strain_rate_below_is_located_in_creep():
+    _, r = run("  - creep: {q: 60 kPa, until: {strain_rate_below: 1e-8 1/s}}\n")
+    assert abs(r["shear_strain_rate"][-1]) == pytest.approx(1e-8, rel=1e-6)
+    assert np.all(np.abs(r["shear_strain_rate"][1:-1]) > 1e-8)
+    assert r.stages[0].reason == "until: strain_rate_below"
+
+
+def test_until_axial_strain_is_located_in_creep():
+    _, r = run("  - creep: {q: 100 kPa, until: {axial_strain: 0.05 %}, duration: 1 h}\n")
+    assert r["axial_strain"][-1] == pytest.approx(5e-4, rel=1e-9)
+
+
+def test_rate_jump_makes_q_jump_with_continuous_strain():
+    proto, r = run(
+        "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}\n"
+        "  - strain_rate: {rate: 0.625 %/min, until: {axial_strain: 1 %}}\n"
+    )
+    k = boundary(r, 1)
+    assert r["time"][k] == r["time"][k - 1]  # the sample is repeated at the jump
+    assert r["shear_strain"][k] == r["shear_strain"][k - 1]
+    assert r["deviatoric_stress"][k] > r["deviatoric_stress"][k - 1] + 5e3  # Miho, kPa reading: strong Isotach
+    # Drained: q^s moves only through p', as (p'+/p'-)^m(gamma) at the fixed strain.
+    m = model.exponent_m(proto.material.model(), r["shear_strain"][k])
+    ratio = (r["mean_effective_stress"][k] / r["mean_effective_stress"][k - 1]) ** m
+    assert r["quasi_static_stress"][k] / r["quasi_static_stress"][k - 1] == pytest.approx(ratio, rel=1e-12)
+
+
+def test_load_step_keeps_strain_and_is_carried_by_viscous_part():
+    proto, r = run(
+        "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}\n"
+        "  - creep: {dq: 20 kPa, duration: 10 min}\n"
+    )
+    k = boundary(r, 1)
+    assert r["shear_strain"][k] == r["shear_strain"][k - 1]
+    dq = r["deviatoric_stress"][k] - r["deviatoric_stress"][k - 1]
+    assert dq == pytest.approx(20e3, rel=1e-12)
+    # At t = 0+ the strain has not moved: the step is all q^v, apart from the q^s change through p'.
+    dqs = r["quasi_static_stress"][k] - r["quasi_static_stress"][k - 1]
+    dqv = r["viscous_stress"][k] - r["viscous_stress"][k - 1]
+    assert dqs + dqv == pytest.approx(dq, rel=1e-10)
+    m = model.exponent_m(proto.material.model(), r["shear_strain"][k])
+    ratio = (r["mean_effective_stress"][k] / r["mean_effective_stress"][k - 1]) ** m
+    assert r["quasi_static_stress"][k] / r["quasi_static_stress"][k - 1] == pytest.approx(ratio, rel=1e-12)
+    # ...then creeps away: q^v decays, strain grows monotonically.
+    creep = r["stage"] == 1
+    assert np.all(np.diff(r["shear_strain"][creep]) >= 0)
+    assert r["viscous_stress"][creep][-1] < 0.05 * r["viscous_stress"][creep][0]
+
+
+def test_relaxation_drops_q_to_quasi_static_at_once():
+    proto, r = run(
+        "  - strain_rate: {rate: 0.625 %/min, until: {axial_strain: 1 %}}\n"
+        "  - relaxation: {duration: 10 min}\n"
+    )
+    k = boundary(r, 1)
+    assert r["time"][k] == r["time"][k - 1]
+    assert r["deviatoric_stress"][k] < r["deviatoric_stress"][k - 1]
+    assert r["viscous_stress"][k] == 0.0
+    qs = model.quasi_static_stress(proto.material.model(), r["shear_strain"][k], r["mean_effective_stress"][k])
+    assert r["deviatoric_stress"][k] == pytest.approx(qs, rel=1e-12)
+    relax = r["stage"] == 1
+    assert np.ptp(r["deviatoric_stress"][relax]) == 0.0
+
+
+def test_q_equals_quasi_static_plus_viscous_everywhere():
+    _, r = run(
+        "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}\n"
+        "  - creep: {dq: 20 kPa, duration: 10 min}\n"
+        "  - stress_rate: {rate: 5 kPa/min, until: {q: 150 kPa}}\n"
+        "  - relaxation: {duration: 1 min}\n"
+    )
+    q = r["deviatoric_stress"]
+    assert np.max(np.abs(q - r["quasi_static_stress"] - r["viscous_stress"]) / np.maximum(q, 1.0)) < 1e-10
+    assert r.stages[2].reason == "until: q"
+    assert r.stages[2].q_end == pytest.approx(150e3, rel=1e-12)
+
+
+def test_time_increases_and_everything_is_finite():
+    _, r = run(
+        "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}\n"
+        "  - creep: {dq: 20 kPa, duration: 1 h}\n"
+        "  - strain_rate: {rate: -0.0625 %/min, until: {q: 20 kPa}}\n"
+    )
+    assert np.all(np.diff(r["time"]) >= 0)
+    for name, values in r.data.items():
+        assert np.all(np.isfinite(values)), name
+
+
+def test_creep_beyond_mu1_is_runaway():
+    # mu = q / (sqrt3 p'): drained at 50 kPa, q = 300 kPa gives p' = 150 kPa, mu = 1.155 < mu1 = 1.235;
+    # q = 400 kPa gives mu = 1.26 > mu1.
+    _, r = run("  - creep: {q: 400 kPa, duration: 1 h}\n  - creep: {q: 100 kPa, duration: 1 h}\n")
+    assert r.status == "runaway"
+    assert r.exit_code == 3
+    assert r.stages[0].reason.startswith("runaway: mu reached mu1")
+    assert len(r.stages) == 1  # the run stopped there
+
+
+def test_ramp_to_runaway_stops_on_the_limit_without_nan():
+    proto, r = run("  - stress_rate: {rate: 50 kPa/min, until: {axial_strain: 50 %}}\n")
+    assert r.status == "runaway"
+    mu = r["friction"][-1]
+    assert mu == pytest.approx(proto.material.mu1, rel=1e-3)
+    assert all(np.all(np.isfinite(v)) for v in r.data.values())
+
+
+def test_steady_flow_above_the_cap_at_low_pressure():
+    """Below ~0.4 kPa (Yurakucho) q^s is capped at M p': a creep above it flows steadily (MiDi domain)."""
+    proto, r = run("  - creep: {q: 450 Pa, duration: 300 s}\n", material="yurakucho", s3="50 Pa")
+    par = proto.material.model()
+    p = r["mean_effective_stress"][-1]
+    assert r["deviatoric_stress"][-1] > par.M * p  # above the quasi-static capacity
+    assert "steady flow" in r.stages[0].notes
+    creep = (r["stage"] == 0) & (r["time"] > 100)
+    rates = r["shear_strain_rate"][creep]
+    assert np.ptp(rates) <= 1e-9 * rates.max()  # constant rate: steady flow
+    # the MiDi law: mu = mu_s + (mu1 - mu_s) I/(I0 + I)
+    I = r["inertial_number"][-1]
+    mu_midi = par.mu_s + (par.mu1 - par.mu_s) * I / (par.I0 + I)
+    assert r["friction"][-1] == pytest.approx(mu_midi, rel=1e-9)
+
+
+def test_rate_independent_creep_is_instant():
+    proto, r = run("  - creep: {q: 60 kPa, duration: 1 h}\n", extra="model: {viscous: false}\n")
+    creep = r["stage"] == 0
+    assert np.ptp(r["shear_strain"][creep][1:]) == 0.0
+    par = proto.material.model(viscous=False)
+    assert model.quasi_static_stress(par, r["shear_strain"][-1], r["mean_effective_stress"][-1]) == pytest.approx(60e3, rel=1e-12)
+
+
+def test_miho_negative_rate_sensitivity_is_flagged():
+    # Miho: mu1 = 1.235 < mu_s = 1.309, so past mu_m = mu1 a faster rate lowers q.
+    _, r = run("  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 12 %}}\n")
+    assert "negative rate sensitivity" in r.stages[0].notes
+    late = r["mobilized_friction"] > 1.235
+    assert np.all(r["viscous_stress"][late] < 0)
+
+
+def test_repeat_expands_stages():
+    proto, r = run(
+        "  - repeat:\n      times: 3\n      stages:\n        - creep: {dq: 10 kPa, duration: 60 s}\n"
+    )
+    assert [s.label for s in proto.stages] == [f"stages[0].repeat.stages[0] ({i}/3)" for i in (1, 2, 3)]
+    assert r["deviatoric_stress"][-1] == pytest.approx(30e3)
+
+
+def test_constant_p_path_keeps_p():
+    text = HEAD.format(material="miho", s3="50 kPa").replace("cell_pressure", "p")
+    proto = make_protocol("path: constant_p\n" + text + "  - strain_rate: {rate: 0.1 %/min, until: {axial_strain: 1 %}}\n")
+    r = triaxlab.run(proto)
+    assert np.ptp(r["mean_effective_stress"]) == 0.0
+
+
+def test_identical_runs_give_identical_data():
+    stages = "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}\n  - creep: {dq: 20 kPa, duration: 1 h}\n"
+    _, a = run(stages)
+    _, b = run(stages)
+    for name in a.data:
+        assert np.array_equal(a[name], b[name]), name
