@@ -69,7 +69,8 @@ def test_stage_table_reports_regime(written):
     result, _ = written
     s = result.stages
     # I ~ rate / sqrt(p'): the x10 rate jump raises I/I0 tenfold, less the rise of p'.
-    p_min = [result["mean_effective_stress"][result["stage"] == i].min() for i in (0, 1)]
+    moving = result["shear_strain_rate"] > 0
+    p_min = [result["mean_effective_stress"][(result["stage"] == i) & moving].min() for i in (0, 1)]
     expected = 10 * s[0].max_inertial_ratio * np.sqrt(p_min[0] / p_min[1])
     assert s[1].max_inertial_ratio == pytest.approx(expected, rel=1e-9)
     assert 0 < s[0].max_viscous_share < s[1].max_viscous_share < 1
