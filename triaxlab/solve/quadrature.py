@@ -61,9 +61,14 @@ class CreepQuadrature:
         return out
 
     def _between_u(self, u_a: float, u_b: float) -> float:
-        from scipy.integrate import quad
+        import warnings
 
-        value, _ = quad(self._integrand, u_a, u_b, epsabs=0.0, epsrel=self.epsrel, limit=200)
+        from scipy.integrate import IntegrationWarning, quad
+
+        with warnings.catch_warnings():
+            # At epsrel near rounding quad may report that it cannot do better: that is the floor sought.
+            warnings.simplefilter("ignore", IntegrationWarning)
+            value, _ = quad(self._integrand, u_a, u_b, epsabs=0.0, epsrel=self.epsrel, limit=200)
         return value
 
 def creep_reference(ctx, stage, state, q: float, p: float, t_cap: float):
