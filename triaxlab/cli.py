@@ -198,6 +198,112 @@ def materials_show(name: str = typer.Argument(..., help="A shipped material name
         typer.echo(f"warning: {w}", err=True)
 
 
+def _floats(text: str | None, option: str, unit_dim, default):
+    """A comma-separated list of values with units, e.g. '0.1 kPa, 1 kPa, 50 kPa'."""
+    from . import units
+    from .errors import InputError
+
+    if text is None:
+        return default
+    try:
+        return [units.to_si(v.strip(), unit_dim) for v in text.split(",") if v.strip()]
+    except units.UnitError as exc:
+        raise InputError(str(exc), file=option) from None
+
+
+@app.command("map")
+def rate_map_command(
+    material: str = typer.Argument(..., help="A shipped material name or a material file."),
+    pressures: Optional[str] = typer.Option(None, "--pressures", help="Comma-separated p' values, e.g. '0.1 kPa, 50 kPa, 1 MPa'."),
+    rates: Optional[str] = typer.Option(None, "--rates", help="'LOW, HIGH, N': a log range of shear strain rates, e.g. '1e-8 1/s, 1 1/s, 200'."),
+    mobilized: float = typer.Option(0.0, "--mobilized", help="Mobilized friction mu_m (0 as in the paper's Fig. 4)."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Write the map to HDF5."),
+    overwrite: bool = typer.Option(False, "--overwrite"),
+    plot: bool = typer.Option(False, "--plot", help="Write <output stem>.png (or map.png)."),
+    debug: bool = typer.Option(False, "--debug"),
+) -> None:
+    """q^v / q^s_c over strain rate and p', and against I (the paper's Fig. 4)."""
+    import numpy as np
+
+    from . import units
+    from .errors import InputError
+    from .materials import resolve_material
+    from .rate_map import DEFAULT_PRESSURES, plot_map, rate_map, write_map
+    from .yamlsource import Document
+
+    try:
+        mat = resolve_material(material, Document({}, "<command line>"), (), Path.cwd())
+        p_list = _floats(pressures, "--pressures", units.PRESSURE, list(DEFAULT_PRESSURES))
+        if rates is None:
+            grid = np.logspace(-8, 0, 200)
+        else:
+            parts = [x.strip() for x in rates.split(",")]
+            if len(parts) != 3:
+                raise InputError("expected 'LOW, HIGH, N', for example '1e-8 1/s, 1 1/s, 200'", file="--rates")
+            lo, hi = (units.to_si(x, units.RATE) for x in parts[:2])
+            n = int(parts[2])
+            if not (0 < lo < hi) or n < 2:
+                raise InputError("expected 0 < LOW < HIGH and N >= 2", file="--rates")
+            grid = np.logspace(np.log10(lo), np.log10(hi), n)
+        if any(p <= 0 for p in p_list):
+            raise InputError("pressures must be positive", file="--pressures")
+        if not 0 <= mobilized < mat.mu1:
+            raise InputError(f"expected 0 <= mu_m < mu1 = {mat.mu1:g}, got {mobilized:g}", file="--mobilized")
+        result = rate_map(mat.model(), p_list, grid, mobilized)
+        if output is not None:
+            write_map(result, output, mat.name, overwrite)
+    except (InputError, units.UnitError, ValueError) as exc:
+        _fail(exc, debug)
+    thresholds = result.threshold_rate(0.01)
+    typer.echo(f"{mat.name}: q^v/q^s_c (q^s_c = M p'), mu_m = {mobilized:g}")
+    typer.echo(f"{'p_prime':>12}  {'1 % reached at':>16}  {'ratio at 1e-5 1/s':>18}  {'ratio at 1e-3 1/s':>18}")
+    for i, p in enumerate(result.pressures):
+        at = [float(np.interp(np.log10(x), np.log10(result.rates), result.ratio[i])) for x in (1e-5, 1e-3)]
+        th = f"{thresholds[i]:.3g} 1/s" if np.isfinite(thresholds[i]) else "not reached"
+        typer.echo(f"{p / 1e3:>8.4g} kPa  {th:>16}  {at[0] * 100:>16.3g} %  {at[1] * 100:>16.3g} %")
+    if plot:
+        stem = output.with_suffix("") if output is not None else Path.cwd() / "map"
+        for path in plot_map(result, stem, mat.name):
+            typer.echo(f"plot: {path}")
+
+
+@app.command()
+def reproduce(
+    figure: str = typer.Argument(..., help="fig3, fig4, fig6a, fig6b, fig7a, fig7b or all."),
+    check: bool = typer.Option(False, "--check", help="Compare with the pinned curves and the paper's claims; exit 1 on any failure."),
+    output: Path = typer.Option(Path("figures"), "-o", "--output", help="Folder for the PNGs and HDF5 files."),
+    pdf: bool = typer.Option(False, "--pdf", help="Also write PDFs."),
+    update_pinned: Optional[Path] = typer.Option(None, "--update-pinned", help="Rewrite the pinned curves in this folder and say what moved."),
+) -> None:
+    """Run the paper's figures, draw the panels, and check them."""
+    from .figures import FIGURE_KEYS, refresh_pinned, reproduce as reproduce_figure
+
+    keys = FIGURE_KEYS if figure == "all" else (figure,)
+    if figure != "all" and figure not in FIGURE_KEYS:
+        typer.echo(f"error: unknown figure {figure!r}; expected one of {', '.join(FIGURE_KEYS)} or all", err=True)
+        raise typer.Exit(2)
+    if update_pinned is not None:
+        for key in keys:
+            for line in refresh_pinned(key, update_pinned):
+                typer.echo(line)
+        return
+    failed = 0
+    for key in keys:
+        rep = reproduce_figure(key, output, pdf=pdf, check=check)
+        typer.echo(f"{key}: {rep.figure.title}")
+        for path in rep.files:
+            if path.suffix in (".png", ".pdf"):
+                typer.echo(f"  wrote {path}")
+        for c in rep.claims + (rep.pinned if check else []):
+            mark = "ok  " if c.ok else "FAIL"
+            note = "" if c.expected else "  (the paper says so; the model does not, as expected)"
+            typer.echo(f"  [{mark}] {'holds' if c.holds else 'does not hold'}: {c.statement}: {c.measured}{note}")
+        failed += 0 if rep.ok else 1
+    if check and failed:
+        typer.echo(f"{failed} figure(s) failed their checks", err=True)
+        raise typer.Exit(1)
+
+
 def main() -> None:
     app()
 

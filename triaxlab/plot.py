@@ -9,7 +9,7 @@ import numpy as np
 from .result import Result
 
 
-def _pyplot():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -20,7 +20,7 @@ def _pyplot():
 
 def plot_result(result: Result, stem: str | Path) -> list[Path]:
     """Write <stem>_q_strain.png, <stem>_strain_time.png and <stem>_rate_time.png; return their paths."""
-    plt = _pyplot()
+    plt = pyplot()
     stem = Path(stem)
     d = result.data
     eps = d["axial_strain"] * 100
@@ -61,8 +61,17 @@ def plot_result(result: Result, stem: str | Path) -> list[Path]:
 
 
 def _save(fig, stem: Path, suffix: str) -> Path:
-    path = stem.parent / f"{stem.name}_{suffix}.png"
+    return save(fig, stem.parent / f"{stem.name}_{suffix}")[0]
+
+
+def save(fig, stem: str | Path, pdf: bool = False) -> list[Path]:
+    """Write <stem>.png (and <stem>.pdf) and close the figure."""
+    stem = Path(stem)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    _pyplot().close(fig)
-    return path
+    paths = [stem.parent / f"{stem.name}.png"]
+    fig.savefig(paths[0], dpi=120)
+    if pdf:
+        paths.append(stem.parent / f"{stem.name}.pdf")
+        fig.savefig(paths[1])
+    pyplot().close(fig)
+    return paths

@@ -7,9 +7,13 @@ from pathlib import Path
 _PACKAGE = Path(__file__).resolve().parent
 
 
+#: where each kind of shipped file lives in a source tree
+_SOURCE = {"materials": "materials", "protocols": "protocols", "pinned": "tests/data/pinned"}
+
+
 def shipped_dir(kind: str) -> Path:
-    """kind is 'materials' or 'protocols'."""
+    """kind is 'materials', 'protocols' or 'pinned' (the figures' pinned curves)."""
     installed = _PACKAGE / "shipped" / kind
     if installed.is_dir():
         return installed
-    return _PACKAGE.parent / kind
+    return _PACKAGE.parent / _SOURCE[kind]

@@ -1,0 +1,499 @@
+"""The paper's figures: runs, panels, pinned curves and the paper's claims as checks."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .resources import shipped_dir
+
+FIGURE_KEYS = ("fig3", "fig4", "fig6a", "fig6b", "fig7a", "fig7b")
+PINNED_FRACTIONS = (0.0, 0.1, 0.5, 1.0)  # of each stage's duration
+PIN_RTOL = 1e-6
+PIN_ATOL_STRAIN = 1e-10
+FIG4_PRESSURES = (100.0, 500.0, 1e3, 10e3, 50e3, 100e3, 1e6)
+FIG4_RATES = np.logspace(-8, 0, 200)
+
+
+@dataclass
+class Claim:
+    statement: str
+    measured: str
+    holds: bool
+    expected: bool = True  # False: the paper says it, the model with Table 1 as printed does not do it
+
+    @property
+    def ok(self) -> bool:
+        return self.holds == self.expected
+
+
+@dataclass
+class Run:
+    protocol: object
+    result: object
+
+
+@dataclass
+class Figure:
+    key: str
+    title: str
+    protocols: tuple[str, ...]
+    claims: Callable[[dict[str, Run]], list[Claim]]
+    draw: Callable[[dict[str, Run], Path, bool], list[Path]]
+    extra: dict = field(default_factory=dict)
+
+
+# --- running ---------------------------------------------------------------------
+
+
+def run_protocols(names, overrides: list[str] | None = None) -> dict[str, Run]:
+    from .api import run
+    from .protocol import load_protocol
+
+    runs = {}
+    for name in names:
+        proto = load_protocol(shipped_dir("protocols") / f"{name}.yaml", overrides)
+        runs[name] = Run(proto, run(proto))
+    return runs
+
+
+def stage_samples(result, index: int):
+    sel = result["stage"] == index
+    if index == 0:
+        sel &= result["time"] > 0  # not the isotropic start
+        sel[np.argmax(result["stage"] == 0)] = True
+    return sel
+
+
+def jump(result, index: int, name: str = "deviatoric_stress") -> tuple[float, float]:
+    """(value just before, value just after) the start of stage `index`."""
+    k = int(np.argmax(result["stage"] == index))
+    return float(result[name][k - 1]), float(result[name][k])
+
+
+def pin_result(result) -> list[list[list[float]]]:
+    """Per stage, [t, eps_a, q] at fixed fractions of the stage's duration."""
+    out = []
+    for s in result.stages:
+        sel = result["stage"] == s.index
+        t = result["time"][sel]
+        if not t.size:
+            out.append([])
+            continue
+        eps = result["axial_strain"][sel]
+        q = result["deviatoric_stress"][sel]
+        k0 = np.nonzero(t >= s.start_time)[0]
+        k0 = int(k0[0]) if k0.size else 0
+        # The stage's own first sample sits after any jump at its start.
+        if s.index == 0 and t.size > 1 and t[0] == t[1]:
+            k0 = 1
+        rows = []
+        for frac in PINNED_FRACTIONS:
+            tt = s.start_time + frac * (s.end_time - s.start_time)
+            if frac == 0.0:
+                rows.append([float(t[k0]), float(eps[k0]), float(q[k0])])
+                continue
+            rows.append([tt, float(np.interp(tt, t[k0:], eps[k0:])), float(np.interp(tt, t[k0:], q[k0:]))])
+        out.append(rows)
+    return out
+
+
+def pin(fig: Figure, runs: dict[str, Run]) -> dict:
+    if fig.key == "fig4":
+        m = _fig4_map(runs)
+        return {"fig4": m.ratio[:, ::20].tolist()}
+    return {name: pin_result(r.result) for name, r in runs.items()}
+
+
+def compare_pinned(current: dict, pinned: dict) -> list[Claim]:
+    """One check per protocol: the largest relative change against the pinned values."""
+    checks = []
+    for name, ref in pinned.items():
+        cur = current.get(name)
+        if cur is None:
+            checks.append(Claim(f"pinned curve {name}", "missing from this run", False))
+            continue
+        a, b = _flatten(cur), _flatten(ref)
+        if a.shape != b.shape:
+            checks.append(Claim(f"pinned curve {name}", f"{a.size} values against {b.size} pinned", False))
+            continue
+        scale = np.maximum(np.abs(b), PIN_ATOL_STRAIN / PIN_RTOL)
+        moved = float(np.max(np.abs(a - b) / scale)) if a.size else 0.0
+        checks.append(Claim(f"pinned curve {name} within {PIN_RTOL:g} relative", f"largest change {moved:.2g}", moved <= PIN_RTOL))
+    return checks
+
+
+def _flatten(values) -> np.ndarray:
+    flat: list[float] = []
+
+    def walk(v):
+        if isinstance(v, (list, tuple)):
+            for x in v:
+                walk(x)
+        else:
+            flat.append(float(v))
+
+    walk(values)
+    return np.array(flat)
+
+
+def pinned_path(key: str, directory: Path | None = None) -> Path:
+    return (directory or shipped_dir("pinned")) / f"{key}.json"
+
+
+def load_pinned(key: str, directory: Path | None = None) -> dict | None:
+    path = pinned_path(key, directory)
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+# --- claims ------------------------------------------------------------------------
+
+
+def _excess_over_rate(run: Run, index: int, base_rate: float) -> tuple[float, float]:
+    """Excess of q over the path at `base_rate` (axial, 1/s), at the start and end of stage `index`."""
+    from .model import GAMMA_PER_AXIAL, StressPath, stress_at_rate
+
+    p = run.protocol
+    par = p.material.model()
+    path = StressPath(p.path, p.confining)
+    sel = run.result["stage"] == index
+    gamma = run.result["shear_strain"][sel]
+    q = run.result["deviatoric_stress"][sel]
+    base = stress_at_rate(par, path, gamma[[0, -1]], GAMMA_PER_AXIAL * base_rate)
+    return float(q[0] - base[0]), float(q[-1] - base[1])
+
+
+def claims_fig3(runs: dict[str, Run]) -> list[Claim]:
+    r = runs["fig3_yurakucho_multistage_creep"].result
+    decays, increments, t90s, end_rates = [], [], [], []
+    for s in r.stages:
+        sel = stage_samples(r, s.index)
+        rate = np.abs(r["shear_strain_rate"][sel])
+        rate0 = rate[rate > 0][0]
+        decays.append(rate[-1] / rate0)
+        e = r["axial_strain"][sel]
+        t = r["time"][sel] - s.start_time
+        de = e - e[0]
+        increments.append(de[-1])
+        t90s.append(float(np.interp(0.9 * de[-1], de, t)))
+        end_rates.append(rate[-1])
+    return [
+        Claim(
+            "Fig. 3: each step's strain rate decays",
+            f"end/start rate at most {max(decays):.2g}",
+            max(decays) < 1e-3,
+        ),
+        Claim(
+            "Fig. 3: the creep strain needed grows from step to step",
+            "steps' Δεa " + ", ".join(f"{d * 100:.3g}" for d in increments) + " %",
+            bool(np.all(np.diff(increments) > 0)),
+        ),
+        Claim(
+            "Fig. 3: the creep time needed grows from step to step",
+            "t90 " + ", ".join(f"{t:.3g}" for t in t90s) + " s",
+            bool(np.all(np.diff(t90s) > 0)),
+        ),
+        Claim(
+            "Fig. 3: every step reaches a quasi-static state (γ̇ < 1e-8 1/s) within 300 s",
+            "end rates " + ", ".join(f"{x:.1e}" for x in end_rates) + " 1/s",
+            bool(max(end_rates) < 1e-8),
+            expected=False,
+        ),
+    ]
+
+
+def _fig4_map(runs):
+    from .materials import load_material_file
+    from .rate_map import rate_map
+
+    m = load_material_file(shipped_dir("materials") / "yurakucho.yaml")
+    return rate_map(m.model(), FIG4_PRESSURES, FIG4_RATES, 0.0)
+
+
+def claims_fig4(runs: dict[str, Run]) -> list[Claim]:
+    m = _fig4_map(runs)
+    lab = (m.pressures >= 50e3) & (m.pressures <= 1e6)
+    slow = m.rates <= 1e-5
+    worst_slow = float(m.ratio[np.ix_(lab, slow)].max())
+    k4 = int(np.argmin(np.abs(np.log(m.rates / 1e-4))))
+    at_1e4 = m.ratio[lab, k4]
+    thresholds = m.threshold_rate(0.01)
+    p05 = int(np.nonzero(m.pressures == 500.0)[0][0])
+    p50 = int(np.nonzero(m.pressures == 50e3)[0][0])
+    p100 = int(np.nonzero(m.pressures == 100e3)[0][0])
+    I_lab = float(m.inertial[p100, int(np.argmin(np.abs(np.log(m.rates / 1e-5))))])
+    return [
+        Claim(
+            "Fig. 4a: q^v/q^s_c is negligible (< 1 %) below γ̇ = 1e-5 1/s at 50–1000 kPa",
+            f"largest {worst_slow * 100:.3g} %",
+            worst_slow < 0.01,
+        ),
+        Claim(
+            "Fig. 4a: q^v/q^s_c reaches 1 % at these rates (significant above)",
+            ", ".join(f"{p / 1e3:g} kPa: {t:.2g} 1/s" for p, t in zip(m.pressures, thresholds)),
+            bool(np.all(np.diff(thresholds) > 0)),
+        ),
+        Claim(
+            "Conclusions: the viscous part is negligible for γ̇ ≤ 1e-4 1/s at laboratory stresses",
+            f"q^v/q^s_c at 1e-4 1/s: {at_1e4.min() * 100:.2g}–{at_1e4.max() * 100:.2g} % at 50–1000 kPa",
+            bool(at_1e4.max() < 0.02),
+        ),
+        Claim(
+            "Fig. 4: at p' ≤ 0.5 kPa the viscous part is significant at rates 10x or more below the laboratory threshold",
+            f"1 % reached at {thresholds[p05]:.2g} 1/s at 0.5 kPa against {thresholds[p50]:.2g} 1/s at 50 kPa",
+            bool(thresholds[p05] <= 0.1 * thresholds[p50]),
+        ),
+        Claim(
+            "Text: I ≈ 1e-8 in ordinary soil-mechanics tests (SI reading of I0)",
+            f"I = {I_lab:.2g} at 1e-5 1/s and 100 kPa",
+            1e-9 <= I_lab <= 1e-7,
+            expected=False,
+        ),
+    ]
+
+
+def claims_fig6a(runs: dict[str, Run]) -> list[Claim]:
+    run = runs["fig6a_miho_rate_jumps"]
+    r = run.result
+    stages = run.protocol.stages
+    jumps = []
+    for i in range(1, len(stages)):
+        a, b = stages[i - 1], stages[i]
+        if a.kind == b.kind == "strain_rate" and a.rate != b.rate:
+            before, after = jump(r, i)
+            jumps.append((i, math.copysign(1, b.rate - a.rate), after - before))
+    follows = all(sign * dq > 1e3 for _, sign, dq in jumps)
+    start, end = _excess_over_rate(run, 1, stages[0].rate)
+    creep = next(s for s in r.stages if s.kind == "creep")
+    sel = r["stage"] == creep.index
+    qv = r["viscous_stress"][sel]
+    q = r["deviatoric_stress"][sel]
+    before, after = jump(r, creep.index + 1)
+    reload = r["stage"] == creep.index + 1
+    higher = bool(np.all(r["viscous_stress"][reload] > 0))
+    return [
+        Claim("Fig. 6a: Δq follows every rate jump (> 1 kPa, same sign)", ", ".join(f"{dq / 1e3:+.3g}" for _, _, dq in jumps) + " kPa", follows),
+        Claim(
+            "Fig. 6a: the jump does not decay with further strain (Isotach)",
+            f"excess over the ε0 path: {start / 1e3:.3g} kPa at the jump, {end / 1e3:.3g} kPa at its end",
+            end >= 0.8 * start,
+        ),
+        Claim("Fig. 6a: q^v decays during the one-hour creep", f"q^v from {qv[0] / 1e3:.3g} to {qv[-1] / 1e3:.2g} kPa", qv[-1] < 0.01 * qv[0]),
+        Claim("Fig. 6a: εa approaches the reference curve during the creep", f"(q − q^s)/q at the end {abs(qv[-1] / q[-1]):.1e}", abs(qv[-1] / q[-1]) < 1e-3),
+        Claim(
+            "Fig. 6a: reloading at ε0 jumps back to a higher path",
+            f"Δq = {(after - before) / 1e3:+.3g} kPa, q > q^s all along: {higher}",
+            after - before > 1e3 and higher,
+        ),
+    ]
+
+
+def claims_fig6b(runs: dict[str, Run]) -> list[Claim]:
+    run = runs["fig6b_toyoura_rate_jumps"]
+    before, after = jump(run.result, 1)
+    rel = (after - before) / before
+    return [
+        Claim("Fig. 6b: weak rate effect: the 20x jump changes q by under 10 %", f"Δq/q = {rel * 100:.3g} %", 0 < rel < 0.10),
+    ]
+
+
+def _relative_jump(run: Run) -> float:
+    before, after = jump(run.result, 1)
+    return (after - before) / before
+
+
+def _t50(run: Run) -> float:
+    r = run.result
+    sel = r["stage"] == 1
+    t = r["time"][sel] - r.stages[1].start_time
+    e = r["axial_strain"][sel]
+    de = e - e[0]
+    return float(np.interp(0.5 * de[-1], de, t))
+
+
+def claims_fig7a(runs: dict[str, Run]) -> list[Claim]:
+    j = {k: _relative_jump(v) for k, v in runs.items()}
+    return [
+        Claim(
+            "Fig. 7a: Miho, the relative rate effect Δq/q of the 100x jump falls as p' rises (50 -> 500 kPa)",
+            f"{j['fig7a_miho_50kPa'] * 100:.3g} % -> {j['fig7a_miho_500kPa'] * 100:.3g} %",
+            j["fig7a_miho_500kPa"] < j["fig7a_miho_50kPa"],
+        ),
+        Claim(
+            "Fig. 7a: Toyoura, the relative rate effect rises as p' falls (400 -> 40 kPa)",
+            f"{j['fig7a_toyoura_400kPa'] * 100:.3g} % -> {j['fig7a_toyoura_40kPa'] * 100:.3g} %",
+            j["fig7a_toyoura_40kPa"] > j["fig7a_toyoura_400kPa"],
+        ),
+    ]
+
+
+def claims_fig7b(runs: dict[str, Run]) -> list[Claim]:
+    t = {k: _t50(v) for k, v in runs.items()}
+    return [
+        Claim(
+            "Fig. 7b: Miho, creep after a stress step slows as p' falls (t50 of the creep strain, 500 -> 50 kPa)",
+            f"{t['fig7b_miho_500kPa']:.3g} s -> {t['fig7b_miho_50kPa']:.3g} s",
+            t["fig7b_miho_50kPa"] > t["fig7b_miho_500kPa"],
+        ),
+        Claim(
+            "Fig. 7b: Toyoura, creep slows as p' falls (400 -> 40 kPa)",
+            f"{t['fig7b_toyoura_400kPa']:.3g} s -> {t['fig7b_toyoura_40kPa']:.3g} s",
+            t["fig7b_toyoura_40kPa"] > t["fig7b_toyoura_400kPa"],
+        ),
+    ]
+
+
+# --- drawing -------------------------------------------------------------------------
+
+
+def _q_strain(ax, r, label="simulated", color="k", reference=True, scale=1e3):
+    eps = r["axial_strain"] * 100
+    ax.plot(eps, r["deviatoric_stress"] / scale, color=color, lw=1.2, label=label)
+    if reference:
+        ax.plot(eps, r["quasi_static_stress"] / scale, color="g", lw=1.0, label="quasi-static reference")
+    ax.set_xlabel("axial strain $\\varepsilon_a$ (%)")
+    ax.set_ylabel("deviatoric stress q (kPa)")
+    ax.grid(alpha=0.3)
+
+
+def draw_fig3(runs, outdir: Path, pdf: bool):
+    from .plot import pyplot, save
+
+    r = runs["fig3_yurakucho_multistage_creep"].result
+    plt = pyplot()
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.4))
+    _q_strain(a, r)
+    a.set_title("(a) Yurakucho, $\\sigma_3$ = 10 kPa, steps held 300 s")
+    a.legend()
+    b.plot(r["time"], r["axial_strain"] * 100, "k-", lw=1.2)
+    b.set_xlabel("time t (s)")
+    b.set_ylabel("axial strain $\\varepsilon_a$ (%)")
+    b.set_title("(b) strain against time")
+    b.grid(alpha=0.3)
+    return save(fig, outdir / "fig3", pdf)
+
+
+def draw_fig4(runs, outdir: Path, pdf: bool):
+    from .rate_map import plot_map
+
+    return plot_map(_fig4_map(runs), outdir / "fig4", "Yurakucho", pdf)
+
+
+def _draw_q_strain_single(name, title, outfile):
+    def draw(runs, outdir: Path, pdf: bool):
+        from .plot import pyplot, save
+
+        plt = pyplot()
+        fig, ax = plt.subplots(figsize=(6.4, 4.6))
+        _q_strain(ax, runs[name].result)
+        ax.set_title(title)
+        ax.legend()
+        return save(fig, outdir / outfile, pdf)
+
+    return draw
+
+
+def draw_fig7(kind: str):
+    def draw(runs, outdir: Path, pdf: bool):
+        from .plot import pyplot, save
+
+        plt = pyplot()
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.4))
+        for ax, sand, pressures in ((axes[0], "miho", (50, 500)), (axes[1], "toyoura", (400, 40))):
+            for p, color in zip(pressures, ("tab:red", "tab:blue")):
+                r = runs[f"fig7{kind}_{sand}_{p}kPa"].result
+                if kind == "a":
+                    ax.plot(r["axial_strain"] * 100, r["deviatoric_stress"] / (p * 1e3), color=color, label=f"$\\sigma_3$ = {p} kPa")
+                    ax.plot(r["axial_strain"] * 100, r["quasi_static_stress"] / (p * 1e3), color=color, ls=":", lw=0.9)
+                    ax.set_xlabel("axial strain $\\varepsilon_a$ (%)")
+                    ax.set_ylabel("q / $\\sigma_3$ (dotted: quasi-static)")
+                else:
+                    sel = r["stage"] == 1
+                    t = r["time"][sel] - r.stages[1].start_time
+                    de = (r["axial_strain"][sel] - r["axial_strain"][sel][0]) * 100
+                    ax.semilogx(t[1:], de[1:], color=color, label=f"$\\sigma_3$ = {p} kPa")
+                    ax.set_xlabel("time since the stress step (s)")
+                    ax.set_ylabel("creep strain $\\Delta\\varepsilon_a$ (%)")
+            ax.set_title(f"({kind}) {sand.capitalize()} sand")
+            ax.grid(alpha=0.3)
+            ax.legend()
+        return save(fig, outdir / f"fig7{kind}", pdf)
+
+    return draw
+
+
+FIGURES: dict[str, Figure] = {
+    "fig3": Figure("fig3", "Multi-stage creep, Yurakucho sand", ("fig3_yurakucho_multistage_creep",), claims_fig3, draw_fig3),
+    "fig4": Figure("fig4", "Viscous share against strain rate and p', Yurakucho sand", (), claims_fig4, draw_fig4),
+    "fig6a": Figure(
+        "fig6a", "Rate jumps, Miho sand at 50 kPa", ("fig6a_miho_rate_jumps",), claims_fig6a,
+        _draw_q_strain_single("fig6a_miho_rate_jumps", "(a) Miho, $\\sigma_3$ = 50 kPa, 0.1–10 $\\dot\\varepsilon_0$", "fig6a"),
+    ),
+    "fig6b": Figure(
+        "fig6b", "Rate jumps, Toyoura sand at 400 kPa", ("fig6b_toyoura_rate_jumps",), claims_fig6b,
+        _draw_q_strain_single("fig6b_toyoura_rate_jumps", "(b) Toyoura, $\\sigma_3$ = 400 kPa, 0.1–20 $\\dot\\varepsilon_0$", "fig6b"),
+    ),
+    "fig7a": Figure(
+        "fig7a", "100x rate jump at two pressures",
+        ("fig7a_miho_50kPa", "fig7a_miho_500kPa", "fig7a_toyoura_400kPa", "fig7a_toyoura_40kPa"), claims_fig7a, draw_fig7("a"),
+    ),
+    "fig7b": Figure(
+        "fig7b", "Stress step held as creep at two pressures",
+        ("fig7b_miho_50kPa", "fig7b_miho_500kPa", "fig7b_toyoura_400kPa", "fig7b_toyoura_40kPa"), claims_fig7b, draw_fig7("b"),
+    ),
+}
+
+
+@dataclass
+class Reproduction:
+    figure: Figure
+    runs: dict[str, Run]
+    claims: list[Claim]
+    pinned: list[Claim]
+    files: list[Path]
+
+    @property
+    def ok(self) -> bool:
+        return all(c.ok for c in self.claims + self.pinned)
+
+
+def reproduce(key: str, outdir: Path | None = None, *, pdf: bool = False, check: bool = True, pinned_dir: Path | None = None) -> Reproduction:
+    fig = FIGURES[key]
+    runs = run_protocols(fig.protocols)
+    files: list[Path] = []
+    if outdir is not None:
+        outdir.mkdir(parents=True, exist_ok=True)
+        for name, run in runs.items():
+            files.append(run.result.write_hdf5(outdir / f"{name}.h5", overwrite=True))
+        files.extend(fig.draw(runs, outdir, pdf))
+    claims = fig.claims(runs)
+    pinned_checks: list[Claim] = []
+    if check:
+        pinned = load_pinned(key, pinned_dir)
+        if pinned is None:
+            pinned_checks.append(Claim(f"pinned data for {key}", "none found", False))
+        else:
+            pinned_checks = compare_pinned(pin(fig, runs), pinned)
+    return Reproduction(fig, runs, claims, pinned_checks, files)
+
+
+def refresh_pinned(key: str, directory: Path) -> list[str]:
+    """Rewrite the pinned data of one figure; returns lines saying what moved and by how much."""
+    fig = FIGURES[key]
+    runs = run_protocols(fig.protocols)
+    current = pin(fig, runs)
+    old = load_pinned(key, directory)
+    lines = []
+    if old is None:
+        lines.append(f"{key}: new pinned data")
+    else:
+        for c in compare_pinned(current, old):
+            lines.append(f"{key}: {c.statement.split(' within')[0]}: {c.measured}")
+    directory.mkdir(parents=True, exist_ok=True)
+    pinned_path(key, directory).write_text(json.dumps(current, indent=1) + "\n")
+    return lines

@@ -1,0 +1,107 @@
+"""Fig. 4 of the paper as a computation: q^v / q^s_c over strain rate and p', and against I.
+
+q^s_c = M p' is the critical quasi-static stress. With mu_m given,
+q^v / q^s_c = sqrt(3) (mu1 - mu_m) r(I) / M, so p' enters only through I. This is
+pure vectorised evaluation, with no ODE.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .model import SQRT3, ModelParameters, inertial_number, rate_fraction
+
+DEFAULT_PRESSURES = (100.0, 500.0, 1e3, 10e3, 50e3, 100e3, 1e6)  # Pa
+
+
+@dataclass
+class RateMap:
+    pressures: np.ndarray  # Pa, shape (P,)
+    rates: np.ndarray  # 1/s, shape (R,)
+    mobilized: float  # mu_m
+    ratio: np.ndarray  # q^v / q^s_c, shape (P, R)
+    inertial: np.ndarray  # I, shape (P, R)
+
+    def threshold_rate(self, level: float) -> np.ndarray:
+        """For each p', the strain rate at which q^v / q^s_c reaches `level` (log-interpolated)."""
+        out = np.full(self.pressures.size, np.nan)
+        for i, row in enumerate(self.ratio):
+            above = np.nonzero(row >= level)[0]
+            if above.size == 0:
+                continue
+            k = int(above[0])
+            if k == 0:
+                out[i] = self.rates[0]
+                continue
+            x0, x1 = np.log10(self.rates[k - 1]), np.log10(self.rates[k])
+            y0, y1 = np.log10(row[k - 1]), np.log10(row[k])
+            out[i] = 10 ** (x0 + (np.log10(level) - y0) * (x1 - x0) / (y1 - y0))
+        return out
+
+
+def rate_map(par: ModelParameters, pressures, rates, mobilized: float = 0.0) -> RateMap:
+    p = np.asarray(pressures, dtype=float)[:, None]
+    rate = np.asarray(rates, dtype=float)[None, :]
+    r = rate_fraction(par, rate, p)
+    ratio = SQRT3 * (par.mu1 - mobilized) * r / par.M
+    return RateMap(p[:, 0], rate[0], mobilized, ratio, inertial_number(par, rate, p))
+
+
+def write_map(result: RateMap, path, material_name: str, overwrite: bool = False) -> None:
+    import os
+    import tempfile
+    from pathlib import Path
+
+    import h5py
+
+    from . import __version__
+    from .result import check_destination
+
+    dest = Path(path)
+    check_destination(dest, overwrite)
+    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".part", dir=dest.parent)
+    os.close(fd)
+    try:
+        with h5py.File(tmp, "w") as f:
+            pr = f.create_dataset("pressure", data=result.pressures)
+            pr.make_scale("pressure")
+            pr.attrs.update(units="Pa", long_name="mean effective stress p'")
+            ra = f.create_dataset("strain_rate", data=result.rates)
+            ra.make_scale("strain_rate")
+            ra.attrs.update(units="1/s", long_name="shear strain rate")
+            for name, data, unit, long_name in (
+                ("viscous_ratio", result.ratio, "1", "q^v / q^s_c with q^s_c = M p'"),
+                ("inertial_number", result.inertial, "1", "inertial number I"),
+            ):
+                ds = f.create_dataset(name, data=data)
+                ds.attrs.update(units=unit, long_name=long_name)
+                ds.dims[0].attach_scale(pr)
+                ds.dims[1].attach_scale(ra)
+            f.attrs.update(material=material_name, mobilized_friction=result.mobilized, triaxlab_version=__version__)
+        os.replace(tmp, dest)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def plot_map(result: RateMap, stem, material_name: str, pdf: bool = False) -> list:
+    from .plot import pyplot, save
+
+    plt = pyplot()
+    fig, (ax_a, ax_b) = plt.subplots(1, 2, figsize=(11, 4.4))
+    for i, p in enumerate(result.pressures):
+        label = f"p' = {p / 1e3:g} kPa"
+        ax_a.loglog(result.rates, result.ratio[i], label=label)
+        ax_b.loglog(result.inertial[i], result.ratio[i], label=label)
+    for ax in (ax_a, ax_b):
+        ax.axhline(0.01, color="0.5", ls="--", lw=0.8)
+        ax.set_ylabel("$q^v / q^s_c$")
+        ax.grid(alpha=0.3, which="both")
+    ax_a.set_xlabel("shear strain rate $\\dot\\gamma$ (1/s)")
+    ax_b.set_xlabel("inertial number I")
+    ax_a.set_title(f"(a) {material_name}, $\\mu_m$ = {result.mobilized:g}")
+    ax_b.set_title("(b) against the inertial number")
+    ax_a.legend(fontsize=8)
+    return save(fig, stem, pdf)
