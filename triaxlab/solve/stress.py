@@ -45,7 +45,6 @@ RUNAWAY_REASON = "runaway: mu reached mu1"
 def _validity(ctx: Context, gamma: float, q: float, p: float) -> tuple[str, str] | None:
     """Why no physical rate exists at this state, as (status, reason), or None."""
     r, qs = stress_fraction(ctx.par, gamma, q, p)
-    mu = q / (SQRT3 * p)
     if SQRT3 * ctx.par.mu1 * p <= abs(qs) and q != qs:
         return (
             "model_limit",
@@ -53,8 +52,19 @@ def _validity(ctx: Context, gamma: float, q: float, p: float) -> tuple[str, str]
             "the rate inverse has no physical solution under stress control",
         )
     if abs(r) >= RUNAWAY_R:
-        return "runaway", f"{RUNAWAY_REASON} (mu = {abs(mu):.4g}, mu1 = {ctx.par.mu1:.4g})"
+        return "runaway", _runaway_reason(ctx, q, qs, p)
     return None
+
+
+def _runaway_reason(ctx: Context, q: float, qs: float, p: float) -> str:
+    if abs(q) < abs(qs) and (q - qs) * qs < 0:
+        # Unloading: the viscous part would have to carry q^s - q backwards.
+        return (
+            f"runaway: backward flow at q = {fmt_stress(q)}: q^s - q = {fmt_stress(qs - q)} reaches the viscous "
+            f"capacity sqrt(3) p' (mu1 - mu_m) = {fmt_stress(SQRT3 * ctx.par.mu1 * p - abs(qs))}"
+        )
+    mu = q / (SQRT3 * p)
+    return f"{RUNAWAY_REASON} at q = {fmt_stress(q)} (mu = {abs(mu):.4g}, mu1 = {ctx.par.mu1:.4g})"
 
 
 def equilibrium_strain(ctx: Context, gamma0: float, q: float, p: float) -> float | None:
@@ -173,7 +183,7 @@ def solve_creep(ctx: Context, stage: Stage, state: State) -> StageOutput:
             f"steady flow: q = {fmt_stress(q)} exceeds every quasi-static state (q^s <= {fmt_stress(qs_end)}); "
             f"the strain rate tends to {abs(out.rate[-1]):.3g} 1/s"
         )
-        if out.reason == "strain limit":
+        if out.status == "limit":
             out.reason = f"steady flow: no quasi-static state at q = {fmt_stress(q)}; axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %"
             out.status = "limit"
     return out
@@ -306,16 +316,23 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
         reason = cap_reason or (time_reason(stage, t_cap) if math.isfinite(t_cap) else "")
     out = StageOutput(t, gamma, q, rate, reason or "")
     if sol.status == "failed":
-        # Steps fail where trial stages leave the model's domain: next to mu1 that is the runaway.
+        # Steps fail where trial stages leave the model's domain: next to mu1 that is the runaway,
+        # next to mu_m = mu1 (mu1 < mu_s) it is the end of the model's validity.
         r_end, qs_end = stress_fraction(par, sol.y_end, q[-1], p[-1])
+        mu_m = abs(qs_end) / (SQRT3 * p[-1])
         if abs(r_end) > 0.99:
-            out.status = "runaway"
-            out.reason = f"{RUNAWAY_REASON} at q = {fmt_stress(q[-1])} (mu = {q[-1] / (SQRT3 * p[-1]):.4g}, mu1 = {par.mu1:.4g}, I/I0 = {abs(r_end) / (1 - abs(r_end)):.3g})"
+            out.status, out.reason = "runaway", _runaway_reason(ctx, q[-1], qs_end, p[-1])
+        elif mu_m > par.mu1 * (1 - 1e-3):
+            out.status = "model_limit"
+            out.reason = (
+                f"model limit: mu_m reached mu1 = {par.mu1:.4g} (below mu_s = {par.mu_s:.4g}) at q = {fmt_stress(q[-1])}; "
+                "the rate inverse has no physical solution beyond"
+            )
         else:
             out.status, out.reason = "model_limit", f"solver failure: {sol.message}"
     elif sol.event == RUNAWAY_REASON:
         out.status = "runaway"
-        out.reason = f"{RUNAWAY_REASON} at q = {fmt_stress(q[-1])} (mu = {q[-1] / (SQRT3 * p[-1]):.4g}, mu1 = {par.mu1:.4g})"
+        out.reason = _runaway_reason(ctx, q[-1], float(quasi_static_stress(par, gamma[-1], p[-1])), p[-1])
     elif sol.event == "strain limit":
         out.status = "limit"
         out.reason = f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %"
