@@ -105,3 +105,48 @@ def test_error_shrinks_with_tolerance():
 def test_reference_preset_matches_quadrature():
     rel, _ = creep_error("yurakucho-10kPa", "reference")
     assert rel.max() < 2e-9  # the floor of this test's own quadrature, not of the preset
+
+
+def test_error_is_proportional_to_tolerance_over_four_decades():
+    from dataclasses import replace
+
+    from triaxlab.protocol import SolverSettings
+
+    proto, _ = run_case("toyoura-400kPa-big-step")
+    rtols = [1e-5, 1e-6, 1e-7, 1e-8, 1e-9]
+    errors = []
+    for rtol in rtols:
+        p = replace(proto, solver=SolverSettings("custom", rtol, 1e-6 * rtol))
+        result = triaxlab.run(p)
+        sel = (result["stage"] == 0) & (result["deviatoric_stress"] == 600e3)
+        t = result["time"][sel]
+        gamma = result["shear_strain"][sel]
+        errors.append(strain_error(p.material.model(), 600e3, float(result["mean_effective_stress"][sel][0]), t, gamma).max())
+    slope = np.polyfit(np.log10(rtols), np.log10(errors), 1)[0]
+    assert 0.8 <= slope <= 1.2, f"error ~ rtol^{slope:.2f}: {errors}"
+    assert all(e <= 10 * r for e, r in zip(errors, rtols))
+
+
+def test_fixed_step_rosenbrock_is_fourth_order_on_creep():
+    """The integrator's observed order on the model's own creep ODE, against the exact quadrature."""
+    from triaxlab.solve.rosenbrock import Rosenbrock4
+
+    proto, _ = run_case("miho-50kPa-after-loading")
+    par = proto.material.model()
+    q, p, gamma0 = 130e3, 50e3 + 130e3 / 3, 2e-3
+    f = lambda t, y: model.rate_from_stress(par, y, q, p)  # noqa: E731
+    J = lambda t, y: model.rate_jacobian(par, y, q, p)  # noqa: E731
+    T = 5.0
+    ref = None
+    # Exact gamma at T from the quadrature, by bisection on the strain.
+    from scipy.optimize import brentq
+
+    gamma_eq = brentq(lambda g: model.quasi_static_stress(par, g, p) - q, gamma0, 1.0, xtol=1e-300, rtol=1e-15)
+    t_of = lambda g: quad(lambda x: 1.0 / f(0, x), gamma0, g, epsabs=0, epsrel=1e-13, limit=200)[0]  # noqa: E731
+    ref = brentq(lambda g: t_of(g) - T, gamma0, gamma0 + 0.999999 * (gamma_eq - gamma0), xtol=1e-300, rtol=1e-15)
+    errors = []
+    for n in (25, 50, 100, 200):
+        y = Rosenbrock4(f, J, rtol=1, atol=1).fixed_steps(0.0, gamma0, T, n)
+        errors.append(abs(y - ref))
+    orders = [math.log2(a / b) for a, b in zip(errors, errors[1:])]
+    assert all(3.5 <= o <= 4.6 for o in orders), orders

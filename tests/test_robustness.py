@@ -1,0 +1,171 @@
+"""Numerical stability at the extremes: every run ends, writes no NaN or inf, and keeps the invariants.
+
+Property-based over pressure (1 Pa to 10 MPa), strain rate (1e-12 to 1 1/s), hold
+time (1 s to 1e8 s), load level (up to and just past the mu1 limit), I0 and the
+tolerance. A run either completes with the invariants intact or stops with a
+recorded model-limit reason and exit code 3.
+"""
+
+import math
+import signal
+from contextlib import contextmanager
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import triaxlab
+from triaxlab import model
+from triaxlab.materials import load_material_file
+from triaxlab.resources import shipped_dir
+
+from helpers import make_protocol
+
+MATERIALS = ("yurakucho", "miho", "toyoura")
+SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+pressures = st.floats(0.0, 7.0).map(lambda x: 10.0**x)  # 1 Pa .. 10 MPa
+
+
+@contextmanager
+def bounded(seconds: int = 30):
+    """Fail instead of hanging: a run must end."""
+
+    def alarm(signum, frame):
+        raise AssertionError(f"run did not finish within {seconds} s")
+
+    old = signal.signal(signal.SIGALRM, alarm)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def drained_mu1_limit(mat: str, s3: float) -> float:
+    m = load_material_file(shipped_dir("materials") / f"{mat}.yaml")
+    k = math.sqrt(3) * m.mu1
+    return k * s3 / (1 - k / 3)
+
+
+def run(mat, s3, stages, extra=""):
+    text = f"triaxlab: 1\nmaterial: {mat}\ninitial: {{cell_pressure: {s3!r}}}\n{extra}stages:\n{stages}"
+    proto = make_protocol(text)
+    with bounded():
+        result = triaxlab.run(proto)
+    check_invariants(proto, result)
+    return proto, result
+
+
+def check_invariants(proto, r):
+    for name, values in r.data.items():
+        assert np.all(np.isfinite(values)), f"{name} has NaN or inf"
+    assert np.all(np.diff(r["time"]) >= 0), "time goes backwards"
+    q = r["deviatoric_stress"]
+    # q = q^s + q^v to rounding of the larger part (q itself may be ~0 after unloading)
+    scale = np.maximum.reduce([np.abs(q), np.abs(r["quasi_static_stress"]), np.abs(r["viscous_stress"]), np.full(q.size, 1e-300)])
+    assert np.all(np.abs(q - r["quasi_static_stress"] - r["viscous_stress"]) <= 1e-12 * scale), "q != q^s + q^v"
+    # gamma is continuous across every stage boundary (repeated samples at one time share gamma)
+    same_time = np.diff(r["time"]) == 0
+    assert np.all(np.diff(r["shear_strain"])[same_time] == 0)
+    par = proto.material.model(viscous=proto.viscous, cap_quasi_static=proto.cap_quasi_static)
+    for s in r.stages:
+        sel = r["stage"] == s.index
+        if s.kind != "creep" or sel.sum() < 2:
+            continue
+        g = r["shear_strain"][sel][1:] if s.index == 0 else r["shear_strain"][sel]
+        d = np.diff(g)
+        assert np.all(d >= 0) or np.all(d <= 0), "a held q must give a monotone strain"
+        if proto.viscous:
+            rate = r["shear_strain_rate"][sel][1:]
+            expect = model.rate_from_stress(par, r["shear_strain"][sel][1:], q[sel][1:], r["mean_effective_stress"][sel][1:])
+            assert np.allclose(rate, expect, rtol=1e-12, atol=0), "the creep rate must be the model's inverse"
+    if r.complete:
+        assert r.exit_code == 0
+    else:
+        assert r.exit_code == 3
+        assert r.stopped_reason and any(k in r.stopped_reason for k in ("runaway", "model limit", "limit", "steady flow"))
+
+
+@SETTINGS
+@given(mat=st.sampled_from(MATERIALS), s3=pressures, level=st.floats(0.001, 1.01), hold=st.floats(0.0, 8.0).map(lambda x: 10.0**x))
+def test_creep_anywhere(mat, s3, level, hold):
+    q = level * drained_mu1_limit(mat, s3)
+    run(mat, s3, f"  - creep: {{q: {q!r}, duration: {hold!r}}}\n")
+
+
+@pytest.mark.parametrize("mat", MATERIALS)
+@pytest.mark.parametrize("level", [0.999, 1.001])
+def test_load_steps_at_the_mu1_limit(mat, level):
+    proto, r = run(mat, 50e3, f"  - creep: {{q: {level * drained_mu1_limit(mat, 50e3)!r}, duration: 1 d}}\n")
+    if level > 1:
+        assert r.status == "runaway" and "mu reached mu1" in r.stopped_reason
+    else:
+        assert r.status != "runaway"
+
+
+@SETTINGS
+@given(mat=st.sampled_from(MATERIALS), s3=pressures, rate=st.floats(-12.0, 0.0).map(lambda x: 10.0**x))
+def test_strain_control_any_rate_then_unload_to_zero(mat, s3, rate):
+    proto, r = run(
+        mat,
+        s3,
+        f"  - strain_rate: {{rate: {rate!r}, until: {{axial_strain: 2 %}}}}\n"
+        f"  - strain_rate: {{rate: {-rate!r}, until: {{q: 0 Pa}}}}\n",
+    )
+    assert r.complete
+    assert r["deviatoric_stress"][-1] == pytest.approx(0.0, abs=1e-9 * s3)
+
+
+@SETTINGS
+@given(mat=st.sampled_from(MATERIALS), s3=pressures, level=st.floats(0.05, 0.95), hold=st.floats(0.0, 6.0).map(lambda x: 10.0**x))
+def test_unloading_creep_to_zero(mat, s3, level, hold):
+    q = level * drained_mu1_limit(mat, s3)
+    run(mat, s3, f"  - creep: {{q: {q!r}, duration: {hold!r}}}\n  - creep: {{q: 0, duration: {hold!r}}}\n")
+
+
+@SETTINGS
+@given(mat=st.sampled_from(MATERIALS), s3=pressures, minutes=st.floats(-2.0, 4.0).map(lambda x: 10.0**x))
+def test_ramps_to_failure(mat, s3, minutes):
+    rate = drained_mu1_limit(mat, s3) / (60.0 * minutes)
+    run(mat, s3, f"  - stress_rate: {{rate: {rate!r}, until: {{axial_strain: 50 %}}}}\n")
+
+
+@pytest.mark.parametrize("I0", [1e-15, 1e-9, 1e-3, 1e-1])
+@pytest.mark.parametrize("mat", MATERIALS)
+def test_tiny_and_huge_I0_at_a_tolerance_of_1e12(mat, I0):
+    # With a tiny I0 the viscous part saturates (I >> I0): loading carries q close to the mu1 limit,
+    # and the 5 kPa step may then be a runaway. Either way the run ends cleanly.
+    text = (
+        f"triaxlab: 1\nmaterial: {{base: {mat}, I0: {I0!r}}}\ninitial: {{cell_pressure: 20 kPa}}\n"
+        "solver: {rtol: 1e-12, atol: 1e-20}\nstages:\n"
+        "  - strain_rate: {rate: 0.1 %/min, until: {axial_strain: 0.5 %}}\n  - creep: {dq: 5 kPa, duration: 1 d}\n"
+    )
+    proto = make_protocol(text)
+    with bounded():
+        r = triaxlab.run(proto)
+    check_invariants(proto, r)
+    assert r.complete or r.status == "runaway"
+
+
+def test_tiny_strain_near_zero():
+    """gamma -> 0, where m(gamma) has gamma_r1/gamma: a step of 1 mPa from the isotropic state."""
+    proto, r = run("toyoura", 100e3, "  - creep: {q: 0.001, duration: 1 h}\n")
+    assert r.complete
+    g = r["shear_strain"][-1]
+    par = proto.material.model()
+    G0 = model.small_strain_modulus(par, r["mean_effective_stress"][-1])
+    assert g == pytest.approx(0.001 / (math.sqrt(3) * G0), rel=1e-6)  # linear elastic limit
+
+
+def test_miho_stress_control_past_mu1_is_a_model_limit():
+    proto, r = run("miho", 100e3, "  - stress_rate: {rate: 1 kPa/s, until: {axial_strain: 20 %}}\n")
+    assert r.status == "model_limit"
+    assert "mu_m reached mu1" in r.stopped_reason
+
+
+def test_low_pressure_creep_above_the_peak_never_settles():
+    proto, r = run("yurakucho", 50.0, "  - creep: {q: 450, until: {strain_rate_below: 1e-8 1/s}}\n")
+    assert r.status == "limit"
+    assert "steady flow" in r.stopped_reason
