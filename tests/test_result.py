@@ -76,3 +76,19 @@ def test_stage_table_reports_regime(written):
     # From the isotropic state (gamma = 0, q^s = 0) the first increment of q is all viscous.
     assert s[0].max_viscous_share == pytest.approx(1.0)
     assert 0 < s[2].max_viscous_share < s[1].max_viscous_share < 1
+
+
+def test_two_runs_write_identical_files(tmp_path):
+    paths = []
+    for name in ("a.h5", "b.h5"):
+        triaxlab.run(QUICKSTART).write_hdf5(tmp_path / name)
+        paths.append(tmp_path / name)
+    with h5py.File(paths[0]) as a, h5py.File(paths[1]) as b:
+        for name in DATASETS:
+            assert a[name][()].tobytes() == b[name][()].tobytes()
+        for name in a["stages"]:
+            assert np.array_equal(a["stages"][name][()], b["stages"][name][()])
+        attrs = set(a.attrs) - {"created"}
+        assert attrs == set(b.attrs) - {"created"}
+        for key in attrs:
+            assert a.attrs[key] == b.attrs[key], key

@@ -63,6 +63,14 @@ class Stage:
     duration: float | None = None
     until: tuple[Condition, ...] = ()
     line: int | None = None
+    #: fields of this stage set from the command line: (path inside the stage, the option)
+    origins: tuple[tuple[tuple, str], ...] = ()
+
+    def origin_of(self, key: tuple) -> str | None:
+        for path, origin in self.origins:
+            if key[: len(path)] == path:
+                return origin
+        return None
 
 
 @dataclass(frozen=True)
@@ -365,7 +373,10 @@ def _stage(check: _Checker, kind: str, body: Any, where: tuple, tag: str) -> Sta
         until = _until(check, kind, body["until"], where + ("until",))
     if not until and "duration" not in body:
         raise check.error("a stage needs 'until' or 'duration' (or both) to know when it ends", where)
-    return Stage(kind=kind, label=format_path(where[:-1]) + tag, until=until, line=check.doc.line_of(where), **fields)
+    origins = tuple((path[len(where):], origin) for path, origin in check.doc.origins.items() if path[: len(where)] == where)
+    return Stage(
+        kind=kind, label=format_path(where[:-1]) + tag, until=until, line=check.doc.line_of(where), origins=origins, **fields
+    )
 
 
 def _until(check: _Checker, kind: str, raw: Any, where: tuple) -> tuple[Condition, ...]:

@@ -55,6 +55,9 @@ def stage_error(ctx: Context, stage: Stage, message: str, key: tuple = ()) -> In
     from ..errors import format_path
 
     label = stage.label + (("." + format_path(key)) if key else "")
+    origin = stage.origin_of(key)
+    if origin is not None:
+        return InputError(message, file=origin, path=(label,))
     return InputError(message, file=ctx.file, line=stage.line, path=(label,))
 
 

@@ -1,0 +1,8 @@
+# expect: starts from 'p', not 'cell_pressure'
+triaxlab: 1
+material: miho
+initial: {cell_pressure: 50 kPa}
+path: constant_p
+stages:
+  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}
+  - creep: {dq: 10 kPa, duration: 10 min}

@@ -1,0 +1,7 @@
+# expect: relative_density: must lie in [0, 1]
+triaxlab: 1
+material: {base: miho, relative_density: 120 %}
+initial: {cell_pressure: 50 kPa}
+stages:
+  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}
+  - creep: {dq: 10 kPa, duration: 10 min}

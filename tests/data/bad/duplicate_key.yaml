@@ -1,0 +1,9 @@
+# expect: appears twice
+triaxlab: 1
+material: miho
+initial: {cell_pressure: 50 kPa}
+name: a
+name: b
+stages:
+  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}
+  - creep: {dq: 10 kPa, duration: 10 min}

@@ -1,0 +1,7 @@
+# expect: missing required key 'material'
+triaxlab: 1
+name: x
+initial: {cell_pressure: 50 kPa}
+stages:
+  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}
+  - creep: {dq: 10 kPa, duration: 10 min}

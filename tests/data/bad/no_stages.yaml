@@ -1,0 +1,5 @@
+# expect: the protocol has no stages
+triaxlab: 1
+material: miho
+initial: {cell_pressure: 50 kPa}
+stages: []

@@ -1,0 +1,4 @@
+# expect: YAML syntax error
+triaxlab: 1
+material:
+	- miho

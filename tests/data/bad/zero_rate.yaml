@@ -1,0 +1,7 @@
+# expect: must not be zero
+triaxlab: 1
+material: miho
+initial: {cell_pressure: 50 kPa}
+stages:
+  - strain_rate: {rate: 0 %/min, until: {axial_strain: 0.5 %}}
+  - creep: {dq: 10 kPa, duration: 10 min}

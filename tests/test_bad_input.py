@@ -1,0 +1,75 @@
+"""The bad-input catalogue in tests/data/bad: every case exits 2 with one clear line and writes nothing."""
+
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from triaxlab.cli import app
+from triaxlab.resources import shipped_dir
+
+BAD = Path(__file__).parent / "data" / "bad"
+PROTOCOLS = sorted(BAD.glob("*.yaml"))
+OPTIONS = [line.split(" | ") for line in (BAD / "options.txt").read_text().splitlines() if line and not line.startswith("#")]
+runner = CliRunner()
+
+
+def expected_fragment(path: Path) -> str:
+    first = path.read_text().splitlines()[0]
+    assert first.startswith("# expect: ")
+    return first[len("# expect: "):]
+
+
+def check_refused(res, fragment: str, origin: str, out: Path):
+    assert res.exit_code == 2, res.output
+    assert fragment in res.output, res.output
+    errors = [line for line in res.output.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1, res.output
+    # names where: the file (with its line where known) or the option
+    assert re.match(rf"error: {re.escape(origin)}(:\d+)?: ", errors[0]), errors[0]
+    assert "Traceback" not in res.output
+    assert not out.exists()
+    assert not list(out.parent.glob(".*part"))
+
+
+def test_catalogue_is_large_enough():
+    assert len(PROTOCOLS) + len(OPTIONS) >= 40
+
+
+@pytest.mark.parametrize("path", PROTOCOLS, ids=[p.stem for p in PROTOCOLS])
+def test_bad_protocol(tmp_path, path):
+    out = tmp_path / "out.h5"
+    res = runner.invoke(app, ["run", str(path), "-o", str(out)])
+    check_refused(res, expected_fragment(path), str(path), out)
+
+
+@pytest.mark.parametrize("args,fragment", OPTIONS, ids=[a for a, _ in OPTIONS])
+def test_bad_option(tmp_path, args, fragment):
+    out = tmp_path / "out.h5"
+    quickstart = shipped_dir("protocols") / "quickstart.yaml"
+    argv = shlex.split(args)
+    res = runner.invoke(app, ["run", str(quickstart), "-o", str(out), *argv])
+    origin = f"--set {argv[1]}" if argv[0] == "--set" else str(quickstart)
+    check_refused(res, fragment, origin, out)
+
+
+def test_binary_and_missing_files(tmp_path):
+    out = tmp_path / "out.h5"
+    binary = tmp_path / "b.yaml"
+    binary.write_bytes(bytes(range(256)))
+    check_refused(runner.invoke(app, ["run", str(binary), "-o", str(out)]), "binary file", str(binary), out)
+    missing = tmp_path / "missing.yaml"
+    check_refused(runner.invoke(app, ["run", str(missing), "-o", str(out)]), "file not found", str(missing), out)
+    latin = tmp_path / "l.yaml"
+    latin.write_bytes("name: caf\xe9\n".encode("latin-1"))
+    check_refused(runner.invoke(app, ["run", str(latin), "-o", str(out)]), "not UTF-8", str(latin), out)
+
+
+def test_existing_output_untouched_on_bad_input(tmp_path):
+    out = tmp_path / "out.h5"
+    out.write_bytes(b"keep me")
+    res = runner.invoke(app, ["run", str(PROTOCOLS[0]), "-o", str(out), "--overwrite"])
+    assert res.exit_code == 2
+    assert out.read_bytes() == b"keep me"

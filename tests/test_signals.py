@@ -1,0 +1,42 @@
+"""SIGINT and SIGTERM in the middle of a long run: no partial file at the destination, and the right exit code."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+LONG = """\
+triaxlab: 1
+material: miho
+initial: {cell_pressure: 50 kPa}
+stages:
+  - repeat:
+      times: 200000
+      stages:
+        - creep: {dq: 0.001 Pa, duration: 1 s}
+"""
+
+
+@pytest.mark.parametrize("sig,code,word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")])
+def test_signal_mid_run_leaves_nothing(tmp_path, sig, code, word):
+    protocol = tmp_path / "long.yaml"
+    protocol.write_text(LONG)
+    out = tmp_path / "long.h5"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "triaxlab.cli", "run", str(protocol), "-o", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(2.5)  # loading is done; the stages are running
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    assert word in err and "was not written" in err
+    assert "Traceback" not in err
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == [protocol]
