@@ -72,6 +72,7 @@ def run(
     accuracy: Optional[str] = typer.Option(None, "--accuracy", help="Solver preset: fast, default, high or reference."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
     json_out: bool = typer.Option(False, "--json", help="Print a machine-readable summary instead of the table."),
+    verify: bool = typer.Option(False, "--verify", help="Rerun at 100x tighter tolerances and report the largest differences."),
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
     """Run a protocol and write its result to HDF5."""
@@ -88,6 +89,12 @@ def run(
         proto = load_protocol(protocol, list(set_ or []), accuracy)
         check_destination(dest, overwrite)
         result = run_protocol(proto, progress=progress)
+        if verify:
+            import json
+
+            from .verify import verify as verify_run
+
+            result.attrs["verify"] = json.dumps(verify_run(proto, result).as_dict())
         progress.close()
         result.write_hdf5(dest, overwrite=overwrite)
         plots = []

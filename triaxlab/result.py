@@ -104,6 +104,7 @@ class Result:
             "q_end_Pa": float(self.data["deviatoric_stress"][-1]),
             "stages": [s.as_dict() for s in self.stages],
             "warnings": list(self.warnings),
+            "verify": json.loads(self.attrs["verify"]) if "verify" in self.attrs else None,
         }
 
     def summary_lines(self) -> list[str]:
@@ -113,8 +114,17 @@ class Result:
                 f"{s.index:3d} {s.kind:<12} t = {_fmt_time(s.end_time):>10}  eps_a = {s.axial_strain_end * 100:8.4f} %  "
                 f"q = {s.q_end / 1e3:9.3f} kPa  {s.reason}"
             )
+            lines.append(f"      regime: {regime(s)}")
             if s.notes:
                 lines.extend(f"      note: {n}" for n in s.notes.split("\n"))
+        verification = self.attrs.get("verify")
+        if verification:
+            v = json.loads(verification)
+            lines.append(
+                f"verify: largest difference against rtol = {v['against']['rtol']:.0e}: "
+                f"eps_a {v['max_axial_strain_difference'] * 100:.2e} %, q {v['max_q_difference_Pa'] / 1e3:.2e} kPa "
+                f"({v['max_q_relative_difference']:.1e} relative)"
+            )
         return lines
 
     # --- HDF5 ------------------------------------------------------------------
@@ -197,6 +207,20 @@ class Result:
         for k in ("status", "complete", "stopped"):
             attrs.pop(k, None)
         return cls(data, stages, attrs)
+
+
+#: below this largest q^v/q a stage is quasi-static for practical purposes
+VISCOUS_SHARE_THRESHOLD = 0.01
+
+
+def regime(s: StageRecord) -> str:
+    """A stage's regime: how far the viscous part matters in it."""
+    text = f"I/I0 up to {s.max_inertial_ratio:.3g}, q^v/q up to {s.max_viscous_share * 100:.3g} %"
+    if s.max_viscous_share < VISCOUS_SHARE_THRESHOLD:
+        text += f"; the rate-independent model (model.viscous: false) gives this stage within {VISCOUS_SHARE_THRESHOLD * 100:g} %"
+    elif s.max_inertial_ratio > 1:
+        text += "; viscous (I > I0)"
+    return text
 
 
 def check_destination(dest: Path, overwrite: bool) -> None:

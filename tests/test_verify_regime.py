@@ -1,0 +1,62 @@
+"""--verify error estimates in both directions, and the regime report."""
+
+import json
+
+import h5py
+from typer.testing import CliRunner
+
+import triaxlab
+from triaxlab.cli import app
+from triaxlab.result import regime
+
+from helpers import make_protocol
+
+CREEP = """\
+triaxlab: 1
+material: yurakucho
+initial: {cell_pressure: 10 kPa}
+stages:
+  - repeat: {times: 3, stages: [{creep: {dq: 8 kPa, duration: 300 s}}]}
+"""
+
+
+def verify_json(tmp_path, *extra):
+    protocol = tmp_path / "p.yaml"
+    protocol.write_text(CREEP)
+    res = CliRunner().invoke(app, ["run", str(protocol), "-o", str(tmp_path / "r.h5"), "--overwrite", "--json", "--verify", *extra])
+    assert res.exit_code == 0, res.output
+    summary = json.loads(res.stdout)
+    with h5py.File(tmp_path / "r.h5") as f:
+        assert json.loads(f.attrs["verify"]) == summary["verify"]
+    return summary["verify"]
+
+
+def test_verify_small_for_a_smooth_case_and_large_when_coarse(tmp_path):
+    fine = verify_json(tmp_path)
+    coarse = verify_json(tmp_path, "--set", "solver.rtol=1e-3", "--set", "solver.atol=1e-9")
+    assert fine["max_axial_strain_difference"] < 1e-9
+    assert coarse["max_axial_strain_difference"] > 1e-7
+    assert coarse["max_axial_strain_difference"] > 100 * fine["max_axial_strain_difference"]
+    assert len(fine["stages"]) == 3
+
+
+def run_one(material, s3, rate):
+    proto = make_protocol(
+        f"triaxlab: 1\nmaterial: {material}\ninitial: {{cell_pressure: {s3}}}\nstages:\n"
+        f"  - strain_rate: {{rate: 0.01 %/min, until: {{axial_strain: 0.5 %}}}}\n"
+        f"  - strain_rate: {{rate: {rate}, until: {{axial_strain: 1 %}}}}\n"
+    )
+    return triaxlab.run(proto).stages[1]
+
+
+def test_regime_flags_fast_low_pressure_as_viscous():
+    s = run_one("yurakucho", "0.2 kPa", "10 %/min")
+    assert s.max_inertial_ratio > 1
+    assert s.max_viscous_share > 0.1
+    assert "viscous (I > I0)" in regime(s)
+
+
+def test_regime_calls_slow_high_pressure_negligible():
+    s = run_one("toyoura", "1 MPa", "0.0005 %/min")
+    assert s.max_viscous_share < 0.01
+    assert "rate-independent model" in regime(s)
