@@ -15,8 +15,12 @@ app = typer.Typer(
     no_args_is_help=True,
     help="A virtual triaxial laboratory: rate- and pressure-dependent sand, from YAML protocols to HDF5.",
     pretty_exceptions_enable=False,
+    # Plain help: rendering it with rich would double the start-up time of `triaxlab --help`.
+    rich_markup_mode=None,
 )
-materials_app = typer.Typer(help="List the shipped materials, or show one with its derived values.", invoke_without_command=True)
+materials_app = typer.Typer(
+    help="List the shipped materials, or show one with its derived values.", invoke_without_command=True, rich_markup_mode=None
+)
 app.add_typer(materials_app, name="materials")
 
 

@@ -1,0 +1,183 @@
+"""Work against precision: triaxlab's stress-control solver against scipy's solve_ivp, same RHS, same IVPs.
+
+    python benchmarks/work_precision.py          # prints the table, writes docs/figures/work_precision.png
+
+Each case is a list of creep IVPs (gamma0, q, p', duration, sample times) taken from a
+protocol: every stress-controlled stage, started from the state the reference run
+reaches. Every method solves the same IVPs with the same right-hand side
+(triaxlab.model.rate_from_stress) and reports its values at the same sample times.
+The error is the largest relative error in gamma against the exact quadrature
+t(gamma) = integral dgamma/f (triaxlab.solve.quadrature), over all samples.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+import triaxlab
+from triaxlab import model
+from triaxlab.protocol import ACCURACY_PRESETS, load_protocol, protocol_from_text
+from triaxlab.sampling import SampleClock
+from triaxlab.solve.quadrature import CreepQuadrature
+from triaxlab.solve.rosenbrock import Rosenbrock4
+from triaxlab.solve.stress import equilibrium_strain
+
+ROOT = Path(__file__).resolve().parents[1]
+STIFF = """\
+triaxlab: 1
+name: stiff-extreme
+material: {base: toyoura, I0: 1e-12}
+initial: {cell_pressure: 10 MPa}
+stages:
+  - creep: {q: 30 MPa, duration: 1 d}
+"""
+
+
+@dataclass
+class Ivp:
+    par: object
+    gamma0: float
+    q: float
+    p: float
+    times: np.ndarray
+    exact: np.ndarray
+
+
+def ivps_of(protocol) -> list[Ivp]:
+    """The creep stages of a protocol as IVPs, with their exact solutions."""
+    ref = triaxlab.run(protocol.with_solver(protocol.solver.__class__.preset("reference")))
+    par = protocol.material.model()
+    out = []
+    for s in ref.stages:
+        if s.kind != "creep":
+            continue
+        sel = ref["stage"] == s.index
+        t = ref["time"][sel] - s.start_time
+        gamma = ref["shear_strain"][sel]
+        q = float(ref["deviatoric_stress"][sel][-1])
+        keep = (t > 0) & (ref["deviatoric_stress"][sel] == q)
+        g0 = float(gamma[np.nonzero(ref["deviatoric_stress"][sel] == q)[0][0]])
+        p = float(ref["mean_effective_stress"][sel][-1])
+        J0 = abs(model.rate_jacobian(par, g0, q, p))
+        T = s.end_time - s.start_time
+        clock = SampleClock(first=min(1e-2 / J0, T * 1e-3), per_decade=20, max_dt=protocol.output.max_interval or math.inf)
+        times = np.array(clock.between(0.0, T) + [T])
+        times = np.unique(times)
+
+        class Ctx:  # the minimum equilibrium_strain needs
+            pass
+
+        ctx = Ctx()
+        ctx.par = par
+        gamma_eq = equilibrium_strain(ctx, g0, q, p)
+        exact = CreepQuadrature(par, q, p, g0, gamma_eq).strain_at(times)
+        out.append(Ivp(par, g0, q, p, times, exact))
+    return out
+
+
+def triaxlab_solve(ivp: Ivp, rtol: float, atol: float):
+    fun = lambda t, y: model.rate_from_stress(ivp.par, y, ivp.q, ivp.p)  # noqa: E731
+    jac = lambda t, y: model.rate_jacobian(ivp.par, y, ivp.q, ivp.p)  # noqa: E731
+    solver = Rosenbrock4(fun, jac, rtol=rtol, atol=atol)
+    times = list(ivp.times)
+    idx = {"i": 0}
+
+    def between(ta, tb):
+        out = []
+        while idx["i"] < len(times) and times[idx["i"]] <= tb:
+            if times[idx["i"]] > ta:
+                out.append(times[idx["i"]])
+            idx["i"] += 1
+        return out
+
+    sol = solver.solve(0.0, ivp.gamma0, float(ivp.times[-1]), between, [])
+    y = np.array(sol.y + [sol.y_end])[: ivp.times.size]
+    return y, sol.nfev + sol.njev
+
+
+def scipy_solve(ivp: Ivp, method: str, rtol: float, atol: float):
+    from scipy.integrate import solve_ivp
+
+    fun = lambda t, y: [model.rate_from_stress(ivp.par, float(y[0]), ivp.q, ivp.p)]  # noqa: E731
+    jac = lambda t, y: [[model.rate_jacobian(ivp.par, float(y[0]), ivp.q, ivp.p)]]  # noqa: E731
+    kw = {"jac": jac} if method in ("Radau", "BDF", "LSODA") else {}
+    sol = solve_ivp(fun, (0.0, float(ivp.times[-1])), [ivp.gamma0], method=method, rtol=rtol, atol=atol, t_eval=ivp.times, **kw)
+    y = sol.y[0] if sol.success and sol.y.shape[1] == ivp.times.size else np.full(ivp.times.size, np.nan)
+    return y, sol.nfev + getattr(sol, "njev", 0)
+
+
+def measure(ivps: list[Ivp], solve, repeat: int = 3):
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        results = [solve(ivp) for ivp in ivps]
+        best = min(best, time.perf_counter() - t0)
+    err = max(float(np.max(np.abs(y - ivp.exact) / np.abs(ivp.exact))) if np.all(np.isfinite(y)) else math.inf for (y, _), ivp in zip(results, ivps))
+    return best, sum(n for _, n in results), err
+
+
+def main() -> None:
+    cases = {
+        "Fig. 3 multi-stage creep": ivps_of(load_protocol(ROOT / "protocols/fig3_yurakucho_multistage_creep.yaml")),
+        "Fig. 6a one-hour creep": ivps_of(load_protocol(ROOT / "protocols/fig6a_miho_rate_jumps.yaml")),
+        "stiff: 10 MPa, I0 = 1e-12, step to 30 MPa": ivps_of(protocol_from_text(STIFF)),
+    }
+    rows = []
+    for case, ivps in cases.items():
+        for preset in ("fast", "default", "high"):
+            tol = ACCURACY_PRESETS[preset]
+            w, n, e = measure(ivps, lambda ivp: triaxlab_solve(ivp, tol["rtol"], tol["atol"]))
+            rows.append((case, f"triaxlab {preset}", tol["rtol"], w, n, e))
+        for rtol in (1e-6, 1e-7):
+            w, n, e = measure(ivps, lambda ivp: triaxlab_solve(ivp, rtol, rtol * 1e-6))
+            rows.append((case, "triaxlab rtol", rtol, w, n, e))
+        for method in ("LSODA", "Radau", "BDF", "DOP853"):
+            for rtol in (1e-4, 1e-6, 1e-8, 1e-10):
+                w, n, e = measure(ivps, lambda ivp: scipy_solve(ivp, method, rtol, rtol * 1e-6), repeat=1 if method == "DOP853" else 3)
+                rows.append((case, f"scipy {method}", rtol, w, n, e))
+    lines = ["| case | method | rtol | wall time (ms) | RHS + Jacobian evaluations | max relative error in γ |", "|---|---|---|---|---|---|"]
+    for case, method, rtol, w, n, e in rows:
+        lines.append(f"| {case} | {method} | {rtol:.0e} | {w * 1e3:.2f} | {n} | {e:.1e} |")
+    summary = []
+    for case in cases:
+        ours = [r for r in rows if r[0] == case and r[1].startswith("triaxlab") and r[5] <= 1e-6]
+        lsoda = [r for r in rows if r[0] == case and r[1] == "scipy LSODA" and r[5] <= 1e-6]
+        if ours and lsoda:
+            a = min(ours, key=lambda r: r[3])
+            b = min(lsoda, key=lambda r: r[3])
+            summary.append(f"- {case}: at max error ≤ 1e-6, triaxlab {a[1].split()[1]} {a[2]:.0e} takes {a[3] * 1e3:.2f} ms (error {a[5]:.1e}), LSODA at best {b[3] * 1e3:.2f} ms (error {b[5]:.1e}): ratio {a[3] / b[3]:.3f}.")
+    table = "\n".join(lines)
+    print(table)
+    print("\n".join(summary))
+    _plot(rows, cases)
+
+
+def _plot(rows, cases) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(cases), figsize=(5 * len(cases), 4.2))
+    for ax, case in zip(axes, cases):
+        for method in sorted({r[1] for r in rows if r[0] == case}):
+            pts = [(r[3], r[5]) for r in rows if r[0] == case and r[1] == method and math.isfinite(r[5])]
+            if pts:
+                x, y = zip(*pts)
+                ax.loglog(x, np.maximum(y, 1e-16), "o-" if method.startswith("triaxlab") else ".--", label=method)
+        ax.set_xlabel("wall time (s)")
+        ax.set_ylabel("max relative error in γ")
+        ax.set_title(case, fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(ROOT / "docs" / "figures" / "work_precision.png", dpi=110)
+
+
+if __name__ == "__main__":
+    main()
