@@ -32,6 +32,13 @@ def boundary(result, stage):
     return int(np.argmax(result["stage"] == stage))
 
 
+def assert_qs_moves_only_through_p(proto, r, k):
+    """At a fixed strain on a drained path q^s changes only through p', as (p'+/p'-)^m(gamma)."""
+    m = model.exponent_m(proto.material.model(), r["shear_strain"][k])
+    ratio = (r["mean_effective_stress"][k] / r["mean_effective_stress"][k - 1]) ** m
+    assert r["quasi_static_stress"][k] / r["quasi_static_stress"][k - 1] == pytest.approx(ratio, rel=1e-12)
+
+
 def test_until_axial_strain_is_exact():
     _, r = run("  - strain_rate: {rate: 0.1 %/min, until: {axial_strain: 0.7 %}}\n")
     assert r["axial_strain"][-1] == pytest.approx(0.007, rel=1e-13)
@@ -66,10 +73,7 @@ def test_rate_jump_makes_q_jump_with_continuous_strain():
     assert r["time"][k] == r["time"][k - 1]  # the sample is repeated at the jump
     assert r["shear_strain"][k] == r["shear_strain"][k - 1]
     assert r["deviatoric_stress"][k] > r["deviatoric_stress"][k - 1] + 5e3  # Miho, kPa reading: strong Isotach
-    # Drained: q^s moves only through p', as (p'+/p'-)^m(gamma) at the fixed strain.
-    m = model.exponent_m(proto.material.model(), r["shear_strain"][k])
-    ratio = (r["mean_effective_stress"][k] / r["mean_effective_stress"][k - 1]) ** m
-    assert r["quasi_static_stress"][k] / r["quasi_static_stress"][k - 1] == pytest.approx(ratio, rel=1e-12)
+    assert_qs_moves_only_through_p(proto, r, k)
 
 
 def test_load_step_keeps_strain_and_is_carried_by_viscous_part():
@@ -85,9 +89,7 @@ def test_load_step_keeps_strain_and_is_carried_by_viscous_part():
     dqs = r["quasi_static_stress"][k] - r["quasi_static_stress"][k - 1]
     dqv = r["viscous_stress"][k] - r["viscous_stress"][k - 1]
     assert dqs + dqv == pytest.approx(dq, rel=1e-10)
-    m = model.exponent_m(proto.material.model(), r["shear_strain"][k])
-    ratio = (r["mean_effective_stress"][k] / r["mean_effective_stress"][k - 1]) ** m
-    assert r["quasi_static_stress"][k] / r["quasi_static_stress"][k - 1] == pytest.approx(ratio, rel=1e-12)
+    assert_qs_moves_only_through_p(proto, r, k)
     # ...then creeps away: q^v decays, strain grows monotonically.
     creep = r["stage"] == 1
     assert np.all(np.diff(r["shear_strain"][creep]) >= 0)

@@ -28,33 +28,29 @@ def plot_result(result: Result, stem: str | Path) -> list[Path]:
     title = str(result.attrs.get("name", ""))
     paths = []
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    def panel(xlabel: str, ylabel: str):
+        fig, ax = plt.subplots(figsize=(6.4, 4.4))
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+        return fig, ax
+
+    fig, ax = panel("axial strain $\\varepsilon_a$ (%)", "deviatoric stress q (kPa)")
     ax.plot(eps, d["deviatoric_stress"] / 1e3, "k-", lw=1.2, label="simulated q")
     ax.plot(eps, d["quasi_static_stress"] / 1e3, "g-", lw=1.0, label="quasi-static reference q$^s$")
-    ax.set_xlabel("axial strain $\\varepsilon_a$ (%)")
-    ax.set_ylabel("deviatoric stress q (kPa)")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
     ax.legend()
     paths.append(_save(fig, stem, "q_strain"))
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig, ax = panel("time t (s)", "axial strain $\\varepsilon_a$ (%)")
     ax.plot(t, eps, "k-", lw=1.2)
-    ax.set_xlabel("time t (s)")
-    ax.set_ylabel("axial strain $\\varepsilon_a$ (%)")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
     paths.append(_save(fig, stem, "strain_time"))
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig, ax = panel("time t (s)", "log$_{10}$ shear strain rate (1/s)")
     rate = np.abs(d["shear_strain_rate"])
     shown = rate > 0
     ax.plot(t[shown], np.log10(rate[shown]), "k.", ms=2)
     ax.axhline(-8, color="0.5", ls="--", lw=0.8, label="quasi-static threshold 1e-8 1/s")
-    ax.set_xlabel("time t (s)")
-    ax.set_ylabel("log$_{10}$ shear strain rate (1/s)")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
     ax.legend()
     paths.append(_save(fig, stem, "rate_time"))
     return paths
