@@ -60,7 +60,6 @@ def ivps_of(protocol) -> list[Ivp]:
         t = ref["time"][sel] - s.start_time
         gamma = ref["shear_strain"][sel]
         q = float(ref["deviatoric_stress"][sel][-1])
-        keep = (t > 0) & (ref["deviatoric_stress"][sel] == q)
         g0 = float(gamma[np.nonzero(ref["deviatoric_stress"][sel] == q)[0][0]])
         p = float(ref["mean_effective_stress"][sel][-1])
         J0 = abs(model.rate_jacobian(par, g0, q, p))

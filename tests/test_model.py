@@ -23,7 +23,6 @@ def par(request):
 @pytest.mark.parametrize("p", [1e3, 50e3, 400e3, 2e6])
 def test_quasi_static_tends_to_critical_ratio_uncapped_with_eq12(p):
     """With gamma_r2 from Eq. (12) and m1 = 1, q^s -> M p' at large strain for every p' (no cap needed)."""
-    from dataclasses import replace
 
     m = material("miho")
     par = m.model(cap_quasi_static=False).with_options(gamma_r2=m.gamma_r2_eq12)

@@ -1,6 +1,5 @@
 """SIGINT and SIGTERM in the middle of a long run: no partial file at the destination, and the right exit code."""
 
-import os
 import signal
 import subprocess
 import sys

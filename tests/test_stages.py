@@ -1,6 +1,5 @@
 """Stage mechanics: exact until-conditions, jumps at stage boundaries, runaway and model limits."""
 
-import math
 
 import numpy as np
 import pytest

@@ -87,7 +87,7 @@ def equilibrium_strain(ctx: Context, gamma0: float, q: float, p: float) -> float
     return illinois(lambda x: float(quasi_static_stress(par, x, p)) - q, float(grid[k - 1]), float(grid[k]), float(g[k - 1]), float(g[k]), xtol=1e-15)
 
 
-def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray, gamma_hint: float) -> np.ndarray:
+def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Quasi-static equilibrium strain for each q (rate-independent model), by vectorised bisection."""
     par = ctx.par
     q = np.asarray(q, dtype=float)
@@ -344,7 +344,7 @@ def _creep_quasi_static(ctx: Context, stage: Stage, state: State, q: float, p: f
     """Rate-independent model: the strain jumps to the quasi-static state at once."""
     if _quasi_static_capacity_exceeded(ctx, q, p):
         return _empty(f"model limit: q = {fmt_stress(q)} exceeds the quasi-static capacity M p' = {fmt_stress(ctx.par.M * p)}", "model_limit")
-    gamma = float(strain_at_stress(ctx, np.array([q]), np.array([p]), state.gamma)[0])
+    gamma = float(strain_at_stress(ctx, np.array([q]), np.array([p]))[0])
     if not math.isfinite(t_cap):
         return _single_sample(gamma, q, 0.0, "until: strain_rate_below" if condition(stage, "strain_rate_below") else "quasi-static")
     times = np.array([0.0, t_cap])
@@ -362,7 +362,7 @@ def _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason) -> Stag
         k = int(np.argmax(over))
         t, q, p = t[:k], q[:k], p[:k]
         status, reason = "model_limit", f"model limit: q exceeds the quasi-static capacity M p' at t = {float(t[-1]) if t.size else 0.0:.4g} s"
-    gamma = strain_at_stress(ctx, q, p, state.gamma)
+    gamma = strain_at_stress(ctx, q, p)
     rate = np.gradient(gamma, t) if t.size > 1 else np.zeros_like(t)
     eps_target = condition(stage, "axial_strain")
     if eps_target is not None and t.size:
