@@ -5,7 +5,7 @@
 Each case is a list of creep IVPs (gamma0, q, p', duration, sample times) taken from a
 protocol: every stress-controlled stage, started from the state the reference run
 reaches. Every method solves the same IVPs with the same right-hand side
-(triaxlab.model.rate_from_stress) and reports its values at the same sample times.
+(triaxlab.model.ScalarRateLaw, the law the stage solver uses) and reports its values at the same sample times.
 The error is the largest relative error in gamma against the exact quadrature
 t(gamma) = integral dgamma/f (triaxlab.solve.quadrature), over all samples.
 """
@@ -80,8 +80,9 @@ def ivps_of(protocol) -> list[Ivp]:
 
 
 def triaxlab_solve(ivp: Ivp, rtol: float, atol: float):
-    fun = lambda t, y: model.rate_from_stress(ivp.par, y, ivp.q, ivp.p)  # noqa: E731
-    jac = lambda t, y: model.rate_jacobian(ivp.par, y, ivp.q, ivp.p)  # noqa: E731
+    law = model.ScalarRateLaw(ivp.par)
+    fun = lambda t, y: law.rate(y, ivp.q, ivp.p)  # noqa: E731
+    jac = lambda t, y: law.jacobian(y, ivp.q, ivp.p)  # noqa: E731
     solver = Rosenbrock4(fun, jac, rtol=rtol, atol=atol)
     times = list(ivp.times)
     idx = {"i": 0}
@@ -102,8 +103,9 @@ def triaxlab_solve(ivp: Ivp, rtol: float, atol: float):
 def scipy_solve(ivp: Ivp, method: str, rtol: float, atol: float):
     from scipy.integrate import solve_ivp
 
-    fun = lambda t, y: [model.rate_from_stress(ivp.par, float(y[0]), ivp.q, ivp.p)]  # noqa: E731
-    jac = lambda t, y: [[model.rate_jacobian(ivp.par, float(y[0]), ivp.q, ivp.p)]]  # noqa: E731
+    law = model.ScalarRateLaw(ivp.par)
+    fun = lambda t, y: [law.rate(float(y[0]), ivp.q, ivp.p)]  # noqa: E731
+    jac = lambda t, y: [[law.jacobian(float(y[0]), ivp.q, ivp.p)]]  # noqa: E731
     kw = {"jac": jac} if method in ("Radau", "BDF", "LSODA") else {}
     sol = solve_ivp(fun, (0.0, float(ivp.times[-1])), [ivp.gamma0], method=method, rtol=rtol, atol=atol, t_eval=ivp.times, **kw)
     y = sol.y[0] if sol.success and sol.y.shape[1] == ivp.times.size else np.full(ivp.times.size, np.nan)

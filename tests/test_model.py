@@ -137,3 +137,27 @@ def test_drained_strain_control_solves_equation(par):
 def test_viscous_false_gives_zero_viscous_stress():
     par = material("miho").model(viscous=False)
     assert model.viscous_stress(par, 1e-3, 1.0, 1e4) == 0.0
+
+
+def test_scalar_rate_law_agrees_with_vectorised_model(par):
+    law = model.ScalarRateLaw(par)
+    rng = np.random.default_rng(7)
+    checked = 0
+    for _ in range(300):
+        gamma = math.copysign(10 ** rng.uniform(-7, -0.5), rng.uniform(-1, 1))
+        p = 10 ** rng.uniform(0, 7)
+        qs = model.quasi_static_stress(par, gamma, p)
+        capacity = SQRT3 * par.mu1 * p - abs(qs)
+        q = qs + rng.uniform(-0.99, 0.99) * capacity
+        a, b = law.rate(gamma, q, p), model.rate_from_stress(par, gamma, q, p)
+        if math.isnan(b):
+            assert math.isnan(a)
+            continue
+        # Both forms round q^s differently (a few ulp); q - q^s amplifies that by |q^s|/|q - q^s|,
+        # and 1/(1 - |r|) amplifies the error of r.
+        r, _ = model.stress_fraction(par, gamma, q, p)
+        conditioning = (1.0 + abs(qs) / abs(q - qs)) / (1.0 - abs(r))
+        assert a == pytest.approx(b, rel=1e-13 * conditioning, abs=1e-300)
+        assert law.jacobian(gamma, q, p) == pytest.approx(model.rate_jacobian(par, gamma, q, p), rel=1e-13 * conditioning)
+        checked += 1
+    assert checked > 100

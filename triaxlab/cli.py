@@ -24,8 +24,8 @@ materials_app = typer.Typer(
 app.add_typer(materials_app, name="materials")
 
 
-class Terminated(Exception):
-    """SIGTERM, turned into an exception so that temporary files are removed on the way out."""
+class Terminated(BaseException):
+    """SIGTERM, raised like KeyboardInterrupt: not an error a case may swallow, and temporary files go on the way out."""
 
 
 def _on_sigterm(signum, frame):
@@ -313,6 +313,74 @@ def reproduce(
     if check and failed:
         typer.echo(f"{failed} figure(s) failed their checks", err=True)
         raise typer.Exit(1)
+
+
+@app.command()
+def sweep(
+    study: Path = typer.Argument(..., help="Study file (YAML): a base protocol and the parameters to vary."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Folder for the cases and the index; default <study stem>/."),
+    workers: int = typer.Option(1, "--workers", "-j", help="Processes on this machine."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="A dask.distributed scheduler address, or 'local' for a LocalCluster."),
+    resume: bool = typer.Option(False, "--resume", help="Continue an interrupted study: skip the cases already done."),
+    dry_run: bool = typer.Option(False, "--dry-run", help="Validate and list the cases without running them."),
+    plot: bool = typer.Option(False, "--plot", help="Draw the first output against the varied inputs."),
+    quiet: bool = typer.Option(False, "--quiet", "-q"),
+    debug: bool = typer.Option(False, "--debug"),
+) -> None:
+    """Run every case of a study, each to its own HDF5 file, with an index of scalar outputs."""
+    from .errors import EXIT_SIGINT, EXIT_SIGTERM, InputError
+
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        from .study import check_study, load_study
+        from .sweep import sweep as run_sweep
+
+        spec = load_study(study)
+        check_study(spec)
+        if workers < 1:
+            raise InputError("must be at least 1", file="--workers")
+        outdir = output if output is not None else Path.cwd() / study.stem
+        summary = run_sweep(spec, outdir, workers=workers, scheduler=scheduler, resume=resume, dry_run=dry_run, progress=not quiet)
+    except InputError as exc:
+        _fail(exc, debug)
+    except KeyboardInterrupt:
+        typer.echo("interrupted: the finished cases are kept; --resume continues the study", err=True)
+        raise typer.Exit(EXIT_SIGINT)
+    except Terminated:
+        typer.echo("terminated: the finished cases are kept; --resume continues the study", err=True)
+        raise typer.Exit(EXIT_SIGTERM)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    if not quiet:
+        typer.echo(
+            f"{spec.name}: {summary.total} cases, {summary.ran} run, {summary.skipped} already done, "
+            f"{summary.failed} failed -> {summary.index_csv}"
+        )
+    if plot and not dry_run:
+        from .study_plot import plot_index
+
+        typer.echo(f"plot: {plot_index(summary.index_csv)}")
+
+
+@app.command("plot")
+def plot_command(
+    index: Path = typer.Argument(..., help="A study's index.csv."),
+    y: str = typer.Option("final_axial_strain", "--y", help="The output to plot."),
+    x: Optional[str] = typer.Option(None, "--x", help="The varied input on the x axis (default: the first)."),
+    x2: Optional[str] = typer.Option(None, "--x2", help="A second varied input: a heat map."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="PNG path without suffix."),
+    debug: bool = typer.Option(False, "--debug"),
+) -> None:
+    """Plot a study's scalar output against one or two varied inputs."""
+    from .errors import InputError
+    from .study_plot import plot_index
+
+    try:
+        if not index.is_file():
+            raise InputError("file not found; give a study's index.csv", file=str(index))
+        typer.echo(f"plot: {plot_index(index, y, x, x2, output)}")
+    except InputError as exc:
+        _fail(exc, debug)
 
 
 def main() -> None:

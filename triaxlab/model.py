@@ -198,6 +198,63 @@ def rate_jacobian(par: ModelParameters, gamma, q, p):
     return par.I0 / (1.0 - abs(r)) ** 2 * rate_scale(par, p) * dr
 
 
+class ScalarRateLaw:
+    """The rate inverse and its derivative for one float state: the stress-control ODE's right-hand side.
+
+    The same equations as `rate_from_stress` and `rate_jacobian`, with the
+    constants folded once and plain `math` calls: the integrator calls these
+    hundreds of times a stage, where numpy's dispatch would dominate. The
+    agreement of the two forms is a test (`tests/test_model.py`).
+    """
+
+    __slots__ = ("A0C", "gr1", "gr2", "m0", "dm", "M", "cap", "k_mu1", "I0", "d", "rho", "p_ref")
+
+    def __init__(self, par: ModelParameters):
+        self.A0C = SQRT3 * par.A0 * par.stiffness_scale
+        self.gr1, self.gr2 = par.gamma_r1, par.gamma_r2
+        self.m0, self.dm = par.m0, par.m1 - par.m0
+        self.M, self.cap = par.M, par.cap_quasi_static
+        self.k_mu1 = SQRT3 * par.mu1
+        self.I0, self.d, self.rho, self.p_ref = par.I0, par.d50, par.particle_density, par.p_ref
+
+    def _qs(self, gamma: float, lnp: float, p: float) -> tuple[float, float]:
+        """(|q^s|, d|q^s|/d|gamma|) at |gamma|."""
+        g = abs(gamma)
+        m = self.m0 + self.dm * g / (g + self.gr1)
+        G3 = self.A0C / (1.0 + g / self.gr2) * math.exp(m * lnp)  # sqrt(3) G
+        qs = G3 * g
+        if self.cap and qs >= self.M * p:
+            return self.M * p, 0.0
+        slope = G3 * (self.gr2 / (self.gr2 + g) + g * self.dm * self.gr1 / (g + self.gr1) ** 2 * lnp)
+        return qs, slope
+
+    def rate(self, gamma: float, q: float, p: float) -> float:
+        """gamma_dot at which q is carried at strain gamma; NaN where no physical rate exists."""
+        lnp = math.log(p / self.p_ref)
+        aqs, _ = self._qs(gamma, lnp, p)
+        qs = aqs if gamma >= 0 else -aqs
+        capacity = self.k_mu1 * p - aqs
+        if capacity <= 0.0:
+            return math.nan
+        r = (q - qs) / capacity
+        a = abs(r)
+        if a >= 1.0:
+            return math.nan
+        rate = self.I0 * a / (1.0 - a) * math.sqrt(p / self.rho) / self.d
+        return rate if r >= 0 else -rate
+
+    def jacobian(self, gamma: float, q: float, p: float) -> float:
+        """d gamma_dot / d gamma at fixed q and p'."""
+        lnp = math.log(p / self.p_ref)
+        aqs, slope = self._qs(gamma, lnp, p)
+        sign = 1.0 if gamma >= 0 else -1.0
+        qs = sign * aqs
+        capacity = self.k_mu1 * p - aqs
+        r = (q - qs) / capacity
+        dr = slope * (-capacity + sign * (q - qs)) / capacity**2
+        return self.I0 / (1.0 - abs(r)) ** 2 * math.sqrt(p / self.rho) / self.d * dr
+
+
 # --- stress paths ----------------------------------------------------------------
 
 

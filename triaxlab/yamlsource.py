@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -95,8 +96,25 @@ def parse_text(text: str, file: str | None = None) -> Document:
 
 
 def load_file(path: str | Path) -> Document:
+    """Parse a YAML file. Callers treat the Document as read-only (overrides work on a copy)."""
     path = Path(path)
     shown = str(path)
+    try:
+        stat = path.stat()
+    except OSError:
+        stat = None
+    if stat is not None and path.is_file():
+        # A sweep loads the same protocol and material files for every case.
+        return _load_cached(shown, stat.st_mtime_ns, stat.st_size)
+    return _load(path, shown)
+
+
+@lru_cache(maxsize=64)
+def _load_cached(shown: str, mtime_ns: int, size: int) -> Document:
+    return _load(Path(shown), shown)
+
+
+def _load(path: Path, shown: str) -> Document:
     if not path.exists():
         raise InputError("file not found; check the path", file=shown)
     if path.is_dir():

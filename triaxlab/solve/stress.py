@@ -15,6 +15,7 @@ import numpy as np
 from ..model import (
     RUNAWAY_R,
     SQRT3,
+    ScalarRateLaw,
     quasi_static_stress,
     rate_from_stress,
     rate_jacobian,
@@ -174,8 +175,9 @@ def solve_creep(ctx: Context, stage: Stage, state: State) -> StageOutput:
         return _single_sample(state.gamma, q, rate0, started)
     _check_reachable(ctx, stage, state, gamma_eq, rate0, t_cap)
 
-    fun = lambda t, y: rate_from_stress(ctx.par, y, q, p)  # noqa: E731
-    jac = lambda t, y: rate_jacobian(ctx.par, y, q, p)  # noqa: E731
+    law = ScalarRateLaw(ctx.par)
+    fun = lambda t, y: law.rate(y, q, p)  # noqa: E731
+    jac = lambda t, y: law.jacobian(y, q, p)  # noqa: E731
     out = _integrate(ctx, stage, state, fun, jac, t_cap, lambda t: q, lambda t: p, autonomous=True, q_fixed=q)
     if gamma_eq is None:
         qs_end = float(quasi_static_stress(ctx.par, out.gamma[-1], p))
@@ -257,8 +259,9 @@ def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
     if started:
         return _single_sample(state.gamma, q0, rate0, started)
 
-    fun = lambda t, y: rate_from_stress(ctx.par, y, q_of_t(t), p_of_t(t))  # noqa: E731
-    jac = lambda t, y: rate_jacobian(ctx.par, y, q_of_t(t), p_of_t(t))  # noqa: E731
+    law = ScalarRateLaw(ctx.par)
+    fun = lambda t, y: law.rate(y, q_of_t(t), p_of_t(t))  # noqa: E731
+    jac = lambda t, y: law.jacobian(y, q_of_t(t), p_of_t(t))  # noqa: E731
     return _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, autonomous=False, cap_reason=reason_cap or "end of ramp")
 
 

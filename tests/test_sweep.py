@@ -1,0 +1,176 @@
+"""Studies: expansion, the index, process pool and Dask giving the same answer, resume after a kill."""
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+import textwrap
+
+import h5py
+import pytest
+from typer.testing import CliRunner
+
+from triaxlab.cli import app
+from triaxlab.study import load_study
+
+BASE = """\
+triaxlab: 1
+material: yurakucho
+initial: {cell_pressure: 10 kPa}
+stages:
+  - creep: {q: 10 kPa, duration: 300 s}
+  - creep: {dq: 5 kPa, until: {strain_rate_below: 1e-8 1/s}, duration: 1 h}
+"""
+
+
+def write_study(tmp_path, vary: str, extra: str = "", base: str = BASE):
+    (tmp_path / "base.yaml").write_text(base)
+    path = tmp_path / "study.yaml"
+    path.write_text(f"triaxlab_study: 1\nname: s\nprotocol: base.yaml\n{extra}vary:\n" + textwrap.indent(textwrap.dedent(vary), "  "))
+    return path
+
+
+def rows(index):
+    with open(index, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_expansion_product_zip_and_ranges(tmp_path):
+    study = load_study(write_study(tmp_path, """\
+        initial.cell_pressure: {log: [1 kPa, 100 kPa], num: 3}
+        zip:
+          material: [miho, toyoura]
+          material.I0: [1e-7, 1e-8]
+    """))
+    cases = list(study.cases())
+    assert len(cases) == study.size == 6
+    assert [round(dict(c.values)["initial.cell_pressure"]) for c in cases[::2]] == [1000, 10000, 100000]
+    assert dict(cases[1].values)["material"] == "toyoura" and dict(cases[1].values)["material.I0"] == 1e-8
+
+
+def test_sobol_and_latin_hypercube_samples(tmp_path):
+    for method in ("sobol", "latin_hypercube"):
+        study = load_study(write_study(tmp_path, """\
+            initial.cell_pressure: {log: [1 kPa, 100 kPa]}
+            material.mu1: {linear: [1.3, 1.5]}
+        """, extra=f"sample: {{method: {method}, n: 16, seed: 3}}\n"))
+        values = [dict(c.values) for c in study.cases()]
+        assert len(values) == 16
+        assert all(1e3 <= v["initial.cell_pressure"] <= 1e5 and 1.3 <= v["material.mu1"] <= 1.5 for v in values)
+        assert values == [dict(c.values) for c in study.cases()]  # seeded: reproducible
+
+
+SMALL = """\
+    initial.cell_pressure: [5 kPa, 10 kPa, 20 kPa]
+    material.I0: [4e-7, 4e-8]
+"""
+
+
+def run_sweep(tmp_path, name, *args):
+    out = tmp_path / name
+    res = CliRunner().invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(out), "--quiet", *args])
+    assert res.exit_code == 0, res.output
+    return out
+
+
+def test_serial_pool_and_dask_give_the_same_index(tmp_path):
+    pytest.importorskip("distributed")
+    write_study(tmp_path, SMALL)
+    serial = rows(run_sweep(tmp_path, "serial") / "index.csv")
+    pool = rows(run_sweep(tmp_path, "pool", "--workers", "2") / "index.csv")
+    dask = rows(run_sweep(tmp_path, "dask", "--workers", "2", "--scheduler", "local") / "index.csv")
+    assert len(serial) == 6
+    assert serial == pool == dask
+    assert all(r["status"] == "ok" for r in serial)
+    assert len({r["id"] for r in serial}) == 6
+    for r in serial:
+        assert (tmp_path / "serial" / "cases" / f"{r['id']}.h5").exists()
+        assert float(r["time_to_quasi_static_1"]) > 0
+        assert float(r["q_end_1"]) == pytest.approx(15e3)
+
+
+def test_index_h5_and_outputs(tmp_path):
+    write_study(tmp_path, SMALL)
+    out = run_sweep(tmp_path, "r")
+    with h5py.File(out / "index.h5") as f:
+        assert f["case"].shape == (6,)
+        assert list(f["status"].asstr()[()]) == ["ok"] * 6
+        assert f["final_axial_strain"][()].min() > 0
+
+
+def test_a_failing_case_is_recorded_and_the_rest_finish(tmp_path):
+    write_study(tmp_path, "initial.cell_pressure: [5 kPa, -5 kPa, 20 kPa]\n")
+    out = run_sweep(tmp_path, "r")
+    r = rows(out / "index.csv")
+    assert [x["status"] for x in r] == ["ok", "failed", "ok"]
+    assert "must be positive" in r[1]["message"]
+
+
+def test_existing_study_folder_needs_resume(tmp_path):
+    write_study(tmp_path, SMALL)
+    run_sweep(tmp_path, "r")
+    res = CliRunner().invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(tmp_path / "r")])
+    assert res.exit_code == 2 and "--resume" in res.output
+
+
+@pytest.mark.parametrize(
+    "text,fragment",
+    [
+        ("triaxlab_study: 2\nprotocol: base.yaml\nvary: {a: [1]}\n", "starts with 'triaxlab_study: 1'"),
+        ("triaxlab_study: 1\nprotocol: base.yaml\nvarry: {a: [1]}\n", "did you mean 'vary'"),
+        ("triaxlab_study: 1\nprotocol: nowhere.yaml\nvary: {a: [1]}\n", "not found"),
+        ("triaxlab_study: 1\nprotocol: base.yaml\nvary: {material.I0: {log: [1e-8]}}\n", "takes two end points"),
+        ("triaxlab_study: 1\nprotocol: base.yaml\nvary: {zip: {material.I0: [1, 2], material.mu1: [1]}}\n", "equal lengths"),
+        ("triaxlab_study: 1\nprotocol: base.yaml\nvary: {material.I0: [1e-8]}\nsample: {method: halton, n: 3}\n", "sobol or latin_hypercube"),
+    ],
+)
+def test_malformed_study(tmp_path, text, fragment):
+    (tmp_path / "base.yaml").write_text(BASE)
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    res = CliRunner().invoke(app, ["sweep", str(path), "-o", str(tmp_path / "out")])
+    assert res.exit_code == 2, res.output
+    assert fragment in res.output
+    assert res.output.startswith(f"error: {path}")
+    assert "Traceback" not in res.output
+
+
+def test_resume_after_a_kill_runs_every_case_once(tmp_path):
+    # Dense output makes each case take a while, so the kill lands mid-study.
+    slow = BASE.replace("stages:", "output: {max_interval: 0.02 s}\nstages:")
+    write_study(tmp_path, "initial.cell_pressure: {log: [10 kPa, 50 kPa], num: 60}\n", base=slow)
+    out = tmp_path / "r"
+    cmd = [sys.executable, "-m", "triaxlab.cli", "sweep", str(tmp_path / "study.yaml"), "-o", str(out), "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    partial = out / "index.partial.csv"
+    deadline = time.time() + 60
+    while time.time() < deadline and (not partial.exists() or len(partial.read_text().splitlines()) < 10):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    done_before = {r["id"]: os.stat(out / "cases" / f"{r['id']}.h5").st_mtime_ns for r in rows(partial) if r["status"] == "ok"}
+    assert 5 <= len(done_before) < 60
+    res = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    final = rows(out / "index.csv")
+    assert [int(r["case"]) for r in final] == list(range(60))
+    assert len({r["id"] for r in final}) == 60
+    assert all(r["status"] == "ok" for r in final)
+    for case_id, mtime in done_before.items():  # not run again
+        assert os.stat(out / "cases" / f"{case_id}.h5").st_mtime_ns == mtime
+    assert len(list((out / "cases").iterdir())) == 60
+
+
+def test_dry_run_and_plot(tmp_path):
+    write_study(tmp_path, SMALL)
+    out = run_sweep(tmp_path, "dry", "--dry-run")
+    assert {r["status"] for r in rows(out / "index.csv")} == {"planned"}
+    assert not list((out / "cases").iterdir())
+    out = run_sweep(tmp_path, "r")
+    res = CliRunner().invoke(app, ["plot", str(out / "index.csv"), "--y", "final_axial_strain"])
+    assert res.exit_code == 0, res.output
+    png = out / "index_final_axial_strain.png"
+    assert png.read_bytes()[:4] == b"\x89PNG"

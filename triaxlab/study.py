@@ -1,0 +1,235 @@
+"""Study files: a base protocol and the parameters to vary, expanded lazily into cases.
+
+```yaml
+triaxlab_study: 1
+name: creep-vs-pressure
+protocol: ../quickstart.yaml           # relative to the study file
+vary:                                  # a full product over the entries
+  initial.cell_pressure: {log: [0.1 kPa, 1 MPa], num: 9}
+  material.I0: [1e-8, 1e-7]            # a list (units allowed)
+  zip:                                 # entries varied together, equal lengths
+    material: [miho, toyoura]
+    stages[0].strain_rate.rate: [0.0625 %/min, 0.005 %/min]
+sample: {method: sobol, n: 64, seed: 1}   # optional: every entry a {linear|log: [lo, hi]} range
+```
+"""
+
+from __future__ import annotations
+
+import difflib
+import itertools
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator
+
+from . import units
+from .errors import InputError
+from .overrides import parse_path
+from .yamlsource import Document, load_file
+
+STUDY_VERSION = 1
+TOP_KEYS = ("triaxlab_study", "name", "description", "protocol", "vary", "sample", "outputs")
+SAMPLERS = ("sobol", "latin_hypercube")
+
+
+@dataclass(frozen=True)
+class Case:
+    number: int
+    values: tuple[tuple[str, Any], ...]  # (dotted path, value) in a stable order
+
+    def assignments(self) -> list[str]:
+        return [f"{path}={json.dumps(value)}" for path, value in self.values]
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    description: str
+    file: str
+    protocol: Path
+    parameters: tuple[str, ...]
+    axes: tuple  # product entries: each a tuple of (paths, list of value tuples)
+    sample: dict | None
+    ranges: tuple  # for sampled studies: (path, lo, hi, log)
+    quasi_static_rate: float = 1e-8
+
+    @property
+    def size(self) -> int:
+        if self.sample:
+            return int(self.sample["n"])
+        return math.prod(len(values) for _, values in self.axes)
+
+    def cases(self) -> Iterator[Case]:
+        """The cases, one at a time: a study of 100,000 cases is never held in memory."""
+        if self.sample:
+            yield from self._sampled()
+            return
+        for n, combo in enumerate(itertools.product(*(values for _, values in self.axes))):
+            pairs: list[tuple[str, Any]] = []
+            for (paths, _), chosen in zip(self.axes, combo):
+                pairs.extend(zip(paths, chosen))
+            yield Case(n, tuple(pairs))
+
+    def _sampled(self) -> Iterator[Case]:
+        from scipy.stats import qmc
+
+        d = len(self.ranges)
+        seed = self.sample.get("seed", 0)
+        if self.sample["method"] == "sobol":
+            engine = qmc.Sobol(d, scramble=True, seed=seed)
+        else:
+            engine = qmc.LatinHypercube(d, seed=seed)
+        points = engine.random(int(self.sample["n"]))
+        for n, row in enumerate(points):
+            pairs = []
+            for (path, lo, hi, log), u in zip(self.ranges, row):
+                value = 10 ** (math.log10(lo) + u * (math.log10(hi) - math.log10(lo))) if log else lo + u * (hi - lo)
+                pairs.append((path, float(value)))
+            yield Case(n, tuple(pairs))
+
+
+def _values(doc: Document, spec: Any, where: tuple, sampled: bool):
+    """A list of values, or for sampled studies a (lo, hi, log) range."""
+    if isinstance(spec, list):
+        if sampled:
+            raise doc.error("a sampled study varies ranges: write {linear: [lo, hi]} or {log: [lo, hi]}", where)
+        if not spec:
+            raise doc.error("the list of values is empty", where)
+        return [_plain(doc, v, where + (i,)) for i, v in enumerate(spec)]
+    if isinstance(spec, dict):
+        kinds = [k for k in ("linear", "log") if k in spec]
+        unknown = set(spec) - {"linear", "log", "num"}
+        if unknown or len(kinds) != 1:
+            raise doc.error("expected a list of values, or {linear: [lo, hi], num: N} or {log: [lo, hi], num: N}", where)
+        kind = kinds[0]
+        ends = spec[kind]
+        if not isinstance(ends, list) or len(ends) != 2:
+            raise doc.error(f"'{kind}' takes two end points, e.g. {kind}: [0.1 kPa, 1 MPa]", where + (kind,))
+        lo, hi = (_number(doc, e, where + (kind, i)) for i, e in enumerate(ends))
+        if kind == "log" and not (lo > 0 and hi > 0):
+            raise doc.error("a log range needs positive end points", where + (kind,))
+        if sampled:
+            if "num" in spec:
+                raise doc.error("a sampled study draws its own points: remove 'num'", where + ("num",))
+            return (lo, hi, kind == "log")
+        num = spec.get("num")
+        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+            raise doc.error("'num' must be a whole number of at least 1", where + ("num",))
+        if num == 1:
+            return [lo]
+        if kind == "linear":
+            return [lo + (hi - lo) * i / (num - 1) for i in range(num)]
+        return [10 ** (math.log10(lo) + (math.log10(hi) - math.log10(lo)) * i / (num - 1)) for i in range(num)]
+    raise doc.error("expected a list of values or a range", where)
+
+
+def _number(doc: Document, value: Any, where: tuple) -> float:
+    try:
+        return units.parse_quantity(value).value
+    except units.UnitError as exc:
+        raise doc.error(str(exc), where) from None
+
+
+def _plain(doc: Document, value: Any, where: tuple):
+    """Values go into the protocol as SI numbers, or as names (materials, path kinds)."""
+    if isinstance(value, str):
+        try:
+            return units.parse_quantity(value).value
+        except units.UnitError:
+            return value
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return value
+    raise doc.error(f"expected a number, a value with a unit or a name, got {value!r}", where)
+
+
+def _check_path(doc: Document, key: str, where: tuple) -> None:
+    try:
+        parse_path(key)
+    except ValueError as exc:
+        raise doc.error(f"'{key}' is not a protocol field path: {exc}", where) from None
+
+
+def load_study(path: str | Path) -> Study:
+    doc = load_file(path)
+    data = doc.data
+    if not isinstance(data, dict):
+        raise doc.error("a study file is a mapping", ())
+    if data.get("triaxlab_study") != STUDY_VERSION:
+        raise doc.error(f"a study file starts with 'triaxlab_study: {STUDY_VERSION}'", ("triaxlab_study",))
+    for key in data:
+        if key not in TOP_KEYS:
+            hint = difflib.get_close_matches(key, TOP_KEYS, n=1)
+            raise doc.error(f"unknown key '{key}'" + (f"; did you mean '{hint[0]}'?" if hint else ""), (key,))
+    for key in ("protocol", "vary"):
+        if key not in data:
+            raise doc.error(f"missing required key '{key}'", ())
+    base = Path(path).resolve().parent / str(data["protocol"])
+    if not base.is_file():
+        raise doc.error(f"protocol file '{base}' not found", ("protocol",))
+    sample = data.get("sample")
+    if sample is not None:
+        if not isinstance(sample, dict) or sample.get("method") not in SAMPLERS:
+            raise doc.error(f"expected {{method: sobol or latin_hypercube, n: N, seed: S}}", ("sample",))
+        n = sample.get("n")
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise doc.error("'n' must be a whole number of at least 1", ("sample", "n"))
+        unknown = set(sample) - {"method", "n", "seed"}
+        if unknown:
+            raise doc.error(f"unknown key '{sorted(unknown)[0]}' in sample", ("sample",))
+    vary = data["vary"]
+    if not isinstance(vary, dict) or not vary:
+        raise doc.error("'vary' maps protocol fields to the values they take", ("vary",))
+    axes, ranges, params = [], [], []
+    for key, spec in vary.items():
+        where = ("vary", key)
+        if key == "zip":
+            if sample is not None:
+                raise doc.error("a sampled study has no zip groups", where)
+            if not isinstance(spec, dict) or not spec:
+                raise doc.error("'zip' maps fields to lists of equal length", where)
+            lists = []
+            for sub, values in spec.items():
+                _check_path(doc, sub, where + (sub,))
+                lists.append(_values(doc, values, where + (sub,), False))
+                params.append(sub)
+            if len({len(v) for v in lists}) != 1:
+                raise doc.error("the lists of a zip group must have equal lengths: " + ", ".join(f"{k}: {len(v)}" for k, v in zip(spec, lists)), where)
+            axes.append((tuple(spec), list(zip(*lists))))
+            continue
+        _check_path(doc, key, where)
+        params.append(key)
+        values = _values(doc, spec, where, sample is not None)
+        if sample is not None:
+            ranges.append((key, *values))
+        else:
+            axes.append(((key,), [(v,) for v in values]))
+    rate = 1e-8
+    outputs = data.get("outputs") or {}
+    if "quasi_static_rate" in outputs:
+        try:
+            rate = units.to_si(outputs["quasi_static_rate"], units.RATE)
+        except units.UnitError as exc:
+            raise doc.error(str(exc), ("outputs", "quasi_static_rate")) from None
+    return Study(
+        name=str(data.get("name") or Path(path).stem),
+        description=str(data.get("description", "")).strip(),
+        file=str(path),
+        protocol=base,
+        parameters=tuple(params),
+        axes=tuple(axes),
+        sample=sample,
+        ranges=tuple(ranges),
+        quasi_static_rate=rate,
+    )
+
+
+def check_study(study: Study) -> None:
+    """The base protocol must be valid on its own; a case whose values break it is recorded as failed."""
+    from .protocol import load_protocol
+
+    try:
+        load_protocol(study.protocol)
+    except InputError as exc:
+        raise InputError(f"the base protocol is invalid: {exc}", file=study.file) from None
