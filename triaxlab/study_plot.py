@@ -44,7 +44,16 @@ def plot_index(index: Path, y: str = "final_axial_strain", x: str | None = None,
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
     xv, zv = _column(rows, x), _column(rows, y)
     ok = np.array([r["status"] == "ok" for r in rows])
-    if x2 is None:
+    categories = [r[x2] for r in rows] if x2 is not None else []
+    if x2 is not None and np.all(np.isnan(_column(rows, x2))):
+        # A second input that is a name (a material): one line each.
+        for name in dict.fromkeys(categories):
+            pick = np.array([c == name for c in categories])
+            order = np.argsort(xv[pick])
+            ax.plot(xv[pick][order], zv[pick][order], "o-", label=f"{x2} = {name}")
+        ax.legend()
+        ax.set_ylabel(y)
+    elif x2 is None:
         order = np.argsort(xv)
         ax.plot(xv[order], zv[order], "o-")
         ax.set_ylabel(y)
@@ -59,12 +68,12 @@ def plot_index(index: Path, y: str = "final_axial_strain", x: str | None = None,
         else:
             mesh = ax.scatter(xv, yv, c=zv, s=25)
         fig.colorbar(mesh, ax=ax, label=y)
-        ax.set_ylabel(x2)
+        ax.set_ylabel(f"{x2} (SI)")
         if np.all(yv[np.isfinite(yv)] > 0) and np.nanmax(yv) / np.nanmin(yv) > 100:
             ax.set_yscale("log")
     if np.all(xv[np.isfinite(xv)] > 0) and np.nanmax(xv) / np.nanmin(xv) > 100:
         ax.set_xscale("log")
-    ax.set_xlabel(x)
+    ax.set_xlabel(f"{x} (SI)")
     ax.set_title(f"{y} ({int((~ok).sum())} of {len(rows)} cases not ok)")
     ax.grid(alpha=0.3)
     stem = out if out is not None else Path(index).with_name(f"{Path(index).stem}_{y}")

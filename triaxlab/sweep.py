@@ -42,6 +42,7 @@ def output_columns(n_stages: int) -> list[str]:
     cols = ["final_axial_strain", "peak_viscous_share"]
     cols += [f"q_end_{i}" for i in range(n_stages)]
     cols += [f"time_to_quasi_static_{i}" for i in range(n_stages)]
+    cols += [f"q_jump_{i}" for i in range(1, n_stages)]
     return cols
 
 
@@ -69,6 +70,22 @@ def run_case(job: CaseJob) -> dict[str, Any]:
     return row
 
 
+def run_batch(jobs: list[CaseJob]) -> list[dict[str, Any]]:
+    """Several cases in one task: a case takes milliseconds, a round trip to a worker about as much."""
+    return [run_case(job) for job in jobs]
+
+
+def _batches(jobs: Iterable[CaseJob], size: int) -> Iterator[list[CaseJob]]:
+    batch: list[CaseJob] = []
+    for job in jobs:
+        batch.append(job)
+        if len(batch) >= size:
+            yield batch
+            batch = []
+    if batch:
+        yield batch
+
+
 def case_id(protocol) -> str:
     import hashlib
 
@@ -85,9 +102,16 @@ def scalar_outputs(result, n_stages: int, rate_threshold: float) -> dict[str, fl
     for i in range(n_stages):
         out[f"q_end_{i}"] = math.nan
         out[f"time_to_quasi_static_{i}"] = math.nan
+        if i:
+            out[f"q_jump_{i}"] = math.nan
     for s in result.stages[:n_stages]:
         out[f"q_end_{s.index}"] = s.q_end
         sel = d["stage"] == s.index
+        if s.index and sel.any():
+            # Relative jump of q where the stage starts (a rate jump, a load step, a relaxation).
+            k = int(np.argmax(sel))
+            before = d["deviatoric_stress"][k - 1]
+            out[f"q_jump_{s.index}"] = float((d["deviatoric_stress"][k] - before) / before) if before else math.nan
         rate = np.abs(d["shear_strain_rate"][sel])
         t = d["time"][sel]
         if s.kind in ("creep", "stress_rate") and rate.size:
@@ -216,7 +240,11 @@ def sweep(
         ran = failed = 0
         executor, closer = _executor(workers, scheduler)
         try:
-            results = map(run_case, jobs()) if executor is None else _bounded(executor, run_case, jobs(), window=4 * max(workers, 1))
+            if executor is None:
+                results: Iterable[dict] = map(run_case, jobs())
+            else:
+                size = max(1, min(32, study.size // (8 * max(workers, 1))))
+                results = (row for batch in _bounded(executor, run_batch, _batches(jobs(), size), window=4 * max(workers, 1)) for row in batch)
             for row in results:
                 row.update(params.pop(row["case"], {}))
                 writer.writerow(row)

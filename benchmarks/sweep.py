@@ -1,0 +1,106 @@
+"""Sweep throughput, scaling, Dask overhead and coordinator memory, as ratios from one run.
+
+    python benchmarks/sweep.py [--cases 1000] [--loop 20] [--dry 1000,100000]
+
+- throughput: `triaxlab sweep --workers 1` over N creep cases, against a shell loop of
+  `triaxlab run` over the first `--loop` of the same cases, extrapolated to N;
+- scaling: `--workers 2` against `--workers 1`;
+- overhead: `--scheduler local --workers 2` (a dask LocalCluster) against `--workers 2`;
+- memory: the coordinator's peak resident memory in `--dry-run` mode at two study sizes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = ROOT / "protocols" / "studies" / "creep_base.yaml"
+
+
+def triaxlab() -> list[str]:
+    exe = shutil.which("triaxlab")
+    return [exe] if exe else [sys.executable, "-m", "triaxlab.cli"]
+
+
+def write_study(folder: Path, n: int) -> Path:
+    study = folder / f"study_{n}.yaml"
+    study.write_text(
+        "triaxlab_study: 1\n"
+        f"name: bench-{n}\n"
+        f"protocol: {BASE}\n"
+        "vary:\n"
+        f"  initial.cell_pressure: {{log: [10 kPa, 100 kPa], num: {n}}}\n"
+    )
+    return study
+
+
+def timed(cmd: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True)
+    return time.perf_counter() - t0
+
+
+def peak_rss_mb(cmd: list[str]) -> float:
+    code = (
+        "import resource, subprocess, sys\n"
+        f"subprocess.run({cmd!r}, check=True, capture_output=True)\n"
+        "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout
+    return int(out.split()[-1]) / 1024.0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--cases", type=int, default=1000)
+    ap.add_argument("--loop", type=int, default=20)
+    ap.add_argument("--dry", default="1000,100000")
+    args = ap.parse_args()
+    cmd = triaxlab()
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        study = write_study(tmp, args.cases)
+        t1 = timed(cmd + ["sweep", str(study), "-o", str(tmp / "w1"), "--quiet"])
+        t2 = timed(cmd + ["sweep", str(study), "-o", str(tmp / "w2"), "--workers", "2", "--quiet"])
+        try:
+            import distributed  # noqa: F401
+
+            td = timed(cmd + ["sweep", str(study), "-o", str(tmp / "dask"), "--workers", "2", "--scheduler", "local", "--quiet"])
+        except ImportError:
+            td = float("nan")
+        # The shell way, on the first cases of the same study, with their pressures.
+        import numpy as np
+
+        pressures = np.logspace(4, 5, args.cases)[: args.loop]
+        t0 = time.perf_counter()
+        for i, p in enumerate(pressures):
+            subprocess.run(cmd + ["run", str(BASE), "-o", str(tmp / f"loop_{i}.h5"), "--quiet", "--set", f"initial.cell_pressure={float(p)!r}"], check=True)
+        t_loop = (time.perf_counter() - t0) / args.loop * args.cases
+        sizes = [int(x) for x in args.dry.split(",")]
+        memory = {}
+        for n in sizes:
+            s = write_study(tmp, n)
+            memory[n] = peak_rss_mb(cmd + ["sweep", str(s), "-o", str(tmp / f"dry_{n}"), "--dry-run", "--quiet"])
+    result = {
+        "cases": args.cases,
+        "sweep_workers1_s": t1,
+        "sweep_workers2_s": t2,
+        "sweep_dask2_s": td,
+        "shell_loop_extrapolated_s": t_loop,
+        "throughput_ratio": t_loop / t1,
+        "scaling_ratio": t1 / t2,
+        "dask_overhead_ratio": td / t2,
+        "dry_run_peak_rss_mb": memory,
+    }
+    print(json.dumps(result, indent=2))
+
+
+if __name__ == "__main__":
+    main()
