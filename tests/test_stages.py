@@ -205,3 +205,8 @@ def test_identical_runs_give_identical_data():
     _, b = run(stages)
     for name in a.data:
         assert np.array_equal(a[name], b[name]), name
+
+
+def test_an_unreachable_condition_is_fine_when_another_one_ends_the_stage():
+    _, r = run("  - creep: {q: 60 kPa, until: {axial_strain: 50 %, strain_rate_below: 1e-8 1/s}}\n")
+    assert r.stages[0].reason == "until: strain_rate_below"

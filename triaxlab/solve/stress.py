@@ -187,7 +187,6 @@ def solve_creep(ctx: Context, stage: Stage, state: State) -> StageOutput:
         )
         if out.status == "limit":
             out.reason = f"steady flow: no quasi-static state at q = {fmt_stress(q)}; axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %"
-            out.status = "limit"
     return out
 
 
@@ -195,30 +194,28 @@ def _check_reachable(ctx: Context, stage: Stage, state: State, gamma_eq: float |
     """A creep stage without a time cap needs a condition that its approach to equilibrium meets."""
     if math.isfinite(t_cap) or gamma_eq is None:
         return
-    reachable = []
     if condition(stage, "strain_rate_below") is not None:
-        reachable.append(True)
+        return  # the rate falls towards zero: always met
     eps_target = condition(stage, "axial_strain")
     if eps_target is not None:
         g_t = gamma_of_axial(eps_target)
         lo, hi = sorted((state.gamma, gamma_eq))
-        reachable.append(lo <= g_t < hi or g_t == state.gamma)
-        if not reachable[-1]:
-            raise stage_error(
-                ctx,
-                stage,
-                f"axial strain {eps_target * 100:.4g} % is never reached: the creep settles at "
-                f"{fmt_strain(gamma_eq)}; add a duration or change the target",
-                ("until", "axial_strain"),
-            )
-    if condition(stage, "strain_rate_above") is not None and not any(reachable):
+        if lo <= g_t < hi or g_t == state.gamma:
+            return
         raise stage_error(
             ctx,
             stage,
-            f"the strain rate only falls during this creep (it starts at {abs(rate0):.3g} 1/s), so "
-            "strain_rate_above is never met; add a duration",
-            ("until", "strain_rate_above"),
+            f"axial strain {eps_target * 100:.4g} % is never reached: the creep settles at "
+            f"{fmt_strain(gamma_eq)}; add a duration or change the target",
+            ("until", "axial_strain"),
         )
+    raise stage_error(
+        ctx,
+        stage,
+        f"the strain rate only falls during this creep (it starts at {abs(rate0):.3g} 1/s), so "
+        "strain_rate_above is never met; add a duration",
+        ("until", "strain_rate_above"),
+    )
 
 
 def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
