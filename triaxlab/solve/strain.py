@@ -134,8 +134,13 @@ def _march_to_stress(ctx, stage, state, rate, clock, horizon, q_target, q_start)
             lo = t[k - 1] if k > 0 else t_a
             q_lo = float(q[k - 1]) if k > 0 else float(_q_at(ctx, np.array([state.gamma + rate * t_a]), rate)[0])
 
+            guess = [float(q[k])]
+
             def residual(tt: float) -> float:
-                return float(_q_at(ctx, np.array([state.gamma + rate * tt]), rate)[0]) - q_target
+                # Each trial starts Newton from the last one's q: a few iterations instead of a dozen.
+                value = float(stress_at_rate(ctx.par, ctx.path, np.array([state.gamma + rate * tt]), rate, q_guess=guess)[0])
+                guess[0] = value
+                return value - q_target
 
             t_hit = illinois(residual, lo, float(t[k]), q_lo - q_target, float(q[k]) - q_target, xtol=1e-15)
             chunks.append(np.append(t[:k], t_hit))

@@ -267,7 +267,7 @@ def _ramp_horizon(ctx: Context, q0: float, rate_q: float) -> float:
     par = ctx.par
     if ctx.path.kind == "drained":
         s3 = ctx.path.confining
-        # q = sqrt3 mu1 (s3 + q/3)  ->  q (1 - mu1/sqrt3) = sqrt3 mu1 s3
+        # q = sqrt3 mu1 (s3 + q/3)  ->  q (1 - sqrt3 mu1 / 3) = sqrt3 mu1 s3
         k = SQRT3 * par.mu1
         q_lim = k * s3 / (1.0 - k / 3.0) if k < 3.0 else math.inf
         q_lim_neg = -k * s3 / (1.0 + k / 3.0)
