@@ -161,3 +161,15 @@ def test_scalar_rate_law_agrees_with_vectorised_model(par):
         assert law.jacobian(gamma, q, p) == pytest.approx(model.rate_jacobian(par, gamma, q, p), rel=1e-13 * conditioning)
         checked += 1
     assert checked > 100
+
+
+def test_scalar_fraction_agrees_with_vectorised_model(par):
+    law = model.ScalarRateLaw(par)
+    for gamma in (1e-6, 1e-3, -2e-3, 0.05):
+        for p in (10.0, 1e4, 1e6):
+            q = 0.5 * SQRT3 * par.mu1 * p
+            r, qs = model.stress_fraction(par, gamma, q, p)
+            if SQRT3 * par.mu1 * p > abs(qs):
+                assert law.fraction(gamma, q, p) == pytest.approx(r, rel=1e-12)
+            else:
+                assert law.fraction(gamma, q, p) == math.inf

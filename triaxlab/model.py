@@ -228,6 +228,14 @@ class ScalarRateLaw:
         slope = G3 * (self.gr2 / (self.gr2 + g) + g * self.dm * self.gr1 / (g + self.gr1) ** 2 * lnp)
         return qs, slope
 
+    def fraction(self, gamma: float, q: float, p: float) -> float:
+        """r = (q - q^s)/(sqrt(3) mu1 p' - |q^s|): |r| >= 1 is runaway (inf where mu_m >= mu1)."""
+        aqs, _ = self._qs(gamma, math.log(p / self.p_ref), p)
+        capacity = self.k_mu1 * p - aqs
+        if capacity <= 0.0:
+            return math.inf
+        return (q - (aqs if gamma >= 0 else -aqs)) / capacity
+
     def rate(self, gamma: float, q: float, p: float) -> float:
         """gamma_dot at which q is carried at strain gamma; NaN where no physical rate exists."""
         lnp = math.log(p / self.p_ref)

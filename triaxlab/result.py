@@ -135,9 +135,10 @@ class Result:
 
         dest = Path(path)
         check_destination(dest, overwrite)
-        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".part", dir=dest.parent or ".")
-        os.close(fd)
+        tmp = None
         try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".part", dir=dest.parent or ".")
+            os.close(fd)
             with h5py.File(tmp, "w") as f:
                 self._write(f)
             with open(tmp, "rb") as fh:
@@ -151,7 +152,7 @@ class Result:
             os.unlink(tmp)
             raise InputError("exists already; pass --overwrite to replace it, or choose another -o", file=str(dest)) from None
         except BaseException:
-            if os.path.exists(tmp):
+            if tmp is not None and os.path.exists(tmp):
                 os.unlink(tmp)
             raise
         return dest

@@ -215,6 +215,8 @@ def sweep(
     columns = list(BASE_COLUMNS) + list(study.parameters) + output_columns(n_stages)
 
     finished = _read_partial(partial if partial.exists() else index_csv) if resume else {}
+    for stale in cases_dir.glob(".*.part"):
+        stale.unlink()  # a half-written case of an interrupted run: it runs again
     # A row counts as done only if its result file is there too (ok and early-stopped runs write one).
     finished = {n: r for n, r in finished.items() if r["status"] in ("failed", "planned") or (cases_dir / f"{r['id']}.h5").exists()}
     if resume and index_csv.exists():

@@ -124,10 +124,10 @@ def _events(ctx: Context, stage: Stage, q_of_t, p_of_t) -> list[Event]:
     if above is not None:
         events.append(Event("until: strain_rate_above", lambda t, y, f, v=above: abs(f) - v, direction=+1))
 
+    law = ScalarRateLaw(par)
+
     def runaway(t, y, f):
-        q = q_of_t(t)
-        r, _ = stress_fraction(par, y, q, p_of_t(t))
-        return abs(r) - RUNAWAY_R
+        return abs(law.fraction(y, q_of_t(t), p_of_t(t))) - RUNAWAY_R
 
     events.append(Event(RUNAWAY_REASON, runaway, direction=+1))
     events.append(Event("strain limit", lambda t, y, f: abs(y) - GAMMA_LIMIT, direction=+1))
