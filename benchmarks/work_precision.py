@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from types import SimpleNamespace
 from pathlib import Path
 
 import numpy as np
@@ -57,7 +58,6 @@ def ivps_of(protocol) -> list[Ivp]:
         if s.kind != "creep":
             continue
         sel = ref["stage"] == s.index
-        t = ref["time"][sel] - s.start_time
         gamma = ref["shear_strain"][sel]
         q = float(ref["deviatoric_stress"][sel][-1])
         g0 = float(gamma[np.nonzero(ref["deviatoric_stress"][sel] == q)[0][0]])
@@ -68,12 +68,7 @@ def ivps_of(protocol) -> list[Ivp]:
         times = np.array(clock.between(0.0, T) + [T])
         times = np.unique(times)
 
-        class Ctx:  # the minimum equilibrium_strain needs
-            pass
-
-        ctx = Ctx()
-        ctx.par = par
-        gamma_eq = equilibrium_strain(ctx, g0, q, p)
+        gamma_eq = equilibrium_strain(SimpleNamespace(par=par), g0, q, p)
         exact = CreepQuadrature(par, q, p, g0, gamma_eq).strain_at(times)
         out.append(Ivp(par, g0, q, p, times, exact))
     return out

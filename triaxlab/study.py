@@ -171,7 +171,7 @@ def load_study(path: str | Path) -> Study:
     sample = data.get("sample")
     if sample is not None:
         if not isinstance(sample, dict) or sample.get("method") not in SAMPLERS:
-            raise doc.error(f"expected {{method: sobol or latin_hypercube, n: N, seed: S}}", ("sample",))
+            raise doc.error("expected {method: sobol or latin_hypercube, n: N, seed: S}", ("sample",))
         n = sample.get("n")
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise doc.error("'n' must be a whole number of at least 1", ("sample", "n"))

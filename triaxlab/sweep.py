@@ -21,7 +21,7 @@ from typing import Any, Callable, Iterable, Iterator
 import numpy as np
 
 from .errors import InputError
-from .study import Case, Study
+from .study import Study
 
 PARTIAL = "index.partial.csv"
 BASE_COLUMNS = ("case", "id", "status", "message")

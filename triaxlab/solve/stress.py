@@ -18,7 +18,6 @@ from ..model import (
     ScalarRateLaw,
     quasi_static_stress,
     rate_from_stress,
-    rate_jacobian,
     stress_fraction,
 )
 from ..protocol import Stage
