@@ -28,8 +28,40 @@ class Terminated(BaseException):
     """SIGTERM, raised like KeyboardInterrupt: not an error a case may swallow, and temporary files go on the way out."""
 
 
-def _on_sigterm(signum, frame):
+_received: list[int] = []
+
+
+def _on_signal(signum, frame):
+    # Raised at once, and remembered: an exception raised inside a garbage-collector
+    # callback is dropped by Python, so the next checkpoint raises it again.
+    _received.append(signum)
+    _raise_for(signum)
+
+
+def _raise_for(signum: int) -> None:
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
     raise Terminated
+
+
+def checkpoint() -> None:
+    """Raise for a signal received earlier whose exception was lost."""
+    if _received:
+        _raise_for(_received[0])
+
+
+class _Signals:
+    """SIGINT and SIGTERM handled as above while a command runs."""
+
+    def __enter__(self):
+        _received.clear()
+        self.previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc):
+        for sig, handler in self.previous.items():
+            signal.signal(sig, handler)
+        return False
 
 
 def _fail(exc: Exception, debug: bool) -> None:
@@ -52,6 +84,7 @@ class _Progress:
         self.shown = False
 
     def __call__(self, i: int, n: int, kind: str) -> None:
+        checkpoint()
         if not self.enabled or time.monotonic() - self.start < 1.0:
             return
         width = 30
@@ -83,42 +116,41 @@ def run(
     from .errors import EXIT_SIGINT, EXIT_SIGTERM, InputError
 
     dest = output if output is not None else Path.cwd() / f"{protocol.stem}.h5"
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
     progress = _Progress(not quiet and not json_out)
-    try:
-        from .api import run as run_protocol
-        from .protocol import load_protocol
-        from .result import check_destination
+    with _Signals():
+        try:
+            from .api import run as run_protocol
+            from .protocol import load_protocol
+            from .result import check_destination
 
-        proto = load_protocol(protocol, list(set_ or []), accuracy)
-        check_destination(dest, overwrite)
-        result = run_protocol(proto, progress=progress)
-        if verify:
-            import json
+            proto = load_protocol(protocol, list(set_ or []), accuracy)
+            check_destination(dest, overwrite)
+            result = run_protocol(proto, progress=progress)
+            checkpoint()
+            if verify:
+                import json
 
-            from .verify import verify as verify_run
+                from .verify import verify as verify_run
 
-            result.attrs["verify"] = json.dumps(verify_run(proto, result).as_dict())
-        progress.close()
-        result.write_hdf5(dest, overwrite=overwrite)
-        plots = []
-        if plot:
-            from .plot import plot_result
+                result.attrs["verify"] = json.dumps(verify_run(proto, result).as_dict())
+            progress.close()
+            result.write_hdf5(dest, overwrite=overwrite)
+            plots = []
+            if plot:
+                from .plot import plot_result
 
-            plots = plot_result(result, dest.with_suffix(""))
-    except InputError as exc:
-        progress.close()
-        _fail(exc, debug)
-    except KeyboardInterrupt:
-        progress.close()
-        typer.echo(f"interrupted: {dest} was not written", err=True)
-        raise typer.Exit(EXIT_SIGINT)
-    except Terminated:
-        progress.close()
-        typer.echo(f"terminated: {dest} was not written", err=True)
-        raise typer.Exit(EXIT_SIGTERM)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+                plots = plot_result(result, dest.with_suffix(""))
+        except InputError as exc:
+            progress.close()
+            _fail(exc, debug)
+        except KeyboardInterrupt:
+            progress.close()
+            typer.echo(f"interrupted: {dest} was not written", err=True)
+            raise typer.Exit(EXIT_SIGINT)
+        except Terminated:
+            progress.close()
+            typer.echo(f"terminated: {dest} was not written", err=True)
+            raise typer.Exit(EXIT_SIGTERM)
 
     for w in result.warnings:
         if not json_out and not quiet:
@@ -330,27 +362,27 @@ def sweep(
     """Run every case of a study, each to its own HDF5 file, with an index of scalar outputs."""
     from .errors import EXIT_SIGINT, EXIT_SIGTERM, InputError
 
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    try:
-        from .study import check_study, load_study
-        from .sweep import sweep as run_sweep
+    with _Signals():
+        try:
+            from .study import check_study, load_study
+            from .sweep import sweep as run_sweep
 
-        spec = load_study(study)
-        check_study(spec)
-        if workers < 1:
-            raise InputError("must be at least 1", file="--workers")
-        outdir = output if output is not None else Path.cwd() / study.stem
-        summary = run_sweep(spec, outdir, workers=workers, scheduler=scheduler, resume=resume, dry_run=dry_run, progress=not quiet)
-    except InputError as exc:
-        _fail(exc, debug)
-    except KeyboardInterrupt:
-        typer.echo("interrupted: the finished cases are kept; --resume continues the study", err=True)
-        raise typer.Exit(EXIT_SIGINT)
-    except Terminated:
-        typer.echo("terminated: the finished cases are kept; --resume continues the study", err=True)
-        raise typer.Exit(EXIT_SIGTERM)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+            spec = load_study(study)
+            check_study(spec)
+            if workers < 1:
+                raise InputError("must be at least 1", file="--workers")
+            outdir = output if output is not None else Path.cwd() / study.stem
+            summary = run_sweep(
+                spec, outdir, workers=workers, scheduler=scheduler, resume=resume, dry_run=dry_run, progress=not quiet, checkpoint=checkpoint
+            )
+        except InputError as exc:
+            _fail(exc, debug)
+        except KeyboardInterrupt:
+            typer.echo("interrupted: the finished cases are kept; --resume continues the study", err=True)
+            raise typer.Exit(EXIT_SIGINT)
+        except Terminated:
+            typer.echo("terminated: the finished cases are kept; --resume continues the study", err=True)
+            raise typer.Exit(EXIT_SIGTERM)
     if not quiet:
         typer.echo(
             f"{spec.name}: {summary.total} cases, {summary.ran} run, {summary.skipped} already done, "

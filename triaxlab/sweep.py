@@ -200,7 +200,9 @@ def sweep(
     resume: bool = False,
     dry_run: bool = False,
     progress: bool = True,
+    checkpoint: Callable[[], None] | None = None,
 ) -> SweepSummary:
+    """Run every case of `study` into `outdir`; `checkpoint` is called after each case (to stop on a signal)."""
     from .protocol import load_protocol
 
     outdir = Path(outdir)
@@ -254,6 +256,8 @@ def sweep(
                 ran += 1
                 failed += row["status"] == "failed"
                 bar.update(row)
+                if checkpoint:
+                    checkpoint()
         finally:
             closer()
             bar.close()
