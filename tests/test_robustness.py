@@ -162,10 +162,32 @@ def test_tiny_strain_near_zero():
 def test_miho_stress_control_past_mu1_is_a_model_limit():
     proto, r = run("miho", 100e3, "  - stress_rate: {rate: 1 kPa/s, until: {axial_strain: 20 %}}\n")
     assert r.status == "model_limit"
-    assert "mu_m reached mu1" in r.stopped_reason
+    assert "is at or above mu1" in r.stopped_reason
 
 
 def test_low_pressure_creep_above_the_peak_never_settles():
     proto, r = run("yurakucho", 50.0, "  - creep: {q: 450, until: {strain_rate_below: 1e-8 1/s}}\n")
     assert r.status == "limit"
     assert "steady flow" in r.stopped_reason
+
+
+def test_extension_ramp_longer_than_its_runaway_stops_cleanly():
+    """A negative ramp whose duration outlasts mu = -mu1 stops at the runaway, before p' could vanish."""
+    proto, r = run("miho", 24.51, "  - stress_rate: {rate: -80.3 kPa/s, until: {axial_strain: 0.283 %}, duration: 7.93e5 s}\n")
+    assert r.status == "runaway"
+
+
+def test_unloading_from_above_mu1_under_stress_control_is_a_model_limit():
+    """Miho past mu_m = mu1 at constant p': relaxation leaves q = q^s, then a stress ramp has no physical rate."""
+    text = (
+        "triaxlab: 1\nmaterial: miho\npath: constant_p\ninitial: {p: 683.7}\nstages:\n"
+        "  - strain_rate: {rate: 1.35e-06 1/s, until: {axial_strain: 2 %}}\n"
+        "  - relaxation: {duration: 24 s}\n"
+        "  - stress_rate: {rate: -0.0886 kPa/s, until: {time: 600 s}}\n"
+    )
+    proto = make_protocol(text)
+    with bounded():
+        r = triaxlab.run(proto)
+    check_invariants(proto, r)
+    assert r.status == "model_limit"
+    assert "is at or above mu1" in r.stopped_reason

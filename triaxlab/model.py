@@ -179,10 +179,14 @@ def rate_from_stress(par: ModelParameters, gamma, q, p):
     Arrays: NaN where no physical rate exists (|r| >= 1 or mu_m >= mu1).
     """
     r, qs = stress_fraction(par, gamma, q, p)
+    # At q = q^s the state is at rest, whatever the viscous capacity.
     if _is_array(r):
-        valid = (np.abs(r) < 1.0) & (SQRT3 * par.mu1 * p > np.abs(qs))
-        r_safe = np.where(valid, r, 0.0)
+        at_rest = q == qs
+        valid = ((np.abs(r) < 1.0) & (SQRT3 * par.mu1 * p > np.abs(qs))) | at_rest
+        r_safe = np.where(valid & ~at_rest, r, 0.0)
         return np.where(valid, rate_from_fraction(par, r_safe, p), np.nan)
+    if q == qs:
+        return 0.0
     if abs(r) >= 1.0 or SQRT3 * par.mu1 * p <= abs(qs):
         return math.nan
     return rate_from_fraction(par, r, p)
@@ -229,7 +233,9 @@ class ScalarRateLaw:
         return qs, slope
 
     def fraction(self, gamma: float, q: float, p: float) -> float:
-        """r = (q - q^s)/(sqrt(3) mu1 p' - |q^s|): |r| >= 1 is runaway (inf where mu_m >= mu1)."""
+        """r = (q - q^s)/(sqrt(3) mu1 p' - |q^s|): |r| >= 1 is runaway (inf where mu_m >= mu1 or p' <= 0)."""
+        if not p > 0.0:
+            return math.inf
         aqs, _ = self._qs(gamma, math.log(p / self.p_ref), p)
         capacity = self.k_mu1 * p - aqs
         if capacity <= 0.0:
@@ -238,9 +244,13 @@ class ScalarRateLaw:
 
     def rate(self, gamma: float, q: float, p: float) -> float:
         """gamma_dot at which q is carried at strain gamma; NaN where no physical rate exists."""
+        if not p > 0.0:
+            return math.nan
         lnp = math.log(p / self.p_ref)
         aqs, _ = self._qs(gamma, lnp, p)
         qs = aqs if gamma >= 0 else -aqs
+        if q == qs:
+            return 0.0
         capacity = self.k_mu1 * p - aqs
         if capacity <= 0.0:
             return math.nan

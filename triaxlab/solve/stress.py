@@ -242,9 +242,11 @@ def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
             t_cap, reason_cap = t_hit, f"until: {kind}"
     q_of_t = lambda t: q0 + rate_q * t  # noqa: E731
     p_of_t = lambda t: float(ctx.path.p(q0 + rate_q * t))  # noqa: E731
-    if not math.isfinite(t_cap):
-        # Only strain or rate conditions: the ramp ends at the latest where p' would vanish or mu reaches mu1.
-        t_cap = _ramp_horizon(ctx, q0, rate_q)
+    # Past the point where mu would reach mu1 (before p' vanishes) the ramp has no state: the runaway
+    # event stops it there at the latest.
+    horizon = _ramp_horizon(ctx, q0, rate_q)
+    if horizon < t_cap:
+        t_cap, reason_cap = horizon, ""
     if not ctx.par.viscous:
         return _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason_cap)
     invalid = _validity(ctx, state.gamma, q0, p_of_t(0.0))
@@ -313,19 +315,26 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
         reason = sol.event
     else:
         reason = cap_reason or (time_reason(stage, t_cap) if math.isfinite(t_cap) else "")
+    if sol.status == "failed":
+        # Only the samples with a physical rate: nothing past the model's domain is written.
+        finite = np.isfinite(rate)
+        if not finite.all():
+            keep = int(np.argmax(~finite))
+            t, gamma, q, p, rate = t[:keep], gamma[:keep], q[:keep], p[:keep], rate[:keep]
     out = StageOutput(t, gamma, q, rate, reason or "")
     if sol.status == "failed":
         # Steps fail where trial stages leave the model's domain: next to mu1 that is the runaway,
         # next to mu_m = mu1 (mu1 < mu_s) it is the end of the model's validity.
-        r_end, qs_end = stress_fraction(par, sol.y_end, q[-1], p[-1])
-        mu_m = abs(qs_end) / (SQRT3 * p[-1])
-        if abs(r_end) > 0.99:
-            out.status, out.reason = "runaway", _runaway_reason(ctx, q[-1], qs_end, p[-1])
+        q_end, p_end = q_of_t(sol.t_end), p_of_t(sol.t_end)
+        r_end, qs_end = stress_fraction(par, sol.y_end, q_end, p_end)
+        mu_m = abs(qs_end) / (SQRT3 * p_end)
+        if abs(r_end) > 0.99 and SQRT3 * par.mu1 * p_end > abs(qs_end):
+            out.status, out.reason = "runaway", _runaway_reason(ctx, q_end, qs_end, p_end)
         elif mu_m > par.mu1 * (1 - 1e-3):
             out.status = "model_limit"
             out.reason = (
-                f"model limit: mu_m reached mu1 = {par.mu1:.4g} (below mu_s = {par.mu_s:.4g}) at q = {fmt_stress(q[-1])}; "
-                "the rate inverse has no physical solution beyond"
+                f"model limit: mu_m = {mu_m:.4g} is at or above mu1 = {par.mu1:.4g} (below mu_s = {par.mu_s:.4g}) "
+                f"at q = {fmt_stress(q_end)}; the rate inverse has no physical solution under stress control"
             )
         else:
             out.status, out.reason = "model_limit", f"solver failure: {sol.message}"
