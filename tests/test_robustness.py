@@ -49,13 +49,17 @@ def drained_mu1_limit(mat: str, s3: float) -> float:
     return k * s3 / (1 - k / 3)
 
 
-def run(mat, s3, stages, extra=""):
-    text = f"triaxlab: 1\nmaterial: {mat}\ninitial: {{cell_pressure: {s3!r}}}\n{extra}stages:\n{stages}"
+def run_text(text: str):
+    """Run a protocol given as text, bounded in time, and check the invariants on its result."""
     proto = make_protocol(text)
     with bounded():
         result = triaxlab.run(proto)
     check_invariants(proto, result)
     return proto, result
+
+
+def run(mat, s3, stages, extra=""):
+    return run_text(f"triaxlab: 1\nmaterial: {mat}\ninitial: {{cell_pressure: {s3!r}}}\n{extra}stages:\n{stages}")
 
 
 def check_invariants(proto, r):
@@ -142,10 +146,7 @@ def test_tiny_and_huge_I0_at_a_tolerance_of_1e12(mat, I0):
         "solver: {rtol: 1e-12, atol: 1e-20}\nstages:\n"
         "  - strain_rate: {rate: 0.1 %/min, until: {axial_strain: 0.5 %}}\n  - creep: {dq: 5 kPa, duration: 1 d}\n"
     )
-    proto = make_protocol(text)
-    with bounded():
-        r = triaxlab.run(proto)
-    check_invariants(proto, r)
+    proto, r = run_text(text)
     assert r.complete or r.status == "runaway"
 
 
@@ -185,9 +186,6 @@ def test_unloading_from_above_mu1_under_stress_control_is_a_model_limit():
         "  - relaxation: {duration: 24 s}\n"
         "  - stress_rate: {rate: -0.0886 kPa/s, until: {time: 600 s}}\n"
     )
-    proto = make_protocol(text)
-    with bounded():
-        r = triaxlab.run(proto)
-    check_invariants(proto, r)
+    proto, r = run_text(text)
     assert r.status == "model_limit"
     assert "is at or above mu1" in r.stopped_reason
