@@ -62,11 +62,12 @@ def run_protocols(names, overrides: list[str] | None = None) -> dict[str, Run]:
     return runs
 
 
-def stage_samples(result, index: int):
+def stage_samples(result, index: int) -> np.ndarray:
+    """A stage's samples. Stage 0 also holds the isotropic start; it is left out where the stage jumps from it."""
     sel = result["stage"] == index
-    if index == 0:
-        sel &= result["time"] > 0  # not the isotropic start
-        sel[np.argmax(result["stage"] == 0)] = True
+    t = result["time"]
+    if index == 0 and t.size > 1 and t[0] == t[1]:
+        sel[0] = False
     return sel
 
 
@@ -80,25 +81,17 @@ def pin_result(result) -> list[list[list[float]]]:
     """Per stage, [t, eps_a, q] at fixed fractions of the stage's duration."""
     out = []
     for s in result.stages:
-        sel = result["stage"] == s.index
+        sel = stage_samples(result, s.index)
         t = result["time"][sel]
         if not t.size:
             out.append([])
             continue
         eps = result["axial_strain"][sel]
         q = result["deviatoric_stress"][sel]
-        k0 = np.nonzero(t >= s.start_time)[0]
-        k0 = int(k0[0]) if k0.size else 0
-        # The stage's own first sample sits after any jump at its start.
-        if s.index == 0 and t.size > 1 and t[0] == t[1]:
-            k0 = 1
-        rows = []
-        for frac in PINNED_FRACTIONS:
+        rows = [[float(t[0]), float(eps[0]), float(q[0])]]  # the stage's own first sample, after any jump
+        for frac in PINNED_FRACTIONS[1:]:
             tt = s.start_time + frac * (s.end_time - s.start_time)
-            if frac == 0.0:
-                rows.append([float(t[k0]), float(eps[k0]), float(q[k0])])
-                continue
-            rows.append([tt, float(np.interp(tt, t[k0:], eps[k0:])), float(np.interp(tt, t[k0:], q[k0:]))])
+            rows.append([tt, float(np.interp(tt, t, eps)), float(np.interp(tt, t, q))])
         out.append(rows)
     return out
 

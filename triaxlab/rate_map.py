@@ -50,40 +50,32 @@ def rate_map(par: ModelParameters, pressures, rates, mobilized: float = 0.0) -> 
 
 
 def write_map(result: RateMap, path, material_name: str, overwrite: bool = False) -> None:
-    import os
-    import tempfile
     from pathlib import Path
 
     import h5py
 
     from . import __version__
+    from .atomic import atomic_output
     from .result import check_destination
 
     dest = Path(path)
     check_destination(dest, overwrite)
-    fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".part", dir=dest.parent)
-    os.close(fd)
-    try:
-        with h5py.File(tmp, "w") as f:
-            pr = f.create_dataset("pressure", data=result.pressures)
-            pr.make_scale("pressure")
-            pr.attrs.update(units="Pa", long_name="mean effective stress p'")
-            ra = f.create_dataset("strain_rate", data=result.rates)
-            ra.make_scale("strain_rate")
-            ra.attrs.update(units="1/s", long_name="shear strain rate")
-            for name, data, unit, long_name in (
-                ("viscous_ratio", result.ratio, "1", "q^v / q^s_c with q^s_c = M p'"),
-                ("inertial_number", result.inertial, "1", "inertial number I"),
-            ):
-                ds = f.create_dataset(name, data=data)
-                ds.attrs.update(units=unit, long_name=long_name)
-                ds.dims[0].attach_scale(pr)
-                ds.dims[1].attach_scale(ra)
-            f.attrs.update(material=material_name, mobilized_friction=result.mobilized, triaxlab_version=__version__)
-        os.replace(tmp, dest)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_output(dest, overwrite=overwrite) as tmp, h5py.File(tmp, "w") as f:
+        pr = f.create_dataset("pressure", data=result.pressures)
+        pr.make_scale("pressure")
+        pr.attrs.update(units="Pa", long_name="mean effective stress p'")
+        ra = f.create_dataset("strain_rate", data=result.rates)
+        ra.make_scale("strain_rate")
+        ra.attrs.update(units="1/s", long_name="shear strain rate")
+        for name, data, unit, long_name in (
+            ("viscous_ratio", result.ratio, "1", "q^v / q^s_c with q^s_c = M p'"),
+            ("inertial_number", result.inertial, "1", "inertial number I"),
+        ):
+            ds = f.create_dataset(name, data=data)
+            ds.attrs.update(units=unit, long_name=long_name)
+            ds.dims[0].attach_scale(pr)
+            ds.dims[1].attach_scale(ra)
+        f.attrs.update(material=material_name, mobilized_friction=result.mobilized, triaxlab_version=__version__)
 
 
 def plot_map(result: RateMap, stem, material_name: str, pdf: bool = False) -> list:

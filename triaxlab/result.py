@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -13,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
+from .atomic import atomic_output
 from .errors import EXIT_MODEL_LIMIT, EXIT_OK, InputError
 
 #: dataset -> (units, long_name), in the order they are written
@@ -135,26 +134,8 @@ class Result:
 
         dest = Path(path)
         check_destination(dest, overwrite)
-        tmp = None
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".part", dir=dest.parent or ".")
-            os.close(fd)
-            with h5py.File(tmp, "w") as f:
-                self._write(f)
-            with open(tmp, "rb") as fh:
-                os.fsync(fh.fileno())
-            if overwrite:
-                os.replace(tmp, dest)
-            else:
-                os.link(tmp, dest)  # fails if the destination appeared meanwhile: never clobber
-                os.unlink(tmp)
-        except FileExistsError:
-            os.unlink(tmp)
-            raise InputError("exists already; pass --overwrite to replace it, or choose another -o", file=str(dest)) from None
-        except BaseException:
-            if tmp is not None and os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        with atomic_output(dest, overwrite=overwrite) as tmp, h5py.File(tmp, "w") as f:
+            self._write(f)
         return dest
 
     def _write(self, f) -> None:

@@ -20,6 +20,7 @@ from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
 
+from .atomic import atomic_output
 from .errors import InputError
 from .study import Study
 
@@ -294,16 +295,13 @@ def _write_index(partial: Path, index_csv: Path, index_h5: Path, columns: list[s
     """Sorted by case number: the same study gives the same index however it ran."""
     with open(partial, newline="") as fh:
         rows = sorted((r for r in csv.DictReader(fh) if r.get("status")), key=lambda r: int(r["case"]))
-    tmp = index_csv.with_suffix(".csv.part")
-    with open(tmp, "w", newline="") as fh:
+    with atomic_output(index_csv, overwrite=True) as tmp, open(tmp, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)
-    os.replace(tmp, index_csv)
     import h5py
 
-    tmp_h5 = index_h5.with_suffix(".h5.part")
-    with h5py.File(tmp_h5, "w") as f:
+    with atomic_output(index_h5, overwrite=True) as tmp, h5py.File(tmp, "w") as f:
         case = f.create_dataset("case", data=np.array([int(r["case"]) for r in rows], dtype=np.int64))
         case.make_scale("case")
         text = h5py.string_dtype("utf-8")
@@ -313,7 +311,6 @@ def _write_index(partial: Path, index_csv: Path, index_h5: Path, columns: list[s
             ds = f.create_dataset(col, data=numeric) if numeric is not None else f.create_dataset(col, data=np.array(values, dtype=object), dtype=text)
             ds.dims[0].attach_scale(case)
         f.attrs.update(study=study.name, protocol=str(study.protocol), parameters=list(study.parameters))
-    os.replace(tmp_h5, index_h5)
     os.unlink(partial)
     return index_h5
 

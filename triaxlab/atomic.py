@@ -1,0 +1,42 @@
+"""Output files that appear whole or not at all: written beside the destination, then renamed."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+
+from .errors import InputError
+
+
+@contextmanager
+def atomic_output(dest: str | Path, *, overwrite: bool = False) -> Iterator[Path]:
+    """Yield a temporary path in dest's folder; once the block succeeds it becomes dest.
+
+    An existing dest is replaced only with `overwrite`; otherwise it is never
+    clobbered, not even by a file that appeared while the block ran. On any
+    error or signal the temporary file is removed and dest is untouched.
+    """
+    dest = Path(dest)
+    tmp: Path | None = None
+    try:
+        fd, name = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".part", dir=dest.parent)
+        os.close(fd)
+        tmp = Path(name)
+        yield tmp
+        with open(tmp, "rb") as fh:
+            os.fsync(fh.fileno())
+        if overwrite:
+            os.replace(tmp, dest)
+        else:
+            try:
+                os.link(tmp, dest)
+            except FileExistsError:
+                raise InputError("exists already; pass --overwrite to replace it, or choose another -o", file=str(dest)) from None
+            tmp.unlink()
+        tmp = None
+    finally:
+        if tmp is not None and tmp.exists():
+            tmp.unlink()
