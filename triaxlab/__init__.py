@@ -2,7 +2,7 @@
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__", "run", "load_protocol", "Result"]
+__all__ = ["__version__", "run", "load_protocol", "Result", "fit", "load_fit", "read_lab_data"]
 
 
 def __getattr__(name: str):
@@ -15,6 +15,14 @@ def __getattr__(name: str):
         from .protocol import load_protocol
 
         return load_protocol
+    if name in ("fit", "load_fit"):
+        from . import calibration
+
+        return getattr(calibration, name)
+    if name == "read_lab_data":
+        from .labdata import read_lab_data
+
+        return read_lab_data
     if name == "Result":
         from .result import Result
 

@@ -110,6 +110,8 @@ def run(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
     json_out: bool = typer.Option(False, "--json", help="Print a machine-readable summary instead of the table."),
     verify: bool = typer.Option(False, "--verify", help="Rerun at 100x tighter tolerances and report the largest differences."),
+    data: Optional[Path] = typer.Option(None, "--data", help="A lab CSV whose measured points are drawn over the --plot pictures."),
+    column: Optional[List[str]] = typer.Option(None, "--column", help="Which CSV column is a quantity: QUANTITY=HEADER, e.g. axial_strain='Ax. strain [%]'."),
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
     """Run a protocol and write its result to HDF5."""
@@ -124,6 +126,7 @@ def run(
             from .result import check_destination
 
             proto = load_protocol(protocol, list(set_ or []), accuracy)
+            measured = _read_data(data, column, plot) if data is not None else None
             check_destination(dest, overwrite)
             result = run_protocol(proto, progress=progress)
             checkpoint()
@@ -139,7 +142,7 @@ def run(
             if plot:
                 from .plot import plot_result
 
-                plots = plot_result(result, dest.with_suffix(""))
+                plots = plot_result(result, dest.with_suffix(""), data=measured)
         except InputError as exc:
             progress.close()
             _fail(exc, debug)
@@ -169,6 +172,96 @@ def run(
     if not result.complete:
         typer.echo(f"stopped early: {result.stopped_reason}; the results computed up to there are in {dest}", err=True)
     raise typer.Exit(result.exit_code)
+
+
+def _read_data(path: Path, column: Optional[List[str]], plot: bool):
+    from .errors import InputError
+    from .labdata import parse_columns, read_lab_data
+
+    if not plot:
+        raise InputError("--data draws measured points over the pictures; add --plot", file="--data")
+    mapping = {}
+    for item in column or []:
+        key, sep, header = item.partition("=")
+        if not sep or not header:
+            raise InputError(f"expected QUANTITY=HEADER, got {item!r}", file="--column")
+        mapping[key.strip()] = header
+    return read_lab_data(path, parse_columns(mapping, "--column"), required=("axial_strain",))
+
+
+@app.command()
+def fit(
+    fit_file: Path = typer.Argument(..., help="Fit file (YAML, starting with 'triaxlab_fit: 1')."),
+    output: Path = typer.Option(..., "-o", "--output", help="Output folder: material.yaml, fit.json and the pictures."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing output folder."),
+    plot: bool = typer.Option(False, "--plot", help="One picture per test (measured against fitted, residuals underneath) and the correlations."),
+    fmt: str = typer.Option("png", "--format", help="Picture format: png, pdf or svg."),
+    starts: Optional[int] = typer.Option(None, "--starts", help="Multistart candidates inside the bounds (default: the fit file's, else 16)."),
+    json_out: bool = typer.Option(False, "--json", help="Print fit.json instead of the summary."),
+    workers: int = typer.Option(1, "--workers", help="Processes for the refinements of different starts."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
+    debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
+) -> None:
+    """Fit material parameters to laboratory tests and write a ready-to-use material file."""
+    from .errors import EXIT_SIGINT, EXIT_SIGTERM, InputError
+
+    progress = _Messages(not quiet and not json_out)
+    with _Signals():
+        try:
+            from .calibration import fit as run_fit
+            from .calibration import load_fit
+            from .calibration.output import check_output_folder, report_json, write_fit_folder
+
+            if fmt not in ("png", "pdf", "svg"):
+                raise InputError(f"--format is png, pdf or svg, got {fmt!r}", file="--format")
+            if workers < 1:
+                raise InputError(f"--workers must be at least 1, got {workers}", file="--workers")
+            check_output_folder(output, overwrite)
+            spec = load_fit(fit_file, starts=starts)
+            result = run_fit(spec, progress=progress, workers=workers)
+            checkpoint()
+            progress.close()
+            files = write_fit_folder(result, output, overwrite=overwrite, plot=plot, fmt=fmt)
+        except InputError as exc:
+            progress.close()
+            _fail(exc, debug)
+        except KeyboardInterrupt:
+            progress.close()
+            typer.echo(f"interrupted: {output} was not written", err=True)
+            raise typer.Exit(EXIT_SIGINT)
+        except Terminated:
+            progress.close()
+            typer.echo(f"terminated: {output} was not written", err=True)
+            raise typer.Exit(EXIT_SIGTERM)
+    if json_out:
+        typer.echo(report_json(result), nl=False)
+    elif not quiet:
+        for line in result.summary_lines():
+            typer.echo(line)
+        for f in files:
+            typer.echo(f"wrote: {f}")
+
+
+class _Messages:
+    """One-line progress messages on stderr, on a terminal only, once the work takes over a second."""
+
+    def __init__(self, enabled: bool):
+        self.enabled = enabled and sys.stderr.isatty()
+        self.start = time.monotonic()
+        self.shown = False
+
+    def __call__(self, message: str) -> None:
+        checkpoint()
+        if not self.enabled or time.monotonic() - self.start < 1.0:
+            return
+        sys.stderr.write("\r" + message[:78].ljust(78))
+        sys.stderr.flush()
+        self.shown = True
+
+    def close(self) -> None:
+        if self.shown:
+            sys.stderr.write("\r" + " " * 78 + "\r")
+            sys.stderr.flush()
 
 
 @app.command()
@@ -218,7 +311,9 @@ def materials_show(name: str = typer.Argument(..., help="A shipped material name
     percent = {"relative_density", "gamma_r1", "gamma_r2"}
     typer.echo(f"{m.name}: {m.description}")
     for key, (_, _, desc) in FIELDS.items():
-        value = getattr(m, key)
+        value = m.void_ratio_given if key == "void_ratio" else getattr(m, key)
+        if value is None:
+            continue
         if key in show_units:
             unit, k = show_units[key]
             text = f"{value * k:.6g} {unit}"

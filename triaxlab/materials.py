@@ -20,6 +20,7 @@ FIELDS: dict[str, tuple[units.Dimension | None, bool, str]] = {
     "e_min": (units.DIMENSIONLESS, True, "minimum void ratio"),
     "e_max": (units.DIMENSIONLESS, True, "maximum void ratio"),
     "relative_density": (units.DIMENSIONLESS, True, "relative density Dr"),
+    "void_ratio": (units.DIMENSIONLESS, False, "void ratio e; replaces e_min, e_max and Dr when given"),
     "d50": (units.LENGTH, True, "mean particle diameter d"),
     "particle_density": (units.DENSITY, True, "particle density rho_s"),
     "M": (units.DIMENSIONLESS, True, "critical stress ratio"),
@@ -34,6 +35,8 @@ FIELDS: dict[str, tuple[units.Dimension | None, bool, str]] = {
     "I0_pressure_unit": (None, False, "unit p' had in Eq. (4) when I0 was fitted: Pa or kPa"),
 }
 TEXT_FIELDS = {"name", "description", "source"}
+#: a sand known only by its void ratio needs none of these
+DENSITY_FIELDS = ("e_min", "e_max", "relative_density")
 I0_UNITS = {"Pa": 1.0, "kPa": 1e3}
 EQ12_TOLERANCE = 0.02
 
@@ -41,9 +44,9 @@ EQ12_TOLERANCE = 0.02
 @dataclass(frozen=True)
 class Material:
     name: str
-    e_min: float
-    e_max: float
-    relative_density: float
+    e_min: float | None
+    e_max: float | None
+    relative_density: float | None
     d50: float
     particle_density: float
     M: float
@@ -56,6 +59,8 @@ class Material:
     mu1: float
     I0: float
     I0_pressure_unit: str = "Pa"
+    #: the void ratio given directly; None when it follows from e_min, e_max and Dr
+    void_ratio_given: float | None = None
     gamma_r2_derived: bool = False
     description: str = ""
     source: Any = None
@@ -63,7 +68,26 @@ class Material:
 
     @property
     def void_ratio(self) -> float:
+        if self.void_ratio_given is not None:
+            return self.void_ratio_given
         return self.e_max - self.relative_density * (self.e_max - self.e_min)
+
+    def with_values(self, **values: float) -> "Material":
+        """The same material with some fields replaced (SI), gamma_r2 re-derived by Eq. (12) if it was derived.
+
+        A fast path for calibration, which changes a few fields thousands of times:
+        the caller guarantees the values are within the physical ranges.
+        """
+        from dataclasses import replace
+
+        if "void_ratio" in values:
+            values["void_ratio_given"] = values.pop("void_ratio")
+        if "gamma_r2" in values:
+            values["gamma_r2_derived"] = False
+        changed = replace(self, **values)
+        if self.gamma_r2_derived and "gamma_r2" not in values:
+            changed = replace(changed, gamma_r2=eq12_gamma_r2(changed.M, changed.void_ratio, changed.A0))
+        return changed
 
     @property
     def mu_s(self) -> float:
@@ -102,7 +126,7 @@ class Material:
         )
 
     def as_si_dict(self) -> dict[str, Any]:
-        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("warnings",)}
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("warnings", "void_ratio_given")}
         out["void_ratio"] = self.void_ratio
         out["I0_si"] = self.I0_si
         return out
@@ -154,13 +178,23 @@ def material_from_mapping(raw: dict, doc: Document, path: tuple, default_name: s
             values[key] = units.to_si(value, dim)
         except units.UnitError as exc:
             raise doc.error(f"{exc}", path + (key,)) from None
-    missing = [k for k, (_, required, _) in FIELDS.items() if required and k not in values]
+    by_void_ratio = "void_ratio" in values
+    if by_void_ratio and any(k in values for k in DENSITY_FIELDS):
+        given = ", ".join(k for k in DENSITY_FIELDS if k in values)
+        raise doc.error(f"give either void_ratio or e_min, e_max and relative_density, not both (also given: {given})", path + ("void_ratio",))
+    missing = [
+        k for k, (_, required, _) in FIELDS.items() if required and k not in values and not (by_void_ratio and k in DENSITY_FIELDS)
+    ]
     if missing:
         desc = ", ".join(f"{k} ({FIELDS[k][2]})" for k in missing)
         raise doc.error(f"material is missing {desc}", path)
     _check_physical(values, doc, path)
 
-    void_ratio = values["e_max"] - values["relative_density"] * (values["e_max"] - values["e_min"])
+    if by_void_ratio:
+        void_ratio = values.pop("void_ratio")
+        values.update({k: None for k in DENSITY_FIELDS})
+    else:
+        void_ratio = values["e_max"] - values["relative_density"] * (values["e_max"] - values["e_min"])
     eq12 = eq12_gamma_r2(values["M"], void_ratio, values["A0"])
     warnings: list[str] = []
     derived = "gamma_r2" not in values
@@ -183,6 +217,7 @@ def material_from_mapping(raw: dict, doc: Document, path: tuple, default_name: s
         description=str(raw.get("description", "")),
         source=raw.get("source"),
         warnings=tuple(warnings),
+        void_ratio_given=void_ratio if by_void_ratio else None,
         **values,
     )
 
@@ -196,12 +231,16 @@ def _check_physical(values: dict[str, float], doc: Document, path: tuple) -> Non
             fail(key, f"must be positive ({FIELDS[key][2]}), got {values[key]:g}")
     if "gamma_r2" in values and not values["gamma_r2"] > 0:
         fail("gamma_r2", f"must be positive, got {values['gamma_r2']:g}")
-    if not 0.0 <= values["relative_density"] <= 1.0:
-        fail("relative_density", f"must lie in [0, 1] (0 % to 100 %), got {values['relative_density']:g}")
-    if not values["e_min"] > 0:
-        fail("e_min", f"must be positive, got {values['e_min']:g}")
-    if not values["e_min"] < values["e_max"]:
-        fail("e_max", f"must be larger than e_min ({values['e_min']:g}), got {values['e_max']:g}")
+    if "void_ratio" in values:
+        if not 0.0 < values["void_ratio"] < 5.0:
+            fail("void_ratio", f"must lie between 0 and 5 (a sand's void ratio is typically 0.4 to 1.2), got {values['void_ratio']:g}")
+    else:
+        if not 0.0 <= values["relative_density"] <= 1.0:
+            fail("relative_density", f"must lie in [0, 1] (0 % to 100 %), got {values['relative_density']:g}")
+        if not values["e_min"] > 0:
+            fail("e_min", f"must be positive, got {values['e_min']:g}")
+        if not values["e_min"] < values["e_max"]:
+            fail("e_max", f"must be larger than e_min ({values['e_min']:g}), got {values['e_max']:g}")
     if not 0.0 <= values["m0"] <= 1.0:
         fail("m0", f"must lie in [0, 1], got {values['m0']:g}")
     if values["M"] >= 3.0:
@@ -226,13 +265,24 @@ def resolve_material(spec: Any, doc: Document, path: tuple, base_dir: Path | Non
     if isinstance(spec, dict):
         if "base" in spec:
             base = _load_named(str(spec["base"]), doc, path + ("base",), base_dir)
-            merged = dict(_raw_of(base, doc, path, base_dir))
-            merged.update({k: v for k, v in spec.items() if k != "base"})
-            if "gamma_r2" not in spec and base.gamma_r2_derived:
-                merged.pop("gamma_r2", None)
-            return material_from_mapping(merged, doc, path, default_name=str(spec.get("name", base.name)))
+            return derive_material(base, {k: v for k, v in spec.items() if k != "base"}, doc, path)
         return material_from_mapping(spec, doc, path)
     raise doc.error("expected a material name, a path to a material file, or a mapping of parameters", path)
+
+
+def derive_material(base: Material, own: dict, doc: Document, path: tuple) -> Material:
+    """base with some fields replaced (units allowed), checked as a whole like any material."""
+    merged = dict(_raw_of(base))
+    # The override's way of giving the density replaces the base's.
+    if "void_ratio" in own:
+        for k in DENSITY_FIELDS:
+            merged.pop(k, None)
+    elif any(k in own for k in DENSITY_FIELDS):
+        merged.pop("void_ratio", None)
+    merged.update(own)
+    if "gamma_r2" not in own and base.gamma_r2_derived:
+        merged.pop("gamma_r2", None)
+    return material_from_mapping(merged, doc, path, default_name=str(own.get("name", base.name)))
 
 
 def _shipped_path(name: str, base_dir: Path | None) -> Path | None:
@@ -260,10 +310,14 @@ def _load_named(name: str, doc: Document, path: tuple, base_dir: Path | None) ->
     return load_material_file(file, name=Path(name).stem)
 
 
-def _raw_of(material: Material, doc: Document, path: tuple, base_dir: Path | None) -> dict:
+def _raw_of(material: Material) -> dict:
     """The base material's fields in SI, as a mapping that overrides can update."""
-    raw: dict[str, Any] = {k: getattr(material, k) for k in FIELDS}
+    raw: dict[str, Any] = {k: getattr(material, k) for k in FIELDS if k != "void_ratio" and getattr(material, k) is not None}
+    if material.void_ratio_given is not None:
+        raw["void_ratio"] = material.void_ratio_given
     raw["name"] = material.name
+    if material.description:
+        raw["description"] = material.description
     if material.source is not None:
         raw["source"] = material.source
     return raw

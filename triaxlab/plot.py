@@ -18,8 +18,11 @@ def pyplot():
     return plt
 
 
-def plot_result(result: Result, stem: str | Path) -> list[Path]:
-    """Write <stem>_q_strain.png, <stem>_strain_time.png and <stem>_rate_time.png; return their paths."""
+def plot_result(result: Result, stem: str | Path, data=None) -> list[Path]:
+    """Write <stem>_q_strain.png, <stem>_strain_time.png and <stem>_rate_time.png; return their paths.
+
+    data: measured points (a LabData) drawn over the q-strain and strain-time pictures.
+    """
     plt = pyplot()
     stem = Path(stem)
     d = result.data
@@ -39,11 +42,16 @@ def plot_result(result: Result, stem: str | Path) -> list[Path]:
     fig, ax = panel("axial strain $\\varepsilon_a$ (%)", "deviatoric stress q (kPa)")
     ax.plot(eps, d["deviatoric_stress"] / 1e3, "k-", lw=1.2, label="simulated q")
     ax.plot(eps, d["quasi_static_stress"] / 1e3, "g-", lw=1.0, label="quasi-static reference q$^s$")
+    if data is not None and data.has("q"):
+        ax.plot(data["axial_strain"] * 100, data["q"] / 1e3, "o", ms=3, mfc="none", color="C3", label=f"measured ({Path(data.file).name})")
     ax.legend()
     paths.append(_save(fig, stem, "q_strain"))
 
     fig, ax = panel("time t (s)", "axial strain $\\varepsilon_a$ (%)")
-    ax.plot(t, eps, "k-", lw=1.2)
+    ax.plot(t, eps, "k-", lw=1.2, label="simulated")
+    if data is not None and data.has("time"):
+        ax.plot(data["time"], data["axial_strain"] * 100, "o", ms=3, mfc="none", color="C3", label=f"measured ({Path(data.file).name})")
+        ax.legend()
     paths.append(_save(fig, stem, "strain_time"))
 
     fig, ax = panel("time t (s)", "log$_{10}$ shear strain rate (1/s)")

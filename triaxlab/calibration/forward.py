@@ -1,0 +1,175 @@
+"""One test's forward model: run its protocol with trial parameters and read the model at the measured points.
+
+Each measured point is compared on the quantity its stage does not prescribe:
+q against axial strain in strain-controlled loading, axial strain against time in
+creep and stress ramps, q against time in relaxation. In strain-controlled stages
+q is algebraic in the strain, so the model is evaluated exactly at each measured
+strain; elsewhere the stage's samples are interpolated (cubic Hermite in time,
+with the solver's own strain rates as slopes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..errors import InputError
+from ..materials import Material
+from ..model import GAMMA_PER_AXIAL, stress_at_rate, viscous_stress, quasi_static_stress
+from ..sequencer import StageRun, run_stages
+from .spec import TestSpec
+
+#: compared quantity codes
+Q, STRAIN = 0, 1
+QUANTITY_NAMES = {Q: "q", STRAIN: "axial_strain"}
+QUANTITY_UNITS = {Q: ("kPa", 1e-3), STRAIN: ("%", 100.0)}
+#: a measured point this close (relative) to a stage change is not compared: the model is two-valued there
+BOUNDARY_TOLERANCE = 1e-9
+
+
+@dataclass
+class Prediction:
+    """The model at every measured point of one test."""
+
+    value: np.ndarray  # SI, the model's value of the compared quantity
+    quantity: np.ndarray  # Q or STRAIN per point
+    compared: np.ndarray  # bool: False where a point cannot be compared (at a stage change)
+    stage: np.ndarray  # stage index per point
+    failure: str = ""  # why the run stopped early or could not run, if it did
+    max_viscous_share: float = 0.0  # largest |q^v|/|q| over the run
+
+
+class TestModel:
+    """A test ready for thousands of runs: the protocol parsed once, only the material changes."""
+
+    def __init__(self, spec: TestSpec):
+        self.spec = spec
+        data = spec.data
+        self.strain = data["axial_strain"] if data.has("axial_strain") else None
+        self.q = data["q"] if data.has("q") else None
+        self.time = data["time"] - spec.time_offset if data.has("time") else None
+        self.n = data.size
+        self.runs = 0
+
+    def measured(self, quantity: np.ndarray) -> np.ndarray:
+        """The measured value of each point's compared quantity (SI)."""
+        return np.where(quantity == Q, _or_nan(self.q, self.n), _or_nan(self.strain, self.n))
+
+    def predict(self, material: Material) -> Prediction:
+        self.runs += 1
+        protocol = replace(self.spec.protocol, material=material)
+        try:
+            runs, ctx = run_stages(protocol)
+        except InputError as exc:
+            # A trial parameter set for which the protocol cannot run (a q target out of reach).
+            n = self.n
+            return Prediction(np.full(n, np.nan), np.full(n, Q), np.zeros(n, bool), np.zeros(n, int), failure=exc.message)
+        runs = [r for r in runs if r.output.t.size]
+        failure = next((r.output.reason for r in runs if r.output.status != "ok"), "")
+        if not runs:
+            n = self.n
+            return Prediction(np.full(n, np.nan), np.full(n, Q), np.zeros(n, bool), np.zeros(n, int), failure=failure or "no stage ran")
+        stage = self._stage_of_points(runs)
+        value = np.empty(self.n)
+        quantity = np.empty(self.n, dtype=int)
+        compared = np.ones(self.n, dtype=bool)
+        for k in np.unique(stage):
+            sel = np.nonzero(stage == k)[0]
+            run = runs[k]
+            kind, what = self._comparison(run)
+            quantity[sel] = what
+            value[sel] = self._stage_values(ctx, run, kind, what, sel)
+        if self.time is not None:
+            compared &= ~self._at_stage_change(runs)
+        share = _viscous_share(ctx, runs)
+        return Prediction(value, quantity, compared & np.isfinite(value), np.array([runs[k].index for k in stage]), failure, share)
+
+    # --- which stage, and what to compare ---------------------------------------
+
+    def _stage_of_points(self, runs: list[StageRun]) -> np.ndarray:
+        if self.time is not None:
+            starts = np.array([r.t_start for r in runs])
+            return np.clip(np.searchsorted(starts, self.time, side="right") - 1, 0, len(runs) - 1)
+        # No clock: loading at positive rates only (checked at load), so strain orders the stages.
+        ends = np.array([float(r.output.gamma[-1]) / GAMMA_PER_AXIAL for r in runs])
+        return np.clip(np.searchsorted(ends, self.strain, side="left"), 0, len(runs) - 1)
+
+    def _at_stage_change(self, runs: list[StageRun]) -> np.ndarray:
+        changes = np.array([r.t_start for r in runs[1:]])
+        if not changes.size:
+            return np.zeros(self.n, dtype=bool)
+        idx = np.clip(np.searchsorted(changes, self.time), 0, changes.size - 1)
+        near = np.minimum(np.abs(self.time - changes[idx]), np.abs(self.time - changes[np.maximum(idx - 1, 0)]))
+        return near <= BOUNDARY_TOLERANCE * np.maximum(np.abs(self.time), 1.0)
+
+    def _comparison(self, run: StageRun) -> tuple[str, int]:
+        """(the x of the comparison, the compared quantity) for a stage."""
+        mode = self.spec.compare
+        if mode == "q_vs_axial_strain":
+            return "strain", Q
+        if mode == "axial_strain_vs_time":
+            return "time", STRAIN
+        if mode == "q_vs_time":
+            return "time", Q
+        if run.kind == "strain_rate":
+            return "strain", Q
+        if run.kind == "relaxation":
+            return "time", Q
+        return "time", STRAIN
+
+    # --- the model at the points -------------------------------------------------
+
+    def _stage_values(self, ctx, run: StageRun, x: str, what: int, sel: np.ndarray) -> np.ndarray:
+        out = run.output
+        stage = self.spec.protocol.stages[run.index]
+        if run.kind == "strain_rate":
+            rate = GAMMA_PER_AXIAL * stage.rate
+            if x == "strain":
+                gamma = GAMMA_PER_AXIAL * self.strain[sel]
+            else:
+                gamma = out.gamma[0] + rate * (self.time[sel] - run.t_start)
+            if what == STRAIN:
+                return gamma / GAMMA_PER_AXIAL
+            # Exact: q is algebraic in the strain at a prescribed rate.
+            return stress_at_rate(ctx.par, ctx.path, gamma, rate)
+        if x == "strain":
+            order = np.argsort(out.gamma, kind="stable")
+            return np.interp(GAMMA_PER_AXIAL * self.strain[sel], out.gamma[order], out.q[order])
+        t = np.clip(self.time[sel] - run.t_start, out.t[0], out.t[-1])
+        if what == Q:
+            return np.interp(t, out.t, out.q)
+        return hermite(out.t, out.gamma, out.rate, t) / GAMMA_PER_AXIAL
+
+
+def hermite(t: np.ndarray, y: np.ndarray, dy: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Cubic Hermite interpolation of samples (t, y) with slopes dy, at the times `at` (within [t0, tn])."""
+    if t.size == 1:
+        return np.full(at.shape, y[0])
+    i = np.clip(np.searchsorted(t, at, side="right") - 1, 0, t.size - 2)
+    h = t[i + 1] - t[i]
+    safe = np.where(h > 0, h, 1.0)
+    s = np.where(h > 0, (at - t[i]) / safe, 0.0)
+    h00 = (1 + 2 * s) * (1 - s) ** 2
+    h10 = s * (1 - s) ** 2
+    h01 = s * s * (3 - 2 * s)
+    h11 = s * s * (s - 1)
+    return h00 * y[i] + h10 * h * dy[i] + h01 * y[i + 1] + h11 * h * dy[i + 1]
+
+
+def _or_nan(values: np.ndarray | None, n: int) -> np.ndarray:
+    return values if values is not None else np.full(n, np.nan)
+
+
+def _viscous_share(ctx, runs: list[StageRun]) -> float:
+    """max |q^v| / max |q| over the run: how large the viscous part gets against the stress level of the test."""
+    gamma = np.concatenate([r.output.gamma for r in runs])
+    q = np.concatenate([r.output.q for r in runs])
+    rate = np.concatenate([r.output.rate for r in runs])
+    if not ctx.par.viscous or not q.size:
+        return 0.0
+    p = ctx.path.p(q)
+    qs = quasi_static_stress(ctx.par, gamma, p)
+    qv = viscous_stress(ctx.par, gamma, rate, p, qs)
+    top = float(np.max(np.abs(q)))
+    return float(np.max(np.abs(qv)) / top) if top > 0 else 0.0

@@ -1,0 +1,195 @@
+"""Multistart bounded least squares, and the statistics of the optimum.
+
+Work is shared between starts: every scrambled-Sobol candidate inside the bounds
+costs one evaluation (screening), and only the best few are refined by
+`scipy.optimize.least_squares` (trust region reflective). The report keeps every
+refined start's optimum so that a second minimum is visible.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .objective import Objective
+from .spec import FitSpec
+
+Progress = Callable[[str], None]
+
+
+@dataclass
+class Start:
+    z0: np.ndarray
+    screen_cost: float
+    z: np.ndarray | None = None
+    cost: float = math.nan
+    evaluations: int = 0
+    message: str = ""
+
+
+@dataclass
+class Optimum:
+    z: np.ndarray
+    cost: float
+    jacobian: np.ndarray
+    residuals: np.ndarray
+    starts: list[Start] = field(default_factory=list)
+    evaluations: int = 0
+    forward_runs: int = 0
+    wall_time_s: float = 0.0
+
+
+def candidates(spec: FitSpec) -> np.ndarray:
+    """Scrambled Sobol points in [0, 1]^n (the user's start first, when one is given)."""
+    from scipy.stats import qmc
+
+    n = len(spec.parameters)
+    count = spec.options.starts
+    points = qmc.Sobol(n, scramble=True, seed=spec.options.seed).random_base2(max(0, math.ceil(math.log2(max(count, 1)))))[:count]
+    if any(p.start is not None for p in spec.parameters):
+        user = np.array([p.to_unit(p.start) if p.start is not None else 0.5 for p in spec.parameters])
+        points = np.vstack([user, points])[:count] if count > 1 else user[None, :]
+    return points
+
+
+def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objective | None = None, workers: int = 1) -> Optimum:
+    """Screen the candidates, refine the best `polish` of them, keep the best optimum."""
+    clock = time.perf_counter()
+    obj = objective or Objective(spec)
+    say = progress or (lambda message: None)
+    pts = candidates(spec)
+    starts = []
+    for i, z0 in enumerate(pts):
+        starts.append(Start(z0, obj.cost(z0)))
+        say(f"screening start {i + 1}/{len(pts)}")
+    starts.sort(key=lambda s: (not math.isfinite(s.screen_cost), s.screen_cost))
+    chosen = starts[: spec.options.polish]
+    extra_evaluations = extra_runs = 0
+    if workers > 1 and len(chosen) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        say(f"refining {len(chosen)} starts on {workers} processes")
+        with ProcessPoolExecutor(max_workers=min(workers, len(chosen))) as pool:
+            for start, (z, cost, evaluations, runs, message) in zip(chosen, pool.map(_refine_alone, [spec] * len(chosen), [s.z0 for s in chosen])):
+                start.z, start.cost, start.evaluations, start.message = z, cost, evaluations, message
+                extra_evaluations += evaluations
+                extra_runs += runs
+    else:
+        for k, start in enumerate(chosen):
+            before = obj.evaluations
+            start.z, start.message = _refine(obj, start.z0, lambda it, cost: say(f"refining start {k + 1}/{len(chosen)}: iteration {it}, cost {cost:.4g}"))
+            start.cost = obj.cost(start.z)
+            start.evaluations = obj.evaluations - before
+            # Two refined starts that agree: the optimum is found, the others would repeat it.
+            if k >= 1 and _same_optimum([s for s in chosen[: k + 1] if s.z is not None], spec.options.tolerance):
+                break
+    best = min((s for s in starts if s.z is not None), key=lambda s: s.cost)
+    J = obj.jacobian(best.z)
+    r = obj.residuals(best.z)
+    return Optimum(best.z, best.cost, J, r, starts, obj.evaluations + extra_evaluations, obj.forward_runs + extra_runs, time.perf_counter() - clock)
+
+
+def _refine(obj: Objective, z0: np.ndarray, report: Callable[[int, float], None] | None = None) -> tuple[np.ndarray, str]:
+    """Bounded trust-region least squares from z0, with the objective's own forward-difference Jacobian."""
+    from scipy.optimize import least_squares
+
+    opts = obj.spec.options
+    iteration = [0]
+
+    def jac(z):
+        iteration[0] += 1
+        if report:
+            report(iteration[0], obj.cost(z))
+        return obj.jacobian(z)
+
+    res = least_squares(
+        obj.residuals,
+        z0,
+        jac=jac,
+        bounds=(0.0, 1.0),
+        method="trf",
+        loss=obj.loss(),
+        ftol=opts.tolerance,
+        xtol=opts.tolerance,
+        gtol=opts.tolerance,
+        max_nfev=max(10, opts.max_evaluations // (len(obj.spec.parameters) + 1)),
+    )
+    return np.clip(res.x, 0.0, 1.0), str(res.message)
+
+
+def _refine_alone(spec: FitSpec, z0: np.ndarray):
+    """One refinement in a worker process."""
+    obj = Objective(spec)
+    z, message = _refine(obj, z0)
+    return z, obj.cost(z), obj.evaluations, obj.forward_runs, message
+
+
+def _same_optimum(done: list[Start], tolerance: float) -> bool:
+    costs = sorted(s.cost for s in done)
+    if len(costs) < 2:
+        return False
+    a, b = costs[0], costs[1]
+    return abs(b - a) <= max(1e-6, 100 * tolerance) * max(abs(a), 1e-300)
+
+
+# --- statistics ------------------------------------------------------------------------
+
+
+@dataclass
+class Statistics:
+    stderr_coord: np.ndarray  # in the statistics coordinate (ln for log-scaled parameters)
+    covariance: np.ndarray
+    correlation: np.ndarray
+    dof: int
+    t95: float
+    sensitivity: np.ndarray  # column norms of the Jacobian in the unit coordinates, relative to the largest
+
+
+def statistics(obj: Objective, opt: Optimum, predictions) -> Statistics:
+    """Covariance from the Jacobian at the optimum, robust to how the tests were weighted.
+
+    The sandwich form (J'J)^-1 J' V J (J'J)^-1, with V the residual variance of each
+    test and quantity, estimated from the optimum: the intervals are honest whatever
+    weights the user chose, and reduce to the usual s^2 (J'J)^-1 when the weights match
+    the noise.
+    """
+    from scipy.stats import t as student
+
+    spans = np.array([p.span for p in obj.spec.parameters])
+    J = opt.jacobian / spans  # d r / d theta, theta = value or ln(value)
+    r = opt.residuals
+    groups = _groups(obj, predictions)
+    n_used = int(np.count_nonzero(groups >= 0))
+    p = J.shape[1]
+    variance = np.zeros(r.size)
+    for g in np.unique(groups[groups >= 0]):
+        sel = groups == g
+        n_g = int(np.count_nonzero(sel))
+        dof_g = max(n_g - p * n_g / max(n_used, 1), 1.0)
+        variance[sel] = float(r[sel] @ r[sel]) / dof_g
+    A = J.T @ J
+    Ainv = np.linalg.pinv(A, rcond=1e-12)
+    meat = J.T @ (variance[:, None] * J)
+    cov = Ainv @ meat @ Ainv
+    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(se, se)
+    corr = np.where(np.isfinite(corr), corr, 0.0)
+    np.fill_diagonal(corr, 1.0)
+    dof = max(n_used - p, 1)
+    norms = np.linalg.norm(opt.jacobian, axis=0)
+    top = float(norms.max()) if norms.size and norms.max() > 0 else 1.0
+    return Statistics(se, cov, corr, dof, float(student.ppf(0.975, dof)), norms / top)
+
+
+def _groups(obj: Objective, predictions) -> np.ndarray:
+    """A group id (test, quantity) per residual; -1 where a point is not compared."""
+    out = []
+    for i, pred in enumerate(predictions):
+        g = 2 * i + pred.quantity
+        out.append(np.where(pred.compared, g, -1))
+    return np.concatenate(out)

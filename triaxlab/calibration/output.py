@@ -1,0 +1,101 @@
+"""A fit's output folder, written whole or not at all: built beside the destination, then renamed into place."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from ..errors import InputError
+from .report import FitResult, material_mapping
+
+MATERIAL_FILE = "material.yaml"
+REPORT_FILE = "fit.json"
+
+
+def check_output_folder(dest: Path, overwrite: bool) -> None:
+    """Before any work: the destination is free (or may be replaced) and its parent is writable."""
+    dest = Path(dest)
+    if dest.exists() and not dest.is_dir():
+        raise InputError("exists and is not a folder; choose another -o", file=str(dest))
+    if dest.exists() and not overwrite:
+        raise InputError("exists already; pass --overwrite to replace the folder, or choose another -o", file=str(dest))
+    parent = dest.resolve().parent
+    if not parent.is_dir():
+        raise InputError(f"the folder {parent} does not exist; create it first", file=str(dest))
+    if not os.access(parent, os.W_OK):
+        raise InputError(f"the folder {parent} is not writable", file=str(dest))
+
+
+def write_fit_folder(result: FitResult, dest: str | Path, *, overwrite: bool = False, plot: bool = False, fmt: str = "png") -> list[Path]:
+    """Write material.yaml, fit.json (and pictures) into dest; return the files as they are in dest."""
+    dest = Path(dest)
+    check_output_folder(dest, overwrite)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".part", dir=dest.resolve().parent))
+    aside: Path | None = None
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)
+        names = [MATERIAL_FILE, REPORT_FILE]
+        (tmp / MATERIAL_FILE).write_text(material_yaml(result), encoding="utf-8")
+        (tmp / REPORT_FILE).write_text(report_json(result), encoding="utf-8")
+        if plot:
+            from .plots import plot_fit
+
+            names += [p.name for p in plot_fit(result, tmp, fmt)]
+        if dest.exists():
+            aside = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".old", dir=dest.resolve().parent))
+            os.rename(dest, aside / dest.name)
+        os.rename(tmp, dest)
+        tmp = None
+        return [dest / n for n in names]
+    except BaseException:
+        if aside is not None and (aside / dest.name).exists() and not dest.exists():
+            os.rename(aside / dest.name, dest)
+        raise
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+        if aside is not None:
+            shutil.rmtree(aside, ignore_errors=True)
+
+
+def report_json(result: FitResult) -> str:
+    """fit.json: strict JSON (a value that is not finite is written as null)."""
+    return json.dumps(_finite(_plain(result.as_dict())), indent=2, allow_nan=False) + "\n"
+
+
+def _finite(value):
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not (value == value and abs(value) != float("inf")):
+        return None
+    return value
+
+
+def material_yaml(result: FitResult) -> str:
+    import yaml
+
+    head = (
+        f"# {result.name}: fitted by triaxlab fit to {', '.join(t.name for t in result.tests)}.\n"
+        "# Use it in a protocol as `material: path/to/material.yaml`, or with a specimen's own\n"
+        "# density as `material: {base: path/to/material.yaml, void_ratio: 0.55}`.\n"
+    )
+    body = yaml.safe_dump(_plain(material_mapping(result.material)), sort_keys=False, allow_unicode=True, width=100)
+    return head + body
+
+
+def _plain(value):
+    """numpy scalars and tuples as plain YAML types."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
+        return _plain(value.tolist())
+    return value

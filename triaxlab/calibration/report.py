@@ -1,0 +1,322 @@
+"""What a fit found: parameters with intervals, per-test figures, identifiability, and the fitted material."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .. import __version__
+from ..materials import FIELDS, Material
+from .forward import Q, QUANTITY_NAMES, QUANTITY_UNITS, STRAIN, Prediction
+from .objective import Objective
+from .optimize import Optimum, Statistics
+from .spec import VISCOUS_FIELDS, FitSpec
+
+#: below this relative sensitivity a parameter "barely moves the residuals"
+INSENSITIVE = 1e-3
+#: a 95 % interval wider than this share of the bounds means "not constrained"
+WIDE = 0.5
+CORRELATED = 0.98
+#: the viscous part is negligible when it stays under this share of q in every test
+VISCOUS_NEGLIGIBLE = 0.01
+
+_HOW_TO_CONSTRAIN = {
+    "I0": "a strain-rate jump (x10) or a creep step",
+    "mu1": "a fast strain-rate jump or a creep step close to failure",
+    "d50": "a strain-rate jump or a creep step (d50 enters only through the inertial number)",
+    "particle_density": "a strain-rate jump or a creep step (rho_s enters only through the inertial number)",
+    "M": "a test carried to large strain, where q approaches M p'",
+    "A0": "readings in the first 0.1 % of axial strain",
+    "gamma_r1": "readings in the first 0.5 % of axial strain",
+    "gamma_r2": "readings between 0.5 % and the peak",
+    "m0": "tests at two or more cell pressures",
+    "m1": "tests at two or more cell pressures",
+}
+#: how a value is shown: (unit, factor from SI)
+DISPLAY = {"d50": ("mm", 1e3), "particle_density": ("kg/m^3", 1.0), "p_ref": ("kPa", 1e-3), "gamma_r1": ("%", 100.0), "gamma_r2": ("%", 100.0), "void_ratio": ("1", 1.0)}
+
+
+@dataclass
+class TestFigures:
+    name: str
+    data_file: str
+    points: int
+    compared: int
+    rows_skipped: int
+    rows_outside_window: int
+    quantities: dict[str, dict[str, float]]
+    max_viscous_share: float
+    failure: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "data": self.data_file,
+            "points": self.points,
+            "compared": self.compared,
+            "rows_skipped": self.rows_skipped,
+            "rows_outside_window": self.rows_outside_window,
+            "quantities": self.quantities,
+            "max_viscous_share": self.max_viscous_share,
+            "failure": self.failure,
+        }
+
+
+@dataclass
+class FitResult:
+    """Everything fit.json holds, plus the fitted Material and the predictions for pictures."""
+
+    name: str
+    spec: FitSpec
+    parameters: dict[str, dict[str, Any]]
+    correlation: np.ndarray
+    tests: list[TestFigures]
+    identifiability: list[str]
+    material: Material
+    cost: float
+    starts: list[dict[str, Any]]
+    evaluations: int
+    forward_runs: int
+    wall_time_s: float
+    predictions: list[Prediction] = field(default_factory=list, repr=False)
+    cross_validation: list[dict[str, Any]] = field(default_factory=list)
+    created: str = ""
+
+    @property
+    def values(self) -> dict[str, float]:
+        return {k: v["value"] for k, v in self.parameters.items()}
+
+    def as_dict(self) -> dict[str, Any]:
+        names = list(self.parameters)
+        return {
+            "name": self.name,
+            "fit_file": self.spec.file,
+            "triaxlab_version": __version__,
+            "created": self.created,
+            "parameters": self.parameters,
+            "correlation": {"parameters": names, "matrix": np.round(self.correlation, 6).tolist()},
+            "tests": [t.as_dict() for t in self.tests],
+            "identifiability": self.identifiability,
+            "cost": self.cost,
+            "loss": self.spec.options.loss,
+            "starts": self.starts,
+            "evaluations": self.evaluations,
+            "forward_runs": self.forward_runs,
+            "wall_time_s": self.wall_time_s,
+            "cross_validation": self.cross_validation,
+            "material": material_mapping(self.material),
+        }
+
+    def summary_lines(self) -> list[str]:
+        lines = [f"{self.name}: {len(self.tests)} test(s), {len(self.parameters)} parameter(s), "
+                 f"{self.forward_runs} forward runs in {self.wall_time_s:.2f} s"]
+        for name, p in self.parameters.items():
+            unit, k = DISPLAY.get(name, ("", 1.0))
+            u = f" {unit}" if unit and unit != "1" else ""
+            flag = "  (at a bound)" if p["at_bound"] else ""
+            lines.append(
+                f"  {name:<10} = {_g(p['value'] * k)}{u}  +/- {_g(p['stderr'] * k)}  95 %: [{_g(p['ci95'][0] * k)}, {_g(p['ci95'][1] * k)}]{flag}"
+            )
+        for t in self.tests:
+            parts = []
+            for q, f in t.quantities.items():
+                parts.append(f"{q}: RMS {_g(f['rms'])} {f['unit']}, largest {_g(f['max_abs'])} {f['unit']}, R^2 {f['r2']:.4f}")
+            lines.append(f"  test {t.name}: {t.compared} points; " + "; ".join(parts))
+            if t.failure:
+                lines.append(f"    the run stopped early: {t.failure}")
+        for cv in self.cross_validation:
+            for other, figs in cv["predicts"].items():
+                parts = [f"{q}: RMS {_g(f['rms'])} {f['unit']}, R^2 {f['r2']:.4f}" for q, f in figs.items()]
+                lines.append(f"  fitted to {cv['fitted_to']} alone, predicts {other}: " + "; ".join(parts))
+        for note in self.identifiability:
+            lines.append(f"  note: {note}")
+        return lines
+
+
+def _g(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def build_result(spec: FitSpec, obj: Objective, opt: Optimum, stats: Statistics, predictions: list[Prediction]) -> FitResult:
+    values = obj.values(opt.z)
+    parameters: dict[str, dict[str, Any]] = {}
+    for j, p in enumerate(spec.parameters):
+        v = values[p.name]
+        se = float(stats.stderr_coord[j])
+        half = stats.t95 * se
+        if p.log:
+            ci = [v * math.exp(-half), v * math.exp(half)]
+            stderr = v * se
+        else:
+            ci = [v - half, v + half]
+            stderr = se
+        parameters[p.name] = {
+            "value": v,
+            "stderr": stderr,
+            "ci95": ci,
+            "unit": _si_unit(p.name),
+            "bounds": [p.low, p.high],
+            "scale": "log" if p.log else "linear",
+            "at_bound": bool(opt.z[j] <= 1e-3 or opt.z[j] >= 1 - 1e-3),
+            "relative_sensitivity": float(stats.sensitivity[j]),
+        }
+    tests = [test_figures(i, obj, pred) for i, pred in enumerate(predictions)]
+    notes = identifiability(spec, stats, parameters, tests, opt)
+    material = fitted_material(spec, values, tests, parameters)
+    starts = [
+        {
+            "start": {p.name: p.from_unit(z) for p, z in zip(spec.parameters, s.z0)},
+            "screen_cost": s.screen_cost,
+            "refined": s.z is not None,
+            "cost": s.cost if s.z is not None else None,
+            "optimum": {p.name: p.from_unit(z) for p, z in zip(spec.parameters, s.z)} if s.z is not None else None,
+        }
+        for s in opt.starts
+    ]
+    return FitResult(
+        name=spec.name,
+        spec=spec,
+        parameters=parameters,
+        correlation=stats.correlation,
+        tests=tests,
+        identifiability=notes,
+        material=material,
+        cost=opt.cost,
+        starts=starts,
+        evaluations=opt.evaluations,
+        forward_runs=opt.forward_runs,
+        wall_time_s=opt.wall_time_s,
+        predictions=predictions,
+        created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+    )
+
+
+def _si_unit(name: str) -> str:
+    from .. import units
+
+    dim = FIELDS[name][0]
+    return {units.LENGTH: "m", units.DENSITY: "kg/m^3", units.PRESSURE: "Pa"}.get(dim, "1")
+
+
+def test_figures(index: int, obj: Objective, pred: Prediction) -> TestFigures:
+    """RMS, largest residual and R^2 per compared quantity, in the data's units (kPa, %)."""
+    test = obj.spec.tests[index]
+    model = obj.models[index]
+    measured = model.measured(pred.quantity)
+    quantities = {}
+    for code in (Q, STRAIN):
+        sel = pred.compared & (pred.quantity == code)
+        if not np.any(sel):
+            continue
+        unit, k = QUANTITY_UNITS[code]
+        err = (pred.value[sel] - measured[sel]) * k
+        data = measured[sel] * k
+        sst = float(np.sum((data - data.mean()) ** 2))
+        sse = float(err @ err)
+        quantities[QUANTITY_NAMES[code]] = {
+            "unit": unit,
+            "points": int(sel.sum()),
+            "rms": float(np.sqrt(sse / sel.sum())),
+            "max_abs": float(np.max(np.abs(err))),
+            "r2": 1.0 - sse / sst if sst > 0 else float("nan"),
+        }
+    return TestFigures(
+        name=test.name,
+        data_file=test.data.file,
+        points=model.n,
+        compared=int(pred.compared.sum()),
+        rows_skipped=len(test.data.skipped),
+        rows_outside_window=test.rows_outside_window,
+        quantities=quantities,
+        max_viscous_share=pred.max_viscous_share,
+        failure=pred.failure,
+    )
+
+
+def identifiability(spec: FitSpec, stats: Statistics, parameters: dict, tests: list[TestFigures], opt: Optimum) -> list[str]:
+    """Plain statements of what the tests cannot pin down, and what test would."""
+    notes = []
+    names = list(parameters)
+    share = max((t.max_viscous_share for t in tests), default=0.0)
+    for j, name in enumerate(names):
+        p = spec.parameters[j]
+        width = 2 * stats.t95 * float(stats.stderr_coord[j]) / p.span
+        weak = stats.sensitivity[j] < INSENSITIVE or not math.isfinite(width) or width > WIDE
+        if weak:
+            why = f"{name} barely moves the residuals" if stats.sensitivity[j] < INSENSITIVE else (
+                f"{name} is poorly constrained (its 95 % interval spans {min(width, 9.99) * 100:.0f} % of the bounds)"
+            )
+            if name in VISCOUS_FIELDS and share < VISCOUS_NEGLIGIBLE:
+                why += f": the viscous share q^v/q stays under {VISCOUS_NEGLIGIBLE * 100:.0f} % in every test (largest {share * 100:.2g} %)"
+            notes.append(f"{why}; {_HOW_TO_CONSTRAIN.get(name, 'another kind of test')} would constrain it")
+        if parameters[name]["at_bound"]:
+            side = "lower" if opt.z[j] <= 0.5 else "upper"
+            notes.append(f"{name} ended at its {side} bound ({parameters[name]['value']:.4g}); widen the bounds or check the data")
+    for a in range(len(names)):
+        for b in range(a + 1, len(names)):
+            r = float(stats.correlation[a, b])
+            if abs(r) > CORRELATED:
+                notes.append(f"{names[a]} and {names[b]} are strongly correlated (r = {r:+.3f}): the tests constrain a combination of the two")
+    refined = [s for s in opt.starts if s.z is not None]
+    if len(refined) >= 2:
+        costs = sorted(s.cost for s in refined)
+        if costs[1] > costs[0] * 1.01 + 1e-300:
+            notes.append(
+                f"the refined starts ended at different optima (costs {costs[0]:.4g} and {costs[1]:.4g}); the best is kept, "
+                "more starts (--starts) make a missed one less likely"
+            )
+    return notes
+
+
+def fitted_material(spec: FitSpec, values: dict[str, float], tests: list[TestFigures], parameters: dict) -> Material:
+    base = spec.material.with_values(**values)
+    source = {
+        "fitted_by": f"triaxlab {__version__} fit",
+        "fit_file": spec.file,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "fitted_to": [
+            {"test": t.name, "data": t.data_file, "sha256": s.data_sha256, "material": dict(s.own_material)}
+            for t, s in zip(tests, spec.tests)
+        ],
+        "how_well": {
+            t.name: {q: f"RMS {_g(f['rms'])} {f['unit']}, R^2 {f['r2']:.4f}" for q, f in t.quantities.items()} for t in tests
+        },
+        "fitted_parameters": {
+            name: {"value": p["value"], "ci95": p["ci95"]} for name, p in parameters.items()
+        },
+        "fixed_parameters": "all other fields as in the fit's starting material",
+    }
+    if spec.source is not None:
+        source["data_source"] = spec.source
+    if spec.material.source is not None:
+        source["starting_material_source"] = spec.material.source
+    from dataclasses import replace
+
+    desc = spec.description or f"fitted to {', '.join(t.name for t in tests)}"
+    return replace(base, name=spec.name, description=desc, source=source)
+
+
+def material_mapping(m: Material) -> dict[str, Any]:
+    """A material file's mapping, with units on every dimensional value: loadable by any protocol."""
+    from .. import units
+
+    out: dict[str, Any] = {"name": m.name, "description": m.description}
+    for key, (dim, _, _) in FIELDS.items():
+        value = m.void_ratio_given if key == "void_ratio" else getattr(m, key)
+        if value is None or (key == "gamma_r2" and m.gamma_r2_derived):
+            continue
+        if dim is None:
+            out[key] = value
+        elif key in DISPLAY and DISPLAY[key][0] != "1":
+            unit, k = DISPLAY[key]
+            out[key] = f"{value * k!r} {unit}"
+        elif dim == units.PRESSURE:
+            out[key] = f"{value!r} Pa"
+        else:
+            out[key] = float(value)
+    out["source"] = m.source
+    return out
