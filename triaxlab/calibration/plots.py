@@ -28,6 +28,7 @@ def plot_fit(result: FitResult, folder: Path, fmt: str = "png") -> list[Path]:
         for col, code in enumerate(codes):
             top, bottom = axes[0, col], axes[1, col]
             sel = pred.compared & (pred.quantity == code)
+            scale = 1.0
             if code == Q:
                 x = data["axial_strain"] * 100
                 xm = curve["axial_strain"] * 100
@@ -41,8 +42,9 @@ def plot_fit(result: FitResult, folder: Path, fmt: str = "png") -> list[Path]:
                 xlabel = f"time t ({tunit})"
             top.plot(xm, ym * k, "-", color="C0", lw=1.4, label="fitted model")
             top.plot(x[sel], y[sel] * k, "o", ms=3, mfc="none", color="k", label="measured (compared)")
-            if np.any(~sel):
-                top.plot(x[~sel], y[~sel] * k, "o", ms=2.5, color="0.7", label="measured (not compared)")
+            outside = _outside_window(test, code, scale if code == STRAIN else 1.0)
+            if outside is not None:
+                top.plot(outside[0], outside[1] * k, "o", ms=2.5, color="0.65", label="measured, outside the window")
             figs = result.tests[i].quantities.get("q" if code == Q else "axial_strain")
             if figs:
                 top.set_title(f"RMS {figs['rms']:.3g} {figs['unit']}, R$^2$ = {figs['r2']:.4f}", fontsize=10)
@@ -79,6 +81,23 @@ def plot_correlation(result: FitResult, path: Path) -> Path:
     fig.colorbar(im, ax=ax, label="correlation")
     ax.set_title(f"{result.name}: parameter correlations at the optimum")
     return _save(fig, path)
+
+
+def _outside_window(test, code, scale: float):
+    """(x, y) of the rows the window left out, in the picture's x units; None when there are none."""
+    full = test.all_data
+    if full is None or not test.window:
+        return None
+    keep = np.ones(full.size, dtype=bool)
+    for key, low, high in test.window:
+        keep &= (full[key] >= low) & (full[key] <= high)
+    if keep.all():
+        return None
+    if code == Q:
+        return full["axial_strain"][~keep] * 100, full["q"][~keep]
+    if not full.has("time"):
+        return None
+    return (full["time"][~keep] - test.time_offset) / scale, full["axial_strain"][~keep]
 
 
 def _test_material(result: FitResult, i: int):

@@ -74,6 +74,7 @@ class TestSpec:
     rows_outside_window: int = 0
     own_material: tuple[tuple[str, Any], ...] = ()
     data_sha256: str = ""
+    all_data: LabData | None = None  # every row, the window's outside too (for pictures)
 
 
 @dataclass(frozen=True)
@@ -354,6 +355,7 @@ def _test(doc: Document, raw: Any, where: tuple, base_dir: Path, material: Mater
         rows_outside_window=int(data.size - selected.size),
         own_material=tuple(own.items()),
         data_sha256=sha,
+        all_data=data,
     )
 
 
