@@ -24,9 +24,20 @@ class Objective:
     each test weighs as its `weight` says, whatever its number of points and units.
     """
 
-    def __init__(self, spec: FitSpec):
+    def __init__(self, spec: FitSpec, accuracy: str | None = None):
+        from dataclasses import replace
+
+        from ..protocol import SolverSettings
+
         self.spec = spec
-        self.models = [TestModel(t) for t in spec.tests]
+        tests = spec.tests
+        if accuracy is not None:
+            # A looser solver for the search; never tighter than the protocol asks for.
+            coarse = SolverSettings.preset(accuracy)
+            tests = tuple(
+                replace(t, protocol=t.protocol.with_solver(coarse)) if t.protocol.solver.rtol < coarse.rtol else t for t in tests
+            )
+        self.models = [TestModel(t) for t in tests]
         self.materials = [t.protocol.material for t in spec.tests]
         self.scales = []
         for m in self.models:

@@ -57,9 +57,16 @@ def candidates(spec: FitSpec) -> np.ndarray:
 
 
 def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objective | None = None, workers: int = 1) -> Optimum:
-    """Screen the candidates, refine the best `polish` of them, keep the best optimum."""
+    """Screen the candidates, refine the best `polish` of them, keep the best optimum.
+
+    The search runs the forward model at the `search_accuracy` preset; the best
+    optimum is then refined once more, and its statistics taken, at the protocols'
+    own accuracy.
+    """
     clock = time.perf_counter()
-    obj = objective or Objective(spec)
+    final = objective or Objective(spec)
+    coarse = spec.options.search_accuracy
+    obj = Objective(spec, accuracy=coarse) if coarse is not None else final
     say = progress or (lambda message: None)
     pts = candidates(spec)
     starts = []
@@ -68,6 +75,7 @@ def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objecti
         say(f"screening start {i + 1}/{len(pts)}")
     starts.sort(key=lambda s: (not math.isfinite(s.screen_cost), s.screen_cost))
     chosen = starts[: spec.options.polish]
+    search_tol = max(spec.options.tolerance, SEARCH_TOLERANCE) if final is not obj else spec.options.tolerance
     extra_evaluations = extra_runs = 0
     if workers > 1 and len(chosen) > 1:
         from concurrent.futures import ProcessPoolExecutor
@@ -81,23 +89,34 @@ def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objecti
     else:
         for k, start in enumerate(chosen):
             before = obj.evaluations
-            start.z, start.message = _refine(obj, start.z0, lambda it, cost: say(f"refining start {k + 1}/{len(chosen)}: iteration {it}, cost {cost:.4g}"))
+            report = lambda it, cost: say(f"refining start {k + 1}/{len(chosen)}: iteration {it}, cost {cost:.4g}")  # noqa: E731
+            start.z, start.message, J, r = _refine(obj, start.z0, report, search_tol)
             start.cost = obj.cost(start.z)
             start.evaluations = obj.evaluations - before
             # Two refined starts that agree: the optimum is found, the others would repeat it.
             if k >= 1 and _same_optimum([s for s in chosen[: k + 1] if s.z is not None], spec.options.tolerance):
                 break
     best = min((s for s in starts if s.z is not None), key=lambda s: s.cost)
-    J = obj.jacobian(best.z)
-    r = obj.residuals(best.z)
-    return Optimum(best.z, best.cost, J, r, starts, obj.evaluations + extra_evaluations, obj.forward_runs + extra_runs, time.perf_counter() - clock)
+    say("refining the best optimum at full accuracy")
+    z, _, J, r = _refine(final, best.z)
+    evaluations = obj.evaluations + extra_evaluations + (final.evaluations if final is not obj else 0)
+    runs = obj.forward_runs + extra_runs + (final.forward_runs if final is not obj else 0)
+    return Optimum(z, final.cost(z), J, r, starts, evaluations, runs, time.perf_counter() - clock)
 
 
-def _refine(obj: Objective, z0: np.ndarray, report: Callable[[int, float], None] | None = None) -> tuple[np.ndarray, str]:
-    """Bounded trust-region least squares from z0, with the objective's own forward-difference Jacobian."""
+#: the search's refinements stop at this tolerance (or the fit's, if looser); the final one uses the fit's own
+SEARCH_TOLERANCE = 1e-5
+
+
+def _refine(obj: Objective, z0: np.ndarray, report: Callable[[int, float], None] | None = None, tolerance: float | None = None):
+    """Bounded trust-region least squares from z0, with the objective's own forward-difference Jacobian.
+
+    Returns the optimum, the solver's message, and the Jacobian and residuals there.
+    """
     from scipy.optimize import least_squares
 
     opts = obj.spec.options
+    tol = opts.tolerance if tolerance is None else tolerance
     iteration = [0]
 
     def jac(z):
@@ -113,18 +132,21 @@ def _refine(obj: Objective, z0: np.ndarray, report: Callable[[int, float], None]
         bounds=(0.0, 1.0),
         method="trf",
         loss=obj.loss(),
-        ftol=opts.tolerance,
-        xtol=opts.tolerance,
-        gtol=opts.tolerance,
+        ftol=tol,
+        xtol=tol,
+        gtol=tol,
         max_nfev=max(10, opts.max_evaluations // (len(obj.spec.parameters) + 1)),
     )
-    return np.clip(res.x, 0.0, 1.0), str(res.message)
+    z = np.clip(res.x, 0.0, 1.0)
+    if not np.array_equal(z, res.x):
+        return z, str(res.message), obj.jacobian(z), obj.residuals(z)
+    return z, str(res.message), np.asarray(res.jac), obj.residuals(z)
 
 
 def _refine_alone(spec: FitSpec, z0: np.ndarray):
     """One refinement in a worker process."""
-    obj = Objective(spec)
-    z, message = _refine(obj, z0)
+    obj = Objective(spec, accuracy=spec.options.search_accuracy)
+    z, message, _, _ = _refine(obj, z0, tolerance=max(spec.options.tolerance, SEARCH_TOLERANCE))
     return z, obj.cost(z), obj.evaluations, obj.forward_runs, message
 
 
@@ -157,7 +179,7 @@ def statistics(obj: Objective, opt: Optimum, predictions) -> Statistics:
     weights the user chose, and reduce to the usual s^2 (J'J)^-1 when the weights match
     the noise.
     """
-    from scipy.stats import t as student
+    from scipy.special import stdtrit
 
     spans = np.array([p.span for p in obj.spec.parameters])
     J = opt.jacobian / spans  # d r / d theta, theta = value or ln(value)
@@ -183,7 +205,7 @@ def statistics(obj: Objective, opt: Optimum, predictions) -> Statistics:
     dof = max(n_used - p, 1)
     norms = np.linalg.norm(opt.jacobian, axis=0)
     top = float(norms.max()) if norms.size and norms.max() > 0 else 1.0
-    return Statistics(se, cov, corr, dof, float(student.ppf(0.975, dof)), norms / top)
+    return Statistics(se, cov, corr, dof, float(stdtrit(dof, 0.975)), norms / top)
 
 
 def _groups(obj: Objective, predictions) -> np.ndarray:

@@ -20,7 +20,7 @@ SCHEMA_VERSION = 1
 TOP_KEYS = ("triaxlab_fit", "name", "description", "material", "parameters", "tests", "options", "source")
 TEST_KEYS = ("name", "protocol", "data", "material", "columns", "window", "weight", "compare", "time_offset")
 PARAMETER_KEYS = ("bounds", "start", "scale")
-OPTION_KEYS = ("loss", "outlier_scale", "starts", "polish", "tolerance", "accuracy", "seed", "max_evaluations", "cross_validate")
+OPTION_KEYS = ("loss", "outlier_scale", "starts", "polish", "tolerance", "accuracy", "search_accuracy", "seed", "max_evaluations", "cross_validate")
 LOSSES = ("linear", "soft_l1", "huber", "cauchy")
 #: what each test compares; `auto` picks per stage from its kind
 COMPARE = ("auto", "q_vs_axial_strain", "axial_strain_vs_time", "q_vs_time")
@@ -85,6 +85,7 @@ class FitOptions:
     polish: int = 2
     tolerance: float = 1e-8
     accuracy: str | None = None
+    search_accuracy: str | None = "fast"  # solver preset while searching; the optimum is refined at full accuracy
     seed: int = 0
     max_evaluations: int = 2000
     cross_validate: bool = False
@@ -260,6 +261,14 @@ def _options(doc: Document, raw: Any) -> FitOptions:
         if raw["accuracy"] not in ACCURACY_PRESETS:
             raise doc.error(f"accuracy is one of {', '.join(ACCURACY_PRESETS)}, got {raw['accuracy']!r}", where + ("accuracy",))
         changes["accuracy"] = raw["accuracy"]
+    if "search_accuracy" in raw:
+        value = raw["search_accuracy"]
+        if value not in ACCURACY_PRESETS and value != "same":
+            raise doc.error(
+                f"search_accuracy is one of {', '.join(ACCURACY_PRESETS)}, or 'same' (the protocols' own), got {value!r}",
+                where + ("search_accuracy",),
+            )
+        changes["search_accuracy"] = None if value == "same" else value
     if "cross_validate" in raw:
         if not isinstance(raw["cross_validate"], bool):
             raise doc.error("expected true or false", where + ("cross_validate",))
