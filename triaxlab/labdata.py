@@ -282,6 +282,14 @@ def _pick_columns(
             index = found[0]
             unit = parsed[index][1]
         if unit is None:
+            bracketed = _BRACKETS.findall(header[index])
+            if bracketed:
+                raise InputError(
+                    f"column '{header[index].strip()}' ({quantity}): '{bracketed[0]}' is not a unit triaxlab knows; "
+                    f"write it as e.g. '{_example_unit(dim)}', or give the unit in the column map",
+                    file=shown,
+                    line=line,
+                )
             raise InputError(
                 f"column '{header[index].strip()}' ({quantity}) has no unit; write it in the header, e.g. "
                 f"'{header[index].strip()} [{_example_unit(dim)}]', or give it in the column map: "

@@ -1,0 +1,5 @@
+# expect: this looks like a protocol
+triaxlab: 1
+material: miho
+initial: {cell_pressure: 50 kPa}
+stages: [{creep: {dq: 5 kPa, duration: 1 h}}]

@@ -1,0 +1,10 @@
+# expect: makes an invalid material
+triaxlab_fit: 1
+name: bad
+material: ../../../examples/synthetic/synthetic_sand.yaml
+parameters:
+  M: {bounds: [1.5, 3.5]}
+tests:
+  - name: creep
+    protocol: ../../../examples/synthetic/multistage_creep.yaml
+    data: ../../../examples/synthetic/multistage_creep.csv

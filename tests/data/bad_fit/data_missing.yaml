@@ -1,0 +1,10 @@
+# expect: data file not found
+triaxlab_fit: 1
+name: bad
+material: ../../../examples/synthetic/synthetic_sand.yaml
+parameters:
+  M: {bounds: [1.5, 2.9]}
+tests:
+  - name: creep
+    protocol: ../../../examples/synthetic/multistage_creep.yaml
+    data: nowhere.csv

@@ -1,0 +1,10 @@
+# expect: did you mean 'M'
+triaxlab_fit: 1
+name: bad
+material: ../../../examples/synthetic/synthetic_sand.yaml
+parameters:
+  Mm: {bounds: [1.5, 2.9]}
+tests:
+  - name: creep
+    protocol: ../../../examples/synthetic/multistage_creep.yaml
+    data: ../../../examples/synthetic/multistage_creep.csv

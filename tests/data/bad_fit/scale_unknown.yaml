@@ -1,0 +1,10 @@
+# expect: 'linear' or 'log'
+triaxlab_fit: 1
+name: bad
+material: ../../../examples/synthetic/synthetic_sand.yaml
+parameters:
+  M: {bounds: [1.5, 2.9], scale: logarithmic}
+tests:
+  - name: creep
+    protocol: ../../../examples/synthetic/multistage_creep.yaml
+    data: ../../../examples/synthetic/multistage_creep.csv

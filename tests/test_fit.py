@@ -1,0 +1,238 @@
+"""Calibration: lab data in, the fit file's errors, recovery of known parameters, the output folder, the Dobrany example."""
+
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+import triaxlab
+from triaxlab.calibration import fit, load_fit
+from triaxlab.calibration.synthetic import add_noise, logger_readings, write_gdslab_csv
+from triaxlab.cli import app
+from triaxlab.errors import InputError
+from triaxlab.labdata import parse_columns, read_lab_data, split_header
+from triaxlab.protocol import load_protocol
+
+ROOT = Path(__file__).resolve().parent.parent
+SYNTHETIC = ROOT / "examples" / "synthetic"
+DOBRANY = ROOT / "examples" / "dobrany"
+BAD_DATA = sorted((Path(__file__).parent / "data" / "bad_data").glob("*.csv"))
+BAD_FIT = sorted(p for p in (Path(__file__).parent / "data" / "bad_fit").glob("*.yaml") if p.read_text().startswith("# expect: "))
+TRUTH = {"M": 2.267, "A0": 1105.0, "gamma_r1": 0.002, "I0": 1.2649e-8}
+runner = CliRunner()
+
+
+def expected(path: Path) -> str:
+    return path.read_text(encoding="latin-1").splitlines()[0][len("# expect: "):]
+
+
+# --- lab data ---------------------------------------------------------------------------
+
+
+def test_header_names_and_units():
+    assert split_header("Axial Strain (%)") == ("axial strain", "%")
+    assert split_header("q [kPa]") == ("q", "kPa")
+    assert split_header("epv=dV/V0 [%] (dilatancy is negative)") == ("epv=dv/v0", "%")
+    assert split_header("Time since start of test (s)") == ("time since start of test", "s")
+    assert split_header("Deviator Stress") == ("deviator stress", None)
+
+
+def test_gdslab_export_reads_without_a_column_map(tmp_path):
+    readings = logger_readings(load_protocol(SYNTHETIC / "rate_jumps.yaml"), 60.0)
+    path = write_gdslab_csv(readings, tmp_path / "g.csv")
+    assert "°".encode("latin-1") in path.read_bytes()
+    data = read_lab_data(path)
+    assert set(data.values) == {"time", "axial_strain", "q", "cell_pressure"}
+    np.testing.assert_allclose(data["q"], readings["q"], rtol=1e-12)
+    np.testing.assert_allclose(data["axial_strain"], readings["axial_strain"], rtol=1e-12, atol=1e-15)
+    assert data.metadata["Test Name"] == "synthetic"
+    assert data.lines[0] == 7  # after the metadata block, a blank line and the header
+
+
+def test_column_map_with_unit_and_nan_rows_skipped(tmp_path):
+    path = tmp_path / "d.csv"
+    path.write_text("# my test\nt,strain,dev\n0,0,0\n60,0.001,20\n120,,30\n180,0.003,nan\n240,0.004,55\n")
+    cols = parse_columns({"time": {"column": "t", "unit": "min"}, "axial_strain": {"column": "strain", "unit": "-"}, "q": {"column": "dev", "unit": "MPa"}}, "f")
+    data = read_lab_data(path, cols)
+    assert data.size == 3 and data.skipped == [5, 6]
+    np.testing.assert_allclose(data["time"], [0, 3600, 14400])
+    np.testing.assert_allclose(data["q"], [0, 20e6, 55e6])
+    assert "skipped 2 row(s)" in data.notes()[0]
+
+
+@pytest.mark.parametrize("path", BAD_DATA, ids=[p.stem for p in BAD_DATA])
+def test_bad_data_file(path):
+    with pytest.raises(InputError) as info:
+        read_lab_data(path)
+    text = str(info.value)
+    assert expected(path) in text
+    assert text.startswith(str(path))
+    if "line" in expected(path) or "not a number" in expected(path) or "backwards" in expected(path):
+        assert re.match(rf"{re.escape(str(path))}:\d+: ", text)
+
+
+def test_bad_data_line_numbers():
+    with pytest.raises(InputError) as info:
+        read_lab_data(Path(__file__).parent / "data" / "bad_data" / "text_in_number.csv")
+    assert info.value.line == 4
+    with pytest.raises(InputError) as info:
+        read_lab_data(Path(__file__).parent / "data" / "bad_data" / "time_backwards.csv")
+    assert info.value.line == 5
+
+
+# --- the fit file -------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("path", BAD_FIT, ids=[p.stem for p in BAD_FIT])
+def test_bad_fit_file_exits_2_with_one_line(tmp_path, path):
+    out = tmp_path / "out"
+    res = runner.invoke(app, ["fit", str(path), "-o", str(out)])
+    assert res.exit_code == 2, res.output
+    errors = [line for line in res.output.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1, res.output
+    assert expected(path) in errors[0]
+    assert "Traceback" not in res.output
+    assert not out.exists()
+    assert not list(tmp_path.glob(".*part"))
+
+
+def test_void_ratio_material():
+    m = load_fit(DOBRANY / "dobrany_fit.yaml").tests[1].protocol.material
+    assert m.void_ratio == pytest.approx(0.588) and m.e_min is None
+    # gamma_r2 follows Eq. (12) with the specimen's own void ratio
+    assert m.gamma_r2 == pytest.approx(m.M * 1.588**3 / (3**0.5 * m.A0))
+
+
+# --- recovery -------------------------------------------------------------------------------
+
+
+def _problem(folder: Path, noise_seed: int | None) -> Path:
+    for name in ("synthetic_fit.yaml", "synthetic_sand.yaml", "rate_jumps.yaml", "multistage_creep.yaml"):
+        shutil.copy(SYNTHETIC / name, folder / name)
+    rng = np.random.default_rng(noise_seed)
+    for name in ("rate_jumps", "multistage_creep"):
+        readings = logger_readings(load_protocol(folder / f"{name}.yaml"), 30.0)
+        if noise_seed is not None:
+            readings = add_noise(readings, rng)
+        write_gdslab_csv(readings, folder / f"{name}.csv")
+    return folder / "synthetic_fit.yaml"
+
+
+def test_recovery_from_the_bounds_without_noise(tmp_path):
+    result = fit(_problem(tmp_path, None), starts=8)
+    for name, truth in TRUTH.items():
+        assert result.values[name] == pytest.approx(truth, rel=2e-4), name
+    for t in result.tests:
+        for figs in t.quantities.values():
+            assert figs["r2"] > 0.999999
+
+
+def test_recovery_with_noise_lies_in_the_intervals(tmp_path):
+    result = fit(_problem(tmp_path, 7))
+    for name, truth in TRUTH.items():
+        p = result.parameters[name]
+        assert p["ci95"][0] <= truth <= p["ci95"][1], (name, p)
+        assert p["value"] == pytest.approx(truth, rel=0.02), name
+        assert 0 < p["stderr"] < 0.05 * truth
+    assert abs(result.correlation[0, 0] - 1) < 1e-12
+    assert result.identifiability == []
+
+
+def test_unconstrained_viscous_parameter_is_reported(tmp_path):
+    spec = load_fit(DOBRANY / "dobrany_fit.yaml")
+    from dataclasses import replace
+
+    from triaxlab.calibration.spec import ParameterSpec
+
+    # Slow monotonic tests: with I0 from 1e-7 up, the viscous part stays under 1 % of q.
+    spec = replace(spec, parameters=spec.parameters + (ParameterSpec("I0", 1e-7, 1e-4, True),), options=replace(spec.options, starts=4, cross_validate=False))
+    result = fit(spec)
+    notes = " ".join(result.identifiability)
+    assert "I0" in notes and "viscous share" in notes and "rate jump" in notes
+
+
+# --- the command and its folder ------------------------------------------------------------
+
+
+def test_dobrany_example_end_to_end(tmp_path):
+    out = tmp_path / "fit_out"
+    res = runner.invoke(app, ["fit", str(DOBRANY / "dobrany_fit.yaml"), "-o", str(out), "--plot", "--starts", "8"])
+    assert res.exit_code == 0, res.output
+    assert sorted(p.name for p in out.iterdir()) == ["CID-200kPa.png", "CID-50kPa.png", "correlation.png", "fit.json", "material.yaml"]
+    report = json.loads((out / "fit.json").read_text())
+    for name in ("M", "A0", "gamma_r1", "gamma_r2", "m0"):
+        p = report["parameters"][name]
+        assert p["ci95"][0] <= p["value"] <= p["ci95"][1]
+    assert report["forward_runs"] > 0 and report["wall_time_s"] > 0
+    assert {t["name"] for t in report["tests"]} == {"CID-50kPa", "CID-200kPa"}
+    for t in report["tests"]:
+        assert t["quantities"]["q"]["r2"] > 0.98  # up to the peak the model follows the data
+    assert len(report["cross_validation"]) == 2
+    material = yaml.safe_load((out / "material.yaml").read_text())
+    assert "SoilModels" in material["source"]["data_source"]  # the attribution travels with the result
+
+    # The fitted material runs as it is, and reproduces the reported residuals.
+    data = read_lab_data(DOBRANY / "dobrany_CID_200kPa.csv", parse_columns({"axial_strain": "epax=dh/h0 [%]"}, "t"))
+    protocol = tmp_path / "check.yaml"
+    protocol.write_text(
+        "triaxlab: 1\n"
+        f"material: {{base: {out / 'material.yaml'}, void_ratio: 0.588}}\n"
+        "initial: {cell_pressure: 200 kPa}\n"
+        "stages: [{strain_rate: {rate: 0.05 %/min, until: {axial_strain: 6.5 %}}}]\n"
+        "output: {max_strain_interval: 0.001 %}\n"
+    )
+    run = triaxlab.run(protocol)
+    keep = data["axial_strain"] <= 0.0634
+    model = np.interp(data["axial_strain"][keep], run["axial_strain"], run["deviatoric_stress"])
+    rms = float(np.sqrt(np.mean((model - data["q"][keep]) ** 2))) / 1e3
+    reported = next(t for t in report["tests"] if t["name"] == "CID-200kPa")["quantities"]["q"]["rms"]
+    assert rms == pytest.approx(reported, rel=1e-3)
+
+
+def test_existing_folder_refused_then_replaced(tmp_path):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "keep").write_text("x")
+    fit_file = str(DOBRANY / "dobrany_fit.yaml")
+    res = runner.invoke(app, ["fit", fit_file, "-o", str(out), "--starts", "2"])
+    assert res.exit_code == 2 and "pass --overwrite" in res.output
+    assert (out / "keep").exists()
+    res = runner.invoke(app, ["fit", fit_file, "-o", str(out), "--starts", "2", "--overwrite", "--json"])
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.output)["name"] == "dobrany"
+    assert sorted(p.name for p in out.iterdir()) == ["fit.json", "material.yaml"]
+    assert [p.name for p in tmp_path.iterdir()] == ["o"]
+
+
+def test_sigint_leaves_no_output(tmp_path):
+    fit_file = _problem(tmp_path, 3)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "triaxlab.cli", "fit", str(fit_file), "-o", str(out), "--starts", "256"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "was not written" in err and "Traceback" not in err
+    assert not out.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_run_with_data_overlay(tmp_path):
+    out = tmp_path / "r.h5"
+    res = runner.invoke(app, ["run", str(SYNTHETIC / "rate_jumps.yaml"), "-o", str(out), "--plot", "--data", str(SYNTHETIC / "rate_jumps.csv"), "-q"])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "r_q_strain.png").exists()
+    res = runner.invoke(app, ["run", str(SYNTHETIC / "rate_jumps.yaml"), "-o", str(tmp_path / "s.h5"), "--data", str(SYNTHETIC / "rate_jumps.csv")])
+    assert res.exit_code == 2 and "add --plot" in res.output
+    assert not (tmp_path / "s.h5").exists()
