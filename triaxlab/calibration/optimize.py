@@ -87,12 +87,18 @@ def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objecti
                 extra_evaluations += evaluations
                 extra_runs += runs
     else:
+        found: list[np.ndarray] = []
         for k, start in enumerate(chosen):
             before = obj.evaluations
             report = lambda it, cost: say(f"refining start {k + 1}/{len(chosen)}: iteration {it}, cost {cost:.4g}")  # noqa: E731
-            start.z, start.message, J, r = _refine(obj, start.z0, report, search_tol)
+            try:
+                start.z, start.message, _, _ = _refine(obj, start.z0, report, search_tol, found)
+            except _Joined as joined:
+                # This start's path reached an optimum found already: it would only repeat it.
+                start.z, start.message = joined.z, f"joined the optimum of start {joined.index + 1}"
             start.cost = obj.cost(start.z)
             start.evaluations = obj.evaluations - before
+            found.append(start.z)
             # Two refined starts that agree: the optimum is found, the others would repeat it.
             if k >= 1 and _same_optimum([s for s in chosen[: k + 1] if s.z is not None], spec.options.tolerance):
                 break
@@ -108,10 +114,27 @@ def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objecti
 SEARCH_TOLERANCE = 1e-5
 
 
-def _refine(obj: Objective, z0: np.ndarray, report: Callable[[int, float], None] | None = None, tolerance: float | None = None):
+#: a refinement whose path comes this close (in the unit coordinates) to a known optimum joins it
+JOIN_DISTANCE = 0.02
+
+
+class _Joined(Exception):
+    def __init__(self, z: np.ndarray, index: int):
+        self.z = z
+        self.index = index
+
+
+def _refine(
+    obj: Objective,
+    z0: np.ndarray,
+    report: Callable[[int, float], None] | None = None,
+    tolerance: float | None = None,
+    known: list[np.ndarray] | None = None,
+):
     """Bounded trust-region least squares from z0, with the objective's own forward-difference Jacobian.
 
     Returns the optimum, the solver's message, and the Jacobian and residuals there.
+    With `known` optima, raises _Joined as soon as an accepted point lies next to one.
     """
     from scipy.optimize import least_squares
 
@@ -121,6 +144,9 @@ def _refine(obj: Objective, z0: np.ndarray, report: Callable[[int, float], None]
 
     def jac(z):
         iteration[0] += 1
+        for i, other in enumerate(known or []):
+            if float(np.max(np.abs(z - other))) < JOIN_DISTANCE:
+                raise _Joined(np.array(other), i)
         if report:
             report(iteration[0], obj.cost(z))
         return obj.jacobian(z)
