@@ -200,10 +200,11 @@ class Statistics:
 def statistics(obj: Objective, opt: Optimum, predictions) -> Statistics:
     """Covariance from the Jacobian at the optimum, robust to how the tests were weighted.
 
-    The sandwich form (J'J)^-1 J' V J (J'J)^-1, with V the residual variance of each
-    test and quantity, estimated from the optimum: the intervals are honest whatever
-    weights the user chose, and reduce to the usual s^2 (J'J)^-1 when the weights match
-    the noise.
+    The sandwich form (J'J)^-1 J' V J (J'J)^-1, with V the residual variance at each
+    point, estimated at the optimum as a running mean of the squared residuals along
+    each test and quantity: the intervals stay honest whatever weights the user chose
+    and wherever the noise is larger (q against a measured strain at small strain),
+    and reduce to the usual s^2 (J'J)^-1 for uniform noise and matching weights.
     """
     from scipy.special import stdtrit
 
@@ -218,7 +219,9 @@ def statistics(obj: Objective, opt: Optimum, predictions) -> Statistics:
         sel = groups == g
         n_g = int(np.count_nonzero(sel))
         dof_g = max(n_g - p * n_g / max(n_used, 1), 1.0)
-        variance[sel] = float(r[sel] @ r[sel]) / dof_g
+        # Local, not one per group: the noise seen in q against a measured strain grows with
+        # the slope (strain noise times stiffness), so its variance changes along a test.
+        variance[sel] = _running_mean(r[sel] ** 2, LOCAL_VARIANCE_POINTS) * n_g / dof_g
     A = J.T @ J
     Ainv = np.linalg.pinv(A, rcond=1e-12)
     meat = J.T @ (variance[:, None] * J)
@@ -232,6 +235,20 @@ def statistics(obj: Objective, opt: Optimum, predictions) -> Statistics:
     norms = np.linalg.norm(opt.jacobian, axis=0)
     top = float(norms.max()) if norms.size and norms.max() > 0 else 1.0
     return Statistics(se, cov, corr, dof, float(stdtrit(dof, 0.975)), norms / top)
+
+
+#: points each side in the running estimate of the residual variance
+LOCAL_VARIANCE_POINTS = 15
+
+
+def _running_mean(x: np.ndarray, half: int) -> np.ndarray:
+    if x.size <= 2 * half + 1:
+        return np.full(x.size, float(x.mean()))
+    c = np.concatenate([[0.0], np.cumsum(x)])
+    i = np.arange(x.size)
+    lo = np.clip(i - half, 0, x.size)
+    hi = np.clip(i + half + 1, 0, x.size)
+    return (c[hi] - c[lo]) / (hi - lo)
 
 
 def _groups(obj: Objective, predictions) -> np.ndarray:
