@@ -236,3 +236,11 @@ def test_run_with_data_overlay(tmp_path):
     res = runner.invoke(app, ["run", str(SYNTHETIC / "rate_jumps.yaml"), "-o", str(tmp_path / "s.h5"), "--data", str(SYNTHETIC / "rate_jumps.csv")])
     assert res.exit_code == 2 and "add --plot" in res.output
     assert not (tmp_path / "s.h5").exists()
+
+
+def test_workers_give_the_same_optimum(tmp_path):
+    spec = load_fit(_problem(tmp_path, 11))
+    one = fit(spec, starts=4)
+    two = fit(spec, starts=4, workers=2)
+    for name in TRUTH:
+        assert two.values[name] == pytest.approx(one.values[name], rel=1e-4)

@@ -125,7 +125,8 @@ class FitResult:
             parts = []
             for q, f in t.quantities.items():
                 parts.append(f"{q}: RMS {_g(f['rms'])} {f['unit']}, largest {_g(f['max_abs'])} {f['unit']}, R^2 {f['r2']:.4f}")
-            lines.append(f"  test {t.name}: {t.compared} points; " + "; ".join(parts))
+            skipped = f" ({t.rows_skipped} rows with an empty or NaN value skipped)" if t.rows_skipped else ""
+            lines.append(f"  test {t.name}: {t.compared} points{skipped}; " + "; ".join(parts))
             if t.failure:
                 lines.append(f"    the run stopped early: {t.failure}")
         for cv in self.cross_validation:
