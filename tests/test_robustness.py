@@ -59,7 +59,7 @@ def run_text(text: str):
 
 
 def run(mat, s3, stages, extra=""):
-    return run_text(f"triaxlab: 1\nmaterial: {mat}\ninitial: {{cell_pressure: {s3!r}}}\n{extra}stages:\n{stages}")
+    return run_text(f"triaxlab: 1\nmaterial: {mat}\ninitial: {{cell_pressure: {s3!r} Pa}}\n{extra}stages:\n{stages}")
 
 
 def check_invariants(proto, r):
@@ -96,13 +96,13 @@ def check_invariants(proto, r):
 @given(mat=st.sampled_from(MATERIALS), s3=pressures, level=st.floats(0.001, 1.01), hold=st.floats(0.0, 8.0).map(lambda x: 10.0**x))
 def test_creep_anywhere(mat, s3, level, hold):
     q = level * drained_mu1_limit(mat, s3)
-    run(mat, s3, f"  - creep: {{q: {q!r}, duration: {hold!r}}}\n")
+    run(mat, s3, f"  - creep: {{q: {q!r} Pa, duration: {hold!r} s}}\n")
 
 
 @pytest.mark.parametrize("mat", MATERIALS)
 @pytest.mark.parametrize("level", [0.999, 1.001])
 def test_load_steps_at_the_mu1_limit(mat, level):
-    proto, r = run(mat, 50e3, f"  - creep: {{q: {level * drained_mu1_limit(mat, 50e3)!r}, duration: 1 d}}\n")
+    proto, r = run(mat, 50e3, f"  - creep: {{q: {level * drained_mu1_limit(mat, 50e3)!r} Pa, duration: 1 d}}\n")
     if level > 1:
         assert r.status == "runaway" and "mu reached mu1" in r.stopped_reason
     else:
@@ -115,8 +115,8 @@ def test_strain_control_any_rate_then_unload_to_zero(mat, s3, rate):
     proto, r = run(
         mat,
         s3,
-        f"  - strain_rate: {{rate: {rate!r}, until: {{axial_strain: 2 %}}}}\n"
-        f"  - strain_rate: {{rate: {-rate!r}, until: {{q: 0 Pa}}}}\n",
+        f"  - strain_rate: {{rate: {rate!r} 1/s, until: {{axial_strain: 2 %}}}}\n"
+        f"  - strain_rate: {{rate: {-rate!r} 1/s, until: {{q: 0 Pa}}}}\n",
     )
     assert r.complete
     assert r["deviatoric_stress"][-1] == pytest.approx(0.0, abs=1e-9 * s3)
@@ -126,14 +126,14 @@ def test_strain_control_any_rate_then_unload_to_zero(mat, s3, rate):
 @given(mat=st.sampled_from(MATERIALS), s3=pressures, level=st.floats(0.05, 0.95), hold=st.floats(0.0, 6.0).map(lambda x: 10.0**x))
 def test_unloading_creep_to_zero(mat, s3, level, hold):
     q = level * drained_mu1_limit(mat, s3)
-    run(mat, s3, f"  - creep: {{q: {q!r}, duration: {hold!r}}}\n  - creep: {{q: 0, duration: {hold!r}}}\n")
+    run(mat, s3, f"  - creep: {{q: {q!r} Pa, duration: {hold!r} s}}\n  - creep: {{q: 0, duration: {hold!r} s}}\n")
 
 
 @SETTINGS
 @given(mat=st.sampled_from(MATERIALS), s3=pressures, minutes=st.floats(-2.0, 4.0).map(lambda x: 10.0**x))
 def test_ramps_to_failure(mat, s3, minutes):
     rate = drained_mu1_limit(mat, s3) / (60.0 * minutes)
-    run(mat, s3, f"  - stress_rate: {{rate: {rate!r}, until: {{axial_strain: 50 %}}}}\n")
+    run(mat, s3, f"  - stress_rate: {{rate: {rate!r} Pa/s, until: {{axial_strain: 50 %}}}}\n")
 
 
 @pytest.mark.parametrize("I0", [1e-15, 1e-9, 1e-3, 1e-1])
@@ -152,7 +152,7 @@ def test_tiny_and_huge_I0_at_a_tolerance_of_1e12(mat, I0):
 
 def test_tiny_strain_near_zero():
     """gamma -> 0, where m(gamma) has gamma_r1/gamma: a step of 1 mPa from the isotropic state."""
-    proto, r = run("toyoura", 100e3, "  - creep: {q: 0.001, duration: 1 h}\n")
+    proto, r = run("toyoura", 100e3, "  - creep: {q: 0.001 Pa, duration: 1 h}\n")
     assert r.complete
     g = r["shear_strain"][-1]
     par = proto.material.model()
@@ -167,7 +167,7 @@ def test_miho_stress_control_past_mu1_is_a_model_limit():
 
 
 def test_low_pressure_creep_above_the_peak_never_settles():
-    proto, r = run("yurakucho", 50.0, "  - creep: {q: 450, until: {strain_rate_below: 1e-8 1/s}}\n")
+    proto, r = run("yurakucho", 50.0, "  - creep: {q: 450 Pa, until: {strain_rate_below: 1e-8 1/s}}\n")
     assert r.status == "limit"
     assert "steady flow" in r.stopped_reason
 
@@ -181,7 +181,7 @@ def test_extension_ramp_longer_than_its_runaway_stops_cleanly():
 def test_unloading_from_above_mu1_under_stress_control_is_a_model_limit():
     """Miho past mu_m = mu1 at constant p': relaxation leaves q = q^s, then a stress ramp has no physical rate."""
     text = (
-        "triaxlab: 1\nmaterial: miho\npath: constant_p\ninitial: {p: 683.7}\nstages:\n"
+        "triaxlab: 1\nmaterial: miho\npath: constant_p\ninitial: {p: 683.7 Pa}\nstages:\n"
         "  - strain_rate: {rate: 1.35e-06 1/s, until: {axial_strain: 2 %}}\n"
         "  - relaxation: {duration: 24 s}\n"
         "  - stress_rate: {rate: -0.0886 kPa/s, until: {time: 600 s}}\n"

@@ -312,7 +312,12 @@ def _load_named(name: str, doc: Document, path: tuple, base_dir: Path | None) ->
 
 def _raw_of(material: Material) -> dict:
     """The base material's fields in SI, as a mapping that overrides can update."""
-    raw: dict[str, Any] = {k: getattr(material, k) for k in FIELDS if k != "void_ratio" and getattr(material, k) is not None}
+    # Already SI: marked so, as bare numbers for dimensional fields are refused from users.
+    raw: dict[str, Any] = {
+        k: (units.SI(v) if isinstance(v, float) else v)
+        for k in FIELDS
+        if k != "void_ratio" and (v := getattr(material, k)) is not None
+    }
     if material.void_ratio_given is not None:
         raw["void_ratio"] = material.void_ratio_given
     raw["name"] = material.name

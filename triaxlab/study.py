@@ -37,10 +37,18 @@ SAMPLERS = ("sobol", "latin_hypercube")
 @dataclass(frozen=True)
 class Case:
     number: int
-    values: tuple[tuple[str, Any], ...]  # (dotted path, value) in a stable order
+    values: tuple[tuple[str, Any], ...]  # (dotted path, value) in a stable order; numbers SI
+    dimensions: tuple[Any, ...] = ()  # the unit dimension of each value (None for names)
 
     def assignments(self) -> list[str]:
-        return [f"{path}={json.dumps(value)}" for path, value in self.values]
+        """--set assignments; a dimensional value carries its SI unit, as protocols require units."""
+        out = []
+        for i, (path, value) in enumerate(self.values):
+            dim = self.dimensions[i] if i < len(self.dimensions) else None
+            if dim is not None and isinstance(value, (int, float)) and not isinstance(value, bool):
+                value = units.with_si_unit(float(value), dim)
+            out.append(f"{path}={json.dumps(value)}")
+        return out
 
 
 @dataclass(frozen=True)
@@ -54,6 +62,11 @@ class Study:
     sample: dict | None
     ranges: tuple  # for sampled studies: (path, lo, hi, log)
     quasi_static_rate: float = 1e-8
+    dimensions: tuple = ()  # (path, unit dimension of its values or None)
+
+    def _dims(self, paths) -> tuple:
+        table = dict(self.dimensions)
+        return tuple(table.get(p) for p in paths)
 
     @property
     def size(self) -> int:
@@ -70,7 +83,7 @@ class Study:
             pairs: list[tuple[str, Any]] = []
             for (paths, _), chosen in zip(self.axes, combo):
                 pairs.extend(zip(paths, chosen))
-            yield Case(n, tuple(pairs))
+            yield Case(n, tuple(pairs), self._dims(p for p, _ in pairs))
 
     def _sampled(self) -> Iterator[Case]:
         from scipy.stats import qmc
@@ -87,7 +100,26 @@ class Study:
             for (path, lo, hi, log), u in zip(self.ranges, row):
                 value = 10 ** (math.log10(lo) + u * (math.log10(hi) - math.log10(lo))) if log else lo + u * (hi - lo)
                 pairs.append((path, float(value)))
-            yield Case(n, tuple(pairs))
+            yield Case(n, tuple(pairs), self._dims(p for p, _ in pairs))
+
+
+def _dimension(doc: Document, spec: Any, where: tuple):
+    """The one unit dimension of a list's or range's values (None for names)."""
+    if isinstance(spec, dict):
+        items = [e for k in ("linear", "log") for e in (spec.get(k) or []) if isinstance(spec.get(k), list)]
+    elif isinstance(spec, list):
+        items = spec
+    else:
+        return None
+    dims = set()
+    for item in items:
+        try:
+            dims.add(units.parse_quantity(item).dimension)
+        except units.UnitError:
+            dims.add(None)
+    if len(dims) > 1:
+        raise doc.error("the values mix units of different dimensions (or numbers with and without units); give them all in one kind of unit", where)
+    return next(iter(dims), None)
 
 
 def _values(doc: Document, spec: Any, where: tuple, sampled: bool):
@@ -181,7 +213,7 @@ def load_study(path: str | Path) -> Study:
     vary = data["vary"]
     if not isinstance(vary, dict) or not vary:
         raise doc.error("'vary' maps protocol fields to the values they take", ("vary",))
-    axes, ranges, params = [], [], []
+    axes, ranges, params, dims = [], [], [], []
     for key, spec in vary.items():
         where = ("vary", key)
         if key == "zip":
@@ -194,12 +226,14 @@ def load_study(path: str | Path) -> Study:
                 _check_path(doc, sub, where + (sub,))
                 lists.append(_values(doc, values, where + (sub,), False))
                 params.append(sub)
+                dims.append((sub, _dimension(doc, values, where + (sub,))))
             if len({len(v) for v in lists}) != 1:
                 raise doc.error("the lists of a zip group must have equal lengths: " + ", ".join(f"{k}: {len(v)}" for k, v in zip(spec, lists)), where)
             axes.append((tuple(spec), list(zip(*lists))))
             continue
         _check_path(doc, key, where)
         params.append(key)
+        dims.append((key, _dimension(doc, spec, where)))
         values = _values(doc, spec, where, sample is not None)
         if sample is not None:
             ranges.append((key, *values))
@@ -222,6 +256,7 @@ def load_study(path: str | Path) -> Study:
         sample=sample,
         ranges=tuple(ranges),
         quasi_static_rate=rate,
+        dimensions=tuple(dims),
     )
 
 

@@ -54,7 +54,44 @@ _UNITS: dict[str, tuple[float, Dimension]] = {
     "kg": (1.0, (1, 0, 0)),
     "g": (1e-3, (1, 0, 0)),
     "t": (1e3, (1, 0, 0)),
+    "N": (1.0, (1, 1, -2)),
+    "kN": (1e3, (1, 1, -2)),
+    "MN": (1e6, (1, 1, -2)),
+    # Imperial pressures of US laboratory sheets
+    "psi": (6894.757293168, PRESSURE),
+    "ksi": (6894757.293168, PRESSURE),
+    "psf": (47.88025898, PRESSURE),
+    "ksf": (47880.25898, PRESSURE),
+    "tsf": (95760.51796, PRESSURE),
+    "ft": (0.3048, LENGTH),
+    "in": (0.0254, LENGTH),
 }
+#: spellings written in lab sheets, read as the unit they mean
+_ALIASES: dict[str, str] = {
+    "percent": "%", "pct": "%",
+    "sec": "s", "secs": "s", "second": "s", "seconds": "s",
+    "mins": "min", "minute": "min", "minutes": "min",
+    "hr": "h", "hrs": "h", "hour": "h", "hours": "h",
+    "days": "d",
+    "micron": "um", "microns": "um", "μm": "um",
+}
+#: unambiguous lower-case spellings: 'kpa' is kPa, but 'm' and 'M...' stay case-sensitive
+_CASELESS: dict[str, str] = {name.lower(): name for name in ("Pa", "kPa", "MPa", "GPa", "bar", "atm", "psi", "ksi", "psf", "ksf", "tsf", "kN", "MN")}
+#: what a bare number of each dimension most likely meant, for the error message
+LIKELY_UNIT: dict[Dimension, str] = {
+    PRESSURE: "kPa",
+    TIME: "s",
+    RATE: "%/min",
+    LENGTH: "mm",
+    DENSITY: "kg/m^3",
+    PRESSURE_RATE: "kPa/min",
+}
+#: the SI spelling of each dimension, for values written back into a protocol
+SI_UNIT: dict[Dimension, str] = {PRESSURE: "Pa", TIME: "s", RATE: "1/s", LENGTH: "m", DENSITY: "kg/m^3", PRESSURE_RATE: "Pa/s"}
+
+
+class SI(float):
+    """A number already in SI, from inside triaxlab (a base material's field, a study's value)."""
 
 _NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 _FACTOR = re.compile(r"^([A-Za-zµ%1]+)(?:\^?([-+]?\d+))?$")
@@ -70,9 +107,30 @@ class Quantity:
     dimension: Dimension
 
 
+def _canonical(token: str) -> str | None:
+    if token in _UNITS:
+        return token
+    if token in _ALIASES:
+        return _ALIASES[token]
+    lower = token.lower()
+    if lower in _ALIASES:
+        return _ALIASES[lower]
+    return _CASELESS.get(lower)
+
+
+def _suggest(token: str) -> str:
+    import difflib
+
+    names = list(_UNITS) + list(_ALIASES)
+    hint = difflib.get_close_matches(token, names, n=1) or difflib.get_close_matches(token.lower(), [n.lower() for n in names], n=1)
+    return f"; did you mean '{_canonical(hint[0]) or hint[0]}'?" if hint else "; known units include kPa, MPa, psi, %, s, min, h, d, mm"
+
+
 def _parse_unit(text: str) -> tuple[float, Dimension]:
     factor = 1.0
     dims = [0, 0, 0]
+    text = text.replace("²", "^2").replace("³", "^3")
+    # Units in words may be separated from a '/' by spaces: '0.1 percent / min'.
     parts = re.split(r"(/)", text.replace(" ", "").replace("·", "*"))
     sign = 1
     for part in parts:
@@ -81,9 +139,10 @@ def _parse_unit(text: str) -> tuple[float, Dimension]:
             continue
         for token in filter(None, part.split("*")):
             match = _FACTOR.match(token)
-            if not match or match.group(1) not in _UNITS:
-                raise UnitError(f"unknown unit '{token}'")
-            scale, dim = _UNITS[match.group(1)]
+            name = _canonical(match.group(1)) if match else None
+            if name is None:
+                raise UnitError(f"unknown unit '{token}'{_suggest(match.group(1) if match else token)}")
+            scale, dim = _UNITS[name]
             power = int(match.group(2)) if match.group(2) else 1
             factor *= scale ** (sign * power)
             for i in range(3):
@@ -105,6 +164,8 @@ def parse_quantity(value: object) -> Quantity:
     if not match:
         raise UnitError(f"'{value}' is not a number followed by a unit")
     number = float(match.group(1))
+    if not math.isfinite(number):
+        raise UnitError(f"'{value}' is not a finite number")
     unit = match.group(2)
     if not unit:
         return Quantity(number, DIMENSIONLESS)
@@ -115,16 +176,32 @@ def parse_quantity(value: object) -> Quantity:
 def to_si(value: object, expected: Dimension) -> float:
     """Convert `value` to SI, checking it has the expected dimension.
 
-    A bare number is accepted for any dimension and taken as already in SI.
+    A dimensional value must carry its unit: a bare number is refused (except 0,
+    the same in every unit), with the unit it most likely meant in the message.
     """
     quantity = parse_quantity(value)
+    if isinstance(value, SI):
+        return float(value)
     if isinstance(value, (int, float)):
+        if expected != DIMENSIONLESS and quantity.value != 0:
+            likely = LIKELY_UNIT.get(expected, "SI units")
+            raise UnitError(
+                f"a bare number has no unit: write it with one, e.g. '{value:g} {likely}' "
+                f"(bare numbers are not read as SI, so that 100 never silently means 100 Pa)"
+            )
         return quantity.value
     if quantity.dimension != expected:
         name, example = DIMENSION_NAMES.get(expected, ("a value", ""))
         got = DIMENSION_NAMES.get(quantity.dimension, ("a value of another dimension", ""))[0]
         raise UnitError(f"expected {name} (for example '{example}'), got '{value}', which is {got}")
     return quantity.value
+
+
+def with_si_unit(value: float, dimension: Dimension) -> object:
+    """A value as a protocol may hold it: a bare number if dimensionless, else 'value SI-unit'."""
+    if dimension == DIMENSIONLESS:
+        return value
+    return f"{value!r} {SI_UNIT[dimension]}"
 
 
 def describe(expected: Dimension) -> str:

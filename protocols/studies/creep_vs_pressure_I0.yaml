@@ -7,6 +7,6 @@ description: >
 protocol: creep_base.yaml
 vary:
   zip:
-    initial.cell_pressure: [100, 316.2, 1000, 3162, 10000, 31620, 100000, 316200, 1000000]
-    stages[0].creep.q: [304, 961.3, 3040, 9613, 30400, 96130, 304000, 961300, 3040000]
+    initial.cell_pressure: [100 Pa, 316.2 Pa, 1 kPa, 3.162 kPa, 10 kPa, 31.62 kPa, 100 kPa, 316.2 kPa, 1 MPa]
+    stages[0].creep.q: [304 Pa, 961.3 Pa, 3.04 kPa, 9.613 kPa, 30.4 kPa, 96.13 kPa, 304 kPa, 961.3 kPa, 3.04 MPa]
   material.I0: {log: [4e-9, 4e-5], num: 5}

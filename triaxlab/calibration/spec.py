@@ -213,7 +213,7 @@ def _parameters(doc: Document, raw: Any, material: Material) -> tuple[ParameterS
         for i, value in enumerate((low, high)):
             # Each bound must make a valid material, so that no trial point fails the physical checks.
             try:
-                derive_material(material, {name: value}, Document({}, doc.file), ())
+                derive_material(material, {name: units.SI(value)}, Document({}, doc.file), ())
             except InputError as exc:
                 raise doc.error(f"the bound {value:g} (SI) makes an invalid material: {exc.message}", path + ("bounds", i)) from None
         out.append(ParameterSpec(name, low, high, scale == "log", start))
