@@ -122,8 +122,11 @@ def _suggest(token: str) -> str:
     import difflib
 
     names = list(_UNITS) + list(_ALIASES)
-    hint = difflib.get_close_matches(token, names, n=1) or difflib.get_close_matches(token.lower(), [n.lower() for n in names], n=1)
-    return f"; did you mean '{_canonical(hint[0]) or hint[0]}'?" if hint else "; known units include kPa, MPa, psi, %, s, min, h, d, mm"
+    hint = difflib.get_close_matches(token, names, n=1)
+    if not hint:
+        lower = {n.lower(): n for n in reversed(names)}
+        hint = [lower[h] for h in difflib.get_close_matches(token.lower(), list(lower), n=1)]
+    return f"; did you mean '{hint[0]}'?" if hint else "; known units include kPa, MPa, psi, %, s, min, h, d, mm"
 
 
 def _parse_unit(text: str) -> tuple[float, Dimension]:
