@@ -20,7 +20,7 @@ def run(protocol: Protocol | str | Path, *, overrides: list[str] | None = None, 
     raw = stitch(runs)
     data = derive_fields(ctx.par, ctx.path, raw)
     stages = [_record(run, data, ctx.par.I0) for run in runs]
-    return Result(data, stages, provenance(protocol), warnings=list(protocol.material.warnings))
+    return Result(data, stages, provenance(protocol), warnings=list(protocol.warnings))
 
 
 def derive_fields(par: model.ModelParameters, path: model.StressPath, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

@@ -278,7 +278,7 @@ def validate(
         proto = load_protocol(protocol, list(set_ or []))
     except InputError as exc:
         _fail(exc, debug)
-    for w in proto.material.warnings:
+    for w in proto.warnings:
         typer.echo(f"warning: {w}", err=True)
     typer.echo(f"ok: {protocol}: {len(proto.stages)} stages, material {proto.material.name}, {proto.path} path")
 

@@ -210,6 +210,7 @@ def material_from_mapping(raw: dict, doc: Document, path: tuple, default_name: s
                 f"ratio q^s/p' -> {implied:.3f} instead of M = {values['M']:.3g} "
                 f"(the cap q^s <= M p' still holds)"
             )
+    warnings.extend(_implausible(values, default_name))
     name = raw.get("name", default_name)
     return Material(
         name=str(name),
@@ -220,6 +221,19 @@ def material_from_mapping(raw: dict, doc: Document, path: tuple, default_name: s
         void_ratio_given=void_ratio if by_void_ratio else None,
         **values,
     )
+
+
+#: d50 outside this range (m) is unusual enough for sand to be worth a warning
+D50_PLAUSIBLE = (1e-6, 20e-3)
+
+
+def _implausible(values: dict[str, Any], name: str) -> list[str]:
+    """Warnings, not errors: values that are legal but unusual for a sand, usually a unit slip."""
+    out = []
+    d50 = values.get("d50")
+    if d50 is not None and not D50_PLAUSIBLE[0] <= d50 <= D50_PLAUSIBLE[1]:
+        out.append(f"{name}: d50 = {d50 * 1e3:.4g} mm lies outside 1 um to 20 mm, unusual for a sand; check its unit")
+    return out
 
 
 def _check_physical(values: dict[str, float], doc: Document, path: tuple) -> None:
@@ -251,7 +265,23 @@ def load_material_file(path: str | Path, name: str | None = None) -> Material:
     doc = load_file(path)
     if not isinstance(doc.data, dict):
         raise doc.error("a material file must be a mapping of field: value", ())
-    return material_from_mapping(doc.data, doc, (), default_name=name or Path(path).stem)
+    material = material_from_mapping(doc.data, doc, (), default_name=name or Path(path).stem)
+    if Path(path).resolve().parent != shipped_dir("materials").resolve():
+        material = _with_user_warnings(material)
+    return material
+
+
+def _with_user_warnings(material: Material) -> Material:
+    """The shipped Miho sand has mu1 below mu_s on purpose (the paper's values); a user's material is told."""
+    from dataclasses import replace
+
+    if material.mu1 < material.mu_s:
+        note = (
+            f"{material.name}: mu1 = {material.mu1:.4g} is below mu_s = M/sqrt(3) = {material.mu_s:.4g}: the viscous "
+            "stress changes sign once the mobilised friction passes mu1 (a faster rate then gives a lower q)"
+        )
+        return replace(material, warnings=material.warnings + (note,))
+    return material
 
 
 def _looks_like_path(text: str) -> bool:
@@ -265,8 +295,10 @@ def resolve_material(spec: Any, doc: Document, path: tuple, base_dir: Path | Non
     if isinstance(spec, dict):
         if "base" in spec:
             base = _load_named(str(spec["base"]), doc, path + ("base",), base_dir)
-            return derive_material(base, {k: v for k, v in spec.items() if k != "base"}, doc, path)
-        return material_from_mapping(spec, doc, path)
+            own = {k: v for k, v in spec.items() if k != "base"}
+            derived = derive_material(base, own, doc, path)
+            return _with_user_warnings(derived) if {"mu1", "M"} & set(own) else derived
+        return _with_user_warnings(material_from_mapping(spec, doc, path))
     raise doc.error("expected a material name, a path to a material file, or a mapping of parameters", path)
 
 

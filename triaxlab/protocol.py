@@ -106,6 +106,12 @@ class Protocol:
     source_file: str | None = None
     source_text: str = ""
     document: Any = None  # the protocol as given, overrides applied
+    notes: tuple[str, ...] = ()  # warnings about the protocol's own values
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """Legal but implausible inputs (usually a unit slip), the material's first."""
+        return tuple(self.material.warnings) + self.notes
 
     @property
     def sha256(self) -> str:
@@ -234,6 +240,7 @@ def protocol_from_document(
     stages = tuple(_stages(check, data["stages"], ("stages",)))
     if not stages:
         raise check.error("the protocol has no stages; add at least one", ("stages",))
+    notes = _implausible(confining, stages)
     return Protocol(
         name=str(data.get("name") or (Path(doc.file).stem if doc.file else "protocol")),
         description=str(data.get("description", "")).strip(),
@@ -248,7 +255,34 @@ def protocol_from_document(
         source_file=doc.file,
         source_text=text,
         document=doc.data,
+        notes=notes,
     )
+
+
+#: beyond these, a value is legal but most likely a unit slip: a warning, not an error
+PRESSURE_PLAUSIBLE = (1.0, 100e6)  # Pa
+STRAIN_TARGET_PLAUSIBLE = 0.5
+STRAIN_RATE_PLAUSIBLE = 1.0  # 1/s
+
+
+def _implausible(confining: float, stages: tuple[Stage, ...]) -> tuple[str, ...]:
+    out = []
+    lo, hi = PRESSURE_PLAUSIBLE
+    if not lo <= confining <= hi:
+        out.append(f"initial: the confining pressure {confining:g} Pa lies outside 1 Pa to 100 MPa; check its unit")
+    for stage in stages:
+        for c in stage.until:
+            if c.kind == "axial_strain" and abs(c.value) > STRAIN_TARGET_PLAUSIBLE:
+                out.append(f"{stage.label}: an axial strain target of {c.value * 100:.4g} % is beyond what a specimen takes (50 %); check its unit")
+            if c.kind in ("q", "p") and c.value != 0 and not lo <= abs(c.value) <= hi:
+                out.append(f"{stage.label}: the {c.kind} target {c.value:g} Pa lies outside 1 Pa to 100 MPa; check its unit")
+        if stage.kind == "strain_rate" and stage.rate is not None and abs(stage.rate) > STRAIN_RATE_PLAUSIBLE:
+            out.append(f"{stage.label}: a strain rate of {stage.rate:g} 1/s is faster than any triaxial test (1 1/s); check its unit")
+        for value, what in ((stage.q, "q"), (stage.dq, "dq")):
+            if value is not None and value != 0 and not lo <= abs(value) <= hi:
+                out.append(f"{stage.label}: {what} = {value:g} Pa lies outside 1 Pa to 100 MPa; check its unit")
+    # One line per kind of slip is enough for a protocol of many repeated stages.
+    return tuple(dict.fromkeys(out))
 
 
 def _document_text(doc: Document) -> str:
