@@ -121,8 +121,6 @@ BAD = [
     (GOOD.replace("material: miho", "material: {base: miho, relative_density: 120 %}"), "relative_density: must lie in [0, 1]", 2),
     (GOOD.replace("material: miho", "material: {base: miho, e_min: 1.2}"), "must be larger than e_min", 2),
     (GOOD.replace("material: miho", "material: {base: miho, mu1: -1}"), "material.mu1: must be positive", 2),
-    (GOOD.replace("axial_strain: 0.5 %", "q: 10 MPa"), "q never reaches", 5),
-    (GOOD.replace("  - creep: {dq: 10 kPa, duration: 10 min}\n", "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.1 %}}\n"), "is behind the current", 6),
     (GOOD.replace("{dq: 10 kPa, duration: 10 min}", "{dq: 10 kPa, until: {q: 1 kPa}}"), "'q' can never end a creep stage", 6),
     (GOOD.replace("stages:", "stages:\n  - repeat: {times: 0, stages: []}"), "'times' must be a whole number of at least 1", 5),
     ("stages: [\n", "YAML syntax error", 2),

@@ -38,3 +38,62 @@ def test_validate_prints_the_warnings(tmp_path):
     res = runner.invoke(app, ["validate", str(path)])
     assert res.exit_code == 0
     assert "warning: initial: the confining pressure" in res.output
+
+
+def run_cli(tmp_path, text, *args):
+    path = tmp_path / "p.yaml"
+    path.write_text(text)
+    out = tmp_path / "p.h5"
+    return runner.invoke(app, ["run", str(path), "-o", str(out), *args]), out
+
+
+def test_the_strain_limit_is_a_stop_and_no_stage_passes_it(tmp_path):
+    res, out = run_cli(tmp_path, protocol("  - strain_rate: {rate: 10 %/min, until: {axial_strain: 200 %}}\n  - creep: {dq: 10 kPa, duration: 1 h}\n"))
+    assert res.exit_code == 3
+    assert "limit: axial strain reached 100 %" in res.output and "until: axial_strain" not in res.output
+    result = triaxlab.run(tmp_path / "p.yaml")
+    assert result["axial_strain"].max() <= 1.0 + 1e-12
+    assert result.stages[0].status == "limit" and len(result.stages) == 1
+
+
+def test_a_target_found_unreachable_after_stages_ran_keeps_them(tmp_path):
+    text = protocol(
+        "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}\n"
+        "  - creep: {dq: 10 kPa, duration: 1 h}\n"
+        "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.1 %}}\n"
+    )
+    res, out = run_cli(tmp_path, text)
+    assert res.exit_code == 3, res.output
+    assert out.exists()
+    assert "unreachable" in res.output and "stages[2].until.axial_strain" in res.output and "is behind the current" in res.output
+    result = triaxlab.run(tmp_path / "p.yaml")
+    assert [s.status for s in result.stages] == ["ok", "ok", "unreachable"]
+    assert result["time"].max() == pytest.approx(8 * 60 + 3600)
+
+
+def test_an_unreachable_target_from_an_override_names_the_option(tmp_path):
+    text = protocol("  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}\n  - creep: {dq: 10 kPa, until: {axial_strain: 0.6 %}}\n")
+    res, out = run_cli(tmp_path, text, "--set", "stages[1].creep.until.axial_strain=5 %")
+    assert res.exit_code == 3, res.output
+    assert "unreachable: --set stages[1].creep.until.axial_strain=5 %" in res.output
+    assert out.exists()
+
+
+def test_an_input_error_in_the_first_stage_still_writes_nothing(tmp_path):
+    res, out = run_cli(tmp_path, protocol("  - creep: {dq: 10 kPa, until: {axial_strain: 50 %}}\n"))
+    assert res.exit_code == 2 and not out.exists()
+
+
+def test_a_rate_jump_past_a_q_target_meets_it_at_once(tmp_path):
+    text = protocol(
+        "  - strain_rate: {rate: 0.0625 %/min, until: {q: 100 kPa}}\n"
+        "  - strain_rate: {rate: 0.00625 %/min, until: {q: 99 kPa}}\n"
+        "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 2 %}}\n"
+    )
+    path = tmp_path / "p.yaml"
+    path.write_text(text)
+    result = triaxlab.run(path)
+    assert result.stages[1].reason == "until: q"
+    assert "carried q from 100 kPa" in result.stages[1].notes
+    assert result.stages[1].end_time == result.stages[1].start_time
+    assert result.complete

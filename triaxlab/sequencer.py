@@ -7,6 +7,7 @@ from typing import Callable
 
 import numpy as np
 
+from .errors import InputError
 from .model import StressPath
 from .protocol import Protocol
 from .solve.common import Context, StageOutput, State
@@ -41,7 +42,13 @@ def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[li
     for i, stage in enumerate(protocol.stages):
         if progress:
             progress(i, n, stage.kind)
-        out = SOLVERS[stage.kind](ctx, stage, state)
+        try:
+            out = SOLVERS[stage.kind](ctx, stage, state)
+        except InputError as exc:
+            if not runs:
+                raise  # nothing computed yet: an input error, nothing is written
+            # Found only once the earlier stages ran: stop here and keep what was computed.
+            out = StageOutput(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), f"unreachable: {exc}", status="unreachable")
         runs.append(StageRun(i, stage.kind, stage.label, state.t, out))
         if out.t.size:
             t_end, gamma, q, rate = out.end

@@ -52,6 +52,7 @@ def solve_strain_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
     eps0 = axial(state.gamma)
     t_cap = time_limit(stage)
     reason = time_reason(stage, t_cap) if math.isfinite(t_cap) else ""
+    notes: list[str] = []
 
     eps_target = condition(stage, "axial_strain")
     if eps_target is not None:
@@ -79,30 +80,35 @@ def solve_strain_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
     q_start = float(_q_at(ctx, np.array([state.gamma]), rate)[0])
     horizon = min(t_cap, t_strain_limit)
 
+    hit = False
     if target is None:
         times = np.array([0.0] + clock.between(0.0, horizon))
         if times[-1] < horizon:
             times = np.append(times, horizon)
     else:
         q_target, target_reason = target
-        times, hit = _march_to_stress(ctx, stage, state, rate, clock, horizon, q_target, q_start)
+        jumped = (state.q - q_target) * (q_start - q_target) <= 0 and state.q != q_target
+        if jumped:
+            # The change of rate itself carried q to or past the target: met at the stage's start.
+            times, hit = np.array([0.0]), True
+            notes.append(
+                f"{target_reason} met at the start: the change of rate carried q from {fmt_stress(state.q)} "
+                f"to {fmt_stress(q_start)}, past the target {fmt_stress(q_target)}"
+            )
+        else:
+            times, hit = _march_to_stress(ctx, stage, state, rate, clock, horizon, q_target, q_start)
         if hit:
             reason = target_reason
-        elif horizon == t_strain_limit and horizon < t_cap:
-            q_end = float(_q_at(ctx, np.array([state.gamma + rate * horizon]), rate)[0])
-            raise stage_error(
-                ctx,
-                stage,
-                f"q never reaches {fmt_stress(q_target)} at this rate: it is {fmt_stress(q_end)} "
-                f"at an axial strain of {AXIAL_STRAIN_LIMIT * 100:.0f} %; lower the target or add a duration",
-                ("until", target_reason.split(": ")[1]),
-            )
-    if horizon == t_strain_limit and reason == "" :
+    if not hit and horizon == t_strain_limit and t_strain_limit < t_cap:
+        # The specimen's strain limit comes before the stage's own end: a stop, never "target reached".
         reason = f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %"
+        if target is not None:
+            q_end = float(_q_at(ctx, np.array([state.gamma + rate * horizon]), rate)[0])
+            reason += f" before q reached {fmt_stress(target[0])} (q went from {fmt_stress(q_start)} to {fmt_stress(q_end)})"
     gamma = state.gamma + rate * times
     q = _q_at(ctx, gamma, rate)
-    out = StageOutput(times, gamma, q, np.full_like(times, rate), reason)
-    if reason.startswith("limit"):
+    out = StageOutput(times, gamma, q, np.full_like(times, rate), reason, notes=notes)
+    if reason.startswith("limit:"):
         out.status = "limit"
     if ctx.par.viscous and ctx.par.mu1 < ctx.par.mu_s:
         mu_m = mobilized_friction(ctx.par, gamma, ctx.path.p(q))

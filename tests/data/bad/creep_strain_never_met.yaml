@@ -1,7 +1,0 @@
-# expect: is never reached: the creep settles
-triaxlab: 1
-material: miho
-initial: {cell_pressure: 50 kPa}
-stages:
-  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}
-  - creep: {dq: 10 kPa, until: {axial_strain: 5 %}}
