@@ -97,3 +97,25 @@ def test_a_rate_jump_past_a_q_target_meets_it_at_once(tmp_path):
     assert "carried q from 100 kPa" in result.stages[1].notes
     assert result.stages[1].end_time == result.stages[1].start_time
     assert result.complete
+
+
+def test_shares_are_bounded_and_relaxation_is_not_called_rate_independent(tmp_path):
+    text = protocol(
+        "  - strain_rate: {rate: 0.625 %/min, until: {axial_strain: 1 %}}\n"
+        "  - relaxation: {duration: 10 min}\n"
+        "  - strain_rate: {rate: -0.0625 %/min, until: {q: 0 kPa}}\n"
+    )
+    path = tmp_path / "p.yaml"
+    path.write_text(text)
+    result = triaxlab.run(path)
+    for s in result.stages:
+        assert 0 <= s.max_viscous_share <= 1.0
+    assert result.stages[0].max_viscous_share < 0.5  # against the stage's largest q, not the q near zero at its start
+    drop = result.stages[0].q_end - result.stages[1].q_end
+    assert result.stages[1].max_viscous_share == pytest.approx(drop / result.stages[0].q_end, rel=1e-6)
+    lines = "\n".join(result.summary_lines())
+    assert "-0.000" not in lines
+    assert "q dropped at once by" in lines
+    from triaxlab.result import regime
+
+    assert "rate-independent" not in regime(result.stages[1])

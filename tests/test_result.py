@@ -73,9 +73,9 @@ def test_stage_table_reports_regime(written):
     p_min = [result["mean_effective_stress"][(result["stage"] == i) & moving].min() for i in (0, 1)]
     expected = 10 * s[0].max_inertial_ratio * np.sqrt(p_min[0] / p_min[1])
     assert s[1].max_inertial_ratio == pytest.approx(expected, rel=1e-9)
-    # From the isotropic state (gamma = 0, q^s = 0) the first increment of q is all viscous.
-    assert s[0].max_viscous_share == pytest.approx(1.0)
-    assert 0 < s[2].max_viscous_share < s[1].max_viscous_share < 1
+    # Against the stage's largest q the viscous part is small at the slow rate, larger at the x10 jump.
+    assert 0 < s[0].max_viscous_share < s[1].max_viscous_share < 1
+    assert 0 < s[2].max_viscous_share < s[1].max_viscous_share
 
 
 def test_two_runs_write_identical_files(tmp_path):

@@ -47,6 +47,28 @@ def derive_fields(par: model.ModelParameters, path: model.StressPath, raw: dict[
     }
 
 
+def viscous_share(data: dict[str, np.ndarray], sel: np.ndarray, strain_controlled: bool = False) -> float:
+    """How large the viscous part gets in a stage, against the stage's stress level.
+
+    max |q^v| over max |q|, the state the stage starts from included: bounded, and
+    meaningful for a q that passes through zero (unloading) or starts from it (the
+    first stage). Under strain control a jump of q at the stage's start is a change
+    of the viscous part alone (a rate jump, a relaxation's drop to q^s), and counts.
+    """
+    idx = np.nonzero(sel)[0]
+    if not idx.size:
+        return 0.0
+    jump = 0.0
+    if idx[0] > 0:
+        if strain_controlled:
+            jump = abs(float(data["deviatoric_stress"][idx[0]] - data["deviatoric_stress"][idx[0] - 1]))
+        idx = np.concatenate([[idx[0] - 1], idx])
+    top = float(np.max(np.abs(data["deviatoric_stress"][idx])))
+    if top == 0.0:
+        return 0.0
+    return max(float(np.max(np.abs(data["viscous_stress"][idx]))), jump) / top
+
+
 def _record(run, data: dict[str, np.ndarray], I0: float) -> StageRecord:
     out = run.output
     sel = data["stage"] == run.index
@@ -61,9 +83,7 @@ def _record(run, data: dict[str, np.ndarray], I0: float) -> StageRecord:
         t_end = run.t_start
         eps = float(data["axial_strain"][before][-1])
         q = float(data["deviatoric_stress"][before][-1])
-    qq = np.abs(data["deviatoric_stress"][sel])
-    qv = np.abs(data["viscous_stress"][sel])
-    share = float(np.max(np.where(qq > 0, qv / np.where(qq > 0, qq, 1.0), 0.0))) if qq.size else 0.0
+    share = viscous_share(data, sel, run.kind in ("strain_rate", "relaxation"))
     return StageRecord(
         index=run.index,
         kind=run.kind,

@@ -47,7 +47,7 @@ class StageRecord:
     axial_strain_end: float
     q_end: float
     max_inertial_ratio: float  # largest I / I0 in the stage
-    max_viscous_share: float  # largest |q^v| / |q| in the stage
+    max_viscous_share: float  # largest |q^v| over the largest |q| of the stage (its starting state included)
     notes: str = ""
 
     def as_dict(self) -> dict[str, Any]:
@@ -111,7 +111,7 @@ class Result:
         for s in self.stages:
             lines.append(
                 f"{s.index:3d} {s.kind:<12} t = {_fmt_time(s.end_time):>10}  eps_a = {s.axial_strain_end * 100:8.4f} %  "
-                f"q = {s.q_end / 1e3:9.3f} kPa  {s.reason}"
+                f"q = {_kpa(s.q_end):>9} kPa  {s.reason}"
             )
             lines.append(f"      regime: {regime(s)}")
             if s.notes:
@@ -197,9 +197,12 @@ VISCOUS_SHARE_THRESHOLD = 0.01
 
 def regime(s: StageRecord) -> str:
     """A stage's regime: how far the viscous part matters in it."""
-    text = f"I/I0 up to {s.max_inertial_ratio:.3g}, q^v/q up to {s.max_viscous_share * 100:.3g} %"
+    text = f"I/I0 up to {s.max_inertial_ratio:.3g}, q^v up to {s.max_viscous_share * 100:.3g} % of the stage's largest q"
     if s.max_viscous_share < VISCOUS_SHARE_THRESHOLD:
-        text += f"; the rate-independent model (model.viscous: false) gives this stage within {VISCOUS_SHARE_THRESHOLD * 100:g} %"
+        text += (
+            f"; the viscous part stays under {VISCOUS_SHARE_THRESHOLD * 100:g} % of q, so the rate-independent model "
+            "(model.viscous: false) gives this stage to within that"
+        )
     elif s.max_inertial_ratio > 1:
         text += "; viscous (I > I0)"
     return text
@@ -231,6 +234,12 @@ def provenance(protocol, extra: dict[str, Any] | None = None) -> dict[str, Any]:
     }
     attrs.update(extra or {})
     return attrs
+
+
+def _kpa(q: float) -> str:
+    """q in kPa to 3 decimals, without a '-0.000' for a q that is zero to that precision."""
+    text = f"{q / 1e3:.3f}"
+    return "0.000" if text == "-0.000" else text
 
 
 def _fmt_time(seconds: float) -> str:

@@ -167,5 +167,12 @@ def solve_relaxation(ctx: Context, stage: Stage, state: State) -> StageOutput:
         times = np.append(times, t_end)
     n = times.size
     out = StageOutput(times, np.full(n, state.gamma), np.full(n, q_rest), np.zeros(n), time_reason(stage, t_end))
-    out.notes.append(f"q dropped at once from {fmt_stress(state.q)} to q^s = {fmt_stress(q_rest)}")
+    drop = state.q - q_rest
+    if abs(drop) <= 1e-6 * max(abs(state.q), 1.0):
+        out.notes.append(f"q stayed at q^s = {fmt_stress(q_rest)}: the stage started at rest")
+    else:
+        out.notes.append(
+            f"q dropped at once by {fmt_stress(abs(drop))} ({abs(drop) / max(abs(state.q), 1e-300) * 100:.3g} %), "
+            f"from {fmt_stress(state.q)} to q^s = {fmt_stress(q_rest)}"
+        )
     return out
