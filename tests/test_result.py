@@ -92,3 +92,20 @@ def test_two_runs_write_identical_files(tmp_path):
         assert attrs == set(b.attrs) - {"created"}
         for key in attrs:
             assert a.attrs[key] == b.attrs[key], key
+
+
+def test_overrides_and_versions_are_recorded(tmp_path):
+    import json
+
+    import h5py
+
+    import triaxlab
+    from triaxlab.resources import shipped_dir
+
+    result = triaxlab.run(shipped_dir("protocols") / "quickstart.yaml", overrides=["initial.cell_pressure=80 kPa"])
+    out = result.write_hdf5(tmp_path / "o.h5")
+    with h5py.File(out) as f:
+        assert json.loads(f.attrs["overrides"]) == ["initial.cell_pressure=80 kPa"]
+        versions = json.loads(f.attrs["versions"])
+        assert set(versions) == {"triaxlab", "python", "numpy", "scipy", "h5py"}
+        assert json.loads(f.attrs["protocol_resolved"])["initial"]["cell_pressure"] == 80e3

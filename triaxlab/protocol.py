@@ -107,6 +107,7 @@ class Protocol:
     source_text: str = ""
     document: Any = None  # the protocol as given, overrides applied
     notes: tuple[str, ...] = ()  # warnings about the protocol's own values
+    overrides: tuple[str, ...] = ()  # the --set assignments, as given
 
     @property
     def warnings(self) -> tuple[str, ...]:
@@ -256,6 +257,7 @@ def protocol_from_document(
         source_text=text,
         document=doc.data,
         notes=notes,
+        overrides=tuple(overrides or ()),
     )
 
 

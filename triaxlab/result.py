@@ -231,9 +231,21 @@ def provenance(protocol, extra: dict[str, Any] | None = None) -> dict[str, Any]:
         "solver": json.dumps({"accuracy": protocol.solver.accuracy, "rtol": protocol.solver.rtol, "atol": protocol.solver.atol, "method": "Rosenbrock 4(3), scalar"}),
         "model": json.dumps({"viscous": protocol.viscous, "cap_quasi_static": protocol.cap_quasi_static}),
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "overrides": json.dumps(list(protocol.overrides)),
+        "versions": json.dumps(_versions()),
     }
     attrs.update(extra or {})
     return attrs
+
+
+def _versions() -> dict[str, str]:
+    """The versions that made a result: enough to rerun it the same way."""
+    import platform
+
+    import h5py
+    import scipy
+
+    return {"triaxlab": __version__, "python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__, "h5py": h5py.__version__}
 
 
 def _kpa(q: float) -> str:
