@@ -119,3 +119,41 @@ def test_shares_are_bounded_and_relaxation_is_not_called_rate_independent(tmp_pa
     from triaxlab.result import regime
 
     assert "rate-independent" not in regime(result.stages[1])
+
+
+def test_written_files_follow_the_umask(tmp_path):
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        res, out = run_cli(tmp_path, protocol("  - creep: {dq: 5 kPa, duration: 1 min}\n"), "--plot")
+        assert res.exit_code == 0, res.output
+        for path in [out, *tmp_path.glob("*.png")]:
+            assert stat.S_IMODE(path.stat().st_mode) == 0o644, path
+        os.umask(0o027)
+        res, out2 = run_cli(tmp_path, protocol("  - creep: {dq: 5 kPa, duration: 1 min}\n"), "-o", str(tmp_path / "b.h5"))
+        assert stat.S_IMODE((tmp_path / "b.h5").stat().st_mode) == 0o640
+    finally:
+        os.umask(old)
+
+
+def test_pictures_are_never_replaced_without_overwrite(tmp_path):
+    text = protocol("  - creep: {dq: 5 kPa, duration: 1 min}\n")
+    res, out = run_cli(tmp_path, text, "--plot")
+    assert res.exit_code == 0
+    picture = tmp_path / "p_q_strain.png"
+    out.unlink()
+    picture.write_bytes(b"mine")
+    res, out = run_cli(tmp_path, text, "--plot")
+    assert res.exit_code == 2 and "p_q_strain.png: exists already; pass --overwrite" in res.output
+    assert picture.read_bytes() == b"mine" and not out.exists()
+    res, out = run_cli(tmp_path, text, "--plot", "--overwrite")
+    assert res.exit_code == 0 and picture.read_bytes() != b"mine"
+
+
+def test_reproduce_refuses_a_folder_that_holds_its_files(tmp_path):
+    (tmp_path / "fig4.png").write_bytes(b"mine")
+    res = runner.invoke(app, ["reproduce", "fig4", "-o", str(tmp_path)])
+    assert res.exit_code == 2 and "pass --overwrite" in res.output
+    assert (tmp_path / "fig4.png").read_bytes() == b"mine"

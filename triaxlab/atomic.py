@@ -11,6 +11,12 @@ from typing import Iterator
 from .errors import InputError
 
 
+def current_umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 @contextmanager
 def atomic_output(dest: str | Path, *, overwrite: bool = False) -> Iterator[Path]:
     """Yield a temporary path in dest's folder; once the block succeeds it becomes dest.
@@ -28,6 +34,8 @@ def atomic_output(dest: str | Path, *, overwrite: bool = False) -> Iterator[Path
         yield tmp
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
+        # mkstemp makes the file private (0600); what triaxlab writes follows the umask like any file.
+        os.chmod(tmp, 0o666 & ~current_umask())
         if overwrite:
             os.replace(tmp, dest)
         else:

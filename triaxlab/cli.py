@@ -128,6 +128,11 @@ def run(
             proto = load_protocol(protocol, list(set_ or []), accuracy)
             measured = _read_data(data, column, plot) if data is not None else None
             check_destination(dest, overwrite)
+            if plot:
+                from .plot import plot_destinations
+
+                for picture in plot_destinations(dest.with_suffix("")):
+                    check_destination(picture, overwrite)
             result = run_protocol(proto, progress=progress)
             checkpoint()
             if verify:
@@ -142,7 +147,7 @@ def run(
             if plot:
                 from .plot import plot_result
 
-                plots = plot_result(result, dest.with_suffix(""), data=measured)
+                plots = plot_result(result, dest.with_suffix(""), data=measured, overwrite=overwrite)
         except InputError as exc:
             progress.close()
             _fail(exc, debug)
@@ -401,7 +406,7 @@ def rate_map_command(
         typer.echo(f"{p / 1e3:>8.4g} kPa  {th:>16}  {at[0] * 100:>16.3g} %  {at[1] * 100:>16.3g} %")
     if plot:
         stem = output.with_suffix("") if output is not None else Path.cwd() / "map"
-        for path in plot_map(result, stem, mat.name):
+        for path in plot_map(result, stem, mat.name, overwrite=overwrite):
             typer.echo(f"plot: {path}")
 
 
@@ -411,6 +416,7 @@ def reproduce(
     check: bool = typer.Option(False, "--check", help="Compare with the pinned curves and the paper's claims; exit 1 on any failure."),
     output: Path = typer.Option(Path("figures"), "-o", "--output", help="Folder for the PNGs and HDF5 files."),
     pdf: bool = typer.Option(False, "--pdf", help="Also write PDFs."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace the figure's files if the folder holds them already."),
     update_pinned: Optional[Path] = typer.Option(None, "--update-pinned", help="Rewrite the pinned curves in this folder and say what moved."),
 ) -> None:
     """Run the paper's figures, draw the panels, and check them."""
@@ -425,9 +431,14 @@ def reproduce(
             for line in refresh_pinned(key, update_pinned):
                 typer.echo(line)
         return
+    from .errors import InputError
+
     failed = 0
     for key in keys:
-        rep = reproduce_figure(key, output, pdf=pdf, check=check)
+        try:
+            rep = reproduce_figure(key, output, pdf=pdf, check=check, overwrite=overwrite)
+        except InputError as exc:
+            _fail(exc, False)
         typer.echo(f"{key}: {rep.figure.title}")
         for path in rep.files:
             if path.suffix in (".png", ".pdf"):

@@ -368,7 +368,7 @@ def draw_fig3(runs, outdir: Path, pdf: bool):
     b.set_ylabel("axial strain $\\varepsilon_a$ (%)")
     b.set_title("(b) strain against time")
     b.grid(alpha=0.3)
-    return save(fig, outdir / "fig3", pdf)
+    return save(fig, outdir / "fig3", pdf, overwrite=True)
 
 
 def draw_fig4(runs, outdir: Path, pdf: bool):
@@ -386,7 +386,7 @@ def _draw_q_strain_single(name, title, outfile):
         _q_strain(ax, runs[name].result)
         ax.set_title(title)
         ax.legend()
-        return save(fig, outdir / outfile, pdf)
+        return save(fig, outdir / outfile, pdf, overwrite=True)
 
     return draw
 
@@ -415,7 +415,7 @@ def draw_fig7(kind: str):
             ax.set_title(f"({kind}) {sand.capitalize()} sand")
             ax.grid(alpha=0.3)
             ax.legend()
-        return save(fig, outdir / f"fig7{kind}", pdf)
+        return save(fig, outdir / f"fig7{kind}", pdf, overwrite=True)
 
     return draw
 
@@ -455,14 +455,18 @@ class Reproduction:
         return all(c.ok for c in self.claims + self.pinned)
 
 
-def reproduce(key: str, outdir: Path | None = None, *, pdf: bool = False, check: bool = True, pinned_dir: Path | None = None) -> Reproduction:
+def reproduce(
+    key: str, outdir: Path | None = None, *, pdf: bool = False, check: bool = True, pinned_dir: Path | None = None, overwrite: bool = False
+) -> Reproduction:
     fig = FIGURES[key]
+    if outdir is not None and not overwrite:
+        _check_free(outdir, key, fig.protocols)
     runs = run_protocols(fig.protocols)
     files: list[Path] = []
     if outdir is not None:
         outdir.mkdir(parents=True, exist_ok=True)
         for name, run in runs.items():
-            files.append(run.result.write_hdf5(outdir / f"{name}.h5", overwrite=True))
+            files.append(run.result.write_hdf5(outdir / f"{name}.h5", overwrite=True))  # checked above
         files.extend(fig.draw(runs, outdir, pdf))
     claims = fig.claims(runs)
     pinned_checks: list[Claim] = []
@@ -473,6 +477,17 @@ def reproduce(key: str, outdir: Path | None = None, *, pdf: bool = False, check:
         else:
             pinned_checks = compare_pinned(pin(fig, runs), pinned)
     return Reproduction(fig, runs, claims, pinned_checks, files)
+
+
+def _check_free(outdir: Path, key: str, protocols) -> None:
+    """Before any run: this figure's files are not in the folder yet (or --overwrite was given)."""
+    from .errors import InputError
+
+    if not outdir.is_dir():
+        return
+    taken = sorted(p.name for p in outdir.iterdir() if p.name.startswith(key + ".") or p.name in {f"{n}.h5" for n in protocols})
+    if taken:
+        raise InputError(f"holds {key}'s files already ({', '.join(taken[:3])}{', ...' if len(taken) > 3 else ''}); pass --overwrite to replace them, or choose another -o", file=str(outdir))
 
 
 def refresh_pinned(key: str, directory: Path) -> list[str]:

@@ -78,7 +78,7 @@ def write_map(result: RateMap, path, material_name: str, overwrite: bool = False
         f.attrs.update(material=material_name, mobilized_friction=result.mobilized, triaxlab_version=__version__)
 
 
-def plot_map(result: RateMap, stem, material_name: str, pdf: bool = False) -> list:
+def plot_map(result: RateMap, stem, material_name: str, pdf: bool = False, overwrite: bool = False) -> list:
     from .plot import pyplot, save
 
     plt = pyplot()
@@ -96,4 +96,4 @@ def plot_map(result: RateMap, stem, material_name: str, pdf: bool = False) -> li
     ax_a.set_title(f"(a) {material_name}, $\\mu_m$ = {result.mobilized:g}")
     ax_b.set_title("(b) against the inertial number")
     ax_a.legend(fontsize=8)
-    return save(fig, stem, pdf)
+    return save(fig, stem, pdf, overwrite=overwrite)

@@ -77,4 +77,4 @@ def plot_index(index: Path, y: str = "final_axial_strain", x: str | None = None,
     ax.set_title(f"{y} ({int((~ok).sum())} of {len(rows)} cases not ok)")
     ax.grid(alpha=0.3)
     stem = out if out is not None else Path(index).with_name(f"{Path(index).stem}_{y}")
-    return save(fig, stem)[0]
+    return save(fig, stem, overwrite=True)[0]  # a study's pictures are redrawn from its index

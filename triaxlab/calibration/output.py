@@ -8,6 +8,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from ..atomic import current_umask
 from ..errors import InputError
 from .report import FitResult, material_mapping
 
@@ -36,9 +37,7 @@ def write_fit_folder(result: FitResult, dest: str | Path, *, overwrite: bool = F
     tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".part", dir=dest.resolve().parent))
     aside: Path | None = None
     try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o777 & ~umask)
+        os.chmod(tmp, 0o777 & ~current_umask())
         names = [MATERIAL_FILE, REPORT_FILE]
         (tmp / MATERIAL_FILE).write_text(material_yaml(result), encoding="utf-8")
         (tmp / REPORT_FILE).write_text(report_json(result), encoding="utf-8")

@@ -119,9 +119,7 @@ def _safe(name: str) -> str:
 
 
 def _save(fig, path: Path) -> Path:
-    from ..plot import pyplot
+    from ..plot import save
 
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    pyplot().close(fig)
-    return path
+    fmt = path.suffix[1:]
+    return save(fig, path.with_suffix(""), formats=(fmt,), overwrite=True)[0]
