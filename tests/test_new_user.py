@@ -157,3 +157,22 @@ def test_reproduce_refuses_a_folder_that_holds_its_files(tmp_path):
     res = runner.invoke(app, ["reproduce", "fig4", "-o", str(tmp_path)])
     assert res.exit_code == 2 and "pass --overwrite" in res.output
     assert (tmp_path / "fig4.png").read_bytes() == b"mine"
+
+
+def test_plot_draws_an_existing_result_and_refuses_other_files(tmp_path):
+    res, out = run_cli(tmp_path, protocol("  - creep: {dq: 5 kPa, duration: 1 min}\n"))
+    assert res.exit_code == 0
+    res = runner.invoke(app, ["plot", str(out)])
+    assert res.exit_code == 0, res.output
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == ["p_q_strain.png", "p_rate_time.png", "p_strain_time.png"]
+    junk = tmp_path / "junk.h5"
+    junk.write_bytes(b"\x89HDF not really")
+    res = runner.invoke(app, ["plot", str(junk)])
+    assert res.exit_code == 2 and "is not an HDF5 file" in res.output and "Traceback" not in res.output
+
+
+def test_output_that_is_a_folder_is_refused_with_the_right_advice(tmp_path):
+    for extra in ([], ["--overwrite"]):
+        res, _ = run_cli(tmp_path, protocol("  - creep: {dq: 5 kPa, duration: 1 min}\n"), "-o", str(tmp_path), *extra)
+        assert res.exit_code == 2
+        assert "is a folder; give a file name" in res.output and "pass --overwrite" not in res.output

@@ -502,21 +502,37 @@ def sweep(
 
 @app.command("plot")
 def plot_command(
-    index: Path = typer.Argument(..., help="A study's index.csv."),
-    y: str = typer.Option("final_axial_strain", "--y", help="The output to plot."),
-    x: Optional[str] = typer.Option(None, "--x", help="The varied input on the x axis (default: the first)."),
-    x2: Optional[str] = typer.Option(None, "--x2", help="A second varied input: a heat map."),
-    output: Optional[Path] = typer.Option(None, "-o", "--output", help="PNG path without suffix."),
-    debug: bool = typer.Option(False, "--debug"),
+    path: Path = typer.Argument(..., help="A result file (RESULT.h5) or a study's index.csv."),
+    y: str = typer.Option("final_axial_strain", "--y", help="Study: the output to plot."),
+    x: Optional[str] = typer.Option(None, "--x", help="Study: the varied input on the x axis (default: the first)."),
+    x2: Optional[str] = typer.Option(None, "--x2", help="Study: a second varied input: a heat map."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Picture path without suffix (default: beside the input)."),
+    data: Optional[Path] = typer.Option(None, "--data", help="Result: a lab CSV whose measured points are drawn over the pictures."),
+    column: Optional[List[str]] = typer.Option(None, "--column", help="Which CSV column is a quantity: QUANTITY=HEADER."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace existing pictures."),
+    debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
-    """Plot a study's scalar output against one or two varied inputs."""
+    """Draw the pictures of a result file, or a study's scalar output against its varied inputs."""
     from .errors import InputError
-    from .study_plot import plot_index
 
     try:
-        if not index.is_file():
-            raise InputError("file not found; give a study's index.csv", file=str(index))
-        typer.echo(f"plot: {plot_index(index, y, x, x2, output)}")
+        if not path.is_file():
+            raise InputError("file not found; give a result file (.h5) or a study's index.csv", file=str(path))
+        if path.suffix == ".h5":
+            from .plot import plot_destinations, plot_result
+            from .result import check_destination, read_result
+
+            result = read_result(path)
+            measured = _read_data(data, column, True) if data is not None else None
+            stem = output if output is not None else path.with_suffix("")
+            for picture in plot_destinations(stem):
+                check_destination(picture, overwrite)
+            for p in plot_result(result, stem, data=measured, overwrite=overwrite):
+                typer.echo(f"plot: {p}")
+            return
+        from .study_plot import plot_index
+
+        typer.echo(f"plot: {plot_index(path, y, x, x2, output)}")
     except InputError as exc:
         _fail(exc, debug)
 

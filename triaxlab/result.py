@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -191,6 +192,20 @@ class Result:
         return cls(data, stages, attrs)
 
 
+def read_result(path: str | Path) -> Result:
+    """Result.read_hdf5 with a clear error for a file that is not a triaxlab result."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            is_result = "stages" in f and all(name in f for name in DATASETS)
+    except OSError:
+        raise InputError("is not an HDF5 file (damaged, or another format); give a result file written by triaxlab run", file=str(path)) from None
+    if not is_result:
+        raise InputError("is an HDF5 file but not a triaxlab result (no stages table or datasets); give a file written by triaxlab run", file=str(path))
+    return Result.read_hdf5(path)
+
+
 #: below this largest q^v/q a stage is quasi-static for practical purposes
 VISCOUS_SHARE_THRESHOLD = 0.01
 
@@ -209,11 +224,17 @@ def regime(s: StageRecord) -> str:
 
 
 def check_destination(dest: Path, overwrite: bool) -> None:
+    """Before any work: dest can be written (a file, not a folder) and is free or may be replaced."""
+    dest = Path(dest)
+    if dest.is_dir():
+        raise InputError("is a folder; give a file name for the output, e.g. -o result.h5", file=str(dest))
     if dest.exists() and not overwrite:
         raise InputError("exists already; pass --overwrite to replace it, or choose another -o", file=str(dest))
     parent = dest.parent if str(dest.parent) else Path(".")
     if not parent.is_dir():
         raise InputError("the output folder does not exist; create it or choose another -o", file=str(dest))
+    if not os.access(parent, os.W_OK):
+        raise InputError("the output folder is not writable; choose another -o", file=str(dest))
 
 
 def provenance(protocol, extra: dict[str, Any] | None = None) -> dict[str, Any]:
