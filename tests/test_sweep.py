@@ -68,10 +68,10 @@ SMALL = """\
 """
 
 
-def run_sweep(tmp_path, name, *args):
+def run_sweep(tmp_path, name, *args, code=0):
     out = tmp_path / name
     res = CliRunner().invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(out), "--quiet", *args])
-    assert res.exit_code == 0, res.output
+    assert res.exit_code == code, res.output
     return out
 
 
@@ -102,7 +102,7 @@ def test_index_h5_and_outputs(tmp_path):
 
 def test_a_failing_case_is_recorded_and_the_rest_finish(tmp_path):
     write_study(tmp_path, "initial.cell_pressure: [5 kPa, -5 kPa, 20 kPa]\n")
-    out = run_sweep(tmp_path, "r")
+    out = run_sweep(tmp_path, "r", code=4)
     r = rows(out / "index.csv")
     assert [x["status"] for x in r] == ["ok", "failed", "ok"]
     assert "must be positive" in r[1]["message"]
@@ -166,11 +166,41 @@ def test_resume_after_a_kill_runs_every_case_once(tmp_path):
 
 def test_dry_run_and_plot(tmp_path):
     write_study(tmp_path, SMALL)
-    out = run_sweep(tmp_path, "dry", "--dry-run")
-    assert {r["status"] for r in rows(out / "index.csv")} == {"planned"}
-    assert not list((out / "cases").iterdir())
+    res = CliRunner().invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(tmp_path / "dry"), "--dry-run"])
+    assert res.exit_code == 0, res.output
+    assert "6 cases; 6 would run, 0 are invalid; nothing was written" in res.output
+    assert not (tmp_path / "dry").exists()
     out = run_sweep(tmp_path, "r")
     res = CliRunner().invoke(app, ["plot", str(out / "index.csv"), "--y", "final_axial_strain"])
     assert res.exit_code == 0, res.output
     png = out / "index_final_axial_strain.png"
     assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_study_whose_first_case_is_invalid_stops_before_anything_runs(tmp_path):
+    write_study(tmp_path, "material.Mm: [1.5, 2.0]\n")
+    res = CliRunner().invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(tmp_path / "r")])
+    assert res.exit_code == 2
+    assert "the first case (material.Mm=1.5) is invalid" in res.output and "did you mean 'M'" in res.output
+    assert not (tmp_path / "r").exists()
+    res = CliRunner().invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(tmp_path / "r"), "--dry-run"])
+    assert res.exit_code == 2 and not (tmp_path / "r").exists()
+
+
+def test_dry_run_counts_the_invalid_cases(tmp_path):
+    write_study(tmp_path, "initial.cell_pressure: [5 kPa, -5 kPa, 20 kPa, -1 kPa]\n")
+    res = CliRunner().invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(tmp_path / "d"), "--dry-run"])
+    assert res.exit_code == 2
+    assert "4 cases; 2 would run, 2 are invalid" in res.output and "case 1:" in res.output
+    assert not (tmp_path / "d").exists()
+
+
+def test_resume_reruns_failed_cases_unless_kept(tmp_path):
+    write_study(tmp_path, "initial.cell_pressure: [5 kPa, -5 kPa]\n")
+    out = run_sweep(tmp_path, "r", code=4)
+    # The user fixes the study's value; the failed case runs again on resume, the done one does not.
+    write_study(tmp_path, "initial.cell_pressure: [5 kPa, -5 kPa]\n")
+    res = CliRunner().invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(out), "--resume", "--keep-failed"])
+    assert res.exit_code == 4 and "0 run, 2 already done" in res.output
+    res = CliRunner().invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(out), "--resume"])
+    assert res.exit_code == 4 and "1 run, 1 already done, 1 failed" in res.output

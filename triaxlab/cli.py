@@ -459,14 +459,18 @@ def sweep(
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="Folder for the cases and the index; default <study stem>/."),
     workers: int = typer.Option(1, "--workers", "-j", help="Processes on this machine."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="A dask.distributed scheduler address, or 'local' for a LocalCluster."),
-    resume: bool = typer.Option(False, "--resume", help="Continue an interrupted study: skip the cases already done."),
-    dry_run: bool = typer.Option(False, "--dry-run", help="Validate and list the cases without running them."),
+    resume: bool = typer.Option(False, "--resume", help="Continue an interrupted study: skip the cases already done, rerun failed ones."),
+    keep_failed: bool = typer.Option(False, "--keep-failed", help="With --resume: do not rerun the cases that failed."),
+    dry_run: bool = typer.Option(False, "--dry-run", help="Validate every case without running it; writes nothing."),
     plot: bool = typer.Option(False, "--plot", help="Draw the first output against the varied inputs."),
-    quiet: bool = typer.Option(False, "--quiet", "-q"),
-    debug: bool = typer.Option(False, "--debug"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
+    debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
-    """Run every case of a study, each to its own HDF5 file, with an index of scalar outputs."""
-    from .errors import EXIT_SIGINT, EXIT_SIGTERM, InputError
+    """Run every case of a study, each to its own HDF5 file, with an index of scalar outputs.
+
+    Exit 0 when every case ran, 4 when some failed (the index says why), 2 for invalid input.
+    """
+    from .errors import EXIT_CASES_FAILED, EXIT_INVALID_INPUT, EXIT_SIGINT, EXIT_SIGTERM, InputError
 
     with _Signals():
         try:
@@ -478,8 +482,18 @@ def sweep(
             if workers < 1:
                 raise InputError("must be at least 1", file="--workers")
             outdir = output if output is not None else Path.cwd() / study.stem
+            if dry_run:
+                from .sweep import plan
+
+                planned = plan(spec, checkpoint)
+                typer.echo(f"{spec.name}: {planned.total} cases; {planned.valid} would run, {len(planned.invalid)} are invalid; nothing was written")
+                for number, message in planned.invalid[:5]:
+                    typer.echo(f"  case {number}: {message}", err=True)
+                if len(planned.invalid) > 5:
+                    typer.echo(f"  ... and {len(planned.invalid) - 5} more", err=True)
+                raise typer.Exit(EXIT_INVALID_INPUT if planned.invalid else 0)
             summary = run_sweep(
-                spec, outdir, workers=workers, scheduler=scheduler, resume=resume, dry_run=dry_run, progress=not quiet, checkpoint=checkpoint
+                spec, outdir, workers=workers, scheduler=scheduler, resume=resume, keep_failed=keep_failed, progress=not quiet, checkpoint=checkpoint
             )
         except InputError as exc:
             _fail(exc, debug)
@@ -494,10 +508,13 @@ def sweep(
             f"{spec.name}: {summary.total} cases, {summary.ran} run, {summary.skipped} already done, "
             f"{summary.failed} failed -> {summary.index_csv}"
         )
-    if plot and not dry_run:
+    if plot:
         from .study_plot import plot_index
 
         typer.echo(f"plot: {plot_index(summary.index_csv)}")
+    if summary.failed:
+        typer.echo(f"{summary.failed} of {summary.total} cases failed; the message column of {summary.index_csv} says why", err=True)
+        raise typer.Exit(EXIT_CASES_FAILED)
 
 
 @app.command("plot")

@@ -5,6 +5,8 @@ from __future__ import annotations
 EXIT_OK = 0
 EXIT_INVALID_INPUT = 2
 EXIT_MODEL_LIMIT = 3
+#: a sweep finished, but some of its cases failed (the index's message column says why)
+EXIT_CASES_FAILED = 4
 EXIT_SIGINT = 130
 EXIT_SIGTERM = 143
 

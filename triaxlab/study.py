@@ -268,3 +268,11 @@ def check_study(study: Study) -> None:
         load_protocol(study.protocol)
     except InputError as exc:
         raise InputError(f"the base protocol is invalid: {exc}", file=study.file) from None
+    first = next(study.cases(), None)
+    if first is not None:
+        # A typo in a varied key or a missing material file fails every case: say so before any runs.
+        try:
+            load_protocol(study.protocol, first.assignments())
+        except InputError as exc:
+            values = ", ".join(f"{k}={v}" for k, v in first.values)
+            raise InputError(f"the first case ({values}) is invalid: {exc}", file=study.file) from None

@@ -36,7 +36,6 @@ class CaseJob:
     outdir: str
     quasi_static_rate: float
     n_stages: int
-    dry_run: bool = False
 
 
 def output_columns(n_stages: int) -> list[str]:
@@ -56,9 +55,6 @@ def run_case(job: CaseJob) -> dict[str, Any]:
     try:
         proto = load_protocol(job.protocol, list(job.assignments))
         row["id"] = case_id(proto)
-        if job.dry_run:
-            row["status"] = "planned"
-            return row
         result = run(proto)
         result.write_hdf5(Path(job.outdir) / f"{row['id']}.h5", overwrite=True)
         row.update(scalar_outputs(result, job.n_stages, job.quasi_static_rate))
@@ -199,11 +195,15 @@ def sweep(
     workers: int = 1,
     scheduler: str | None = None,
     resume: bool = False,
-    dry_run: bool = False,
+    keep_failed: bool = False,
     progress: bool = True,
     checkpoint: Callable[[], None] | None = None,
 ) -> SweepSummary:
-    """Run every case of `study` into `outdir`; `checkpoint` is called after each case (to stop on a signal)."""
+    """Run every case of `study` into `outdir`; `checkpoint` is called after each case (to stop on a signal).
+
+    With `resume`, a case counts as done only when its row and its result file are
+    there; failed cases run again unless `keep_failed`.
+    """
     from .protocol import load_protocol
 
     outdir = Path(outdir)
@@ -220,8 +220,11 @@ def sweep(
     finished = _read_partial(partial if partial.exists() else index_csv) if resume else {}
     for stale in cases_dir.glob(".*.part"):
         stale.unlink()  # a half-written case of an interrupted run: it runs again
-    # A row counts as done only if its result file is there too (ok and early-stopped runs write one).
-    finished = {n: r for n, r in finished.items() if r["status"] in ("failed", "planned") or (cases_dir / f"{r['id']}.h5").exists()}
+    # A row counts as done only if its result file is there too (ok and early-stopped runs write one);
+    # a failed case is tried again (the disk may have been full), unless the user keeps failures.
+    finished = {
+        n: r for n, r in finished.items() if (keep_failed and r["status"] == "failed") or (r["status"] != "failed" and (cases_dir / f"{r['id']}.h5").exists())
+    }
     if resume and index_csv.exists():
         index_csv.unlink()  # rebuilt below from the rows on disk
     bar = _Progress(study.size, progress)
@@ -240,7 +243,7 @@ def sweep(
                     bar.update(finished[case.number], skipped=True)
                     continue
                 params[case.number] = dict(case.values)
-                yield CaseJob(case.number, str(study.protocol), tuple(case.assignments()), str(cases_dir), study.quasi_static_rate, n_stages, dry_run)
+                yield CaseJob(case.number, str(study.protocol), tuple(case.assignments()), str(cases_dir), study.quasi_static_rate, n_stages)
 
         ran = failed = 0
         executor, closer = _executor(workers, scheduler)
@@ -264,6 +267,33 @@ def sweep(
             bar.close()
     index_h5 = _write_index(partial, index_csv, outdir / "index.h5", columns, study)
     return SweepSummary(study.size, ran, len(finished), failed + sum(r["status"] == "failed" for r in finished.values()), index_csv, index_h5)
+
+
+@dataclass
+class Plan:
+    total: int
+    invalid: list[tuple[int, str]]
+
+    @property
+    def valid(self) -> int:
+        return self.total - len(self.invalid)
+
+
+def plan(study: Study, checkpoint: Callable[[], None] | None = None) -> Plan:
+    """Validate every case without running it or writing anything (for --dry-run)."""
+    from .protocol import load_protocol
+
+    invalid = []
+    total = 0
+    for case in study.cases():
+        total += 1
+        try:
+            load_protocol(study.protocol, case.assignments())
+        except InputError as exc:
+            invalid.append((case.number, str(exc)))
+        if checkpoint:
+            checkpoint()
+    return Plan(total, invalid)
 
 
 def _executor(workers: int, scheduler: str | None):
