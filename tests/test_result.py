@@ -28,8 +28,8 @@ def test_datasets_units_and_scale(written):
             assert f[name].attrs["units"] == unit
             assert f[name].attrs["long_name"] == long_name
             assert np.array_equal(f[name][()], result[name])
-        assert f["time"].is_scale
-        assert f["deviatoric_stress"].dims[0][0] == f["time"]
+        assert f["sample"].is_scale and not f["time"].is_scale
+        assert f["deviatoric_stress"].dims[0][0] == f["sample"]
         assert list(f["stages/reason"].asstr()[()])[:2] == ["until: axial_strain"] * 2
         assert list(f["stages/kind"].asstr()[()]) == ["strain_rate"] * 3 + ["creep", "relaxation", "strain_rate"]
 
@@ -59,7 +59,11 @@ def test_xarray_opens_it(written):
     xr = pytest.importorskip("xarray")
     result, path = written
     ds = xr.open_dataset(path, engine="h5netcdf")
-    assert ds["deviatoric_stress"].dims == ("time",)
+    assert ds["deviatoric_stress"].dims == ("sample",)
+    assert "time" in ds.coords and "stage" in ds.coords
+    # the recipe of the docs: one stage, indexed by its own (unique) times
+    creep = ds.isel(sample=(ds.stage == 3).values).swap_dims(sample="time")
+    assert creep.sel(time=1500.0, method="nearest")["deviatoric_stress"].size == 1
     assert ds["deviatoric_stress"].attrs["units"] == "Pa"
     np.testing.assert_array_equal(ds["axial_strain"].values, result["axial_strain"])
     ds.close()

@@ -142,14 +142,19 @@ class Result:
     def _write(self, f) -> None:
         import h5py
 
-        time = f.create_dataset("time", data=self.data["time"])
-        time.make_scale("time")
+        # One sample dimension: time repeats where a quantity jumps (the start of a rate jump, a load
+        # step), so time cannot index the samples; it is a coordinate along them, as is the stage.
+        n_samples = self.data["time"].size
+        sample = f.create_dataset("sample", data=np.arange(n_samples, dtype=np.int64))
+        sample.make_scale("sample")
+        sample.attrs["long_name"] = "sample number"
         for name, (unit, long_name) in DATASETS.items():
-            ds = time if name == "time" else f.create_dataset(name, data=self.data[name])
+            ds = f.create_dataset(name, data=self.data[name])
             ds.attrs["units"] = unit
             ds.attrs["long_name"] = long_name
-            if name != "time":
-                ds.dims[0].attach_scale(time)
+            ds.dims[0].attach_scale(sample)
+            if name not in ("time", "stage"):
+                ds.attrs["coordinates"] = "time stage"
         g = f.create_group("stages")
         n = len(self.stages)
         idx = g.create_dataset("index", data=np.arange(n, dtype=np.int32))
