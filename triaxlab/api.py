@@ -3,24 +3,76 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
 from . import model
-from .protocol import Protocol, load_protocol
+from .errors import InputError
+from .protocol import Protocol, load_protocol, protocol_from_document, protocol_from_text
+from .yamlsource import Document
 from .result import Result, StageRecord, provenance
 from .sequencer import Progress, run_stages, stitch
 
 
-def run(protocol: Protocol | str | Path, *, overrides: list[str] | None = None, accuracy: str | None = None, progress: Progress | None = None) -> Result:
-    """Run a protocol (a Protocol, or the path of a protocol file) and return its Result."""
+def run(
+    protocol: Protocol | str | Path | Mapping[str, Any],
+    *,
+    overrides: str | Sequence[str] | None = None,
+    accuracy: str | None = None,
+    progress: Progress | None = None,
+) -> Result:
+    """Run a protocol and return its Result.
+
+    Parameters
+    ----------
+    protocol: a Protocol; the path of a protocol file; a protocol's YAML text; or a
+        mapping with the same content (so that a loop or a notebook needs no files).
+    overrides: `--set`-style assignments, e.g. ["initial.cell_pressure=80 kPa"] (one string is one assignment).
+    accuracy: a solver preset (fast, default, high, reference), overriding the protocol's.
+    progress: called as progress(stage_index, n_stages, kind) before each stage.
+    """
     if not isinstance(protocol, Protocol):
-        protocol = load_protocol(protocol, overrides, accuracy)
+        protocol = protocol_from_any(protocol, _overrides(overrides), accuracy)
+    if progress is not None and not callable(progress):
+        raise InputError(f"progress must be a function progress(i, n, kind), got {type(progress).__name__}", file="progress=")
     runs, ctx = run_stages(protocol, progress)
     raw = stitch(runs)
     data = derive_fields(ctx.par, ctx.path, raw)
     stages = [_record(run, data, ctx.par.I0) for run in runs]
     return Result(data, stages, provenance(protocol), warnings=list(protocol.warnings))
+
+
+def protocol_from_any(source: str | Path | Mapping[str, Any], overrides: list[str] | None = None, accuracy: str | None = None) -> Protocol:
+    """A Protocol from a file path, YAML text or a mapping."""
+    if isinstance(source, Mapping):
+        doc = Document(_plain_mapping(source), "<mapping>")
+        return protocol_from_document(doc, overrides, accuracy, base_dir=Path.cwd())
+    if isinstance(source, str) and ("\n" in source or source.lstrip().startswith("triaxlab:")):
+        return protocol_from_text(source, overrides, accuracy)
+    if isinstance(source, (str, Path)):
+        return load_protocol(source, overrides, accuracy)
+    raise InputError(f"protocol must be a path, YAML text, a mapping or a Protocol, got {type(source).__name__}", file="protocol=")
+
+
+def _plain_mapping(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _plain_mapping(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain_mapping(v) for v in value]
+    return value
+
+
+def _overrides(overrides: str | Sequence[str] | None) -> list[str] | None:
+    if overrides is None:
+        return None
+    if isinstance(overrides, str):
+        return [overrides]
+    items = list(overrides)
+    for item in items:
+        if not isinstance(item, str):
+            raise InputError(f"overrides are strings such as 'initial.cell_pressure=80 kPa', got {item!r}", file="overrides=")
+    return items
 
 
 def derive_fields(par: model.ModelParameters, path: model.StressPath, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
