@@ -176,3 +176,24 @@ def test_output_that_is_a_folder_is_refused_with_the_right_advice(tmp_path):
         res, _ = run_cli(tmp_path, protocol("  - creep: {dq: 5 kPa, duration: 1 min}\n"), "-o", str(tmp_path), *extra)
         assert res.exit_code == 2
         assert "is a folder; give a file name" in res.output and "pass --overwrite" not in res.output
+
+
+def test_run_takes_text_a_mapping_and_one_override_string():
+    text = protocol("  - creep: {dq: 5 kPa, duration: 1 min}\n")
+    a = triaxlab.run(text)
+    b = triaxlab.run({"triaxlab": 1, "material": "miho", "initial": {"cell_pressure": "50 kPa"}, "stages": [{"creep": {"dq": "5 kPa", "duration": "1 min"}}]})
+    np.testing.assert_array_equal(a["axial_strain"], b["axial_strain"])
+    c = triaxlab.run(text, overrides="initial.cell_pressure=80 kPa")
+    assert c["mean_effective_stress"][0] == pytest.approx(80e3)
+
+
+def test_library_arguments_are_checked_with_keyword_messages():
+    from triaxlab.errors import InputError
+
+    text = protocol("  - creep: {dq: 5 kPa, duration: 1 min}\n")
+    with pytest.raises(InputError, match="overrides="):
+        triaxlab.run(text, overrides=[1])
+    with pytest.raises(InputError, match="progress="):
+        triaxlab.run(text, progress=42)
+    with pytest.raises(InputError, match="protocol="):
+        triaxlab.run(3.5)
