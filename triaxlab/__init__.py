@@ -2,7 +2,7 @@
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__", "run", "load_protocol", "Result", "fit", "load_fit", "read_lab_data"]
+__all__ = ["__version__", "run", "load_protocol", "Result", "fit", "load_fit", "read_lab_data", "InputError"]
 
 
 def __getattr__(name: str):
@@ -19,6 +19,10 @@ def __getattr__(name: str):
         from . import calibration
 
         return getattr(calibration, name)
+    if name == "InputError":
+        from .errors import InputError
+
+        return InputError
     if name == "read_lab_data":
         from .labdata import read_lab_data
 

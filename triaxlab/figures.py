@@ -208,41 +208,52 @@ def _fig4_map(runs):
     return rate_map(m.model(), FIG4_PRESSURES, FIG4_RATES, 0.0)
 
 
+#: the thresholds the claims are checked at, stated with them
+NEGLIGIBLE = 0.01  # the viscous part is negligible below 1 % of q^s_c (as docs/validation.md defines it)
+WEAK = 0.10  # a weak rate effect: the jump changes q by under 10 % (Fig. 6b's reading)
+NO_DECAY = 0.20  # "does not decay": a later jump of the same factor within 20 % of the first
+
+
 def claims_fig4(runs: dict[str, Run]) -> list[Claim]:
-    m = _fig4_map(runs)
-    lab = (m.pressures >= 50e3) & (m.pressures <= 1e6)
-    slow = m.rates <= 1e-5
-    worst_slow = float(m.ratio[np.ix_(lab, slow)].max())
-    k4 = int(np.argmin(np.abs(np.log(m.rates / 1e-4))))
-    at_1e4 = m.ratio[lab, k4]
-    thresholds = m.threshold_rate(0.01)
-    p05 = int(np.nonzero(m.pressures == 500.0)[0][0])
-    p50 = int(np.nonzero(m.pressures == 50e3)[0][0])
-    p100 = int(np.nonzero(m.pressures == 100e3)[0][0])
-    I_lab = float(m.inertial[p100, int(np.argmin(np.abs(np.log(m.rates / 1e-5))))])
+    from .materials import load_material_file
+    from .rate_map import rate_map, threshold_rates
+
+    par = load_material_file(shipped_dir("materials") / "yurakucho.yaml").model()
+    pressures = np.asarray(FIG4_PRESSURES)
+    lab = (pressures >= 50e3) & (pressures <= 1e6)
+    # Exact values at the rates the claims name, not read off the picture's grid.
+    exact = rate_map(par, pressures, [1e-5, 1e-4], 0.0)
+    at_1e5, at_1e4 = exact.ratio[lab, 0], exact.ratio[lab, 1]
+    thresholds = threshold_rates(par, pressures, NEGLIGIBLE)
+    p05 = int(np.nonzero(pressures == 500.0)[0][0])
+    p50 = int(np.nonzero(pressures == 50e3)[0][0])
+    I_lab = float(exact.inertial[int(np.nonzero(pressures == 100e3)[0][0]), 0])
+    lab_text = ", ".join(f"{p / 1e3:g} kPa: {v * 100:.3g} %" for p, v in zip(pressures[lab], at_1e4))
     return [
         Claim(
-            "Fig. 4a: q^v/q^s_c is negligible (< 1 %) below γ̇ = 1e-5 1/s at 50–1000 kPa",
-            f"largest {worst_slow * 100:.3g} %",
-            worst_slow < 0.01,
+            f"Fig. 4a: q^v/q^s_c is negligible (< {NEGLIGIBLE * 100:g} %) at γ̇ ≤ 1e-5 1/s and 50–1000 kPa",
+            f"largest {at_1e5.max() * 100:.3g} % (at 1e-5 1/s, 50 kPa)",
+            bool(at_1e5.max() < NEGLIGIBLE),
         ),
         Claim(
-            "Fig. 4a: q^v/q^s_c reaches 1 % at these rates (significant above)",
-            ", ".join(f"{p / 1e3:g} kPa: {t:.2g} 1/s" for p, t in zip(m.pressures, thresholds)),
+            f"Fig. 4a: the rate at which q^v/q^s_c reaches {NEGLIGIBLE * 100:g} % rises with p'",
+            ", ".join(f"{p / 1e3:g} kPa: {t:.3g} 1/s" for p, t in zip(pressures, thresholds)),
             bool(np.all(np.diff(thresholds) > 0)),
         ),
         Claim(
-            "Conclusions: the viscous part is negligible for γ̇ ≤ 1e-4 1/s at laboratory stresses",
-            f"q^v/q^s_c at 1e-4 1/s: {at_1e4.min() * 100:.2g}–{at_1e4.max() * 100:.2g} % at 50–1000 kPa",
-            bool(at_1e4.max() < 0.02),
+            f"Conclusions: the viscous part is negligible (< {NEGLIGIBLE * 100:g} %) for γ̇ ≤ 1e-4 1/s at laboratory stresses (50–1000 kPa)",
+            f"q^v/q^s_c at 1e-4 1/s: {lab_text}",
+            bool(at_1e4.max() < NEGLIGIBLE),
+            expected=False,
         ),
         Claim(
-            "Fig. 4: at p' ≤ 0.5 kPa the viscous part is significant at rates 10x or more below the laboratory threshold",
-            f"1 % reached at {thresholds[p05]:.2g} 1/s at 0.5 kPa against {thresholds[p50]:.2g} 1/s at 50 kPa",
-            bool(thresholds[p05] <= 0.1 * thresholds[p50]),
+            f"Fig. 4: at p' ≤ 0.5 kPa the viscous part reaches {NEGLIGIBLE * 100:g} % at rates 10x or more below the laboratory threshold",
+            f"{NEGLIGIBLE * 100:g} % reached at {thresholds[p05]:.3g} 1/s at 0.5 kPa against {thresholds[p50]:.3g} 1/s at 50 kPa",
+            # I scales as 1/sqrt(p'): a hundredth of the pressure gives exactly a tenth of the rate
+            bool(thresholds[p05] <= 0.1 * thresholds[p50] * (1 + 1e-9)),
         ),
         Claim(
-            "Text: I ≈ 1e-8 in ordinary soil-mechanics tests (SI reading of I0)",
+            "Text: I ≈ 1e-8 in ordinary soil-mechanics tests (SI reading of I0), i.e. 1e-9 to 1e-7",
             f"I = {I_lab:.2g} at 1e-5 1/s and 100 kPa",
             1e-9 <= I_lab <= 1e-7,
             expected=False,
@@ -261,6 +272,10 @@ def claims_fig6a(runs: dict[str, Run]) -> list[Claim]:
             before, after = jump(r, i)
             jumps.append((i, math.copysign(1, b.rate - a.rate), after - before))
     follows = all(sign * dq > 1e3 for _, sign, dq in jumps)
+    # The same x10 jump early and late in the test: does its size hold?
+    tenfold = [(i, dq) for i, sign, dq in jumps if stages[i].rate == 10 * stages[i - 1].rate]
+    ten = [dq for _, dq in tenfold]
+    ten_at = [r.stages[i - 1].axial_strain_end for i, _ in tenfold]
     start, end = _excess_over_rate(run, 1, stages[0].rate)
     creep = next(s for s in r.stages if s.kind == "creep")
     sel = r["stage"] == creep.index
@@ -272,9 +287,11 @@ def claims_fig6a(runs: dict[str, Run]) -> list[Claim]:
     return [
         Claim("Fig. 6a: Δq follows every rate jump (> 1 kPa, same sign)", ", ".join(f"{dq / 1e3:+.3g}" for _, _, dq in jumps) + " kPa", follows),
         Claim(
-            "Fig. 6a: the jump does not decay with further strain (Isotach)",
-            f"excess over the ε0 path: {start / 1e3:.3g} kPa at the jump, {end / 1e3:.3g} kPa at its end",
-            end >= 0.8 * start,
+            f"Fig. 6a: the jump does not decay with further strain (Isotach): the x10 jump at 2.5 % within {NO_DECAY * 100:g} % of the one at 0.25 %",
+            f"x10 jumps: {ten[0] / 1e3:.3g} kPa at {ten_at[0] * 100:.3g} %, {ten[-1] / 1e3:.3g} kPa at {ten_at[-1] * 100:.3g} % "
+            f"({(ten[-1] / ten[0] - 1) * 100:+.0f} %); within the first jump's stage the excess goes from {start / 1e3:.3g} to {end / 1e3:.3g} kPa",
+            abs(ten[-1] / ten[0] - 1) <= NO_DECAY,
+            expected=False,
         ),
         Claim("Fig. 6a: q^v decays during the one-hour creep", f"q^v from {qv[0] / 1e3:.3g} to {qv[-1] / 1e3:.2g} kPa", qv[-1] < 0.01 * qv[0]),
         Claim("Fig. 6a: εa approaches the reference curve during the creep", f"(q − q^s)/q at the end {abs(qv[-1] / q[-1]):.1e}", abs(qv[-1] / q[-1]) < 1e-3),
@@ -291,7 +308,7 @@ def claims_fig6b(runs: dict[str, Run]) -> list[Claim]:
     before, after = jump(run.result, 1)
     rel = (after - before) / before
     return [
-        Claim("Fig. 6b: weak rate effect: the 20x jump changes q by under 10 %", f"Δq/q = {rel * 100:.3g} %", 0 < rel < 0.10),
+        Claim(f"Fig. 6b: weak rate effect: the 20x jump changes q by under {WEAK * 100:g} %", f"Δq/q = {rel * 100:.3g} %", 0 < rel < WEAK),
     ]
 
 
@@ -316,6 +333,12 @@ def claims_fig7a(runs: dict[str, Run]) -> list[Claim]:
             "Fig. 7a: Miho, the relative rate effect Δq/q of the 100x jump falls as p' rises (50 -> 500 kPa)",
             f"{j['fig7a_miho_50kPa'] * 100:.3g} % -> {j['fig7a_miho_500kPa'] * 100:.3g} %",
             j["fig7a_miho_500kPa"] < j["fig7a_miho_50kPa"],
+        ),
+        Claim(
+            f"Fig. 7a: Miho, the rate effect goes from strong to weak (under {WEAK * 100:g} % at 500 kPa)",
+            f"Δq/q at 500 kPa: {j['fig7a_miho_500kPa'] * 100:.3g} %",
+            j["fig7a_miho_500kPa"] < WEAK,
+            expected=False,
         ),
         Claim(
             "Fig. 7a: Toyoura, the relative rate effect rises as p' falls (400 -> 40 kPa)",

@@ -41,6 +41,28 @@ class RateMap:
         return out
 
 
+def threshold_rates(par: ModelParameters, pressures, level: float, mobilized: float = 0.0) -> np.ndarray:
+    """For each p', the strain rate at which q^v / q^s_c reaches `level`, solved exactly (not read off a grid).
+
+    The ratio rises monotonically with the rate, so bisection in log rate converges;
+    NaN where it never reaches the level (below the collisional limit).
+    """
+    p = np.asarray(pressures, dtype=float)
+    lo = np.full(p.shape, -20.0)
+    hi = np.full(p.shape, 6.0)
+
+    def ratio(log_rate):
+        return SQRT3 * (par.mu1 - mobilized) * rate_fraction(par, 10.0**log_rate, p) / par.M
+
+    reachable = ratio(hi) >= level
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        above = ratio(mid) >= level
+        hi = np.where(above, mid, hi)
+        lo = np.where(above, lo, mid)
+    return np.where(reachable, 10.0 ** hi, np.nan)
+
+
 def rate_map(par: ModelParameters, pressures, rates, mobilized: float = 0.0) -> RateMap:
     p = np.asarray(pressures, dtype=float)[:, None]
     rate = np.asarray(rates, dtype=float)[None, :]
