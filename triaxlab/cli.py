@@ -508,6 +508,8 @@ def sweep(
             f"{spec.name}: {summary.total} cases, {summary.ran} run, {summary.skipped} already done, "
             f"{summary.failed} failed -> {summary.index_csv}"
         )
+        if summary.changed:
+            typer.echo(f"  {summary.changed} cases changed since the last run (their values or the base protocol differ) and ran again")
     if plot:
         from .study_plot import plot_index
 

@@ -9,6 +9,7 @@ streams each finished row to disk, so its memory does not grow with the study.
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 import sys
@@ -36,6 +37,7 @@ class CaseJob:
     outdir: str
     quasi_static_rate: float
     n_stages: int
+    reuse: bool = False  # take a verified case file of the same id instead of running again
 
 
 def output_columns(n_stages: int) -> list[str]:
@@ -55,8 +57,16 @@ def run_case(job: CaseJob) -> dict[str, Any]:
     try:
         proto = load_protocol(job.protocol, list(job.assignments))
         row["id"] = case_id(proto)
-        result = run(proto)
-        result.write_hdf5(Path(job.outdir) / f"{row['id']}.h5", overwrite=True)
+        path = Path(job.outdir) / f"{row['id']}.h5"
+        if job.reuse and verified_case_file(path, row["id"]):
+            # Its row was lost (a crash between the file and the row): rebuilt from the file.
+            from .result import Result
+
+            result = Result.read_hdf5(path)
+        else:
+            result = run(proto)
+            result.attrs["case_id"] = row["id"]
+            result.write_hdf5(path, overwrite=True)
         row.update(scalar_outputs(result, job.n_stages, job.quasi_static_rate))
         row["status"] = "ok" if result.complete else result.status
         row["message"] = result.stopped_reason or ""
@@ -81,6 +91,21 @@ def _batches(jobs: Iterable[CaseJob], size: int) -> Iterator[list[CaseJob]]:
             batch = []
     if batch:
         yield batch
+
+
+def verified_case_file(path: Path, expected_id: str) -> bool:
+    """A case file counts only if it opens, was completed (its status is recorded) and holds this case's id."""
+    if not path.is_file() or path.stat().st_size == 0:
+        return False
+    try:
+        import h5py
+
+        with h5py.File(path, "r") as f:
+            case = f.attrs.get("case_id")
+            case = case.decode() if isinstance(case, bytes) else case
+            return case == expected_id and "status" in f.attrs and "stages" in f and "time" in f
+    except (OSError, KeyError, ValueError):
+        return False
 
 
 def case_id(protocol) -> str:
@@ -120,21 +145,6 @@ def scalar_outputs(result, n_stages: int, rate_threshold: float) -> dict[str, fl
     return out
 
 
-def _bounded(executor: Executor, fn: Callable, jobs: Iterable, window: int) -> Iterator[dict]:
-    """Results as they complete, with at most `window` jobs in flight."""
-    pending = set()
-    for job in jobs:
-        pending.add(executor.submit(fn, job))
-        if len(pending) >= window:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for f in done:
-                yield f.result()
-    while pending:
-        done, pending = wait(pending, return_when=FIRST_COMPLETED)
-        for f in done:
-            yield f.result()
-
-
 class _Progress:
     def __init__(self, total: int, enabled: bool):
         self.total = total
@@ -169,22 +179,38 @@ class SweepSummary:
     failed: int
     index_csv: Path
     index_h5: Path | None
+    changed: int = 0  # cases run again because their inputs or the base protocol changed
 
 
 def _read_partial(path: Path) -> dict[int, dict]:
-    """Rows already finished, from an interrupted run (a torn last line is ignored)."""
+    """Rows already finished, from the journal of an interrupted run.
+
+    The journal is appended a row at a time; a crash or a full disk can leave a
+    torn last line, which is dropped (its case is verified or run again).
+    """
     rows: dict[int, dict] = {}
     if not path.exists():
         return rows
-    with open(path, newline="") as fh:
-        for row in csv.DictReader(fh):
-            try:
-                n = int(row["case"])
-            except (TypeError, ValueError, KeyError):
-                continue
-            if row.get("status") in (None, ""):
-                continue
-            rows[n] = row
+    raw = path.read_bytes()
+    if raw and not raw.endswith(b"\n"):
+        raw = raw[: raw.rfind(b"\n") + 1]
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError("is damaged (not text); remove it and run the study again with --resume", file=str(path)) from None
+    header = text.split("\n", 1)[0].split(",")
+    if header[: len(BASE_COLUMNS)] != list(BASE_COLUMNS):
+        raise InputError("is not a study index (its header is not case,id,status,...); remove it or choose another -o", file=str(path))
+    for row in csv.DictReader(io.StringIO(text)):
+        if None in row or any(v is None for v in row.values()):
+            continue  # a row with a missing or extra field
+        try:
+            n = int(row["case"])
+        except (TypeError, ValueError, KeyError):
+            continue
+        if row.get("status") in (None, ""):
+            continue
+        rows[n] = row
     return rows
 
 
@@ -201,58 +227,68 @@ def sweep(
 ) -> SweepSummary:
     """Run every case of `study` into `outdir`; `checkpoint` is called after each case (to stop on a signal).
 
-    With `resume`, a case counts as done only when its row and its result file are
-    there; failed cases run again unless `keep_failed`.
+    The folder is locked for the life of the sweep. With `resume`, a case counts as
+    done only when its row's id is the case's current id (the hash of its resolved
+    protocol) and its result file is verified; every other case runs again, failed
+    ones too unless `keep_failed`.
     """
     from .protocol import load_protocol
 
     outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    with StudyLock(outdir):
+        return _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progress, checkpoint, load_protocol)
+
+
+def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progress, checkpoint, load_protocol) -> SweepSummary:
     partial = outdir / PARTIAL
     index_csv = outdir / "index.csv"
     if (index_csv.exists() or partial.exists()) and not resume:
         raise InputError("holds a study already; pass --resume to continue it, or choose another -o", file=str(outdir))
-    outdir.mkdir(parents=True, exist_ok=True)
     cases_dir = outdir / "cases"
     cases_dir.mkdir(exist_ok=True)
     n_stages = len(load_protocol(study.protocol).stages)
     columns = list(BASE_COLUMNS) + list(study.parameters) + output_columns(n_stages)
 
-    finished = _read_partial(partial if partial.exists() else index_csv) if resume else {}
+    journal = _read_partial(partial if partial.exists() else index_csv) if resume else {}
     for stale in cases_dir.glob(".*.part"):
         stale.unlink()  # a half-written case of an interrupted run: it runs again
-    # A row counts as done only if its result file is there too (ok and early-stopped runs write one);
-    # a failed case is tried again (the disk may have been full), unless the user keeps failures.
-    finished = {
-        n: r for n, r in finished.items() if (keep_failed and r["status"] == "failed") or (r["status"] != "failed" and (cases_dir / f"{r['id']}.h5").exists())
-    }
-    if resume and index_csv.exists():
-        index_csv.unlink()  # rebuilt below from the rows on disk
     bar = _Progress(study.size, progress)
-    new_file = not partial.exists() or not finished
-    with open(partial, "w" if new_file else "a", newline="") as fh:
+    changed = 0
+    finished: dict[int, dict] = {}
+    # The journal is rewritten with the verified rows only: a torn or stale row never survives.
+    with atomic_output(partial, overwrite=True) as tmp, open(tmp, "w", newline="") as fh:
+        csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore").writeheader()
+    with open(partial, "a", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
-        if new_file:
-            writer.writeheader()
-            for row in finished.values():
-                writer.writerow(row)
         params = {}
 
         def jobs() -> Iterator[CaseJob]:
+            nonlocal changed
             for case in study.cases():
-                if case.number in finished:
-                    bar.update(finished[case.number], skipped=True)
-                    continue
+                assignments = tuple(case.assignments())
+                row = journal.get(case.number)
+                if row is not None:
+                    status = _still_done(row, study, assignments, cases_dir, keep_failed, load_protocol)
+                    if status == "done":
+                        finished[case.number] = row
+                        writer.writerow(row)
+                        bar.update(row, skipped=True)
+                        continue
+                    changed += status == "changed"
                 params[case.number] = dict(case.values)
-                yield CaseJob(case.number, str(study.protocol), tuple(case.assignments()), str(cases_dir), study.quasi_static_rate, n_stages)
+                yield CaseJob(case.number, str(study.protocol), assignments, str(cases_dir), study.quasi_static_rate, n_stages, reuse=resume)
 
         ran = failed = 0
         executor, closer = _executor(workers, scheduler)
+        window = None
         try:
             if executor is None:
                 results: Iterable[dict] = map(run_case, jobs())
             else:
                 size = max(1, min(32, study.size // (8 * max(workers, 1))))
-                results = (row for batch in _bounded(executor, run_batch, _batches(jobs(), size), window=4 * max(workers, 1)) for row in batch)
+                window = _Window(executor, run_batch, _batches(jobs(), size), 4 * max(workers, 1))
+                results = (row for batch in window for row in batch)
             for row in results:
                 row.update(params.pop(row["case"], {}))
                 writer.writerow(row)
@@ -262,11 +298,110 @@ def sweep(
                 bar.update(row)
                 if checkpoint:
                     checkpoint()
+        except BaseException:
+            # Interrupted: the cases that finished meanwhile are recorded, so --resume need not redo them.
+            if window is not None:
+                for batch in window.finished():
+                    for row in batch:
+                        row.update(params.pop(row["case"], {}))
+                        writer.writerow(row)
+                fh.flush()
+            closer(aborted=True)
+            raise
+        else:
+            closer(aborted=False)
         finally:
-            closer()
             bar.close()
     index_h5 = _write_index(partial, index_csv, outdir / "index.h5", columns, study)
-    return SweepSummary(study.size, ran, len(finished), failed + sum(r["status"] == "failed" for r in finished.values()), index_csv, index_h5)
+    if resume:
+        _remove_orphans(cases_dir, index_csv)
+    return SweepSummary(study.size, ran, len(finished), failed + sum(r["status"] == "failed" for r in finished.values()), index_csv, index_h5, changed)
+
+
+def _still_done(row: dict, study: Study, assignments: tuple, cases_dir: Path, keep_failed: bool, load_protocol) -> str:
+    """'done', 'changed' (the case's inputs or the base protocol differ now), or 'redo'."""
+    if row["status"] == "failed":
+        return "done" if keep_failed else "redo"
+    try:
+        current = case_id(load_protocol(study.protocol, list(assignments)))
+    except InputError:
+        return "redo"
+    if current != row["id"]:
+        return "changed"
+    return "done" if verified_case_file(cases_dir / f"{row['id']}.h5", row["id"]) else "redo"
+
+
+def _remove_orphans(cases_dir: Path, index_csv: Path) -> None:
+    """Case files of cases whose inputs changed belong to no row any more."""
+    with open(index_csv, newline="") as fh:
+        ids = {r["id"] for r in csv.DictReader(fh)}
+    for path in cases_dir.glob("*.h5"):
+        if path.stem not in ids:
+            path.unlink()
+
+
+class StudyLock:
+    """An exclusive lock on a study folder for the life of a sweep; a second sweep is told who holds it."""
+
+    NAME = ".triaxlab-sweep.lock"
+
+    def __init__(self, folder: Path):
+        self.path = Path(folder) / self.NAME
+        self.fd: int | None = None
+
+    def __enter__(self) -> "StudyLock":
+        import fcntl
+        import socket
+
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            holder = os.pread(fd, 200, 0).decode(errors="replace").strip() or "another process"
+            os.close(fd)
+            raise InputError(f"is in use by another sweep ({holder}); wait for it to finish, or choose another -o", file=str(self.path.parent)) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"pid {os.getpid()} on {socket.gethostname()}".encode(), 0)
+        self.fd = fd
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.fd is not None:
+            os.ftruncate(self.fd, 0)
+            os.close(self.fd)  # closing releases the lock
+            self.fd = None
+
+
+class _Window:
+    """Results as they complete, with at most `size` jobs in flight; what finished can be collected on the way out."""
+
+    def __init__(self, executor: Executor, fn: Callable, jobs: Iterable, size: int):
+        self.executor, self.fn, self.jobs, self.size = executor, fn, jobs, size
+        self.pending: set = set()
+
+    def __iter__(self):
+        for job in self.jobs:
+            self.pending.add(self.executor.submit(self.fn, job))
+            if len(self.pending) >= self.size:
+                yield from self._collect()
+        while self.pending:
+            yield from self._collect()
+
+    def _collect(self):
+        done, self.pending = wait(self.pending, return_when=FIRST_COMPLETED)
+        for f in done:
+            yield f.result()
+
+    def finished(self) -> list:
+        """The results already done among the jobs in flight; the rest are cancelled."""
+        out = []
+        for f in list(self.pending):
+            if f.done() and not f.cancelled() and f.exception() is None:
+                out.append(f.result())
+            else:
+                f.cancel()
+        self.pending = set()
+        return out
 
 
 @dataclass
@@ -306,19 +441,55 @@ def _executor(workers: int, scheduler: str | None):
             cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1, processes=True, dashboard_address=None)
             client = Client(cluster)
 
-            def close():
+            def close(aborted: bool = False):
                 client.close()
                 cluster.close()
         else:
             client = Client(scheduler)
-            close = client.close
+
+            def close(aborted: bool = False):
+                client.close()
+
         return client.get_executor(), close
     if workers <= 1:
-        return None, lambda: None
+        return None, lambda aborted=False: None
     from concurrent.futures import ProcessPoolExecutor
 
-    pool = ProcessPoolExecutor(max_workers=workers)
-    return pool, pool.shutdown
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(os.getpid(),))
+
+    def close(aborted: bool = False):
+        if aborted:
+            # On a signal, cases in flight are dropped at once (their temporary files never become
+            # results): the coordinator exits in well under a second instead of draining the pool.
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.terminate()
+        pool.shutdown(wait=not aborted, cancel_futures=True)
+
+    return pool, close
+
+
+def _worker_init(parent: int) -> None:
+    """A pool worker: deaf to Ctrl-C (the coordinator handles it), killed by SIGTERM, and gone with its parent."""
+    import signal
+    import threading
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):
+        pass
+
+    def watch() -> None:
+        # Where the kernel cannot tell us (not Linux), notice the parent's death ourselves.
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
 
 
 def _write_index(partial: Path, index_csv: Path, index_h5: Path, columns: list[str], study: Study) -> Path:

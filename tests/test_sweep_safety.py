@@ -1,0 +1,164 @@
+"""A study's results are never stale, lost or corrupted: identity on resume, a torn journal, damaged case
+files, one sweep per folder, workers that die with their coordinator, and finished cases kept on SIGTERM."""
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+import textwrap
+from pathlib import Path
+
+import h5py
+import pytest
+from typer.testing import CliRunner
+
+from triaxlab.cli import app
+from triaxlab.sweep import PARTIAL, StudyLock
+
+BASE = """\
+triaxlab: 1
+material: yurakucho
+initial: {cell_pressure: 10 kPa}
+stages:
+  - creep: {q: 10 kPa, duration: 300 s}
+"""
+
+
+def write_study(folder: Path, vary: str, base: str = BASE) -> Path:
+    (folder / "base.yaml").write_text(base)
+    path = folder / "study.yaml"
+    path.write_text("triaxlab_study: 1\nname: s\nprotocol: base.yaml\nvary:\n" + textwrap.indent(textwrap.dedent(vary), "  "))
+    return path
+
+
+def sweep(folder: Path, *args, code: int = 0):
+    res = CliRunner().invoke(app, ["sweep", str(folder / "study.yaml"), "-o", str(folder / "r"), *args])
+    assert res.exit_code == code, res.output
+    return res
+
+
+def rows(path: Path) -> list[dict]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_resume_reruns_the_cases_whose_inputs_changed(tmp_path):
+    write_study(tmp_path, "initial.cell_pressure: [5 kPa, 10 kPa, 20 kPa]\n")
+    sweep(tmp_path)
+    before = {r["case"]: r for r in rows(tmp_path / "r" / "index.csv")}
+    write_study(tmp_path, "initial.cell_pressure: [5 kPa, 12 kPa, 20 kPa]\n")
+    res = sweep(tmp_path, "--resume")
+    assert "1 run, 2 already done" in res.output
+    after = {r["case"]: r for r in rows(tmp_path / "r" / "index.csv")}
+    assert float(after["1"]["initial.cell_pressure"]) == 12e3 and after["1"]["id"] != before["1"]["id"]
+    assert after["0"]["id"] == before["0"]["id"]
+    files = {p.stem for p in (tmp_path / "r" / "cases").glob("*.h5")}
+    assert files == {r["id"] for r in after.values()}  # the old case's file went with its row
+
+
+def test_resume_after_the_base_protocol_changed_reruns_everything(tmp_path):
+    write_study(tmp_path, "initial.cell_pressure: [5 kPa, 10 kPa]\n")
+    sweep(tmp_path)
+    write_study(tmp_path, "initial.cell_pressure: [5 kPa, 10 kPa]\n", base=BASE.replace("300 s", "200 s"))
+    res = sweep(tmp_path, "--resume")
+    assert "2 run, 0 already done" in res.output and "2 cases changed" in res.output
+
+
+def test_a_torn_journal_line_is_dropped_and_its_case_rebuilt(tmp_path):
+    write_study(tmp_path, "initial.cell_pressure: [5 kPa, 10 kPa, 20 kPa]\n")
+    sweep(tmp_path)
+    out = tmp_path / "r"
+    index = (out / "index.csv").read_bytes()
+    (out / "index.csv").unlink()
+    (out / PARTIAL).write_bytes(index[: len(index) - 25])  # a crash mid-row
+    mtimes = {p.name: p.stat().st_mtime_ns for p in (out / "cases").iterdir()}
+    sweep(tmp_path, "--resume")
+    final = rows(out / "index.csv")
+    assert [r["case"] for r in final] == ["0", "1", "2"] and all(r["status"] == "ok" for r in final)
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "cases").iterdir()} == mtimes  # rebuilt from the file, not rerun
+
+
+@pytest.mark.parametrize("damage", ["truncate", "zero", "random"])
+def test_a_damaged_case_file_is_run_again(tmp_path, damage):
+    write_study(tmp_path, "initial.cell_pressure: [5 kPa, 10 kPa]\n")
+    sweep(tmp_path)
+    out = tmp_path / "r"
+    victim = out / "cases" / f"{rows(out / 'index.csv')[1]['id']}.h5"
+    size = victim.stat().st_size
+    data = {"truncate": victim.read_bytes()[: size // 3], "zero": bytes(size), "random": os.urandom(size)}[damage]
+    victim.write_bytes(data)
+    res = sweep(tmp_path, "--resume")
+    assert "1 run, 1 already done" in res.output
+    with h5py.File(victim) as f:
+        assert f.attrs["case_id"] == victim.stem
+
+
+def test_a_second_sweep_on_a_locked_folder_is_refused(tmp_path):
+    write_study(tmp_path, "initial.cell_pressure: [5 kPa]\n")
+    (tmp_path / "r").mkdir()
+    with StudyLock(tmp_path / "r"):
+        res = sweep(tmp_path, code=2)
+    assert "is in use by another sweep (pid" in res.output
+    sweep(tmp_path)  # released
+
+
+SLOW = BASE.replace("stages:", "output: {max_interval: 0.02 s}\nstages:")
+
+
+def _children(pid: int) -> set[int]:
+    out = set()
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.add(int(entry.name))
+    return out
+
+
+def _start(tmp_path: Path, *args) -> subprocess.Popen:
+    write_study(tmp_path, "initial.cell_pressure: {log: [10 kPa, 50 kPa], num: 200}\n", base=SLOW)
+    cmd = [sys.executable, "-m", "triaxlab.cli", "sweep", str(tmp_path / "study.yaml"), "-o", str(tmp_path / "r"), "--quiet", *args]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_rows(path: Path, n: int, timeout: float = 60) -> None:
+    deadline = time.time() + timeout
+    while time.time() < deadline and (not path.exists() or len(path.read_text().splitlines()) < n):
+        time.sleep(0.05)
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find the workers")
+def test_pool_workers_exit_when_the_coordinator_is_killed(tmp_path):
+    proc = _start(tmp_path, "--workers", "2")
+    _wait_rows(tmp_path / "r" / PARTIAL, 3)
+    workers = _children(proc.pid)
+    assert workers
+    proc.kill()
+    proc.wait(timeout=10)
+    deadline = time.time() + 15
+    while time.time() < deadline and any(Path(f"/proc/{w}").exists() and "Z" not in Path(f"/proc/{w}/stat").read_text().split()[2] for w in workers):
+        time.sleep(0.1)
+    alive = [w for w in workers if Path(f"/proc/{w}").exists() and "Z" not in Path(f"/proc/{w}/stat").read_text().split()[2]]
+    assert not alive
+
+
+def test_sigterm_to_a_pool_sweep_keeps_every_finished_case(tmp_path):
+    proc = _start(tmp_path, "--workers", "2")
+    partial = tmp_path / "r" / PARTIAL
+    _wait_rows(partial, 10)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 143, err
+    recorded = {r["id"] for r in rows(partial) if r["status"] == "ok"}
+    files = {p.stem for p in (tmp_path / "r" / "cases").glob("*.h5")}
+    assert recorded <= files
+    assert len(files - recorded) <= 2  # at most the cases in flight on the two workers; --resume verifies those
+    res = subprocess.run([sys.executable, "-m", "triaxlab.cli", "sweep", str(tmp_path / "study.yaml"), "-o", str(tmp_path / "r"), "--resume", "--quiet", "--workers", "2"],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert len(rows(tmp_path / "r" / "index.csv")) == 200
