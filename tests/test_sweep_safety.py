@@ -155,10 +155,12 @@ def test_sigterm_to_a_pool_sweep_keeps_every_finished_case(tmp_path):
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 143, err
     recorded = {r["id"] for r in rows(partial) if r["status"] == "ok"}
-    files = {p.stem for p in (tmp_path / "r" / "cases").glob("*.h5")}
-    assert recorded <= files
-    assert len(files - recorded) <= 2  # at most the cases in flight on the two workers; --resume verifies those
+    cases = tmp_path / "r" / "cases"
+    files = {p.stem: p.stat().st_mtime_ns for p in cases.glob("*.h5")}
+    assert recorded and recorded <= set(files)
+    # Cases finished inside a batch still in flight have a file but no row yet: resume verifies and keeps them.
     res = subprocess.run([sys.executable, "-m", "triaxlab.cli", "sweep", str(tmp_path / "study.yaml"), "-o", str(tmp_path / "r"), "--resume", "--quiet", "--workers", "2"],
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert len(rows(tmp_path / "r" / "index.csv")) == 200
+    assert all((cases / f"{k}.h5").stat().st_mtime_ns == v for k, v in files.items())  # none run twice
