@@ -1,7 +1,6 @@
 """Calibration: lab data in, the fit file's errors, recovery of known parameters, the output folder, the Dobrany example."""
 
 import json
-import os
 import re
 import shutil
 import signal

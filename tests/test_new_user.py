@@ -1,6 +1,5 @@
 """What a new user hits first: implausible values warned about, limits reported as limits, numbers that mean something."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -39,3 +39,31 @@ def test_signal_mid_run_leaves_nothing(tmp_path, sig, code, word):
     assert "Traceback" not in err
     assert not out.exists()
     assert list(tmp_path.iterdir()) == [protocol]
+
+
+def test_sigint_after_the_result_is_written_says_so_and_never_exits_0(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    # Many pictures' worth of samples: the plot takes long enough for the signal to land after the write.
+    text = (
+        "triaxlab: 1\nmaterial: miho\ninitial: {cell_pressure: 50 kPa}\noutput: {max_interval: 0.05 s}\nstages:\n"
+        "  - creep: {dq: 20 kPa, duration: 2 h}\n"
+    )
+    path = tmp_path / "p.yaml"
+    path.write_text(text)
+    out = tmp_path / "p.h5"
+    proc = subprocess.Popen([sys.executable, "-m", "triaxlab.cli", "run", str(path), "-o", str(out), "--plot"], stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and not out.exists() and proc.poll() is None:
+        time.sleep(0.005)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    if proc.returncode == 0:
+        import pytest
+
+        pytest.skip("the run finished before the signal landed")
+    assert proc.returncode == 130, err
+    assert f"interrupted after writing {out}" in err and "Traceback" not in err

@@ -115,10 +115,11 @@ def run(
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
     """Run a protocol and write its result to HDF5."""
-    from .errors import EXIT_SIGINT, EXIT_SIGTERM, InputError
+    from .errors import InputError
 
     dest = output if output is not None else Path.cwd() / f"{protocol.stem}.h5"
     progress = _Progress(not quiet and not json_out)
+    written: list[Path] = []
     with _Signals():
         try:
             from .api import run as run_protocol
@@ -142,23 +143,25 @@ def run(
 
                 result.attrs["verify"] = json.dumps(verify_run(proto, result).as_dict())
             progress.close()
+            # The result is committed once its file is renamed into place; pictures come after.
             result.write_hdf5(dest, overwrite=overwrite)
+            written.append(dest)
             plots = []
             if plot:
                 from .plot import plot_result
 
                 plots = plot_result(result, dest.with_suffix(""), data=measured, overwrite=overwrite)
+                written.extend(plots)
+            checkpoint()
         except InputError as exc:
             progress.close()
             _fail(exc, debug)
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, Terminated) as exc:
             progress.close()
-            typer.echo(f"interrupted: {dest} was not written", err=True)
-            raise typer.Exit(EXIT_SIGINT)
-        except Terminated:
-            progress.close()
-            typer.echo(f"terminated: {dest} was not written", err=True)
-            raise typer.Exit(EXIT_SIGTERM)
+            _interrupted(exc, dest, written)
+    if _received:
+        # A signal whose exception was lost (raised inside a callback): never exit 0 after it.
+        _interrupted(KeyboardInterrupt() if _received[0] == signal.SIGINT else Terminated(), dest, written)
 
     for w in result.warnings:
         if not json_out and not quiet:
@@ -177,6 +180,18 @@ def run(
     if not result.complete:
         typer.echo(f"stopped early: {result.stopped_reason}; the results computed up to there are in {dest}", err=True)
     raise typer.Exit(result.exit_code)
+
+
+def _interrupted(exc: BaseException, dest: Path, written: list[Path]) -> None:
+    """Say what a signal left behind: nothing before the result was committed, else exactly what was written."""
+    from .errors import EXIT_SIGINT, EXIT_SIGTERM
+
+    word, code = ("interrupted", EXIT_SIGINT) if isinstance(exc, KeyboardInterrupt) else ("terminated", EXIT_SIGTERM)
+    if not written:
+        typer.echo(f"{word}: {dest} was not written", err=True)
+    else:
+        typer.echo(f"{word} after writing {', '.join(str(p) for p in written)}; the pictures after those were not written", err=True)
+    raise typer.Exit(code)
 
 
 def _read_data(path: Path, column: Optional[List[str]], plot: bool):
@@ -276,13 +291,20 @@ def validate(
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
     """Check a protocol without running it."""
-    from .errors import InputError
+    from .errors import EXIT_SIGINT, EXIT_SIGTERM, InputError
     from .protocol import load_protocol
 
-    try:
-        proto = load_protocol(protocol, list(set_ or []))
-    except InputError as exc:
-        _fail(exc, debug)
+    with _Signals():
+        try:
+            proto = load_protocol(protocol, list(set_ or []))
+        except InputError as exc:
+            _fail(exc, debug)
+        except KeyboardInterrupt:
+            typer.echo("interrupted", err=True)
+            raise typer.Exit(EXIT_SIGINT)
+        except Terminated:
+            typer.echo("terminated", err=True)
+            raise typer.Exit(EXIT_SIGTERM)
     for w in proto.warnings:
         typer.echo(f"warning: {w}", err=True)
     typer.echo(f"ok: {protocol}: {len(proto.stages)} stages, material {proto.material.name}, {proto.path} path")

@@ -108,7 +108,7 @@ def parse_columns(raw: Any, where: str) -> dict[str, Column]:
     if raw is None:
         return {}
     if not isinstance(raw, dict):
-        raise InputError(f"expected a mapping of quantity to column header, e.g. {{q: 'q [kPa]'}}", file=where)
+        raise InputError("expected a mapping of quantity to column header, e.g. {q: 'q [kPa]'}", file=where)
     out: dict[str, Column] = {}
     for key, value in raw.items():
         quantity = QUANTITY_ALIASES.get(key, key)

@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 
 from .objective import Objective
 from .optimize import Optimum, Progress, minimise, statistics
