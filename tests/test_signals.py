@@ -11,6 +11,7 @@ LONG = """\
 triaxlab: 1
 material: miho
 initial: {cell_pressure: 50 kPa}
+limits: {stages: 200000}
 stages:
   - repeat:
       times: 200000

@@ -5,7 +5,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +32,19 @@ STAGE_CONDITIONS = {
     "creep": ("axial_strain", "time", "strain_rate_below", "strain_rate_above"),
     "stress_rate": ("axial_strain", "q", "p", "time", "strain_rate_below", "strain_rate_above"),
     "relaxation": ("time",),
+}
+#: the physical range of values, checked before any work: outside, a run means nothing or never ends
+RANGES = {
+    "strain_rate_below": (1e-20, 1e3, "1/s"),
+    "strain_rate_above": (1e-20, 1e3, "1/s"),
+    "time": (1e-9, 1e15, "s"),
+    "duration": (1e-9, 1e15, "s"),
+    "q": (0.0, 1e10, "Pa"),
+    "p": (0.0, 1e10, "Pa"),
+    "dq": (0.0, 1e10, "Pa"),
+    "confining": (1e-6, 1e10, "Pa"),
+    "strain_rate": (1e-20, 1e3, "1/s"),
+    "stress_rate": (1e-20, 1e12, "Pa/s"),
 }
 WHY_NEVER = {
     "strain_rate": "the strain rate is held constant in a strain_rate stage",
@@ -84,11 +97,16 @@ class SolverSettings:
         return cls(name, **ACCURACY_PRESETS[name])
 
 
+#: stages a protocol may expand to unless it raises the limit (limits: {stages: N})
+DEFAULT_MAX_STAGES = 100_000
+
+
 @dataclass(frozen=True)
 class OutputSettings:
     max_interval: float | None = None  # s
     max_strain_interval: float = 2e-4  # axial strain between samples under strain control
     points_per_decade: int = 20
+    max_samples: int = 2_000_000  # per stage (limits.samples)
 
 
 @dataclass(frozen=True)
@@ -192,7 +210,7 @@ def _kind(value: Any) -> str:
 
 # --- the schema --------------------------------------------------------------------
 
-TOP_KEYS = ("triaxlab", "name", "description", "material", "path", "initial", "solver", "model", "output", "stages")
+TOP_KEYS = ("triaxlab", "name", "description", "material", "path", "initial", "solver", "model", "output", "limits", "stages")
 
 
 def load_protocol(source: str | Path, overrides: list[str] | None = None, accuracy: str | None = None) -> Protocol:
@@ -234,10 +252,17 @@ def protocol_from_document(
         raise check.error(f"a {path_kind} path starts from '{key}', not '{other}'", ("initial", other))
     check.keys(initial, (key,), ("initial",), required=(key,))
     confining = check.quantity(initial[key], units.PRESSURE, ("initial", key), positive=True)
+    _in_range(check, "confining", confining, initial[key], ("initial", key))
 
     solver = _solver(check, data.get("solver"), accuracy)
     viscous, cap = _model_options(check, data.get("model"))
-    output = _output(check, data.get("output"))
+    max_stages, max_samples = _limits(check, data.get("limits"))
+    output = replace(_output(check, data.get("output")), max_samples=max_samples)
+    count = _count_stages(data["stages"])
+    if count > max_stages:
+        raise check.error(
+            f"expands to {count:,} stages, more than the limit of {max_stages:,}; fewer repeats, or raise limits.stages", ("stages",)
+        )
     stages = tuple(_stages(check, data["stages"], ("stages",)))
     if not stages:
         raise check.error("the protocol has no stages; add at least one", ("stages",))
@@ -326,6 +351,38 @@ def _model_options(check: _Checker, raw: Any) -> tuple[bool, bool]:
     return out[0], out[1]
 
 
+def _limits(check: _Checker, raw: Any) -> tuple[int, int]:
+    from .sampling import DEFAULT_MAX_SAMPLES
+
+    raw = {} if raw is None else check.mapping(raw, ("limits",), "limits: stages and samples")
+    check.keys(raw, ("stages", "samples"), ("limits",))
+    out = []
+    for key, default in (("stages", DEFAULT_MAX_STAGES), ("samples", DEFAULT_MAX_SAMPLES)):
+        value = raw.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 10**10:
+            raise check.error(f"expected a whole number from 1 to 1e10, got {_kind(value)}", ("limits", key))
+        out.append(value)
+    return out[0], out[1]
+
+
+def _count_stages(raw: Any) -> int:
+    """Stages a list expands to, counted before anything is expanded (repeats of repeats multiply)."""
+    if not isinstance(raw, list):
+        return 0
+    total = 0
+    for entry in raw:
+        if isinstance(entry, dict) and len(entry) == 1 and "repeat" in entry and isinstance(entry["repeat"], dict):
+            body = entry["repeat"]
+            times = body.get("times")
+            times = times if isinstance(times, int) and not isinstance(times, bool) and times > 0 else 1
+            total += times * _count_stages(body.get("stages"))
+        else:
+            total += 1
+        if total > 10**12:
+            break
+    return total
+
+
 def _output(check: _Checker, raw: Any) -> OutputSettings:
     raw = {} if raw is None else check.mapping(raw, ("output",), "output settings")
     check.keys(raw, ("max_interval", "max_strain_interval", "points_per_decade"), ("output",))
@@ -395,15 +452,19 @@ def _stage(check: _Checker, kind: str, body: Any, where: tuple, tag: str) -> Sta
             raise check.error(f"missing required key 'rate' (for example rate: {example})", where)
         dim = units.RATE if kind == "strain_rate" else units.PRESSURE_RATE
         fields["rate"] = check.quantity(body["rate"], dim, where + ("rate",), nonzero=True)
+        _in_range(check, kind, fields["rate"], body["rate"], where + ("rate",))
     if kind == "creep":
         if ("q" in body) == ("dq" in body):
             raise check.error("a creep stage needs exactly one of 'q' (the held stress) or 'dq' (a step from the current q)", where)
         if "q" in body:
             fields["q"] = check.quantity(body["q"], units.PRESSURE, where + ("q",))
+            _in_range(check, "q", fields["q"], body["q"], where + ("q",))
         else:
             fields["dq"] = check.quantity(body["dq"], units.PRESSURE, where + ("dq",))
+            _in_range(check, "dq", fields["dq"], body["dq"], where + ("dq",))
     if "duration" in body:
         fields["duration"] = check.quantity(body["duration"], units.TIME, where + ("duration",), positive=True)
+        _in_range(check, "duration", fields["duration"], body["duration"], where + ("duration",))
     until = ()
     if "until" in body:
         until = _until(check, kind, body["until"], where + ("until",))
@@ -413,6 +474,12 @@ def _stage(check: _Checker, kind: str, body: Any, where: tuple, tag: str) -> Sta
     return Stage(
         kind=kind, label=format_path(where[:-1]) + tag, until=until, line=check.doc.line_of(where), origins=origins, **fields
     )
+
+
+def _in_range(check: _Checker, name: str, number: float, given: Any, where: tuple) -> None:
+    lo, hi, unit = RANGES[name]
+    if not lo <= abs(number) <= hi:
+        raise check.error(f"must lie between {lo:g} and {hi:g} {unit} in size, got {given!r}", where)
 
 
 def _until(check: _Checker, kind: str, raw: Any, where: tuple) -> tuple[Condition, ...]:
@@ -430,6 +497,9 @@ def _until(check: _Checker, kind: str, raw: Any, where: tuple) -> tuple[Conditio
             )
         positive = name in ("time", "strain_rate_below", "strain_rate_above")
         number = check.quantity(value, CONDITION_DIMENSIONS[name], where + (name,), positive=positive)
+        if name in RANGES and not RANGES[name][0] <= abs(number) <= RANGES[name][1]:
+            lo, hi, what = RANGES[name]
+            raise check.error(f"must lie between {lo:g} and {hi:g} {what}, got {value!r}", where + (name,))
         if name == "p" and not number > 0:
             raise check.error(f"p' must be positive, got {value!r}", where + (name,))
         conditions.append(Condition(name, number))

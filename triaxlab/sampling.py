@@ -10,11 +10,34 @@ import math
 from dataclasses import dataclass
 
 
+#: samples one stage may produce unless the protocol raises it (limits: {samples: N}); 2 million samples are 200 MB of result
+DEFAULT_MAX_SAMPLES = 2_000_000
+
+
+class SampleLimit(ValueError):
+    """More samples asked for than the protocol's limit allows."""
+
+
 @dataclass(frozen=True)
 class SampleClock:
     first: float  # first sample after the stage start, s
     per_decade: int  # logarithmic samples per decade of time
     max_dt: float = math.inf  # largest spacing, s
+    max_samples: int = DEFAULT_MAX_SAMPLES
+
+    def check(self, ta: float, tb: float) -> None:
+        """Refuse, before any work, a span that would need more samples than the limit."""
+        if math.isfinite(tb) and self.estimate(ta, tb) > self.max_samples:
+            raise SampleLimit(f"{self.estimate(ta, tb):.3g} samples")
+
+    def estimate(self, ta: float, tb: float) -> float:
+        """How many samples between() would return for (ta, tb], without making them."""
+        if tb <= ta:
+            return 0.0
+        _, t_switch = self._switch
+        log_part = self.per_decade * max(0.0, math.log10(max(min(tb, t_switch), self.first) / self.first)) + 1
+        uniform = (tb - max(ta, t_switch)) / self.max_dt if math.isfinite(t_switch) and tb > t_switch else 0.0
+        return log_part + uniform
 
     @property
     def _switch(self) -> tuple[int, float]:
@@ -32,6 +55,9 @@ class SampleClock:
         """Sample times in (ta, tb], measured from the stage start."""
         if tb <= ta:
             return []
+        n = self.estimate(ta, tb)
+        if n > self.max_samples:
+            raise SampleLimit(f"{n:.3g} samples")
         k_switch, t_switch = self._switch
         out: list[float] = []
         n = self.per_decade

@@ -10,7 +10,8 @@ import numpy as np
 from .errors import InputError
 from .model import StressPath
 from .protocol import Protocol
-from .solve.common import Context, StageOutput, State
+from .sampling import SampleLimit
+from .solve.common import Context, StageOutput, State, stage_error
 from .solve.strain import solve_relaxation, solve_strain_rate
 from .solve.stress import solve_creep, solve_stress_rate
 
@@ -43,7 +44,15 @@ def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[li
         if progress:
             progress(i, n, stage.kind)
         try:
-            out = SOLVERS[stage.kind](ctx, stage, state)
+            try:
+                out = SOLVERS[stage.kind](ctx, stage, state)
+            except SampleLimit as exc:
+                raise stage_error(
+                    ctx,
+                    stage,
+                    f"would produce {exc}, more than the limit of {ctx.output.max_samples:,} a stage; give a longer "
+                    "output.max_interval (or output.max_strain_interval), or raise limits.samples",
+                ) from None
         except InputError as exc:
             if not runs:
                 raise  # nothing computed yet: an input error, nothing is written

@@ -64,6 +64,7 @@ class _Budget:
             )
 
 
+@lru_cache(maxsize=1)
 def _loader():
     """SafeLoader with YAML 1.2 numbers: 0x10, 0b11, 0o17 and 1:30 stay text instead of becoming integers."""
     import re
@@ -84,6 +85,11 @@ def _loader():
         list("-+0123456789."),
     )
     return Loader
+
+
+@lru_cache(maxsize=1)
+def _constructor():
+    return _loader()(" ")
 
 
 def _convert(node, path: tuple, lines: dict[tuple, int], file: str | None, budget: _Budget | None = None):
@@ -129,7 +135,7 @@ def _plain_scalar(node, file: str | None = None, path: tuple = ()):
     if not node.tag.startswith(_STANDARD_TAG):
         raise InputError(f"YAML tags such as '{node.tag}' are not read; write the plain value", file=file, line=line, path=path)
     try:
-        value = _loader()(" ").construct_object(node, deep=True)
+        value = _constructor().construct_object(node, deep=True)
     except (ValueError, TypeError, yaml.YAMLError) as exc:
         raise InputError(f"cannot read {node.value!r} as {node.tag[len(_STANDARD_TAG):]}: {str(exc).splitlines()[0]}", file=file, line=line, path=path) from None
     if isinstance(value, str) and ("\x00" in value or any(0xD800 <= ord(c) <= 0xDFFF for c in value)):

@@ -76,9 +76,11 @@ def solve_strain_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
         first=min(1e-6 / abs(eps_rate), t_cap / 100 if math.isfinite(t_cap) else math.inf),
         per_decade=ctx.output.points_per_decade,
         max_dt=min(ctx.output.max_interval or math.inf, ctx.output.max_strain_interval / abs(eps_rate)),
+        max_samples=ctx.output.max_samples,
     )
     q_start = float(_q_at(ctx, np.array([state.gamma]), rate)[0])
     horizon = min(t_cap, t_strain_limit)
+    clock.check(0.0, horizon)
 
     hit = False
     if target is None:
@@ -161,7 +163,7 @@ def solve_relaxation(ctx: Context, stage: Stage, state: State) -> StageOutput:
     """Strain held: the viscous stress vanishes at t = 0+, q drops to q^s and stays."""
     t_end = time_limit(stage)
     q_rest = float(_q_at(ctx, np.array([state.gamma]), 0.0)[0])
-    clock = SampleClock(first=t_end * 1e-3, per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or t_end / 10)
+    clock = SampleClock(first=t_end * 1e-3, per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or t_end / 10, max_samples=ctx.output.max_samples)
     times = np.array([0.0] + clock.between(0.0, t_end))
     if times[-1] < t_end:
         times = np.append(times, t_end)

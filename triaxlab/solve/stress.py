@@ -293,9 +293,10 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
     first = tau * 1e-2
     if math.isfinite(t_cap):
         first = min(first, t_cap * 1e-3)
-    clock = SampleClock(first=first, per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or math.inf)
+    clock = SampleClock(first=first, per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or math.inf, max_samples=ctx.output.max_samples)
     events = _events(ctx, stage, q_of_t, p_of_t)
     horizon = t_cap if math.isfinite(t_cap) else 1e15
+    clock.check(0.0, t_cap)
     sol = solver.solve(0.0, state.gamma, horizon, clock.between, events)
     t = np.array([0.0] + sol.t + [sol.t_end])
     gamma = np.array([state.gamma] + sol.y + [sol.y_end])
@@ -315,6 +316,7 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
         reason = sol.event
     else:
         reason = cap_reason or (time_reason(stage, t_cap) if math.isfinite(t_cap) else "")
+    no_reason = not reason and sol.status != "failed"
     if sol.status == "failed":
         # Only the samples with a physical rate: nothing past the model's domain is written.
         finite = np.isfinite(rate)
@@ -344,6 +346,10 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
     elif sol.event == "strain limit":
         out.status = "limit"
         out.reason = f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %"
+    if no_reason and out.status == "ok":
+        # No condition met before the integration horizon: a stop, never a stage without a reason.
+        out.status = "limit"
+        out.reason = f"limit: {horizon:.0e} s passed without meeting the stage's condition; give it a duration"
     out.stats = {"nfev": sol.nfev, "njev": sol.njev, "nsteps": sol.nsteps, "nrejected": sol.nrejected}
     return out
 
