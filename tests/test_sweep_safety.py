@@ -164,3 +164,42 @@ def test_sigterm_to_a_pool_sweep_keeps_every_finished_case(tmp_path):
     assert res.returncode == 0, res.stderr
     assert len(rows(tmp_path / "r" / "index.csv")) == 200
     assert all((cases / f"{k}.h5").stat().st_mtime_ns == v for k, v in files.items())  # none run twice
+
+
+def test_stale_part_files_of_a_killed_writer_are_removed(tmp_path):
+    from triaxlab.atomic import atomic_output
+
+    dest = tmp_path / "out.h5"
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True).stdout.strip()
+    stale = tmp_path / f".out.h5.{dead}.abc123.part"
+    live = tmp_path / f".out.h5.{os.getpid()}.def456.part"
+    stale.write_bytes(b"half")
+    live.write_bytes(b"in use")
+    with atomic_output(dest) as tmp:
+        tmp.write_bytes(b"x")
+    assert not stale.exists() and live.exists() and dest.read_bytes() == b"x"
+
+
+def test_the_protocol_itself_is_never_the_output(tmp_path):
+    protocol = tmp_path / "p.yaml"
+    protocol.write_text(BASE)
+    res = CliRunner().invoke(app, ["run", str(protocol), "-o", str(protocol), "--overwrite"])
+    assert res.exit_code == 2 and "is the protocol itself" in res.output
+    assert protocol.read_text() == BASE
+
+
+def test_material_files_resolve_beside_the_protocol_and_are_hashed(tmp_path, monkeypatch):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "sand.yaml").write_text((Path(__file__).parent.parent / "materials" / "miho.yaml").read_text())
+    (tmp_path / "sand.yaml").write_text((Path(__file__).parent.parent / "materials" / "toyoura.yaml").read_text())
+    protocol = tmp_path / "sub" / "p.yaml"
+    protocol.write_text(BASE.replace("material: yurakucho", "material: sand.yaml"))
+    monkeypatch.chdir(tmp_path)  # the working folder holds another sand.yaml
+    out = tmp_path / "o.h5"
+    res = CliRunner().invoke(app, ["run", str(protocol), "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    with h5py.File(out) as f:
+        assert f.attrs["material_file"] == str((tmp_path / "sub" / "sand.yaml").resolve())
+        import hashlib
+
+        assert f.attrs["material_sha256"] == hashlib.sha256((tmp_path / "sub" / "sand.yaml").read_bytes()).hexdigest()

@@ -11,6 +11,38 @@ from typing import Iterator
 from .errors import InputError
 
 
+def remove_stale_parts(dest: Path) -> list[Path]:
+    """Temporary files of dest left by a writer that was killed (SIGKILL, power loss): its pid is gone."""
+    import re
+
+    pattern = re.compile(rf"^\.{re.escape(dest.name)}\.(\d+)\..*\.part$")
+    removed = []
+    try:
+        candidates = list(dest.parent.glob(f".{dest.name}.*.part"))
+    except OSError:
+        return removed
+    for path in candidates:
+        match = pattern.match(path.name)
+        if not match or _alive(int(match.group(1))):
+            continue
+        try:
+            path.unlink()
+            removed.append(path)
+        except OSError:
+            pass
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def current_umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
@@ -27,8 +59,10 @@ def atomic_output(dest: str | Path, *, overwrite: bool = False) -> Iterator[Path
     """
     dest = Path(dest)
     tmp: Path | None = None
+    remove_stale_parts(dest)
     try:
-        fd, name = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=".part", dir=dest.parent)
+        # The writer's pid is in the name, so that a later run can tell a stale file from a live one.
+        fd, name = tempfile.mkstemp(prefix=f".{dest.name}.{os.getpid()}.", suffix=".part", dir=dest.parent)
         os.close(fd)
         tmp = Path(name)
         yield tmp

@@ -126,6 +126,8 @@ def run(
             from .protocol import load_protocol
             from .result import check_destination
 
+            if dest.exists() and protocol.exists() and dest.resolve() == protocol.resolve():
+                raise InputError("is the protocol itself; choose another -o for the result", file=str(dest))
             proto = load_protocol(protocol, list(set_ or []), accuracy)
             measured = _read_data(data, column, plot) if data is not None else None
             check_destination(dest, overwrite)
@@ -405,10 +407,15 @@ def rate_map_command(
             parts = [x.strip() for x in rates.split(",")]
             if len(parts) != 3:
                 raise InputError("expected 'LOW, HIGH, N', for example '1e-8 1/s, 1 1/s, 200'", file="--rates")
-            lo, hi = (units.to_si(x, units.RATE) for x in parts[:2])
-            n = int(parts[2])
-            if not (0 < lo < hi) or n < 2:
-                raise InputError("expected 0 < LOW < HIGH and N >= 2", file="--rates")
+            try:
+                lo, hi = (units.to_si(x, units.RATE) for x in parts[:2])
+                n = int(parts[2])
+            except units.UnitError as exc:
+                raise InputError(str(exc), file="--rates") from None
+            except ValueError:
+                raise InputError(f"N must be a whole number, got {parts[2]!r}", file="--rates") from None
+            if not (0 < lo < hi) or not 2 <= n <= 100_000:
+                raise InputError("expected 0 < LOW < HIGH and 2 <= N <= 100000", file="--rates")
             grid = np.logspace(np.log10(lo), np.log10(hi), n)
         if any(p <= 0 for p in p_list):
             raise InputError("pressures must be positive", file="--pressures")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import difflib
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -65,6 +65,8 @@ class Material:
     description: str = ""
     source: Any = None
     warnings: tuple[str, ...] = field(default=(), compare=False)
+    file: str = ""  # the material file it was read from, if any
+    file_sha256: str = ""
 
     @property
     def void_ratio(self) -> float:
@@ -126,7 +128,7 @@ class Material:
         )
 
     def as_si_dict(self) -> dict[str, Any]:
-        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("warnings", "void_ratio_given")}
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("warnings", "void_ratio_given", "file", "file_sha256")}
         out["void_ratio"] = self.void_ratio
         out["I0_si"] = self.I0_si
         return out
@@ -266,6 +268,9 @@ def load_material_file(path: str | Path, name: str | None = None) -> Material:
     if not isinstance(doc.data, dict):
         raise doc.error("a material file must be a mapping of field: value", ())
     material = material_from_mapping(doc.data, doc, (), default_name=name or Path(path).stem)
+    import hashlib
+
+    material = replace(material, file=str(Path(path).resolve()), file_sha256=hashlib.sha256(Path(path).read_bytes()).hexdigest())
     if Path(path).resolve().parent != shipped_dir("materials").resolve():
         material = _with_user_warnings(material)
     return material
@@ -320,7 +325,8 @@ def derive_material(base: Material, own: dict, doc: Document, path: tuple) -> Ma
 def _shipped_path(name: str, base_dir: Path | None) -> Path | None:
     if _looks_like_path(name):
         candidate = Path(name)
-        if not candidate.is_absolute() and base_dir is not None and not candidate.exists():
+        # Relative to the file that names it, never to the working folder: the same protocol, the same material.
+        if not candidate.is_absolute() and base_dir is not None:
             candidate = base_dir / candidate
         return candidate
     candidate = shipped_dir("materials") / f"{name}.yaml"

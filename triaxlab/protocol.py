@@ -97,6 +97,8 @@ class SolverSettings:
         return cls(name, **ACCURACY_PRESETS[name])
 
 
+#: the longest name or description: it is stored with every result
+MAX_TEXT = 100_000
 #: stages a protocol may expand to unless it raises the limit (limits: {stages: N})
 DEFAULT_MAX_STAGES = 100_000
 
@@ -267,6 +269,9 @@ def protocol_from_document(
     if not stages:
         raise check.error("the protocol has no stages; add at least one", ("stages",))
     notes = _implausible(confining, stages)
+    for key in ("name", "description"):
+        if len(str(data.get(key, ""))) > MAX_TEXT:
+            raise check.error(f"is longer than {MAX_TEXT:,} characters; it is stored with every result, keep it short", (key,))
     return Protocol(
         name=str(data.get("name") or (Path(doc.file).stem if doc.file else "protocol")),
         description=str(data.get("description", "")).strip(),

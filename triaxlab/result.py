@@ -253,6 +253,8 @@ def provenance(protocol, extra: dict[str, Any] | None = None) -> dict[str, Any]:
         "protocol_resolved": protocol.resolved_json(),
         "protocol_sha256": protocol.sha256,
         "material": protocol.material.name,
+        "material_file": protocol.material.file,
+        "material_sha256": protocol.material.file_sha256,
         "stress_path": protocol.path,
         "solver": json.dumps({"accuracy": protocol.solver.accuracy, "rtol": protocol.solver.rtol, "atol": protocol.solver.atol, "method": "Rosenbrock 4(3), scalar"}),
         "model": json.dumps({"viscous": protocol.viscous, "cap_quasi_static": protocol.cap_quasi_static}),
