@@ -203,3 +203,35 @@ def test_material_files_resolve_beside_the_protocol_and_are_hashed(tmp_path, mon
         import hashlib
 
         assert f.attrs["material_sha256"] == hashlib.sha256((tmp_path / "sub" / "sand.yaml").read_bytes()).hexdigest()
+
+
+@pytest.fixture
+def tiny_disk(tmp_path):
+    """A real 64 kB tmpfs: a full disk, where the machine lets us mount one."""
+    mount = tmp_path / "disk"
+    mount.mkdir()
+    res = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mount)], capture_output=True)
+    if res.returncode != 0:
+        pytest.skip("cannot mount a small tmpfs here")
+    yield mount
+    subprocess.run(["umount", str(mount)], capture_output=True)
+
+
+def test_a_full_disk_is_one_line_exit_5_and_nothing_left(tmp_path, tiny_disk):
+    protocol = tmp_path / "p.yaml"
+    protocol.write_text(BASE.replace("duration: 300 s", "duration: 300 s}\n  - creep: {dq: 1 kPa, duration: 1 h").replace("stages:", "output: {max_interval: 1 s}\nstages:"))
+    out = tiny_disk / "p.h5"
+    res = subprocess.run([sys.executable, "-m", "triaxlab.cli", "run", str(protocol), "-o", str(out), "-q"], capture_output=True, text=True)
+    assert res.returncode == 5, res.stderr
+    assert res.stderr.count("\n") == 1 and "No space left on device" in res.stderr
+    assert list(tiny_disk.iterdir()) == []
+
+
+def test_a_sweep_on_a_full_disk_stops_at_once(tmp_path, tiny_disk):
+    slow = BASE.replace("stages:", "output: {max_interval: 0.5 s}\nstages:")
+    write_study(tmp_path, "initial.cell_pressure: {log: [10 kPa, 50 kPa], num: 20}\n", base=slow)
+    res = subprocess.run([sys.executable, "-m", "triaxlab.cli", "sweep", str(tmp_path / "study.yaml"), "-o", str(tiny_disk / "r"), "--quiet"],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 5, res.stderr
+    assert "free space and continue with --resume" in res.stderr
+    assert res.stderr.count("\n") <= 2 and "Traceback" not in res.stderr

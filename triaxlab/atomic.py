@@ -76,9 +76,30 @@ def atomic_output(dest: str | Path, *, overwrite: bool = False) -> Iterator[Path
             try:
                 os.link(tmp, dest)
             except FileExistsError:
-                raise InputError("exists already; pass --overwrite to replace it, or choose another -o", file=str(dest)) from None
+                raise InputError("exists already; pass --overwrite (overwrite=True from Python) to replace it, or choose another -o", file=str(dest)) from None
             tmp.unlink()
         tmp = None
     finally:
         if tmp is not None and tmp.exists():
             tmp.unlink()
+
+
+@contextmanager
+def atomic_hdf5(dest: str | Path, *, overwrite: bool = False):
+    """Yield an open h5py.File whose content becomes dest atomically.
+
+    The file is built in memory and written with plain file I/O: a full disk or a
+    file-size limit then surfaces as one OSError, where HDF5 writing to disk would
+    print an error for every object it fails to flush (and may crash).
+    """
+    import io
+
+    import h5py
+
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w") as f:
+        yield f
+    data = buffer.getbuffer()
+    with atomic_output(dest, overwrite=overwrite) as tmp:
+        with open(tmp, "wb") as fh:
+            fh.write(data)

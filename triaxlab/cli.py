@@ -115,7 +115,7 @@ def run(
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
     """Run a protocol and write its result to HDF5."""
-    from .errors import InputError
+    from .errors import InputError, output_error
 
     dest = output if output is not None else Path.cwd() / f"{protocol.stem}.h5"
     progress = _Progress(not quiet and not json_out)
@@ -146,13 +146,19 @@ def run(
                 result.attrs["verify"] = json.dumps(verify_run(proto, result).as_dict())
             progress.close()
             # The result is committed once its file is renamed into place; pictures come after.
-            result.write_hdf5(dest, overwrite=overwrite)
+            try:
+                result.write_hdf5(dest, overwrite=overwrite)
+            except OSError as exc:
+                raise output_error(exc, dest) from None
             written.append(dest)
             plots = []
             if plot:
                 from .plot import plot_result
 
-                plots = plot_result(result, dest.with_suffix(""), data=measured, overwrite=overwrite)
+                try:
+                    plots = plot_result(result, dest.with_suffix(""), data=measured, overwrite=overwrite)
+                except OSError as exc:
+                    raise output_error(exc, dest.with_suffix(".png")) from None
                 written.extend(plots)
             checkpoint()
         except InputError as exc:
@@ -243,7 +249,12 @@ def fit(
             result = run_fit(spec, progress=progress, workers=workers)
             checkpoint()
             progress.close()
-            files = write_fit_folder(result, output, overwrite=overwrite, plot=plot, fmt=fmt)
+            try:
+                files = write_fit_folder(result, output, overwrite=overwrite, plot=plot, fmt=fmt)
+            except OSError as exc:
+                from .errors import output_error
+
+                raise output_error(exc, output) from None
         except InputError as exc:
             progress.close()
             _fail(exc, debug)
@@ -586,6 +597,9 @@ def plot_command(
 
 
 def main() -> None:
+    # Past a file-size limit (ulimit -f) a write must fail with an error we can report, not kill the process.
+    if hasattr(signal, "SIGXFSZ"):
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     app()
 
 

@@ -7,6 +7,8 @@ EXIT_INVALID_INPUT = 2
 EXIT_MODEL_LIMIT = 3
 #: a sweep finished, but some of its cases failed (the index's message column says why)
 EXIT_CASES_FAILED = 4
+#: the output could not be written: the disk is full, a file-size limit, an I/O error
+EXIT_OUTPUT_ERROR = 5
 EXIT_SIGINT = 130
 EXIT_SIGTERM = 143
 
@@ -61,3 +63,20 @@ class InputError(Exception):
         if field:
             where += f"{field}: "
         return where + self.message
+
+
+#: errno values of a full disk or a file-size limit: retrying the next write will not help
+OUTPUT_FULL = (28, 27, 122)  # ENOSPC, EFBIG, EDQUOT
+
+
+class OutputError(InputError):
+    """An output that could not be written (a full disk, a file-size limit): one line, and what to do."""
+
+    exit_code = EXIT_OUTPUT_ERROR
+
+
+def output_error(exc: OSError, dest) -> OutputError:
+    """An OSError met while writing dest, said plainly."""
+    reason = exc.strerror or str(exc)
+    hint = "free space, or write elsewhere with -o" if exc.errno in OUTPUT_FULL else "check the folder and its permissions"
+    return OutputError(f"could not be written: {reason}; {hint}; nothing was left in its place", file=str(dest))

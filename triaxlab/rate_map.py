@@ -74,15 +74,13 @@ def rate_map(par: ModelParameters, pressures, rates, mobilized: float = 0.0) -> 
 def write_map(result: RateMap, path, material_name: str, overwrite: bool = False) -> None:
     from pathlib import Path
 
-    import h5py
-
     from . import __version__
-    from .atomic import atomic_output
+    from .atomic import atomic_hdf5
     from .result import check_destination
 
     dest = Path(path)
     check_destination(dest, overwrite)
-    with atomic_output(dest, overwrite=overwrite) as tmp, h5py.File(tmp, "w") as f:
+    with atomic_hdf5(dest, overwrite=overwrite) as f:
         pr = f.create_dataset("pressure", data=result.pressures)
         pr.make_scale("pressure")
         pr.attrs.update(units="Pa", long_name="mean effective stress p'")

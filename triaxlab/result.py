@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from .atomic import atomic_output
+from .atomic import atomic_hdf5
 from .errors import EXIT_MODEL_LIMIT, EXIT_OK, InputError
 
 #: dataset -> (units, long_name), in the order they are written
@@ -130,12 +130,13 @@ class Result:
     # --- HDF5 ------------------------------------------------------------------
 
     def write_hdf5(self, path: str | Path, *, overwrite: bool = False) -> Path:
-        """Write atomically: a temporary file beside the destination, then a rename."""
-        import h5py
+        """Write atomically: built in memory, written to a temporary file beside the destination, then renamed.
 
+        An existing file is replaced only with overwrite=True.
+        """
         dest = Path(path)
         check_destination(dest, overwrite)
-        with atomic_output(dest, overwrite=overwrite) as tmp, h5py.File(tmp, "w") as f:
+        with atomic_hdf5(dest, overwrite=overwrite) as f:
             self._write(f)
         return dest
 
@@ -234,7 +235,7 @@ def check_destination(dest: Path, overwrite: bool) -> None:
     if dest.is_dir():
         raise InputError("is a folder; give a file name for the output, e.g. -o result.h5", file=str(dest))
     if dest.exists() and not overwrite:
-        raise InputError("exists already; pass --overwrite to replace it, or choose another -o", file=str(dest))
+        raise InputError("exists already; pass --overwrite (overwrite=True from Python) to replace it, or choose another -o", file=str(dest))
     parent = dest.parent if str(dest.parent) else Path(".")
     if not parent.is_dir():
         raise InputError("the output folder does not exist; create it or choose another -o", file=str(dest))

@@ -32,6 +32,8 @@ from .yamlsource import Document, load_file
 STUDY_VERSION = 1
 TOP_KEYS = ("triaxlab_study", "name", "description", "protocol", "vary", "sample", "outputs")
 SAMPLERS = ("sobol", "latin_hypercube")
+#: the most cases one axis (or a sampled study) may have, and a whole study
+MAX_CASES = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -147,8 +149,8 @@ def _values(doc: Document, spec: Any, where: tuple, sampled: bool):
                 raise doc.error("a sampled study draws its own points: remove 'num'", where + ("num",))
             return (lo, hi, kind == "log")
         num = spec.get("num")
-        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
-            raise doc.error("'num' must be a whole number of at least 1", where + ("num",))
+        if isinstance(num, bool) or not isinstance(num, int) or not 1 <= num <= MAX_CASES:
+            raise doc.error(f"'num' must be a whole number from 1 to {MAX_CASES:,}", where + ("num",))
         if num == 1:
             return [lo]
         if kind == "linear":
@@ -205,8 +207,11 @@ def load_study(path: str | Path) -> Study:
         if not isinstance(sample, dict) or sample.get("method") not in SAMPLERS:
             raise doc.error("expected {method: sobol or latin_hypercube, n: N, seed: S}", ("sample",))
         n = sample.get("n")
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise doc.error("'n' must be a whole number of at least 1", ("sample", "n"))
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_CASES:
+            raise doc.error(f"'n' must be a whole number from 1 to {MAX_CASES:,}", ("sample", "n"))
+        seed = sample.get("seed", 0)
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
+            raise doc.error(f"'seed' must be a whole number from 0 to 2^32 - 1, got {seed!r}", ("sample", "seed"))
         unknown = set(sample) - {"method", "n", "seed"}
         if unknown:
             raise doc.error(f"unknown key '{sorted(unknown)[0]}' in sample", ("sample",))
@@ -246,6 +251,9 @@ def load_study(path: str | Path) -> Study:
             rate = units.to_si(outputs["quasi_static_rate"], units.RATE)
         except units.UnitError as exc:
             raise doc.error(str(exc), ("outputs", "quasi_static_rate")) from None
+    size = int(sample["n"]) if sample is not None else math.prod(len(v) for _, v in axes)
+    if size > MAX_CASES:
+        raise doc.error(f"expands to {size:,} cases, more than {MAX_CASES:,}; split the study", ("vary",))
     return Study(
         name=str(data.get("name") or Path(path).stem),
         description=str(data.get("description", "")).strip(),

@@ -21,8 +21,8 @@ from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
 
-from .atomic import atomic_output
-from .errors import InputError
+from .atomic import atomic_hdf5, atomic_output
+from .errors import OUTPUT_FULL, InputError, OutputError
 from .study import Study
 
 PARTIAL = "index.partial.csv"
@@ -72,6 +72,9 @@ def run_case(job: CaseJob) -> dict[str, Any]:
         row["message"] = result.stopped_reason or ""
     except InputError as exc:
         row["message"] = str(exc)
+    except OSError as exc:
+        row["message"] = f"could not write the case file: {exc.strerror or exc}"
+        row["fatal"] = exc.errno in OUTPUT_FULL
     except Exception as exc:  # a failing case is recorded, the study goes on
         row["message"] = f"{type(exc).__name__}: {exc}"
     return row
@@ -253,6 +256,8 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
     journal = _read_partial(partial if partial.exists() else index_csv) if resume else {}
     for stale in cases_dir.glob(".*.part"):
         stale.unlink()  # a half-written case of an interrupted run: it runs again
+    # The executor first: an unreachable scheduler must leave the folder as it was.
+    executor, closer = _executor(workers, scheduler)
     bar = _Progress(study.size, progress)
     changed = 0
     finished: dict[int, dict] = {}
@@ -280,7 +285,6 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
                 yield CaseJob(case.number, str(study.protocol), assignments, str(cases_dir), study.quasi_static_rate, n_stages, reuse=resume)
 
         ran = failed = 0
-        executor, closer = _executor(workers, scheduler)
         window = None
         try:
             if executor is None:
@@ -293,6 +297,9 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
                 row.update(params.pop(row["case"], {}))
                 writer.writerow(row)
                 fh.flush()
+                if row.pop("fatal", False):
+                    # A full disk fails every case the same way: stop instead of flooding the index.
+                    raise OutputError(f"{row['message']}; free space and continue with --resume", file=str(outdir))
                 ran += 1
                 failed += row["status"] == "failed"
                 bar.update(row)
@@ -445,7 +452,10 @@ def _executor(workers: int, scheduler: str | None):
                 client.close()
                 cluster.close()
         else:
-            client = Client(scheduler)
+            try:
+                client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError) as exc:
+                raise InputError(f"cannot reach a dask scheduler at {scheduler!r} ({exc}); start one (dask scheduler) or check the address", file="--scheduler") from None
 
             def close(aborted: bool = False):
                 client.close()
@@ -502,7 +512,7 @@ def _write_index(partial: Path, index_csv: Path, index_h5: Path, columns: list[s
         writer.writerows(rows)
     import h5py
 
-    with atomic_output(index_h5, overwrite=True) as tmp, h5py.File(tmp, "w") as f:
+    with atomic_hdf5(index_h5, overwrite=True) as f:
         case = f.create_dataset("case", data=np.array([int(r["case"]) for r in rows], dtype=np.int64))
         case.make_scale("case")
         text = h5py.string_dtype("utf-8")
