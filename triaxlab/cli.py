@@ -24,6 +24,19 @@ materials_app = typer.Typer(
 app.add_typer(materials_app, name="materials")
 
 
+def _version(value: bool) -> None:
+    if value:
+        from . import __version__
+
+        typer.echo(f"triaxlab {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version and exit.")) -> None:
+    """A virtual triaxial laboratory: rate- and pressure-dependent sand, from YAML protocols to HDF5."""
+
+
 class Terminated(BaseException):
     """SIGTERM, raised like KeyboardInterrupt: not an error a case may swallow, and temporary files go on the way out."""
 
@@ -337,7 +350,7 @@ def materials(ctx: typer.Context) -> None:
 
 
 @materials_app.command("show")
-def materials_show(name: str = typer.Argument(..., help="A shipped material name or a material file."), debug: bool = typer.Option(False, "--debug")) -> None:
+def materials_show(name: str = typer.Argument(..., help="A shipped material name or a material file."), debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors.")) -> None:
     """Print a material's parameters with units, and its derived values."""
     from .errors import InputError
     from .materials import FIELDS, resolve_material
@@ -396,9 +409,9 @@ def rate_map_command(
     rates: Optional[str] = typer.Option(None, "--rates", help="'LOW, HIGH, N': a log range of shear strain rates, e.g. '1e-8 1/s, 1 1/s, 200'."),
     mobilized: float = typer.Option(0.0, "--mobilized", help="Mobilized friction mu_m (0 as in the paper's Fig. 4)."),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="Write the map to HDF5."),
-    overwrite: bool = typer.Option(False, "--overwrite"),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace existing output files."),
     plot: bool = typer.Option(False, "--plot", help="Write <output stem>.png (or map.png)."),
-    debug: bool = typer.Option(False, "--debug"),
+    debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
     """q^v / q^s_c over strain rate and p', and against I (the paper's Fig. 4)."""
     import numpy as np
