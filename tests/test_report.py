@@ -31,3 +31,27 @@ def test_every_option_has_help_and_there_is_a_version():
     assert missing == []
     res = runner.invoke(app, ["--version"])
     assert res.exit_code == 0 and res.output.strip() == f"triaxlab {triaxlab.__version__}"
+
+
+def test_stage_labels_and_hold_spellings():
+    text = GOOD + (
+        "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}, label: shear to 0.5 %}\n"
+        "  - creep: {hold: current, duration: 10 min, label: hold}\n"
+        "  - creep: {duration: 10 min}\n"
+    )
+    r = triaxlab.run(text)
+    assert [s.name for s in r.stages] == ["shear to 0.5 %", "hold", ""]
+    assert r.stages[1].q_end == pytest.approx(r.stages[0].q_end) == pytest.approx(r.stages[2].q_end)
+    assert "label: shear to 0.5 %" in "\n".join(r.summary_lines())
+    from triaxlab.errors import InputError
+
+    with pytest.raises(InputError, match="hold takes one value, 'current'"):
+        triaxlab.run(GOOD + "  - creep: {hold: now, duration: 10 min}\n")
+    with pytest.raises(InputError, match="got dq and hold"):
+        triaxlab.run(GOOD + "  - creep: {dq: 1 kPa, hold: current, duration: 10 min}\n")
+
+
+def test_labels_survive_the_file(tmp_path):
+    r = triaxlab.run(GOOD + "  - creep: {dq: 5 kPa, duration: 1 min, label: first step}\n")
+    back = triaxlab.Result.read_hdf5(r.write_hdf5(tmp_path / "r.h5"))
+    assert back.stages[0].name == "first step"

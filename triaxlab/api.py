@@ -140,6 +140,7 @@ def _record(run, data: dict[str, np.ndarray], I0: float) -> StageRecord:
         index=run.index,
         kind=run.kind,
         label=run.label,
+        name=run.name,
         start_time=run.t_start,
         end_time=t_end,
         reason=out.reason,

@@ -70,6 +70,7 @@ class Condition:
 class Stage:
     kind: str
     label: str  # where it came from, e.g. "stages[3]" or "stages[4].repeat.stages[0] (2/3)"
+    name: str = ""  # the user's own label for the stage, if given
     rate: float | None = None  # axial strain rate (1/s) or stress rate (Pa/s)
     q: float | None = None  # creep: absolute target
     dq: float | None = None  # creep: step from the current q
@@ -444,10 +445,10 @@ def _stage(check: _Checker, kind: str, body: Any, where: tuple, tag: str) -> Sta
 
     body = check.mapping(body, where, f"the {kind} stage's settings")
     allowed = {
-        "strain_rate": ("rate", "until", "duration"),
-        "creep": ("q", "dq", "until", "duration"),
-        "stress_rate": ("rate", "until", "duration"),
-        "relaxation": ("until", "duration"),
+        "strain_rate": ("rate", "until", "duration", "label"),
+        "creep": ("q", "dq", "hold", "until", "duration", "label"),
+        "stress_rate": ("rate", "until", "duration", "label"),
+        "relaxation": ("until", "duration", "label"),
     }[kind]
     check.keys(body, allowed, where)
     fields: dict[str, Any] = {}
@@ -458,10 +459,25 @@ def _stage(check: _Checker, kind: str, body: Any, where: tuple, tag: str) -> Sta
         dim = units.RATE if kind == "strain_rate" else units.PRESSURE_RATE
         fields["rate"] = check.quantity(body["rate"], dim, where + ("rate",), nonzero=True)
         _in_range(check, kind, fields["rate"], body["rate"], where + ("rate",))
+    if "label" in body:
+        if not isinstance(body["label"], str) or not body["label"].strip() or len(body["label"]) > 200:
+            raise check.error("a stage's label is a short text (up to 200 characters), e.g. label: creep at 80 %", where + ("label",))
+        fields["name"] = body["label"].strip()
     if kind == "creep":
-        if ("q" in body) == ("dq" in body):
-            raise check.error("a creep stage needs exactly one of 'q' (the held stress) or 'dq' (a step from the current q)", where)
-        if "q" in body:
+        given = [k for k in ("q", "dq", "hold") if k in body]
+        if len(given) > 1:
+            raise check.error(
+                f"a creep stage takes one of 'q' (the held stress), 'dq' (a step from the current q) or 'hold: current'; "
+                f"got {' and '.join(given)}",
+                where,
+            )
+        if "hold" in body:
+            if body["hold"] != "current":
+                raise check.error(f"hold takes one value, 'current' (hold the q the stage starts at), got {body['hold']!r}", where + ("hold",))
+            fields["dq"] = 0.0
+        elif not given:
+            fields["dq"] = 0.0  # a bare creep holds the current q
+        elif "q" in body:
             fields["q"] = check.quantity(body["q"], units.PRESSURE, where + ("q",))
             _in_range(check, "q", fields["q"], body["q"], where + ("q",))
         else:

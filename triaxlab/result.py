@@ -32,7 +32,7 @@ DATASETS: dict[str, tuple[str, str]] = {
 }
 STAGE_COLUMNS = (
     "kind", "label", "start_time", "end_time", "reason", "status",
-    "axial_strain_end", "q_end", "max_inertial_ratio", "max_viscous_share", "notes",
+    "axial_strain_end", "q_end", "max_inertial_ratio", "max_viscous_share", "notes", "name",
 )
 
 
@@ -50,6 +50,7 @@ class StageRecord:
     max_inertial_ratio: float  # largest I / I0 in the stage
     max_viscous_share: float  # largest |q^v| over the largest |q| of the stage (its starting state included)
     notes: str = ""
+    name: str = ""  # the user's label of the stage
 
     def as_dict(self) -> dict[str, Any]:
         return {k: getattr(self, k) for k in ("index",) + STAGE_COLUMNS}
@@ -114,6 +115,8 @@ class Result:
                 f"{s.index:3d} {s.kind:<12} t = {_fmt_time(s.end_time):>10}  eps_a = {s.axial_strain_end * 100:8.4f} %  "
                 f"q = {_kpa(s.q_end):>9} kPa  {s.reason}"
             )
+            if s.name:
+                lines.append(f"      label: {s.name}")
             lines.append(f"      regime: {regime(s)}")
             if s.notes:
                 lines.extend(f"      note: {n}" for n in s.notes.split("\n"))
@@ -185,10 +188,10 @@ class Result:
         with h5py.File(path, "r") as f:
             data = {name: f[name][()] for name in DATASETS}
             g = f["stages"]
-            cols = {c: g[c][()] for c in STAGE_COLUMNS}
+            cols = {c: g[c][()] for c in STAGE_COLUMNS if c in g}
             stages = []
             for i in range(g["index"].shape[0]):
-                row = {c: (cols[c][i].decode() if isinstance(cols[c][i], bytes) else cols[c][i]) for c in STAGE_COLUMNS}
+                row = {c: (cols[c][i].decode() if isinstance(cols[c][i], bytes) else cols[c][i]) for c in cols}
                 for c in ("start_time", "end_time", "axial_strain_end", "q_end", "max_inertial_ratio", "max_viscous_share"):
                     row[c] = float(row[c])
                 stages.append(StageRecord(index=i, **row))

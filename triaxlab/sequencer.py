@@ -32,6 +32,7 @@ class StageRun:
     label: str
     t_start: float
     output: StageOutput
+    name: str = ""  # the user's label
 
 
 def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[list[StageRun], Context]:
@@ -58,7 +59,7 @@ def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[li
                 raise  # nothing computed yet: an input error, nothing is written
             # Found only once the earlier stages ran: stop here and keep what was computed.
             out = StageOutput(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), f"unreachable: {exc}", status="unreachable")
-        runs.append(StageRun(i, stage.kind, stage.label, state.t, out))
+        runs.append(StageRun(i, stage.kind, stage.label, state.t, out, stage.name))
         if out.t.size:
             t_end, gamma, q, rate = out.end
             state = State(state.t + t_end, gamma, q, rate)

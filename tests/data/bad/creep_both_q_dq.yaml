@@ -1,4 +1,4 @@
-# expect: exactly one of 'q'
+# expect: a creep stage takes one of
 triaxlab: 1
 material: miho
 initial: {cell_pressure: 50 kPa}
