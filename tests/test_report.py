@@ -55,3 +55,44 @@ def test_labels_survive_the_file(tmp_path):
     r = triaxlab.run(GOOD + "  - creep: {dq: 5 kPa, duration: 1 min, label: first step}\n")
     back = triaxlab.Result.read_hdf5(r.write_hdf5(tmp_path / "r.h5"))
     assert back.stages[0].name == "first step"
+
+
+def test_csv_export_round_trips_through_the_lab_data_reader(tmp_path):
+    from triaxlab.labdata import read_lab_data
+
+    r = triaxlab.run(GOOD + "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}, label: shear}\n  - creep: {dq: 5 kPa, duration: 10 min}\n")
+    path = tmp_path / "r.h5"
+    r.write_hdf5(path)
+    res = runner.invoke(app, ["export", str(path), "--units", "lab"])
+    assert res.exit_code == 0, res.output
+    data = read_lab_data(tmp_path / "r.csv")
+    np.testing.assert_allclose(data["q"], r["deviatoric_stress"], rtol=1e-12)
+    np.testing.assert_allclose(data["axial_strain"], r["axial_strain"], rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(data["time"], r["time"])
+    with open(tmp_path / "r.csv", newline="") as fh:
+        rows = list(csv.reader(line for line in fh if not line.startswith("#")))
+    assert rows[0][:3] == ["stage", "stage kind", "stage label"] and rows[1][2] == "shear"
+    res = runner.invoke(app, ["export", str(path)])
+    assert res.exit_code == 2 and "exists already" in res.output
+
+
+def test_xarray_and_dataframe_views():
+    r = triaxlab.run(GOOD + "  - creep: {dq: 5 kPa, duration: 10 min, label: step}\n")
+    ds = r.to_xarray()
+    assert ds["deviatoric_stress"].dims == ("sample",) and ds["deviatoric_stress"].attrs["units"] == "Pa"
+    np.testing.assert_array_equal(ds["time"].values, r["time"])
+    df = r.to_dataframe(units="lab")
+    assert "deviatoric_stress [kPa]" in df.columns and set(df["stage label"]) == {"step"}
+    np.testing.assert_allclose(df["axial_strain [%]"].to_numpy(), r["axial_strain"] * 100)
+
+
+def test_long_results_are_compressed_and_read_back_exactly(tmp_path):
+    import h5py
+
+    r = triaxlab.run(GOOD.replace("stages:", "output: {max_interval: 0.2 s}\nstages:") + "  - creep: {dq: 5 kPa, duration: 1 h}\n")
+    assert r["time"].size > 8192
+    path = r.write_hdf5(tmp_path / "r.h5")
+    with h5py.File(path) as f:
+        assert f["deviatoric_stress"].compression == "gzip" and f["deviatoric_stress"].chunks == (8192,)
+    back = triaxlab.Result.read_hdf5(path)
+    np.testing.assert_array_equal(back["axial_strain"], r["axial_strain"])

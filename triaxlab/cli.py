@@ -572,6 +572,35 @@ def sweep(
         raise typer.Exit(EXIT_CASES_FAILED)
 
 
+@app.command("export")
+def export_command(
+    path: Path = typer.Argument(..., help="A result file (RESULT.h5)."),
+    csv_out: bool = typer.Option(True, "--csv", help="Write a CSV (the only format for now)."),
+    units: str = typer.Option("lab", "--units", help="lab (%, kPa, %/min) or si."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="The CSV file; default beside the result, .csv."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing CSV."),
+    debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
+) -> None:
+    """Export a result as one CSV that opens in a spreadsheet, with a stage column and units in the header."""
+    from .errors import InputError, output_error
+
+    try:
+        if not path.is_file():
+            raise InputError("file not found; give a result file written by triaxlab run", file=str(path))
+        if units not in ("lab", "si"):
+            raise InputError(f"expected lab or si, got {units!r}", file="--units")
+        from .result import read_result
+
+        dest = output if output is not None else path.with_suffix(".csv")
+        result = read_result(path)
+        try:
+            typer.echo(f"wrote: {result.write_csv(dest, units=units, overwrite=overwrite)}")
+        except OSError as exc:
+            raise output_error(exc, dest) from None
+    except InputError as exc:
+        _fail(exc, debug)
+
+
 @app.command("plot")
 def plot_command(
     path: Path = typer.Argument(..., help="A result file (RESULT.h5) or a study's index.csv."),

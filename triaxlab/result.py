@@ -93,6 +93,72 @@ class Result:
 
     # --- summaries -----------------------------------------------------------
 
+    # --- views and exports ------------------------------------------------------
+
+    def columns(self, units: str = "si") -> dict[str, tuple[str, np.ndarray]]:
+        """name -> (unit, values) of every dataset, in SI or in lab units (%, kPa, %/min)."""
+        if units not in ("si", "lab"):
+            raise InputError(f"units is 'si' or 'lab', got {units!r}", file="units=")
+        out = {}
+        for name, (unit, _) in DATASETS.items():
+            values = self.data[name]
+            if units == "lab" and name in LAB_UNITS:
+                unit, k = LAB_UNITS[name]
+                values = values * k
+            out[name] = (unit, values)
+        return out
+
+    def to_xarray(self):
+        """An xarray Dataset: dimension `sample`, coordinates `time` and `stage`, units in the attributes."""
+        try:
+            import xarray as xr
+        except ImportError:
+            raise InputError("to_xarray needs xarray: pip install 'triaxlab[xarray]'", file="to_xarray()") from None
+        coords = {"time": ("sample", self.data["time"], {"units": "s"}), "stage": ("sample", self.data["stage"])}
+        variables = {
+            name: ("sample", self.data[name], {"units": unit, "long_name": long_name})
+            for name, (unit, long_name) in DATASETS.items()
+            if name not in ("time", "stage")
+        }
+        return xr.Dataset(variables, coords=coords, attrs={k: v for k, v in self.attrs.items() if isinstance(v, (str, int, float))})
+
+    def to_dataframe(self, units: str = "si"):
+        """A pandas DataFrame, one row a sample, with the stage's label; column names carry their units."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise InputError("to_dataframe needs pandas: pip install pandas", file="to_dataframe()") from None
+        cols = self.columns(units)
+        frame = pd.DataFrame({f"{name} [{unit}]": values for name, (unit, values) in cols.items()})
+        names = {s.index: s.name for s in self.stages}
+        frame.insert(1, "stage label", [names.get(int(i), "") for i in self.data["stage"]])
+        return frame
+
+    def write_csv(self, path: str | Path, *, units: str = "si", overwrite: bool = False) -> Path:
+        """One CSV a spreadsheet opens: a column per dataset with its unit in the header, the stage and its label.
+
+        The header is what `triaxlab fit` and `--data` read, so an export reads back as lab data.
+        """
+        import csv
+
+        from .atomic import atomic_output
+
+        dest = Path(path)
+        check_destination(dest, overwrite)
+        cols = self.columns(units)
+        names = {s.index: s.name for s in self.stages}
+        kinds = {s.index: s.kind for s in self.stages}
+        with atomic_output(dest, overwrite=overwrite) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
+            fh.write(f"# {self.attrs.get('name', '')}: exported by triaxlab {__version__} ({units} units)\n")
+            writer = csv.writer(fh)
+            order = ["stage"] + [n for n in cols if n != "stage"]
+            writer.writerow(["stage", "stage kind", "stage label"] + [f"{n} [{cols[n][0]}]" for n in order[1:]])
+            stage = self.data["stage"]
+            for i in range(stage.size):
+                k = int(stage[i])
+                writer.writerow([k, kinds.get(k, ""), names.get(k, "")] + [repr(float(cols[n][1][i])) for n in order[1:]])
+        return dest
+
     def summary_dict(self) -> dict[str, Any]:
         return {
             "name": self.attrs.get("name"),
@@ -152,8 +218,9 @@ class Result:
         sample = f.create_dataset("sample", data=np.arange(n_samples, dtype=np.int64))
         sample.make_scale("sample")
         sample.attrs["long_name"] = "sample number"
+        packing = _packing(n_samples)
         for name, (unit, long_name) in DATASETS.items():
-            ds = f.create_dataset(name, data=self.data[name])
+            ds = f.create_dataset(name, data=self.data[name], **packing)
             ds.attrs["units"] = unit
             ds.attrs["long_name"] = long_name
             ds.dims[0].attach_scale(sample)
@@ -268,6 +335,30 @@ def provenance(protocol, extra: dict[str, Any] | None = None) -> dict[str, Any]:
     }
     attrs.update(extra or {})
     return attrs
+
+
+#: results longer than this are written compressed, in chunks of this many samples (a stage reads few chunks)
+COMPRESS_ABOVE = 8192
+CHUNK = 8192
+
+
+def _packing(n: int) -> dict[str, Any]:
+    """gzip (level 1) with byte shuffling for long results: a third of the size or less for a few per cent of the time."""
+    if n <= COMPRESS_ABOVE:
+        return {}
+    return {"chunks": (CHUNK,), "compression": "gzip", "compression_opts": 1, "shuffle": True}
+
+
+#: the units of an export "in lab units": (unit, factor from SI)
+LAB_UNITS: dict[str, tuple[str, float]] = {
+    "axial_strain": ("%", 100.0),
+    "shear_strain": ("%", 100.0),
+    "shear_strain_rate": ("%/min", 100.0 * 60.0),
+    "deviatoric_stress": ("kPa", 1e-3),
+    "mean_effective_stress": ("kPa", 1e-3),
+    "quasi_static_stress": ("kPa", 1e-3),
+    "viscous_stress": ("kPa", 1e-3),
+}
 
 
 def _versions() -> dict[str, str]:
