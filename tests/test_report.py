@@ -96,3 +96,52 @@ def test_long_results_are_compressed_and_read_back_exactly(tmp_path):
         assert f["deviatoric_stress"].compression == "gzip" and f["deviatoric_stress"].chunks == (8192,)
     back = triaxlab.Result.read_hdf5(path)
     np.testing.assert_array_equal(back["axial_strain"], r["axial_strain"])
+
+
+def _lines_at(ax):
+    return [line for line in ax.get_lines() if line.get_linestyle() == ":"]
+
+
+def test_report_pictures_by_their_content(tmp_path):
+    from triaxlab.labdata import read_lab_data
+    from triaxlab.plot import report_figures
+
+    text = GOOD + (
+        "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 0.5 %}}\n"
+        "  - creep: {dq: 5 kPa, duration: 24 h, label: long creep}\n"
+        "  - relaxation: {duration: 1 h}\n"
+        "  - strain_rate: {rate: -0.0625 %/min, until: {q: 20 kPa}}\n"
+    )
+    r = triaxlab.run(text)
+    csv_path = tmp_path / "m.csv"
+    csv_path.write_text("Time since start of test (s),Axial Strain (%),Deviator Stress (kPa)\n0,0,0\n3600,0.2,40\n7200,0.4,60\n")
+    figs = report_figures(r, data=read_lab_data(csv_path))
+    assert set(figs) == {"q_strain", "strain_time", "q_time", "rate_time", "creep"}
+    ax = figs["strain_time"].axes[0]
+    assert len(_lines_at(ax)) == 3  # a boundary at each of the three stage changes
+    labels = [t.get_text() for t in ax.texts]
+    assert any("long creep" in t for t in labels) and any("relaxation" in t for t in labels)
+    assert ax.get_xlabel() == "time t (h)"  # a 26 h test in hours
+    assert figs["q_strain"].axes[0].get_ylabel() == "deviatoric stress q (kPa)"
+    assert figs["q_strain"].axes[0].get_xlabel() == "axial strain εa (%)"
+    assert "σ3 = 50 kPa" in figs["q_strain"].axes[0].get_title()
+    measured = [line for line in figs["q_strain"].axes[0].get_lines() if "measured" in str(line.get_label())]
+    assert len(measured) == 1 and len(measured[0].get_xdata()) == 3
+    rates = figs["rate_time"].axes[0]
+    assert rates.get_yscale() == "symlog" and np.nanmin(rates.get_lines()[0].get_ydata()) < 0  # unloading keeps its sign
+    assert figs["creep"].axes[0].get_xscale() == "log"
+    si = report_figures(r, units="si")
+    assert si["q_strain"].axes[0].get_ylabel() == "deviatoric stress q (Pa)"
+
+
+def test_pictures_in_vector_formats_and_a_style(tmp_path):
+    style = tmp_path / "mine.mplstyle"
+    style.write_text("axes.facecolor: 0.9\n")
+    path = tmp_path / "p.yaml"
+    path.write_text(GOOD + "  - creep: {dq: 5 kPa, duration: 1 min}\n")
+    res = runner.invoke(app, ["run", str(path), "-o", str(tmp_path / "p.h5"), "--plot", "--format", "svg", "--style", str(style)])
+    assert res.exit_code == 0, res.output
+    svg = (tmp_path / "p_q_strain.svg").read_text()
+    assert svg.lstrip().startswith("<?xml") and "#e6e6e6" in svg  # the style's face colour
+    res = runner.invoke(app, ["run", str(path), "-o", str(tmp_path / "x.h5"), "--plot", "--format", "gif"])
+    assert res.exit_code == 2 and "png, pdf or svg" in res.output

@@ -125,6 +125,9 @@ def run(
     verify: bool = typer.Option(False, "--verify", help="Rerun at 100x tighter tolerances and report the largest differences."),
     data: Optional[Path] = typer.Option(None, "--data", help="A lab CSV whose measured points are drawn over the --plot pictures."),
     column: Optional[List[str]] = typer.Option(None, "--column", help="Which CSV column is a quantity: QUANTITY=HEADER, e.g. axial_strain='Ax. strain [%]'."),
+    fmt: str = typer.Option("png", "--format", help="Picture format: png, pdf or svg."),
+    units: str = typer.Option("lab", "--units", help="Picture units: lab (kPa, %) or si."),
+    style: Optional[Path] = typer.Option(None, "--style", help="A matplotlib style file for the pictures."),
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
     """Run a protocol and write its result to HDF5."""
@@ -147,7 +150,8 @@ def run(
             if plot:
                 from .plot import plot_destinations
 
-                for picture in plot_destinations(dest.with_suffix("")):
+                _check_picture_options(fmt, units, style)
+                for picture in plot_destinations(dest.with_suffix(""), fmt):
                     check_destination(picture, overwrite)
             result = run_protocol(proto, progress=progress)
             checkpoint()
@@ -169,7 +173,7 @@ def run(
                 from .plot import plot_result
 
                 try:
-                    plots = plot_result(result, dest.with_suffix(""), data=measured, overwrite=overwrite)
+                    plots = plot_result(result, dest.with_suffix(""), data=measured, overwrite=overwrite, fmt=fmt, units=units, style=style)
                 except OSError as exc:
                     raise output_error(exc, dest.with_suffix(".png")) from None
                 written.extend(plots)
@@ -201,6 +205,17 @@ def run(
     if not result.complete:
         typer.echo(f"stopped early: {result.stopped_reason}; the results computed up to there are in {dest}", err=True)
     raise typer.Exit(result.exit_code)
+
+
+def _check_picture_options(fmt: str, units: str, style: Optional[Path]) -> None:
+    from .errors import InputError
+
+    if fmt not in ("png", "pdf", "svg"):
+        raise InputError(f"expected png, pdf or svg, got {fmt!r}", file="--format")
+    if units not in ("lab", "si"):
+        raise InputError(f"expected lab or si, got {units!r}", file="--units")
+    if style is not None and not style.is_file():
+        raise InputError("style file not found; give a matplotlib style file (.mplstyle)", file=str(style))
 
 
 def _interrupted(exc: BaseException, dest: Path, written: list[Path]) -> None:
@@ -611,6 +626,9 @@ def plot_command(
     data: Optional[Path] = typer.Option(None, "--data", help="Result: a lab CSV whose measured points are drawn over the pictures."),
     column: Optional[List[str]] = typer.Option(None, "--column", help="Which CSV column is a quantity: QUANTITY=HEADER."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace existing pictures."),
+    fmt: str = typer.Option("png", "--format", help="Result: picture format, png, pdf or svg."),
+    units: str = typer.Option("lab", "--units", help="Result: lab (kPa, %) or si."),
+    style: Optional[Path] = typer.Option(None, "--style", help="Result: a matplotlib style file."),
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
     """Draw the pictures of a result file, or a study's scalar output against its varied inputs."""
@@ -626,9 +644,10 @@ def plot_command(
             result = read_result(path)
             measured = _read_data(data, column, True) if data is not None else None
             stem = output if output is not None else path.with_suffix("")
-            for picture in plot_destinations(stem):
+            _check_picture_options(fmt, units, style)
+            for picture in plot_destinations(stem, fmt):
                 check_destination(picture, overwrite)
-            for p in plot_result(result, stem, data=measured, overwrite=overwrite):
+            for p in plot_result(result, stem, data=measured, overwrite=overwrite, fmt=fmt, units=units, style=style):
                 typer.echo(f"plot: {p}")
             return
         from .study_plot import plot_index

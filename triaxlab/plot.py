@@ -1,4 +1,11 @@
-"""Plots of a run. matplotlib is imported here only, and only when a plot is asked for."""
+"""Report pictures of a run. matplotlib is imported here only, and only when a picture is asked for.
+
+One figure set per run: q against axial strain with the quasi-static reference,
+axial strain and q against time, the signed strain rate against time, and the
+creep strain against log time since the step for every creep stage. Stage
+boundaries are marked and labelled; axes are in kPa and % (or SI); time axes are
+in s, min, h or d to suit the test.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from .result import Result
+
+PANELS = ("q_strain", "strain_time", "q_time", "rate_time", "creep")
+FORMATS = ("png", "pdf", "svg")
 
 
 def pyplot():
@@ -18,64 +28,176 @@ def pyplot():
     return plt
 
 
-PANELS = ("q_strain", "strain_time", "rate_time")
+def styled(style: str | Path | None):
+    """A context in which the user's matplotlib style (a file or a style name) applies, and only there."""
+    from contextlib import nullcontext
+
+    return pyplot().style.context(str(style)) if style is not None else nullcontext()
 
 
-def plot_destinations(stem: str | Path) -> list[Path]:
-    """The files plot_result writes for a stem."""
+def plot_destinations(stem: str | Path, fmt: str = "png") -> list[Path]:
+    """The files plot_result may write for a stem (the creep picture only when there are creep stages)."""
     stem = Path(stem)
-    return [stem.parent / f"{stem.name}_{panel}.png" for panel in PANELS]
+    return [stem.parent / f"{stem.name}_{panel}.{fmt}" for panel in PANELS]
 
 
-def plot_result(result: Result, stem: str | Path, data=None, overwrite: bool = False) -> list[Path]:
-    """Write <stem>_q_strain.png, <stem>_strain_time.png and <stem>_rate_time.png; return their paths.
+def time_unit(t_max: float) -> tuple[str, float]:
+    """The unit that suits a test's length: (name, seconds per unit)."""
+    if t_max <= 300:
+        return "s", 1.0
+    if t_max <= 5 * 3600:
+        return "min", 60.0
+    if t_max <= 3 * 86400:
+        return "h", 3600.0
+    return "d", 86400.0
 
-    data: measured points (a LabData) drawn over the q-strain and strain-time pictures.
-    An existing picture is replaced only with overwrite.
-    """
+
+def units_of(units: str) -> dict[str, tuple[str, float]]:
+    if units == "si":
+        return {"stress": ("Pa", 1.0), "strain": ("1", 1.0), "rate": ("1/s", 1.0)}
+    return {"stress": ("kPa", 1e-3), "strain": ("%", 100.0), "rate": ("%/min", 100.0 * 60.0)}
+
+
+def title_of(result: Result) -> str:
+    """Sand, path, confining stress and the rates of the run, as a report's caption would say."""
+    attrs = result.attrs
+    path = attrs.get("stress_path", "")
+    p0 = float(result["mean_effective_stress"][0]) / 1e3
+    confining = f"σ3 = {p0:.4g} kPa" if path == "drained" else f"p' = {p0:.4g} kPa"
+    strain_rates = _strain_rates(result)
+    rate_text = f", εa rates {', '.join(f'{r:.3g}' for r in strain_rates)} %/min" if strain_rates else ""
+    return f"{attrs.get('name', '')}: {attrs.get('material', '')}, {path}, {confining}{rate_text}"
+
+
+def _strain_rates(result: Result) -> list[float]:
+    """The prescribed axial strain rates of the strain_rate stages, in %/min, as run."""
+    out = []
+    for s in result.stages:
+        if s.kind != "strain_rate":
+            continue
+        sel = (result["stage"] == s.index) & (result["time"] > s.start_time)
+        if np.any(sel):
+            rate = float(result["shear_strain_rate"][sel][0]) / (np.sqrt(3.0) / 2.0) * 100 * 60
+            if rate not in out:
+                out.append(rate)
+    return out
+
+
+def report_figures(result: Result, data=None, units: str = "lab", style: str | Path | None = None) -> dict:
+    """panel name -> matplotlib Figure; the creep panel only when the run has creep stages."""
+    with styled(style):
+        return _report_figures(result, data, units)
+
+
+def _report_figures(result: Result, data, units: str) -> dict:
     plt = pyplot()
-    stem = Path(stem)
+    u = units_of(units)
     d = result.data
-    eps = d["axial_strain"] * 100
-    t = d["time"]
-    title = str(result.attrs.get("name", ""))
-    paths = []
+    s_unit, s_k = u["stress"]
+    e_unit, e_k = u["strain"]
+    r_unit, r_k = u["rate"]
+    t_name, t_k = time_unit(float(d["time"][-1]) if d["time"].size else 1.0)
+    title = title_of(result)
+    eps, q, t = d["axial_strain"] * e_k, d["deviatoric_stress"] * s_k, d["time"] / t_k
+    figures = {}
 
-    def panel(xlabel: str, ylabel: str):
-        fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    def axes(name: str, xlabel: str, ylabel: str):
+        fig, ax = plt.subplots(figsize=(7.5, 5.0))
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
-        ax.set_title(title)
+        ax.set_title(title, fontsize=9)
         ax.grid(alpha=0.3)
-        return fig, ax
+        figures[name] = fig
+        return ax
 
-    fig, ax = panel("axial strain $\\varepsilon_a$ (%)", "deviatoric stress q (kPa)")
-    ax.plot(eps, d["deviatoric_stress"] / 1e3, "k-", lw=1.2, label="simulated q")
-    ax.plot(eps, d["quasi_static_stress"] / 1e3, "g-", lw=1.0, label="quasi-static reference q$^s$")
-    if data is not None and data.has("q"):
-        ax.plot(data["axial_strain"] * 100, data["q"] / 1e3, "o", ms=3, mfc="none", color="C3", label=f"measured ({Path(data.file).name})")
-    ax.legend()
-    paths.append(_save(fig, stem, "q_strain", overwrite))
+    # q against axial strain, with the quasi-static reference and the stage starts
+    ax = axes("q_strain", f"axial strain εa ({e_unit})", f"deviatoric stress q ({s_unit})")
+    ax.plot(eps, q, "k-", lw=1.3, label="q (model)")
+    ax.plot(eps, d["quasi_static_stress"] * s_k, "-", color="C2", lw=1.0, label="quasi-static reference q$^s$")
+    for s in result.stages[1:]:
+        k = int(np.argmax(d["stage"] == s.index))
+        ax.plot(eps[k], q[k], "o", ms=4, color="C1")
+        ax.annotate(_stage_text(s), (eps[k], q[k]), textcoords="offset points", xytext=(4, -10), fontsize=7, color="C1")
+    if data is not None and data.has("q") and data.has("axial_strain"):
+        ax.plot(data["axial_strain"] * e_k, data["q"] * s_k, "o", ms=3, mfc="none", color="C3", label=f"measured ({Path(data.file).name})")
+    ax.legend(fontsize=8)
 
-    fig, ax = panel("time t (s)", "axial strain $\\varepsilon_a$ (%)")
-    ax.plot(t, eps, "k-", lw=1.2, label="simulated")
-    if data is not None and data.has("time"):
-        ax.plot(data["time"], data["axial_strain"] * 100, "o", ms=3, mfc="none", color="C3", label=f"measured ({Path(data.file).name})")
-        ax.legend()
-    paths.append(_save(fig, stem, "strain_time", overwrite))
+    # axial strain and q against time, with the stage boundaries
+    for name, y, ylabel, measured in (
+        ("strain_time", eps, f"axial strain εa ({e_unit})", "axial_strain"),
+        ("q_time", q, f"deviatoric stress q ({s_unit})", "q"),
+    ):
+        ax = axes(name, f"time t ({t_name})", ylabel)
+        ax.plot(t, y, "k-", lw=1.3, label="model")
+        if data is not None and data.has("time") and data.has(measured):
+            k = e_k if measured == "axial_strain" else s_k
+            ax.plot(data["time"] / t_k, data[measured] * k, "o", ms=3, mfc="none", color="C3", label=f"measured ({Path(data.file).name})")
+        _mark_stages(ax, result, t_k)
+        ax.legend(fontsize=8)
 
-    fig, ax = panel("time t (s)", "log$_{10}$ shear strain rate (1/s)")
-    rate = np.abs(d["shear_strain_rate"])
-    shown = rate > 0
-    ax.plot(t[shown], np.log10(rate[shown]), "k.", ms=2)
-    ax.axhline(-8, color="0.5", ls="--", lw=0.8, label="quasi-static threshold 1e-8 1/s")
-    ax.legend()
-    paths.append(_save(fig, stem, "rate_time", overwrite))
+    # the signed strain rate: relaxation (zero) and unloading (negative) stay visible
+    ax = axes("rate_time", f"time t ({t_name})", f"axial strain rate dεa/dt ({r_unit})")
+    rate = d["shear_strain_rate"] / (np.sqrt(3.0) / 2.0) * r_k
+    nonzero = np.abs(rate[rate != 0])
+    linthresh = float(nonzero.min()) if nonzero.size else 1e-12
+    ax.plot(t, rate, "k.", ms=2, label="model")
+    ax.set_yscale("symlog", linthresh=max(linthresh, float(nonzero.max()) * 1e-9) if nonzero.size else 1e-12)
+    _mark_stages(ax, result, t_k)
+    ax.legend(fontsize=8)
+
+    # creep strain against log time since the step, one curve per creep stage
+    creeps = [s for s in result.stages if s.kind == "creep" and s.end_time > s.start_time]
+    if creeps:
+        ax = axes("creep", "time since the stage started (s)", f"creep strain Δεa ({e_unit})")
+        for i, s in enumerate(creeps):
+            sel = (d["stage"] == s.index) & (d["time"] > s.start_time)
+            if not np.any(sel):
+                continue
+            e0 = float(d["axial_strain"][np.argmax(d["stage"] == s.index)])
+            ax.semilogx(d["time"][sel] - s.start_time, (d["axial_strain"][sel] - e0) * e_k, "-", color=f"C{i % 10}",
+                        label=f"{_stage_text(s)}: q = {s.q_end * s_k:.4g} {s_unit}")
+        ax.legend(fontsize=8)
+    return figures
+
+
+def _stage_text(s) -> str:
+    return f"{s.index} {s.kind}" + (f" ({s.name})" if s.name else "")
+
+
+def _mark_stages(ax, result: Result, t_k: float) -> None:
+    """A dotted line at each stage change, labelled with the new stage's kind (and label)."""
+    top = ax.get_ylim()[1]
+    for s in result.stages[1:]:
+        x = s.start_time / t_k
+        ax.axvline(x, color="0.55", ls=":", lw=0.8)
+        ax.text(x, top, " " + _stage_text(s), rotation=90, va="top", ha="left", fontsize=7, color="0.35")
+
+
+def plot_result(
+    result: Result,
+    stem: str | Path,
+    data=None,
+    overwrite: bool = False,
+    fmt: str = "png",
+    units: str = "lab",
+    style: str | Path | None = None,
+) -> list[Path]:
+    """Write the report pictures as <stem>_<panel>.<fmt>; return their paths.
+
+    data: measured points (a LabData) drawn over the pictures. units: 'lab' (kPa, %)
+    or 'si'. style: a matplotlib style file or name. An existing picture is replaced
+    only with overwrite.
+    """
+    if fmt not in FORMATS:
+        from .errors import InputError
+
+        raise InputError(f"the picture format is png, pdf or svg, got {fmt!r}", file="--format")
+    stem = Path(stem)
+    paths = []
+    with styled(style):
+        for name, fig in report_figures(result, data, units).items():
+            paths.extend(save(fig, stem.parent / f"{stem.name}_{name}", overwrite=overwrite, formats=(fmt,)))
     return paths
-
-
-def _save(fig, stem: Path, suffix: str, overwrite: bool) -> Path:
-    return save(fig, stem.parent / f"{stem.name}_{suffix}", overwrite=overwrite)[0]
 
 
 def save(fig, stem: str | Path, pdf: bool = False, *, overwrite: bool = False, formats: tuple[str, ...] | None = None) -> list[Path]:
@@ -95,7 +217,7 @@ def save(fig, stem: str | Path, pdf: bool = False, *, overwrite: bool = False, f
             check_destination(path, overwrite)
         for path, fmt in zip(paths, formats):
             with atomic_output(path, overwrite=overwrite) as tmp:
-                fig.savefig(tmp, format=fmt, dpi=120)
+                fig.savefig(tmp, format=fmt, dpi=150)
     finally:
         pyplot().close(fig)
     return paths
