@@ -420,8 +420,10 @@ def draw_fig7(kind: str):
 
         plt = pyplot()
         fig, axes = plt.subplots(1, 2, figsize=(11, 4.4))
-        for ax, sand, pressures in ((axes[0], "miho", (50, 500)), (axes[1], "toyoura", (400, 40))):
-            for p, color in zip(pressures, ("tab:red", "tab:blue")):
+        # The caption's colours: red and green weak Isotach (the higher pressure), blue and black strong.
+        panels = ((axes[0], "miho", ((500, "tab:red"), (50, "tab:blue"))), (axes[1], "toyoura", ((400, "tab:green"), (40, "black"))))
+        for number, (ax, sand, curves) in enumerate(panels):
+            for p, color in curves:
                 r = runs[f"fig7{kind}_{sand}_{p}kPa"].result
                 if kind == "a":
                     ax.plot(r["axial_strain"] * 100, r["deviatoric_stress"] / (p * 1e3), color=color, label=f"$\\sigma_3$ = {p} kPa")
@@ -435,7 +437,8 @@ def draw_fig7(kind: str):
                     ax.semilogx(t[1:], de[1:], color=color, label=f"$\\sigma_3$ = {p} kPa")
                     ax.set_xlabel("time since the stress step (s)")
                     ax.set_ylabel("creep strain $\\Delta\\varepsilon_a$ (%)")
-            ax.set_title(f"({kind}) {sand.capitalize()} sand")
+            what = "100x strain-rate jump" if kind == "a" else "stress step held as creep"
+            ax.set_title(f"({kind}-{'i' * (number + 1)}) {sand.capitalize()} sand: {what}")
             ax.grid(alpha=0.3)
             ax.legend()
         return save(fig, outdir / f"fig7{kind}", pdf, overwrite=True)
