@@ -81,7 +81,7 @@ def main() -> None:
         pressures = np.logspace(4, 5, args.cases)[: args.loop]
         t0 = time.perf_counter()
         for i, p in enumerate(pressures):
-            subprocess.run(cmd + ["run", str(BASE), "-o", str(tmp / f"loop_{i}.h5"), "--quiet", "--set", f"initial.cell_pressure={float(p)!r}"], check=True)
+            subprocess.run(cmd + ["run", str(BASE), "-o", str(tmp / f"loop_{i}.h5"), "--quiet", "--set", f"initial.cell_pressure={float(p)!r} Pa"], check=True)
         t_loop = (time.perf_counter() - t0) / args.loop * args.cases
         sizes = [int(x) for x in args.dry.split(",")]
         memory = {}

@@ -86,7 +86,7 @@ def test_serial_pool_and_dask_give_the_same_index(tmp_path):
     assert all(r["status"] == "ok" for r in serial)
     assert len({r["id"] for r in serial}) == 6
     for r in serial:
-        assert (tmp_path / "serial" / "cases" / f"{r['id']}.h5").exists()
+        assert (tmp_path / "serial" / "cases" / r["file"]).exists()
         assert float(r["time_to_quasi_static_1"]) > 0
         assert float(r["q_end_1"]) == pytest.approx(15e3)
 
@@ -97,7 +97,7 @@ def test_index_h5_and_outputs(tmp_path):
     with h5py.File(out / "index.h5") as f:
         assert f["case"].shape == (6,)
         assert list(f["status"].asstr()[()]) == ["ok"] * 6
-        assert f["final_axial_strain"][()].min() > 0
+        assert f["axial_strain_end"][()].min() > 0
 
 
 def test_a_failing_case_is_recorded_and_the_rest_finish(tmp_path):
@@ -151,7 +151,7 @@ def test_resume_after_a_kill_runs_every_case_once(tmp_path):
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err
-    done_before = {r["id"]: os.stat(out / "cases" / f"{r['id']}.h5").st_mtime_ns for r in rows(partial) if r["status"] == "ok"}
+    done_before = {r["file"]: os.stat(out / "cases" / r["file"]).st_mtime_ns for r in rows(partial) if r["status"] == "ok"}
     assert 5 <= len(done_before) < 60
     res = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
@@ -160,7 +160,7 @@ def test_resume_after_a_kill_runs_every_case_once(tmp_path):
     assert len({r["id"] for r in final}) == 60
     assert all(r["status"] == "ok" for r in final)
     for case_id, mtime in done_before.items():  # not run again
-        assert os.stat(out / "cases" / f"{case_id}.h5").st_mtime_ns == mtime
+        assert os.stat(out / "cases" / case_id).st_mtime_ns == mtime
     assert len(list((out / "cases").iterdir())) == 60
 
 
@@ -171,9 +171,9 @@ def test_dry_run_and_plot(tmp_path):
     assert "6 cases; 6 would run, 0 are invalid; nothing was written" in res.output
     assert not (tmp_path / "dry").exists()
     out = run_sweep(tmp_path, "r")
-    res = CliRunner().invoke(app, ["plot", str(out / "index.csv"), "--y", "final_axial_strain"])
+    res = CliRunner().invoke(app, ["plot", str(out / "index.csv"), "--y", "axial_strain_end"])
     assert res.exit_code == 0, res.output
-    png = out / "index_final_axial_strain.png"
+    png = out / "index_axial_strain_end.png"
     assert png.read_bytes()[:4] == b"\x89PNG"
 
 

@@ -54,8 +54,8 @@ def test_resume_reruns_the_cases_whose_inputs_changed(tmp_path):
     after = {r["case"]: r for r in rows(tmp_path / "r" / "index.csv")}
     assert float(after["1"]["initial.cell_pressure"]) == 12e3 and after["1"]["id"] != before["1"]["id"]
     assert after["0"]["id"] == before["0"]["id"]
-    files = {p.stem for p in (tmp_path / "r" / "cases").glob("*.h5")}
-    assert files == {r["id"] for r in after.values()}  # the old case's file went with its row
+    files = {p.name for p in (tmp_path / "r" / "cases").glob("*.h5")}
+    assert files == {r["file"] for r in after.values()}  # the old case's file went with its row
 
 
 def test_resume_after_the_base_protocol_changed_reruns_everything(tmp_path):
@@ -85,14 +85,14 @@ def test_a_damaged_case_file_is_run_again(tmp_path, damage):
     write_study(tmp_path, "initial.cell_pressure: [5 kPa, 10 kPa]\n")
     sweep(tmp_path)
     out = tmp_path / "r"
-    victim = out / "cases" / f"{rows(out / 'index.csv')[1]['id']}.h5"
+    victim = out / "cases" / rows(out / "index.csv")[1]["file"]
     size = victim.stat().st_size
     data = {"truncate": victim.read_bytes()[: size // 3], "zero": bytes(size), "random": os.urandom(size)}[damage]
     victim.write_bytes(data)
     res = sweep(tmp_path, "--resume")
     assert "1 run, 1 already done" in res.output
     with h5py.File(victim) as f:
-        assert f.attrs["case_id"] == victim.stem
+        assert victim.stem.endswith(f.attrs["case_id"]) and victim.name.startswith("case000001-")
 
 
 def test_a_second_sweep_on_a_locked_folder_is_refused(tmp_path):
@@ -154,16 +154,16 @@ def test_sigterm_to_a_pool_sweep_keeps_every_finished_case(tmp_path):
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 143, err
-    recorded = {r["id"] for r in rows(partial) if r["status"] == "ok"}
+    recorded = {r["file"] for r in rows(partial) if r["status"] == "ok"}
     cases = tmp_path / "r" / "cases"
-    files = {p.stem: p.stat().st_mtime_ns for p in cases.glob("*.h5")}
+    files = {p.name: p.stat().st_mtime_ns for p in cases.glob("*.h5")}
     assert recorded and recorded <= set(files)
     # Cases finished inside a batch still in flight have a file but no row yet: resume verifies and keeps them.
     res = subprocess.run([sys.executable, "-m", "triaxlab.cli", "sweep", str(tmp_path / "study.yaml"), "-o", str(tmp_path / "r"), "--resume", "--quiet", "--workers", "2"],
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert len(rows(tmp_path / "r" / "index.csv")) == 200
-    assert all((cases / f"{k}.h5").stat().st_mtime_ns == v for k, v in files.items())  # none run twice
+    assert all((cases / k).stat().st_mtime_ns == v for k, v in files.items())  # none run twice
 
 
 def test_stale_part_files_of_a_killed_writer_are_removed(tmp_path):
@@ -235,3 +235,20 @@ def test_a_sweep_on_a_full_disk_stops_at_once(tmp_path, tiny_disk):
     assert res.returncode == 5, res.stderr
     assert "free space and continue with --resume" in res.stderr
     assert res.stderr.count("\n") <= 2 and "Traceback" not in res.stderr
+
+
+def test_index_and_json_share_the_per_stage_figures(tmp_path):
+    import json
+
+    base = BASE.replace("  - creep: {q: 10 kPa, duration: 300 s}\n", "  - creep: {q: 10 kPa, duration: 300 s, label: first}\n  - creep: {dq: 2 kPa, duration: 300 s}\n")
+    write_study(tmp_path, "initial.cell_pressure: [10 kPa]\n", base=base)
+    sweep(tmp_path)
+    row = rows(tmp_path / "r" / "index.csv")[0]
+    res = CliRunner().invoke(app, ["run", str(tmp_path / "base.yaml"), "-o", str(tmp_path / "one.h5"), "--json"])
+    stages = json.loads(res.output)["stages"]
+    for i, stage in enumerate(stages):
+        for name in ("axial_strain_start", "axial_strain_end", "delta_axial_strain", "q_start", "strain_rate_end", "t50", "t90"):
+            assert float(row[f"{name}_{i}"]) == pytest.approx(stage[name], rel=1e-9), name
+    assert row["label_0"] == "first"
+    assert 0 < stages[1]["t50"] < stages[1]["t90"] < 300
+    assert float(row["axial_strain_end"]) == pytest.approx(json.loads(res.output)["axial_strain_end"])

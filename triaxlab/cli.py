@@ -619,7 +619,7 @@ def export_command(
 @app.command("plot")
 def plot_command(
     path: Path = typer.Argument(..., help="A result file (RESULT.h5) or a study's index.csv."),
-    y: str = typer.Option("final_axial_strain", "--y", help="Study: the output to plot."),
+    y: str = typer.Option("axial_strain_end", "--y", help="Study: the output to plot."),
     x: Optional[str] = typer.Option(None, "--x", help="Study: the varied input on the x axis (default: the first)."),
     x2: Optional[str] = typer.Option(None, "--x2", help="Study: a second varied input: a heat map."),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="Picture path without suffix (default: beside the input)."),

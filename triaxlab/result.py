@@ -159,7 +159,12 @@ class Result:
                 writer.writerow([k, kinds.get(k, ""), names.get(k, "")] + [repr(float(cols[n][1][i])) for n in order[1:]])
         return dest
 
+    def stage_figures(self) -> list[dict[str, float]]:
+        """Per stage, the figures a creep or rate study reports (SI): see STAGE_FIGURES."""
+        return [stage_figures(self, s) for s in self.stages]
+
     def summary_dict(self) -> dict[str, Any]:
+        figures = self.stage_figures()
         return {
             "name": self.attrs.get("name"),
             "status": self.status,
@@ -169,7 +174,7 @@ class Result:
             "end_time_s": float(self.data["time"][-1]),
             "axial_strain_end": float(self.data["axial_strain"][-1]),
             "q_end_Pa": float(self.data["deviatoric_stress"][-1]),
-            "stages": [s.as_dict() for s in self.stages],
+            "stages": [s.as_dict() | f for s, f in zip(self.stages, figures)],
             "warnings": list(self.warnings),
             "verify": json.loads(self.attrs["verify"]) if "verify" in self.attrs else None,
         }
@@ -335,6 +340,43 @@ def provenance(protocol, extra: dict[str, Any] | None = None) -> dict[str, Any]:
     }
     attrs.update(extra or {})
     return attrs
+
+
+#: per-stage figures, one name in the run's --json stages and (with _<stage>) in a study's index
+STAGE_FIGURES = (
+    "axial_strain_start", "axial_strain_end", "delta_axial_strain", "q_start", "q_end",
+    "strain_rate_end", "t50", "t90",
+)
+
+
+def stage_figures(result: "Result", s: StageRecord) -> dict[str, float]:
+    """εa at the start and end, Δεa, q at the start and end, the axial strain rate at the end,
+    and for creep stages t50 and t90: the times after the step at which half and nine tenths of
+    the stage's creep strain had happened."""
+    import math
+
+    d = result.data
+    sel = np.nonzero(d["stage"] == s.index)[0]
+    out = dict.fromkeys(STAGE_FIGURES, math.nan)
+    if not sel.size:
+        return out
+    first, last = sel[0], sel[-1]
+    eps, q = d["axial_strain"], d["deviatoric_stress"]
+    out.update(
+        axial_strain_start=float(eps[first]),
+        axial_strain_end=float(eps[last]),
+        delta_axial_strain=float(eps[last] - eps[first]),
+        q_start=float(q[first]),
+        q_end=float(q[last]),
+        strain_rate_end=float(d["shear_strain_rate"][last]) / (math.sqrt(3.0) / 2.0),
+    )
+    if s.kind == "creep" and sel.size > 1:
+        de = np.abs(eps[sel] - eps[first])
+        t = d["time"][sel] - s.start_time
+        if de[-1] > 0:
+            out["t50"] = float(np.interp(0.5 * de[-1], de, t))
+            out["t90"] = float(np.interp(0.9 * de[-1], de, t))
+    return out
 
 
 #: results longer than this are written compressed, in chunks of this many samples (a stage reads few chunks)

@@ -27,7 +27,7 @@ def _column(rows, name) -> np.ndarray:
     return np.array(out)
 
 
-def plot_index(index: Path, y: str = "final_axial_strain", x: str | None = None, x2: str | None = None, out: Path | None = None) -> Path:
+def plot_index(index: Path, y: str = "axial_strain_end", x: str | None = None, x2: str | None = None, out: Path | None = None) -> Path:
     from .plot import pyplot, save
 
     columns, rows = read_index(index)

@@ -26,7 +26,7 @@ from .errors import OUTPUT_FULL, InputError, OutputError
 from .study import Study
 
 PARTIAL = "index.partial.csv"
-BASE_COLUMNS = ("case", "id", "status", "message")
+BASE_COLUMNS = ("case", "id", "status", "message", "file")
 
 
 @dataclass(frozen=True)
@@ -41,8 +41,11 @@ class CaseJob:
 
 
 def output_columns(n_stages: int) -> list[str]:
-    cols = ["final_axial_strain", "peak_viscous_share"]
-    cols += [f"q_end_{i}" for i in range(n_stages)]
+    from .result import STAGE_FIGURES
+
+    cols = ["axial_strain_end", "peak_viscous_share"]
+    cols += [f"label_{i}" for i in range(n_stages)]
+    cols += [f"{name}_{i}" for i in range(n_stages) for name in STAGE_FIGURES]
     cols += [f"time_to_quasi_static_{i}" for i in range(n_stages)]
     cols += [f"q_jump_{i}" for i in range(1, n_stages)]
     return cols
@@ -57,7 +60,8 @@ def run_case(job: CaseJob) -> dict[str, Any]:
     try:
         proto = load_protocol(job.protocol, list(job.assignments))
         row["id"] = case_id(proto)
-        path = Path(job.outdir) / f"{row['id']}.h5"
+        row["file"] = case_file_name(job.number, row["id"])
+        path = Path(job.outdir) / row["file"]
         if job.reuse and verified_case_file(path, row["id"]):
             # Its row was lost (a crash between the file and the row): rebuilt from the file.
             from .result import Result
@@ -96,6 +100,11 @@ def _batches(jobs: Iterable[CaseJob], size: int) -> Iterator[list[CaseJob]]:
         yield batch
 
 
+def case_file_name(number: int, identity: str) -> str:
+    """A case's file says which row it is, and which inputs (the hash of its resolved protocol)."""
+    return f"case{number:06d}-{identity}.h5"
+
+
 def verified_case_file(path: Path, expected_id: str) -> bool:
     """A case file counts only if it opens, was completed (its status is recorded) and holds this case's id."""
     if not path.is_file() or path.stat().st_size == 0:
@@ -119,18 +128,18 @@ def case_id(protocol) -> str:
 
 def scalar_outputs(result, n_stages: int, rate_threshold: float) -> dict[str, float]:
     d = result.data
-    out: dict[str, float] = {"final_axial_strain": float(d["axial_strain"][-1])}
+    out: dict[str, Any] = {"axial_strain_end": float(d["axial_strain"][-1])}
     q = np.abs(d["deviatoric_stress"])
     # The viscous share of the first increments from q = 0 is 1 by construction; it is not a regime.
     loaded = q >= 0.05 * q.max() if q.size and q.max() > 0 else np.zeros(q.size, bool)
     out["peak_viscous_share"] = float(np.max(np.abs(d["viscous_stress"][loaded]) / q[loaded])) if loaded.any() else 0.0
     for i in range(n_stages):
-        out[f"q_end_{i}"] = math.nan
         out[f"time_to_quasi_static_{i}"] = math.nan
         if i:
             out[f"q_jump_{i}"] = math.nan
-    for s in result.stages[:n_stages]:
-        out[f"q_end_{s.index}"] = s.q_end
+    for s, figures in zip(result.stages[:n_stages], result.stage_figures()):
+        out[f"label_{s.index}"] = s.name
+        out.update({f"{name}_{s.index}": value for name, value in figures.items()})
         sel = d["stage"] == s.index
         if s.index and sel.any():
             # Relative jump of q where the stage starts (a rate jump, a load step, a relaxation).
@@ -335,15 +344,15 @@ def _still_done(row: dict, study: Study, assignments: tuple, cases_dir: Path, ke
         return "redo"
     if current != row["id"]:
         return "changed"
-    return "done" if verified_case_file(cases_dir / f"{row['id']}.h5", row["id"]) else "redo"
+    return "done" if verified_case_file(cases_dir / case_file_name(int(row["case"]), row["id"]), row["id"]) else "redo"
 
 
 def _remove_orphans(cases_dir: Path, index_csv: Path) -> None:
     """Case files of cases whose inputs changed belong to no row any more."""
     with open(index_csv, newline="") as fh:
-        ids = {r["id"] for r in csv.DictReader(fh)}
+        names = {r["file"] for r in csv.DictReader(fh)}
     for path in cases_dir.glob("*.h5"):
-        if path.stem not in ids:
+        if path.name not in names:
             path.unlink()
 
 
