@@ -145,3 +145,20 @@ def test_pictures_in_vector_formats_and_a_style(tmp_path):
     assert svg.lstrip().startswith("<?xml") and "#e6e6e6" in svg  # the style's face colour
     res = runner.invoke(app, ["run", str(path), "-o", str(tmp_path / "x.h5"), "--plot", "--format", "gif"])
     assert res.exit_code == 2 and "png, pdf or svg" in res.output
+
+
+def test_study_pictures_speak_user_units_and_show_failures(tmp_path):
+    from triaxlab.study_plot import study_figure
+
+    (tmp_path / "base.yaml").write_text(GOOD + "  - creep: {q: 10 kPa, duration: 300 s}\n")
+    (tmp_path / "study.yaml").write_text(
+        "triaxlab_study: 1\nname: s\nprotocol: base.yaml\nvary:\n  initial.cell_pressure: [5 kPa, -5 kPa, 50 kPa, 500 kPa]\n"
+    )
+    res = runner.invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(tmp_path / "r"), "-q"])
+    assert res.exit_code == 4
+    ax = study_figure(tmp_path / "r" / "index.csv").axes[0]
+    assert ax.get_xlabel() == "cell pressure σ3 (kPa)" and ax.get_ylabel() == "axial strain end (%)"
+    assert ax.get_title() == "axial strain end against cell pressure σ3: 4 cases, 3 ok, 1 failed"
+    marked = [line for line in ax.get_lines() if str(line.get_label()).startswith("not ok")]
+    assert len(marked) == 1 and len(marked[0].get_xdata()) == 1
+    assert ax.get_xscale() == "linear"  # 5, 50, 500 with a negative: not a log axis

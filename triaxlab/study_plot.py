@@ -27,54 +27,151 @@ def _column(rows, name) -> np.ndarray:
     return np.array(out)
 
 
+#: how a column is shown: (unit, factor from SI), by the last part of its name
+_SHOWN = {
+    "cell_pressure": ("kPa", 1e-3), "p": ("kPa", 1e-3), "q": ("kPa", 1e-3), "dq": ("kPa", 1e-3), "p_ref": ("kPa", 1e-3),
+    "rate": ("%/min", 6000.0), "d50": ("mm", 1e3), "duration": ("s", 1.0), "time": ("s", 1.0),
+    "gamma_r1": ("%", 100.0), "gamma_r2": ("%", 100.0),
+}
+_SHOWN_OUTPUTS = {
+    "axial_strain": ("%", 100.0), "delta_axial": ("%", 100.0), "q": ("kPa", 1e-3), "strain_rate": ("1/s", 1.0),
+    "t50": ("s", 1.0), "t90": ("s", 1.0), "time_to_quasi_static": ("s", 1.0), "q_jump": ("%", 100.0), "peak_viscous_share": ("%", 100.0),
+}
+_NAMES = {"cell_pressure": "cell pressure σ3", "I0": "I0", "rate": "strain rate", "q": "q", "dq": "load step Δq"}
+
+
+def shown(column: str) -> tuple[str, float]:
+    """(axis label with its unit, factor from SI) for an index column."""
+    import re
+
+    from .sweep import is_output_column
+
+    if is_output_column(column):
+        m = re.fullmatch(r"(.*?)(?:_(\d+))?", column)
+        stem, stage = m.group(1), m.group(2)
+        for key, (unit, k) in _SHOWN_OUTPUTS.items():
+            if stem.startswith(key):
+                where = f" of stage {stage}" if stage else ""
+                return f"{stem.replace('_', ' ')}{where} ({unit})", k
+        return column, 1.0
+    last = re.split(r"[.\]]", column)[-1].lstrip(".") or column
+    unit, k = _SHOWN.get(last, ("", 1.0))
+    name = _NAMES.get(last, last.replace("_", " "))
+    where = f" ({column})" if "stages[" in column else ""
+    return (f"{name}{where} ({unit})" if unit else f"{name}{where}"), k
+
+
+def _log_spaced(values: np.ndarray) -> bool:
+    v = np.unique(values[np.isfinite(values)])
+    if v.size < 3 or np.any(v <= 0):
+        return bool(v.size >= 2 and np.all(v > 0) and v.max() / v.min() > 100)
+    ratios = v[1:] / v[:-1]
+    return bool(np.allclose(ratios, ratios[0], rtol=1e-6) and ratios[0] > 1.5) or v.max() / v.min() > 100
+
+
 def plot_index(index: Path, y: str = "axial_strain_end", x: str | None = None, x2: str | None = None, out: Path | None = None) -> Path:
-    from .plot import pyplot, save
+    """Write the study picture (see study_figure) beside the index, or to out; return its path."""
+    from .plot import save
+
+    fig = study_figure(index, y, x, x2)
+    stem = out if out is not None else Path(index).with_name(f"{Path(index).stem}_{y}")
+    return save(fig, stem, overwrite=True)[0]  # a study's pictures are redrawn from its index
+
+
+def study_figure(index: Path, y: str = "axial_strain_end", x: str | None = None, x2: str | None = None):
+    """One picture of a study: y against x (lines), against x and x2 (a heat map when both are numbers
+    on a full grid, else one line per value of x2). Cases that did not end ok are drawn apart."""
+    from .plot import pyplot
+    from .sweep import is_output_column
 
     columns, rows = read_index(index)
-    params = [c for c in columns if c not in ("case", "id", "status", "message") and not c.startswith(("final_", "peak_", "q_end_", "time_to_"))]
+    params = [c for c in columns if not is_output_column(c)]
     for name in (y, x, x2):
         if name is not None and name not in columns:
             raise InputError(f"no column '{name}'; columns: {', '.join(columns)}", file=str(index))
+    if not rows:
+        raise InputError("the index has no rows to plot", file=str(index))
     x = x or (params[0] if params else None)
     if x is None:
         raise InputError("the index has no varied inputs to plot against", file=str(index))
-    if x2 is None and len(params) >= 2:
-        x2 = next(p for p in params if p != x)
+    if x2 is None:
+        # The second axis is an input that varies on its own, not one zipped to x (which moves with it).
+        xs_raw = [r[x] for r in rows]
+        independent = [p for p in params if p != x and len(set(zip(xs_raw, (r[p] for r in rows)))) > len(set(xs_raw))]
+        x2 = independent[0] if independent else None
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
-    xv, zv = _column(rows, x), _column(rows, y)
-    ok = np.array([r["status"] == "ok" for r in rows])
-    categories = [r[x2] for r in rows] if x2 is not None else []
-    if x2 is not None and np.all(np.isnan(_column(rows, x2))):
-        # A second input that is a name (a material): one line each.
-        for name in dict.fromkeys(categories):
-            pick = np.array([c == name for c in categories])
+    fig, ax = plt.subplots(figsize=(7.0, 4.8))
+    x_label, kx = shown(x)
+    y_label, ky = shown(y)
+    xv, zv = _column(rows, x) * kx, _column(rows, y) * ky
+    status = [r["status"] for r in rows]
+    ok = np.array([st == "ok" for st in status])
+    numeric_x2 = x2 is not None and not np.all(np.isnan(_column(rows, x2)))
+    if x2 is None or not numeric_x2 or not _full_grid(xv, _column(rows, x2)):
+        groups = [(None, np.ones(len(rows), bool))]
+        if x2 is not None:
+            values = [r[x2] for r in rows]
+            label2, k2 = shown(x2)
+            groups = [(f"{label2} = {_fmt(v, k2)}", np.array([w == v for w in values])) for v in dict.fromkeys(values)]
+        for i, (label, pick) in enumerate(groups):
             order = np.argsort(xv[pick])
-            ax.plot(xv[pick][order], zv[pick][order], "o-", label=f"{x2} = {name}")
-        ax.legend()
-        ax.set_ylabel(y)
-    elif x2 is None:
-        order = np.argsort(xv)
-        ax.plot(xv[order], zv[order], "o-")
-        ax.set_ylabel(y)
+            xs, zs, good = xv[pick][order], zv[pick][order], ok[pick][order]
+            ax.plot(xs[good], zs[good], "o-", color=f"C{i % 10}", label=label)
+        ax.set_ylabel(y_label)
+        if len(groups) > 1:
+            ax.legend(fontsize=8)
     else:
-        yv = _column(rows, x2)
+        label2, k2 = shown(x2)
+        yv = _column(rows, x2) * k2
         xs, ys = np.unique(xv), np.unique(yv)
-        if xs.size * ys.size == len(rows):
-            grid = np.full((ys.size, xs.size), np.nan)
-            for a, b, z, good in zip(xv, yv, zv, ok):
-                grid[np.searchsorted(ys, b), np.searchsorted(xs, a)] = z if good else np.nan
-            mesh = ax.pcolormesh(xs, ys, grid, shading="nearest")
-        else:
-            mesh = ax.scatter(xv, yv, c=zv, s=25)
-        fig.colorbar(mesh, ax=ax, label=y)
-        ax.set_ylabel(f"{x2} (SI)")
-        if np.all(yv[np.isfinite(yv)] > 0) and np.nanmax(yv) / np.nanmin(yv) > 100:
+        grid = np.full((ys.size, xs.size), np.nan)
+        for a, b, z, good in zip(xv, yv, zv, ok):
+            grid[np.searchsorted(ys, b), np.searchsorted(xs, a)] = z if good else np.nan
+        mesh = ax.pcolormesh(_edges(xs, _log_spaced(xv)), _edges(ys, _log_spaced(yv)), grid, shading="flat")
+        fig.colorbar(mesh, ax=ax, label=y_label)
+        ax.set_ylabel(label2)
+        if _log_spaced(yv):
             ax.set_yscale("log")
-    if np.all(xv[np.isfinite(xv)] > 0) and np.nanmax(xv) / np.nanmin(xv) > 100:
+    bad = ~ok
+    if np.any(bad):
+        # Cases that stopped early or failed: marked where they sit, never hidden among the others.
+        yb = zv if not (numeric_x2 and x2 is not None and _full_grid(xv, _column(rows, x2))) else _column(rows, x2) * shown(x2)[1]
+        ax.plot(xv[bad], np.where(np.isfinite(yb[bad]), yb[bad], np.nanmin(yb) if np.any(np.isfinite(yb)) else 0.0), "x", color="C3",
+                ms=8, label="not ok: " + ", ".join(f"{n} {s}" for s, n in _counts([st for st, b in zip(status, bad) if b])))
+        ax.legend(fontsize=8)
+    if _log_spaced(xv):
         ax.set_xscale("log")
-    ax.set_xlabel(f"{x} (SI)")
-    ax.set_title(f"{y} ({int((~ok).sum())} of {len(rows)} cases not ok)")
+    ax.set_xlabel(x_label)
+    counts = _counts(status)
+    tail = "all ok" if len(counts) == 1 and counts[0][0] == "ok" else ", ".join(f"{n} {s}" for s, n in counts)
+    ax.set_title(f"{y_label.split(' (')[0]} against {x_label.split(' (')[0]}: {len(rows)} cases, {tail}", fontsize=10)
     ax.grid(alpha=0.3)
-    stem = out if out is not None else Path(index).with_name(f"{Path(index).stem}_{y}")
-    return save(fig, stem, overwrite=True)[0]  # a study's pictures are redrawn from its index
+    return fig
+
+
+def _edges(centres: np.ndarray, log: bool) -> np.ndarray:
+    """Cell edges half-way between centres (in log where the axis is log), so each cell is centred on its value."""
+    c = np.log10(centres) if log else centres
+    if c.size == 1:
+        e = np.array([c[0] - 0.5, c[0] + 0.5])
+    else:
+        mid = 0.5 * (c[1:] + c[:-1])
+        e = np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
+    return 10.0**e if log else e
+
+
+def _full_grid(a: np.ndarray, b: np.ndarray) -> bool:
+    return bool(np.all(np.isfinite(a)) and np.all(np.isfinite(b)) and np.unique(a).size * np.unique(b).size == a.size)
+
+
+def _counts(status: list[str]) -> list[tuple[str, int]]:
+    from collections import Counter
+
+    return sorted(Counter(status).items(), key=lambda kv: (kv[0] != "ok", kv[0]))
+
+
+def _fmt(value: str, k: float) -> str:
+    try:
+        return f"{float(value) * k:.4g}"
+    except ValueError:
+        return value

@@ -40,6 +40,18 @@ class CaseJob:
     reuse: bool = False  # take a verified case file of the same id instead of running again
 
 
+def is_output_column(name: str) -> bool:
+    """True for the columns sweep computes (the one definition its pictures and readers use)."""
+    import re
+
+    from .result import STAGE_FIGURES
+
+    if name in BASE_COLUMNS or name in ("axial_strain_end", "peak_viscous_share"):
+        return True
+    stems = ("label", "time_to_quasi_static", "q_jump") + STAGE_FIGURES
+    return re.fullmatch(rf"(?:{'|'.join(stems)})_\d+", name) is not None
+
+
 def output_columns(n_stages: int) -> list[str]:
     from .result import STAGE_FIGURES
 
