@@ -162,3 +162,21 @@ def test_study_pictures_speak_user_units_and_show_failures(tmp_path):
     marked = [line for line in ax.get_lines() if str(line.get_label()).startswith("not ok")]
     assert len(marked) == 1 and len(marked[0].get_xdata()) == 1
     assert ax.get_xscale() == "linear"  # 5, 50, 500 with a negative: not a log axis
+
+
+def test_specimen_rates_in_mm_per_min_and_forces():
+    text = (
+        "triaxlab: 1\nmaterial: miho\ninitial: {cell_pressure: 50 kPa}\nspecimen: {height: 100 mm, diameter: 50 mm}\nstages:\n"
+        "  - strain_rate: {rate: 0.1 mm/min, until: {axial_strain: 1 %}}\n"
+    )
+    r = triaxlab.run(text)
+    reference = triaxlab.run(text.replace("0.1 mm/min", "0.1 %/min").replace("specimen: {height: 100 mm, diameter: 50 mm}\n", ""))
+    np.testing.assert_allclose(r["deviatoric_stress"], reference["deviatoric_stress"], rtol=1e-12)  # 0.1 mm/min on 100 mm is 0.1 %/min
+    np.testing.assert_allclose(r["axial_displacement"], r["axial_strain"] * 0.1)
+    area = np.pi * 0.05**2 / 4 / (1 - r["axial_strain"][-1])
+    assert r["deviator_force"][-1] == pytest.approx(r["deviatoric_stress"][-1] * area)
+    assert r["axial_force"][-1] == pytest.approx((r["deviatoric_stress"][-1] + 50e3) * area)
+    from triaxlab.errors import InputError
+
+    with pytest.raises(InputError, match="needs the specimen's height"):
+        triaxlab.run(text.replace("specimen: {height: 100 mm, diameter: 50 mm}\n", ""))

@@ -39,6 +39,8 @@ def run(
     runs, ctx = run_stages(protocol, progress)
     raw = stitch(runs)
     data = derive_fields(ctx.par, ctx.path, raw)
+    if protocol.specimen is not None:
+        data.update(specimen_fields(protocol.specimen, data))
     stages = [_record(run, data, ctx.par.I0) for run in runs]
     return Result(data, stages, provenance(protocol), warnings=list(protocol.warnings))
 
@@ -97,6 +99,17 @@ def derive_fields(par: model.ModelParameters, path: model.StressPath, raw: dict[
         "mobilized_friction": qs / (model.SQRT3 * p),
         "inertial_number": model.inertial_number(par, rate, p),
     }
+
+
+def specimen_fields(specimen: tuple[float, float], data: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Axial displacement and forces of a specimen (height, diameter) under the model's incompressible
+    kinematics (no volumetric strain): the area grows as A0 / (1 - eps_a)."""
+    height, diameter = specimen
+    eps = data["axial_strain"]
+    area = np.pi * diameter**2 / 4.0 / (1.0 - eps)
+    q = data["deviatoric_stress"]
+    sigma3 = data["mean_effective_stress"] - q / 3.0
+    return {"axial_displacement": eps * height, "axial_force": (q + sigma3) * area, "deviator_force": q * area}
 
 
 def viscous_share(data: dict[str, np.ndarray], sel: np.ndarray, strain_controlled: bool = False) -> float:

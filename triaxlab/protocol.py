@@ -129,6 +129,7 @@ class Protocol:
     document: Any = None  # the protocol as given, overrides applied
     notes: tuple[str, ...] = ()  # warnings about the protocol's own values
     overrides: tuple[str, ...] = ()  # the --set assignments, as given
+    specimen: tuple[float, float] | None = None  # (height, diameter) at the start of shear, m
 
     @property
     def warnings(self) -> tuple[str, ...]:
@@ -172,6 +173,7 @@ class Protocol:
 class _Checker:
     def __init__(self, doc: Document):
         self.doc = doc
+        self.specimen_height: float | None = None
 
     def error(self, message: str, path: tuple) -> InputError:
         return self.doc.error(message, path)
@@ -213,7 +215,7 @@ def _kind(value: Any) -> str:
 
 # --- the schema --------------------------------------------------------------------
 
-TOP_KEYS = ("triaxlab", "name", "description", "material", "path", "initial", "solver", "model", "output", "limits", "stages")
+TOP_KEYS = ("triaxlab", "name", "description", "material", "path", "initial", "specimen", "solver", "model", "output", "limits", "stages")
 
 
 def load_protocol(source: str | Path, overrides: list[str] | None = None, accuracy: str | None = None) -> Protocol:
@@ -257,6 +259,8 @@ def protocol_from_document(
     confining = check.quantity(initial[key], units.PRESSURE, ("initial", key), positive=True)
     _in_range(check, "confining", confining, initial[key], ("initial", key))
 
+    specimen = _specimen(check, data.get("specimen"))
+    check.specimen_height = specimen[0] if specimen else None
     solver = _solver(check, data.get("solver"), accuracy)
     viscous, cap = _model_options(check, data.get("model"))
     max_stages, max_samples = _limits(check, data.get("limits"))
@@ -289,6 +293,7 @@ def protocol_from_document(
         document=doc.data,
         notes=notes,
         overrides=tuple(overrides or ()),
+        specimen=specimen,
     )
 
 
@@ -355,6 +360,19 @@ def _model_options(check: _Checker, raw: Any) -> tuple[bool, bool]:
             raise check.error(f"expected true or false, got {_kind(value)}", ("model", key))
         out.append(value)
     return out[0], out[1]
+
+
+def _specimen(check: _Checker, raw: Any) -> tuple[float, float] | None:
+    if raw is None:
+        return None
+    raw = check.mapping(raw, ("specimen",), "the specimen's size, e.g. {height: 100 mm, diameter: 50 mm}")
+    check.keys(raw, ("height", "diameter"), ("specimen",), required=("height", "diameter"))
+    h = check.quantity(raw["height"], units.LENGTH, ("specimen", "height"), positive=True)
+    d = check.quantity(raw["diameter"], units.LENGTH, ("specimen", "diameter"), positive=True)
+    for value, key in ((h, "height"), (d, "diameter")):
+        if not 1e-3 <= value <= 2.0:
+            raise check.error(f"a triaxial specimen's {key} lies between 1 mm and 2 m, got {raw[key]!r}", ("specimen", key))
+    return h, d
 
 
 def _limits(check: _Checker, raw: Any) -> tuple[int, int]:
@@ -457,7 +475,14 @@ def _stage(check: _Checker, kind: str, body: Any, where: tuple, tag: str) -> Sta
             example = "0.0625 %/min" if kind == "strain_rate" else "2 kPa/min"
             raise check.error(f"missing required key 'rate' (for example rate: {example})", where)
         dim = units.RATE if kind == "strain_rate" else units.PRESSURE_RATE
-        fields["rate"] = check.quantity(body["rate"], dim, where + ("rate",), nonzero=True)
+        if kind == "strain_rate" and _is_velocity(body["rate"]):
+            # A displacement rate (mm/min), as a load frame is set: axial strain rate = v / H0.
+            height = getattr(check, "specimen_height", None)
+            if height is None:
+                raise check.error("a rate in mm/min needs the specimen's height: add specimen: {height: 100 mm, diameter: 50 mm}", where + ("rate",))
+            fields["rate"] = check.quantity(body["rate"], units.VELOCITY, where + ("rate",), nonzero=True) / height
+        else:
+            fields["rate"] = check.quantity(body["rate"], dim, where + ("rate",), nonzero=True)
         _in_range(check, kind, fields["rate"], body["rate"], where + ("rate",))
     if "label" in body:
         if not isinstance(body["label"], str) or not body["label"].strip() or len(body["label"]) > 200:
@@ -495,6 +520,13 @@ def _stage(check: _Checker, kind: str, body: Any, where: tuple, tag: str) -> Sta
     return Stage(
         kind=kind, label=format_path(where[:-1]) + tag, until=until, line=check.doc.line_of(where), origins=origins, **fields
     )
+
+
+def _is_velocity(value: Any) -> bool:
+    try:
+        return units.parse_quantity(value).dimension == units.VELOCITY
+    except units.UnitError:
+        return False
 
 
 def _in_range(check: _Checker, name: str, number: float, given: Any, where: tuple) -> None:

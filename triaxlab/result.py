@@ -30,6 +30,12 @@ DATASETS: dict[str, tuple[str, str]] = {
     "mobilized_friction": ("1", "mobilized friction coefficient mu_m"),
     "inertial_number": ("1", "inertial number I"),
 }
+#: datasets written when the protocol gives the specimen's size
+SPECIMEN_DATASETS: dict[str, tuple[str, str]] = {
+    "axial_displacement": ("m", "axial displacement of the top cap (axial strain times the initial height)"),
+    "axial_force": ("N", "axial force on the specimen, (q + sigma3) times its current area"),
+    "deviator_force": ("N", "deviator force q times the current area, as an internal load cell reads it"),
+}
 STAGE_COLUMNS = (
     "kind", "label", "start_time", "end_time", "reason", "status",
     "axial_strain_end", "q_end", "max_inertial_ratio", "max_viscous_share", "notes", "name",
@@ -100,7 +106,8 @@ class Result:
         if units not in ("si", "lab"):
             raise InputError(f"units is 'si' or 'lab', got {units!r}", file="units=")
         out = {}
-        for name, (unit, _) in DATASETS.items():
+        present = DATASETS | {k: v for k, v in SPECIMEN_DATASETS.items() if k in self.data}
+        for name, (unit, _) in present.items():
             values = self.data[name]
             if units == "lab" and name in LAB_UNITS:
                 unit, k = LAB_UNITS[name]
@@ -224,7 +231,7 @@ class Result:
         sample.make_scale("sample")
         sample.attrs["long_name"] = "sample number"
         packing = _packing(n_samples)
-        for name, (unit, long_name) in DATASETS.items():
+        for name, (unit, long_name) in (DATASETS | {k: v for k, v in SPECIMEN_DATASETS.items() if k in self.data}).items():
             ds = f.create_dataset(name, data=self.data[name], **packing)
             ds.attrs["units"] = unit
             ds.attrs["long_name"] = long_name
@@ -259,6 +266,7 @@ class Result:
 
         with h5py.File(path, "r") as f:
             data = {name: f[name][()] for name in DATASETS}
+            data.update({name: f[name][()] for name in SPECIMEN_DATASETS if name in f})
             g = f["stages"]
             cols = {c: g[c][()] for c in STAGE_COLUMNS if c in g}
             stages = []
@@ -400,6 +408,9 @@ LAB_UNITS: dict[str, tuple[str, float]] = {
     "mean_effective_stress": ("kPa", 1e-3),
     "quasi_static_stress": ("kPa", 1e-3),
     "viscous_stress": ("kPa", 1e-3),
+    "axial_displacement": ("mm", 1e3),
+    "axial_force": ("kN", 1e-3),
+    "deviator_force": ("kN", 1e-3),
 }
 
 

@@ -19,6 +19,7 @@ RATE: Dimension = (0, 0, -1)
 LENGTH: Dimension = (0, 1, 0)
 DENSITY: Dimension = (1, -3, 0)
 PRESSURE_RATE: Dimension = (1, -1, -3)
+VELOCITY: Dimension = (0, 1, -1)
 
 DIMENSION_NAMES: dict[Dimension, tuple[str, str]] = {
     DIMENSIONLESS: ("a plain number or a percentage", "0.5 %"),
@@ -28,6 +29,7 @@ DIMENSION_NAMES: dict[Dimension, tuple[str, str]] = {
     LENGTH: ("a length", "0.161 mm"),
     DENSITY: ("a density", "2663 kg/m^3"),
     PRESSURE_RATE: ("a stress rate", "2 kPa/min"),
+    VELOCITY: ("a displacement rate", "0.1 mm/min"),
 }
 
 # name -> (factor to SI, dimension)
@@ -85,9 +87,10 @@ LIKELY_UNIT: dict[Dimension, str] = {
     LENGTH: "mm",
     DENSITY: "kg/m^3",
     PRESSURE_RATE: "kPa/min",
+    VELOCITY: "mm/min",
 }
 #: the SI spelling of each dimension, for values written back into a protocol
-SI_UNIT: dict[Dimension, str] = {PRESSURE: "Pa", TIME: "s", RATE: "1/s", LENGTH: "m", DENSITY: "kg/m^3", PRESSURE_RATE: "Pa/s"}
+SI_UNIT: dict[Dimension, str] = {PRESSURE: "Pa", TIME: "s", RATE: "1/s", LENGTH: "m", DENSITY: "kg/m^3", PRESSURE_RATE: "Pa/s", VELOCITY: "m/s"}
 
 
 class SI(float):
