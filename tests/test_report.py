@@ -180,3 +180,25 @@ def test_specimen_rates_in_mm_per_min_and_forces():
 
     with pytest.raises(InputError, match="needs the specimen's height"):
         triaxlab.run(text.replace("specimen: {height: 100 mm, diameter: 50 mm}\n", ""))
+
+
+def test_consolidation_changes_the_pressure_the_shear_starts_from():
+    text = (
+        "triaxlab: 1\nmaterial: miho\ninitial: {cell_pressure: 20 kPa}\nstages:\n"
+        "  - consolidate: {to: 100 kPa, duration: 1 h, label: consolidation}\n"
+        "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 1 %}}\n"
+    )
+    r = triaxlab.run(text)
+    direct = triaxlab.run(GOOD.replace("50 kPa", "100 kPa") + "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 1 %}}\n")
+    cons = r["stage"] == 0
+    assert r["mean_effective_stress"][cons][0] == pytest.approx(20e3) and r["mean_effective_stress"][cons][-1] == pytest.approx(100e3)
+    assert np.all(r["deviatoric_stress"][cons] == 0) and np.all(r["axial_strain"][cons] == 0)
+    shear = r["stage"] == 1
+    same = direct["stage"] == 0
+    same[0] = False  # the direct run's isotropic start is the consolidation's last sample here
+    np.testing.assert_allclose(r["deviatoric_stress"][shear], direct["deviatoric_stress"][same], rtol=1e-12)
+    np.testing.assert_allclose(r["time"][shear] - 3600.0, direct["time"][same])
+    from triaxlab.errors import InputError
+
+    with pytest.raises(InputError, match="comes before any shearing"):
+        triaxlab.run(GOOD + "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 1 %}}\n  - consolidate: {to: 100 kPa}\n")

@@ -16,7 +16,7 @@ from .overrides import apply_overrides
 from .yamlsource import Document, load_file, parse_text
 
 SCHEMA_VERSION = 1
-STAGE_KINDS = ("strain_rate", "creep", "stress_rate", "relaxation")
+STAGE_KINDS = ("consolidate", "strain_rate", "creep", "stress_rate", "relaxation")
 
 CONDITION_DIMENSIONS = {
     "axial_strain": units.DIMENSIONLESS,
@@ -28,6 +28,7 @@ CONDITION_DIMENSIONS = {
 }
 #: the conditions that can end each kind of stage; the rest never change during it
 STAGE_CONDITIONS = {
+    "consolidate": (),
     "strain_rate": ("axial_strain", "q", "p", "time"),
     "creep": ("axial_strain", "time", "strain_rate_below", "strain_rate_above"),
     "stress_rate": ("axial_strain", "q", "p", "time", "strain_rate_below", "strain_rate_above"),
@@ -130,6 +131,7 @@ class Protocol:
     notes: tuple[str, ...] = ()  # warnings about the protocol's own values
     overrides: tuple[str, ...] = ()  # the --set assignments, as given
     specimen: tuple[float, float] | None = None  # (height, diameter) at the start of shear, m
+    initial_confining: float | None = None  # before any consolidation stage; `confining` is what shear starts from
 
     @property
     def warnings(self) -> tuple[str, ...]:
@@ -148,7 +150,7 @@ class Protocol:
             "description": self.description,
             "material": self.material.as_si_dict(),
             "path": self.path,
-            "initial": {"cell_pressure" if self.path == "drained" else "p": self.confining},
+            "initial": {"cell_pressure" if self.path == "drained" else "p": self.initial_confining if self.initial_confining is not None else self.confining},
             "solver": asdict(self.solver),
             "model": {"viscous": self.viscous, "cap_quasi_static": self.cap_quasi_static},
             "output": asdict(self.output),
@@ -273,6 +275,7 @@ def protocol_from_document(
     stages = tuple(_stages(check, data["stages"], ("stages",)))
     if not stages:
         raise check.error("the protocol has no stages; add at least one", ("stages",))
+    shear_from = _consolidated(check, stages, confining)
     notes = _implausible(confining, stages)
     for key in ("name", "description"):
         if len(str(data.get(key, ""))) > MAX_TEXT:
@@ -282,7 +285,7 @@ def protocol_from_document(
         description=str(data.get("description", "")).strip(),
         material=material,
         path=path_kind,
-        confining=confining,
+        confining=shear_from,
         stages=stages,
         solver=solver,
         viscous=viscous,
@@ -294,6 +297,7 @@ def protocol_from_document(
         notes=notes,
         overrides=tuple(overrides or ()),
         specimen=specimen,
+        initial_confining=confining,
     )
 
 
@@ -360,6 +364,24 @@ def _model_options(check: _Checker, raw: Any) -> tuple[bool, bool]:
             raise check.error(f"expected true or false, got {_kind(value)}", ("model", key))
         out.append(value)
     return out[0], out[1]
+
+
+def _consolidated(check: _Checker, stages: tuple[Stage, ...], confining: float) -> float:
+    """The pressure the shearing stages start from: the last consolidation's, which must all come first."""
+    current = confining
+    sheared = False
+    for stage in stages:
+        if stage.kind == "consolidate":
+            if sheared:
+                raise check.error(
+                    "a consolidate stage comes before any shearing: this model has no volumetric strain, so a "
+                    "consolidation changes only the pressure the shear starts from",
+                    (stage.label,),
+                )
+            current = stage.q
+        else:
+            sheared = True
+    return current
 
 
 def _specimen(check: _Checker, raw: Any) -> tuple[float, float] | None:
@@ -463,6 +485,7 @@ def _stage(check: _Checker, kind: str, body: Any, where: tuple, tag: str) -> Sta
 
     body = check.mapping(body, where, f"the {kind} stage's settings")
     allowed = {
+        "consolidate": ("to", "duration", "label"),
         "strain_rate": ("rate", "until", "duration", "label"),
         "creep": ("q", "dq", "hold", "until", "duration", "label"),
         "stress_rate": ("rate", "until", "duration", "label"),
@@ -508,13 +531,19 @@ def _stage(check: _Checker, kind: str, body: Any, where: tuple, tag: str) -> Sta
         else:
             fields["dq"] = check.quantity(body["dq"], units.PRESSURE, where + ("dq",))
             _in_range(check, "dq", fields["dq"], body["dq"], where + ("dq",))
+    if kind == "consolidate":
+        if "to" not in body:
+            raise check.error("missing required key 'to' (the pressure to consolidate to, e.g. to: 100 kPa)", where)
+        fields["q"] = check.quantity(body["to"], units.PRESSURE, where + ("to",), positive=True)
+        _in_range(check, "confining", fields["q"], body["to"], where + ("to",))
+        fields["duration"] = 0.0
     if "duration" in body:
         fields["duration"] = check.quantity(body["duration"], units.TIME, where + ("duration",), positive=True)
         _in_range(check, "duration", fields["duration"], body["duration"], where + ("duration",))
     until = ()
     if "until" in body:
         until = _until(check, kind, body["until"], where + ("until",))
-    if not until and "duration" not in body:
+    if not until and "duration" not in body and kind != "consolidate":
         raise check.error("a stage needs 'until' or 'duration' (or both) to know when it ends", where)
     origins = tuple((path[len(where):], origin) for path, origin in check.doc.origins.items() if path[: len(where)] == where)
     return Stage(

@@ -9,11 +9,23 @@ import numpy as np
 
 from .errors import InputError
 from .model import StressPath
-from .protocol import Protocol
+from .protocol import Protocol, Stage
 from .sampling import SampleLimit
 from .solve.common import Context, StageOutput, State, stage_error
 from .solve.strain import solve_relaxation, solve_strain_rate
 from .solve.stress import solve_creep, solve_stress_rate
+
+def solve_consolidation(ctx: Context, stage: Stage, state: State, start: float) -> StageOutput:
+    """Isotropic, q = 0: this model has no volumetric strain, so only the pressure changes (linearly in time)."""
+    end = stage.q
+    duration = stage.duration or 0.0
+    t = np.array([0.0, duration]) if duration > 0 else np.array([0.0])
+    press = np.linspace(start, end, t.size) if t.size > 1 else np.array([end])
+    n = t.size
+    out = StageOutput(t, np.full(n, state.gamma), np.zeros(n), np.zeros(n), "duration" if duration > 0 else "until: consolidated", confining=press)
+    out.notes.append(f"consolidated from {start / 1e3:.4g} kPa to {end / 1e3:.4g} kPa (no volumetric strain in this model)")
+    return out
+
 
 SOLVERS = {
     "strain_rate": solve_strain_rate,
@@ -39,6 +51,7 @@ def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[li
     par = protocol.material.model(viscous=protocol.viscous, cap_quasi_static=protocol.cap_quasi_static)
     ctx = Context(par, StressPath(protocol.path, protocol.confining), protocol.solver, protocol.output, protocol.source_file)
     state = State()
+    pressure = protocol.initial_confining if protocol.initial_confining is not None else protocol.confining
     runs: list[StageRun] = []
     n = len(protocol.stages)
     for i, stage in enumerate(protocol.stages):
@@ -46,7 +59,11 @@ def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[li
             progress(i, n, stage.kind)
         try:
             try:
-                out = SOLVERS[stage.kind](ctx, stage, state)
+                if stage.kind == "consolidate":
+                    out = solve_consolidation(ctx, stage, state, pressure)
+                    pressure = stage.q
+                else:
+                    out = SOLVERS[stage.kind](ctx, stage, state)
             except SampleLimit as exc:
                 raise stage_error(
                     ctx,
@@ -70,35 +87,43 @@ def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[li
     return runs, ctx
 
 
-def stitch(runs: list[StageRun]) -> dict[str, np.ndarray]:
+def stitch(runs: list[StageRun], initial_confining: float | None = None, confining: float | None = None) -> dict[str, np.ndarray]:
     """One time axis for the whole run, starting at the isotropic state.
 
     A stage's first sample repeats the previous stage's last time; it is kept only
-    where some quantity jumps there (a rate jump, a load step, a relaxation drop).
+    where some quantity jumps there (a rate jump, a load step, a relaxation drop, a
+    consolidation's change of pressure). With pressures given, the confining
+    pressure of every sample comes too (it changes only in consolidate stages).
     """
     t = [np.zeros(1)]
     gamma = [np.zeros(1)]
     q = [np.zeros(1)]
     rate = [np.zeros(1)]
     stage = [np.zeros(1, dtype=np.int32)]
-    last = (0.0, 0.0, 0.0, 0.0)
+    press = [np.full(1, initial_confining if initial_confining is not None else np.nan)]
+    last = (0.0, 0.0, 0.0, 0.0, press[0][0])
     for run in runs:
         out = run.output
         if not out.t.size:
             continue
-        first = (out.gamma[0], out.q[0], out.rate[0])
-        keep = 0 if (first != last[1:]) else 1
+        c = out.confining if out.confining is not None else np.full(out.t.size, confining if confining is not None else np.nan)
+        first = (out.gamma[0], out.q[0], out.rate[0], c[0])
+        keep = 0 if (first[:3] != last[1:4] or (first[3] != last[4] and not np.isnan(first[3]))) else 1
         sl = slice(keep, None)
         t.append(run.t_start + out.t[sl])
         gamma.append(out.gamma[sl])
         q.append(out.q[sl])
         rate.append(out.rate[sl])
+        press.append(c[sl])
         stage.append(np.full(out.t[sl].size, run.index, dtype=np.int32))
-        last = (float(out.t[-1]), float(out.gamma[-1]), float(out.q[-1]), float(out.rate[-1]))
-    return {
+        last = (float(out.t[-1]), float(out.gamma[-1]), float(out.q[-1]), float(out.rate[-1]), float(c[-1]))
+    out = {
         "time": np.concatenate(t),
         "shear_strain": np.concatenate(gamma),
         "deviatoric_stress": np.concatenate(q),
         "shear_strain_rate": np.concatenate(rate),
         "stage": np.concatenate(stage),
     }
+    if confining is not None:
+        out["confining"] = np.concatenate(press)
+    return out

@@ -44,6 +44,7 @@ class StageOutput:
     status: str = "ok"  # ok | runaway | model_limit | limit
     notes: list[str] = field(default_factory=list)
     stats: dict[str, float] = field(default_factory=dict)
+    confining: np.ndarray | None = None  # the confining pressure per sample, where it changes (consolidation)
 
     @property
     def end(self) -> tuple[float, float, float, float]:
