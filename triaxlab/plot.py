@@ -62,8 +62,13 @@ def title_of(result: Result) -> str:
     """Sand, path, confining stress and the rates of the run, as a report's caption would say."""
     attrs = result.attrs
     path = attrs.get("stress_path", "")
-    p0 = float(result["mean_effective_stress"][0]) / 1e3
-    confining = f"σ3 = {p0:.4g} kPa" if path == "drained" else f"p' = {p0:.4g} kPa"
+    d = result.data
+    sigma3 = (d["mean_effective_stress"] - (d["deviatoric_stress"] / 3.0 if path == "drained" else 0.0)) / 1e3
+    shear = [s for s in result.stages if s.kind != "consolidate"]
+    at = int(np.argmax(d["stage"] == shear[0].index)) if shear and np.any(d["stage"] == shear[0].index) else 0
+    confining = f"σ3 = {sigma3[at]:.4g} kPa" if path == "drained" else f"p' = {sigma3[at]:.4g} kPa"
+    if abs(sigma3[at] - sigma3[0]) > 1e-9 * abs(sigma3[0]):
+        confining += f" (consolidated from {sigma3[0]:.4g} kPa)"
     strain_rates = _strain_rates(result)
     rate_text = f", εa rates {', '.join(f'{r:.3g}' for r in strain_rates)} %/min" if strain_rates else ""
     return f"{attrs.get('name', '')}: {attrs.get('material', '')}, {path}, {confining}{rate_text}"
@@ -166,11 +171,13 @@ def _stage_text(s) -> str:
 
 def _mark_stages(ax, result: Result, t_k: float) -> None:
     """A dotted line at each stage change, labelled with the new stage's kind (and label)."""
-    top = ax.get_ylim()[1]
-    for s in result.stages[1:]:
+    low, top = ax.get_ylim()
+    for i, s in enumerate(result.stages[1:]):
         x = s.start_time / t_k
         ax.axvline(x, color="0.55", ls=":", lw=0.8)
-        ax.text(x, top, " " + _stage_text(s), rotation=90, va="top", ha="left", fontsize=7, color="0.35")
+        # Three heights in turn, so that labels of stages close in time do not overprint.
+        y = top - (i % 3) * 0.28 * (top - low)
+        ax.text(x, y, " " + _stage_text(s), rotation=90, va="top", ha="left", fontsize=7, color="0.35")
 
 
 def plot_result(

@@ -530,7 +530,8 @@ def _write_index(partial: Path, index_csv: Path, index_h5: Path, columns: list[s
     with atomic_output(index_csv, overwrite=True) as tmp, open(tmp, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()
-        writer.writerows(rows)
+        # The varied inputs as a person reads them (25000, not 24999.999999999993); index.h5 keeps them as generated.
+        writer.writerows({**r, **{p: _shown(r.get(p, "")) for p in study.parameters}} for r in rows)
     import h5py
 
     with atomic_hdf5(index_h5, overwrite=True) as f:
@@ -545,6 +546,13 @@ def _write_index(partial: Path, index_csv: Path, index_h5: Path, columns: list[s
         f.attrs.update(study=study.name, protocol=str(study.protocol), parameters=list(study.parameters))
     os.unlink(partial)
     return index_h5
+
+
+def _shown(value: str) -> str:
+    try:
+        return f"{float(value):.12g}"
+    except ValueError:
+        return value
 
 
 def _as_float(values: list) -> np.ndarray | None:

@@ -1,0 +1,16 @@
+"""Draw the report picture sets of the quick-start and the 24 h creep protocol into docs/figures.
+
+    python docs/scripts/report_figures.py
+"""
+
+from pathlib import Path
+
+import triaxlab
+from triaxlab.plot import plot_result
+
+ROOT = Path(__file__).resolve().parents[2]
+
+for name in ("quickstart", "creep_24h"):
+    result = triaxlab.run(ROOT / "protocols" / f"{name}.yaml")
+    for path in plot_result(result, ROOT / "docs" / "figures" / f"report_{name}", overwrite=True):
+        print(path)
