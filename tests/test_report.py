@@ -1,7 +1,6 @@
 """Results for a report: help on every option, exports that round-trip, labels, pictures checked by their content."""
 
 import csv
-import json
 
 import click
 import numpy as np

@@ -218,16 +218,20 @@ def _check_picture_options(fmt: str, units: str, style: Optional[Path]) -> None:
         raise InputError("style file not found; give a matplotlib style file (.mplstyle)", file=str(style))
 
 
-def _interrupted(exc: BaseException, dest: Path, written: list[Path]) -> None:
-    """Say what a signal left behind: nothing before the result was committed, else exactly what was written."""
+def _signalled(exc: BaseException, tail: str = "") -> None:
+    """One line for a signal (SIGINT: 'interrupted', 130; SIGTERM: 'terminated', 143), then the exit."""
     from .errors import EXIT_SIGINT, EXIT_SIGTERM
 
     word, code = ("interrupted", EXIT_SIGINT) if isinstance(exc, KeyboardInterrupt) else ("terminated", EXIT_SIGTERM)
-    if not written:
-        typer.echo(f"{word}: {dest} was not written", err=True)
-    else:
-        typer.echo(f"{word} after writing {', '.join(str(p) for p in written)}; the pictures after those were not written", err=True)
+    typer.echo(f"{word}{tail}", err=True)
     raise typer.Exit(code)
+
+
+def _interrupted(exc: BaseException, dest: Path, written: list[Path]) -> None:
+    """Say what a signal left behind: nothing before the result was committed, else exactly what was written."""
+    if not written:
+        _signalled(exc, f": {dest} was not written")
+    _signalled(exc, f" after writing {', '.join(str(p) for p in written)}; the pictures after those were not written")
 
 
 def _read_data(path: Path, column: Optional[List[str]], plot: bool):
@@ -259,7 +263,7 @@ def fit(
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
     """Fit material parameters to laboratory tests and write a ready-to-use material file."""
-    from .errors import EXIT_SIGINT, EXIT_SIGTERM, InputError
+    from .errors import InputError
 
     progress = _Messages(not quiet and not json_out)
     with _Signals():
@@ -286,14 +290,9 @@ def fit(
         except InputError as exc:
             progress.close()
             _fail(exc, debug)
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, Terminated) as exc:
             progress.close()
-            typer.echo(f"interrupted: {output} was not written", err=True)
-            raise typer.Exit(EXIT_SIGINT)
-        except Terminated:
-            progress.close()
-            typer.echo(f"terminated: {output} was not written", err=True)
-            raise typer.Exit(EXIT_SIGTERM)
+            _signalled(exc, f": {output} was not written")
     if json_out:
         typer.echo(report_json(result), nl=False)
     elif not quiet:
@@ -332,7 +331,7 @@ def validate(
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
     """Check a protocol without running it."""
-    from .errors import EXIT_SIGINT, EXIT_SIGTERM, InputError
+    from .errors import InputError
     from .protocol import load_protocol
 
     with _Signals():
@@ -340,12 +339,8 @@ def validate(
             proto = load_protocol(protocol, list(set_ or []))
         except InputError as exc:
             _fail(exc, debug)
-        except KeyboardInterrupt:
-            typer.echo("interrupted", err=True)
-            raise typer.Exit(EXIT_SIGINT)
-        except Terminated:
-            typer.echo("terminated", err=True)
-            raise typer.Exit(EXIT_SIGTERM)
+        except (KeyboardInterrupt, Terminated) as exc:
+            _signalled(exc)
     for w in proto.warnings:
         typer.echo(f"warning: {w}", err=True)
     typer.echo(f"ok: {protocol}: {len(proto.stages)} stages, material {proto.material.name}, {proto.path} path")
@@ -538,7 +533,7 @@ def sweep(
 
     Exit 0 when every case ran, 4 when some failed (the index says why), 2 for invalid input.
     """
-    from .errors import EXIT_CASES_FAILED, EXIT_INVALID_INPUT, EXIT_SIGINT, EXIT_SIGTERM, InputError
+    from .errors import EXIT_CASES_FAILED, EXIT_INVALID_INPUT, InputError
 
     with _Signals():
         try:
@@ -565,12 +560,8 @@ def sweep(
             )
         except InputError as exc:
             _fail(exc, debug)
-        except KeyboardInterrupt:
-            typer.echo("interrupted: the finished cases are kept; --resume continues the study", err=True)
-            raise typer.Exit(EXIT_SIGINT)
-        except Terminated:
-            typer.echo("terminated: the finished cases are kept; --resume continues the study", err=True)
-            raise typer.Exit(EXIT_SIGTERM)
+        except (KeyboardInterrupt, Terminated) as exc:
+            _signalled(exc, ": the finished cases are kept; --resume continues the study")
     if not quiet:
         typer.echo(
             f"{spec.name}: {summary.total} cases, {summary.ran} run, {summary.skipped} already done, "

@@ -172,6 +172,18 @@ class Protocol:
 # --- validation helpers ----------------------------------------------------------
 
 
+def check_keys(doc: Document, mapping: dict, allowed, path: tuple, required=()) -> None:
+    """Unknown keys refused with the nearest allowed one suggested; required keys present."""
+    for key in mapping:
+        if key not in allowed:
+            hint = difflib.get_close_matches(str(key), list(allowed), n=1)
+            tail = f"; did you mean '{hint[0]}'?" if hint else f"; allowed: {', '.join(allowed)}"
+            raise doc.error(f"unknown key '{key}'{tail}", path + (key,))
+    for key in required:
+        if key not in mapping:
+            raise doc.error(f"missing required key '{key}'", path)
+
+
 class _Checker:
     def __init__(self, doc: Document):
         self.doc = doc
@@ -186,14 +198,7 @@ class _Checker:
         return value
 
     def keys(self, mapping: dict, allowed, path: tuple, required=()) -> None:
-        for key in mapping:
-            if key not in allowed:
-                hint = difflib.get_close_matches(str(key), list(allowed), n=1)
-                tail = f"; did you mean '{hint[0]}'?" if hint else f"; allowed: {', '.join(allowed)}"
-                raise self.error(f"unknown key '{key}'{tail}", path + (key,))
-        for key in required:
-            if key not in mapping:
-                raise self.error(f"missing required key '{key}'", path)
+        check_keys(self.doc, mapping, allowed, path, required)
 
     def quantity(self, value: Any, dim: units.Dimension, path: tuple, *, positive=False, nonzero=False) -> float:
         try:

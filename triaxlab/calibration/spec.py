@@ -13,7 +13,7 @@ from .. import units
 from ..errors import InputError
 from ..labdata import LabData, parse_columns, read_lab_data
 from ..materials import FIELDS, Material, derive_material, resolve_material
-from ..protocol import ACCURACY_PRESETS, Protocol, SolverSettings, protocol_from_document
+from ..protocol import ACCURACY_PRESETS, Protocol, SolverSettings, check_keys, protocol_from_document
 from ..yamlsource import Document, load_file
 
 SCHEMA_VERSION = 1
@@ -167,14 +167,7 @@ def _start_material(material: Material) -> Material:
 
 
 def _keys(doc: Document, mapping: dict, allowed, path: tuple, required=()) -> None:
-    for key in mapping:
-        if key not in allowed:
-            hint = difflib.get_close_matches(str(key), list(allowed), n=1)
-            tail = f"; did you mean '{hint[0]}'?" if hint else f"; allowed: {', '.join(allowed)}"
-            raise doc.error(f"unknown key '{key}'{tail}", path + (key,))
-    for key in required:
-        if key not in mapping:
-            raise doc.error(f"missing required key '{key}'", path)
+    check_keys(doc, mapping, allowed, path, required)
 
 
 def _parameters(doc: Document, raw: Any, material: Material) -> tuple[ParameterSpec, ...]:
