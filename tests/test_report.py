@@ -201,3 +201,17 @@ def test_consolidation_changes_the_pressure_the_shear_starts_from():
 
     with pytest.raises(InputError, match="comes before any shearing"):
         triaxlab.run(GOOD + "  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 1 %}}\n  - consolidate: {to: 100 kPa}\n")
+
+
+def test_study_index_export_in_lab_units(tmp_path):
+    (tmp_path / "base.yaml").write_text(GOOD + "  - creep: {q: 10 kPa, duration: 300 s}\n")
+    (tmp_path / "study.yaml").write_text("triaxlab_study: 1\nname: s\nprotocol: base.yaml\nvary:\n  initial.cell_pressure: {log: [5 kPa, 500 kPa], num: 3}\n")
+    assert runner.invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(tmp_path / "r"), "-q"]).exit_code == 0
+    res = runner.invoke(app, ["export", str(tmp_path / "r" / "index.csv")])
+    assert res.exit_code == 0, res.output
+    with open(tmp_path / "r" / "index_lab.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [float(r["initial.cell_pressure [kPa]"]) for r in rows] == [5.0, 50.0, 500.0]
+    with open(tmp_path / "r" / "index.csv", newline="") as fh:
+        si = list(csv.DictReader(fh))
+    assert float(rows[1]["axial_strain_end [%]"]) == pytest.approx(100 * float(si[1]["axial_strain_end"]))

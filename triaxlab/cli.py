@@ -580,26 +580,32 @@ def sweep(
 
 @app.command("export")
 def export_command(
-    path: Path = typer.Argument(..., help="A result file (RESULT.h5)."),
+    path: Path = typer.Argument(..., help="A result file (RESULT.h5) or a study's index.csv."),
     csv_out: bool = typer.Option(True, "--csv", help="Write a CSV (the only format for now)."),
     units: str = typer.Option("lab", "--units", help="lab (%, kPa, %/min) or si."),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="The CSV file; default beside the result, .csv."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing CSV."),
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
-    """Export a result as one CSV that opens in a spreadsheet, with a stage column and units in the header."""
+    """Export a result (or a study's index.csv) as one CSV that opens in a spreadsheet, with units in the header."""
     from .errors import InputError, output_error
 
     try:
         if not path.is_file():
-            raise InputError("file not found; give a result file written by triaxlab run", file=str(path))
+            raise InputError("file not found; give a result file written by triaxlab run, or a study's index.csv", file=str(path))
         if units not in ("lab", "si"):
             raise InputError(f"expected lab or si, got {units!r}", file="--units")
-        from .result import read_result
-
-        dest = output if output is not None else path.with_suffix(".csv")
-        result = read_result(path)
         try:
+            if path.suffix == ".csv":
+                from .study_plot import export_index
+
+                dest = output if output is not None else path.with_name(f"{path.stem}_{units}.csv")
+                typer.echo(f"wrote: {export_index(path, dest, units=units, overwrite=overwrite)}")
+                return
+            from .result import read_result
+
+            dest = output if output is not None else path.with_suffix(".csv")
+            result = read_result(path)
             typer.echo(f"wrote: {result.write_csv(dest, units=units, overwrite=overwrite)}")
         except OSError as exc:
             raise output_error(exc, dest) from None

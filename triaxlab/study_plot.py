@@ -149,6 +149,46 @@ def study_figure(index: Path, y: str = "axial_strain_end", x: str | None = None,
     return fig
 
 
+def export_index(index: Path, dest: Path, *, units: str = "lab", overwrite: bool = False) -> Path:
+    """A study index as a spreadsheet reads it: every numeric column with its unit in the header
+    (kPa, %, s in lab units; SI otherwise), text columns as they are."""
+    from .atomic import atomic_output
+    from .result import check_destination
+
+    columns, rows = read_index(index)
+    dest = Path(dest)
+    check_destination(dest, overwrite)
+    heads, factors = [], []
+    for c in columns:
+        label, k = shown(c)
+        numeric = any(_is_number(r.get(c, "")) for r in rows) and c not in ("case",)
+        unit = label.rsplit("(", 1)[1].rstrip(")") if units == "lab" and "(" in label and numeric else ""
+        if units == "si" or not numeric or not unit:
+            k, unit = 1.0, ""
+        heads.append(f"{c} [{unit}]" if unit else c)
+        factors.append(k if numeric else None)
+    with atomic_output(dest, overwrite=overwrite) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(heads)
+        for r in rows:
+            writer.writerow([_scaled(r.get(c, ""), k) for c, k in zip(columns, factors)])
+    return dest
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+        return True
+    except (TypeError, ValueError):
+        return False
+
+
+def _scaled(text: str, k: float | None) -> str:
+    if k is None or k == 1.0 or not _is_number(text):
+        return text
+    return f"{float(text) * k:.12g}"
+
+
 def _edges(centres: np.ndarray, log: bool) -> np.ndarray:
     """Cell edges half-way between centres (in log where the axis is log), so each cell is centred on its value."""
     c = np.log10(centres) if log else centres
