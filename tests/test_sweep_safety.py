@@ -252,3 +252,25 @@ def test_index_and_json_share_the_per_stage_figures(tmp_path):
     assert row["label_0"] == "first"
     assert 0 < stages[1]["t50"] < stages[1]["t90"] < 300
     assert float(row["axial_strain_end"]) == pytest.approx(json.loads(res.output)["axial_strain_end"])
+
+
+@pytest.mark.parametrize("content", [os.urandom(300), b"not,a,study,index\n1,2,3,4\n"])
+def test_a_corrupt_index_on_resume_is_one_clear_error(tmp_path, content):
+    write_study(tmp_path, "initial.cell_pressure: [5 kPa]\n")
+    (tmp_path / "r").mkdir()
+    (tmp_path / "r" / PARTIAL).write_bytes(content)
+    res = sweep(tmp_path, "--resume", code=2)
+    assert res.output.startswith("error: ") and "Traceback" not in res.output
+    assert "damaged" in res.output or "not a study index" in res.output
+
+
+def test_study_values_are_bounded(tmp_path):
+    for vary, fragment in (
+        ("initial.cell_pressure: {log: [5 kPa, 50 kPa], num: 100000000}\n", "'num' must be a whole number from 1 to 10,000,000"),
+        ("initial.cell_pressure: {log: [5 kPa, 50 kPa]}\n", "'seed' must be a whole number"),
+    ):
+        path = write_study(tmp_path, vary)
+        if "seed" in fragment:
+            path.write_text(path.read_text() + "sample: {method: sobol, n: 8, seed: abc}\n")
+        res = CliRunner().invoke(app, ["sweep", str(path), "-o", str(tmp_path / "r2")])
+        assert res.exit_code == 2 and fragment in res.output, res.output
