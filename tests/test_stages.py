@@ -210,3 +210,39 @@ def test_identical_runs_give_identical_data():
 def test_an_unreachable_condition_is_fine_when_another_one_ends_the_stage():
     _, r = run("  - creep: {q: 60 kPa, until: {axial_strain: 50 %, strain_rate_below: 1e-8 1/s}}\n")
     assert r.stages[0].reason == "until: strain_rate_below"
+
+
+RATE_INDEPENDENT = "triaxlab: 1\nmaterial: miho\nmodel: {viscous: false}\ninitial: {cell_pressure: 50 kPa}\nstages:\n"
+
+
+@pytest.mark.parametrize(
+    "until,check",
+    [
+        ("{axial_strain: 0.3 %}", lambda r: r["axial_strain"][-1] == pytest.approx(0.003, rel=1e-12)),
+        ("{strain_rate_above: 1e-4 1/s}", lambda r: abs(r["shear_strain_rate"][-1]) == pytest.approx(1e-4, rel=1e-6)),
+        ("{q: 100 kPa}", lambda r: r["deviatoric_stress"][-1] == pytest.approx(1e5, rel=1e-12)),
+        ("{p: 80 kPa}", lambda r: r["mean_effective_stress"][-1] == pytest.approx(8e4, rel=1e-12)),
+        ("{time: 1 h}", lambda r: r["time"][-1] == pytest.approx(3600.0, rel=1e-12)),
+    ],
+)
+def test_rate_independent_ramps_end_exactly_on_every_condition(until, check):
+    import triaxlab
+
+    r = triaxlab.run(RATE_INDEPENDENT + f"  - stress_rate: {{rate: 2 kPa/min, until: {until}}}\n")
+    assert r.stages[0].reason == f"until: {until[1:].split(':')[0]}"
+    assert check(r)
+
+
+def test_rate_independent_ramp_below_threshold_and_strain_limit():
+    import triaxlab
+
+    # Unloading stiffens the quasi-static response: the strain rate falls, and the stage ends on the threshold.
+    up = RATE_INDEPENDENT + "  - stress_rate: {rate: 2 kPa/min, until: {q: 200 kPa}}\n"
+    first = triaxlab.run(up + "  - stress_rate: {rate: -2 kPa/min, until: {q: 1 kPa}}\n")
+    rates = np.abs(first["shear_strain_rate"][first["stage"] == 1])
+    threshold = float(np.sqrt(rates.max() * rates.min()))
+    r = triaxlab.run(up + f"  - stress_rate: {{rate: -2 kPa/min, until: {{strain_rate_below: {threshold!r} 1/s}}}}\n")
+    assert r.stages[1].reason == "until: strain_rate_below"
+    assert abs(r["shear_strain_rate"][-1]) == pytest.approx(threshold, rel=1e-6)
+    r = triaxlab.run(RATE_INDEPENDENT + "  - stress_rate: {rate: 2 kPa/min, duration: 10 h}\n")
+    assert r.stages[0].status == "limit" and r["axial_strain"].max() <= 1.0 + 1e-12

@@ -37,6 +37,7 @@ from .common import (
     time_reason,
 )
 from .rosenbrock import Event, Rosenbrock4
+from .roots import illinois
 
 GAMMA_LIMIT = gamma_of_axial(AXIAL_STRAIN_LIMIT)
 RUNAWAY_REASON = "runaway: mu reached mu1"
@@ -244,11 +245,12 @@ def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
     p_of_t = lambda t: float(ctx.path.p(q0 + rate_q * t))  # noqa: E731
     # Past the point where mu would reach mu1 (before p' vanishes) the ramp has no state: the runaway
     # event stops it there at the latest.
+    if not ctx.par.viscous:
+        # mu1 is the viscous law's limit: the rate-independent ramp ends only at its own capacity M p'.
+        return _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason_cap)
     horizon = _ramp_horizon(ctx, q0, rate_q)
     if horizon < t_cap:
         t_cap, reason_cap = horizon, ""
-    if not ctx.par.viscous:
-        return _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason_cap)
     invalid = _validity(ctx, state.gamma, q0, p_of_t(0.0))
     if invalid:
         return _empty(invalid[1], invalid[0])
@@ -366,24 +368,71 @@ def _creep_quasi_static(ctx: Context, stage: Stage, state: State, q: float, p: f
 
 
 def _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason) -> StageOutput:
-    n = 200
-    t = np.linspace(0.0, t_cap, n + 1)
-    q = np.array([q_of_t(x) for x in t])
-    p = ctx.path.p(q)
-    over = np.abs(q) > ctx.par.M * p if ctx.par.cap_quasi_static else np.zeros(q.size, bool)
+    """Rate-independent ramp: the strain follows q along the quasi-static curve.
+
+    Every condition is located exactly, as under the other methods: strain and
+    strain-rate targets by a bracketed root on the exact curve, q and p targets
+    (linear in time) and the quasi-static capacity M p' in closed form.
+    """
+    rate_q = q_of_t(1.0) - q_of_t(0.0)
+    q0 = q_of_t(0.0)
     status = "ok"
-    if np.any(over):
-        k = int(np.argmax(over))
-        t, q, p = t[:k], q[:k], p[:k]
-        status, reason = "model_limit", f"model limit: q exceeds the quasi-static capacity M p' at t = {float(t[-1]) if t.size else 0.0:.4g} s"
-    gamma = strain_at_stress(ctx, q, p)
-    rate = np.gradient(gamma, t) if t.size > 1 else np.zeros_like(t)
+    horizon = t_cap
+    if ctx.par.cap_quasi_static:
+        t_full = _capacity_time(ctx, q0, rate_q)
+        if t_full < horizon:
+            horizon = t_full * (1.0 - 1e-12)
+            status, reason = "model_limit", f"model limit: q reaches the quasi-static capacity M p' at t = {t_full:.4g} s"
+
+    def gamma_at(t):
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        q = q0 + rate_q * t
+        return strain_at_stress(ctx, q, ctx.path.p(q))
+
+    def rate_at(t):
+        # d gamma / dt = dq/dt * d gamma / dq along the path, by a central difference in q
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        q = q0 + rate_q * t
+        dq = 1e-6 * np.maximum(np.abs(q), ctx.path.confining)
+        up, down = strain_at_stress(ctx, q + dq, ctx.path.p(q + dq)), strain_at_stress(ctx, q - dq, ctx.path.p(q - dq))
+        return rate_q * (up - down) / (2.0 * dq)
+
+    # Each condition as g(t) >= 0 once it is met.
+    conditions = []
     eps_target = condition(stage, "axial_strain")
-    if eps_target is not None and t.size:
-        eps = axial(gamma)
-        hit = np.nonzero((eps - eps_target) * math.copysign(1.0, eps_target - axial(state.gamma)) >= 0)[0]
-        if hit.size:
-            k = int(hit[0]) + 1
-            t, q, gamma, rate = t[:k], q[:k], gamma[:k], rate[:k]
-            reason, status = "until: axial_strain", "ok"
-    return StageOutput(t, gamma, q, rate, reason or "end of ramp", status)
+    if eps_target is not None:
+        direction = math.copysign(1.0, eps_target - axial(state.gamma)) if eps_target != axial(state.gamma) else 1.0
+        conditions.append(("until: axial_strain", lambda t: direction * (axial(gamma_at(t)) - eps_target)))
+    for kind, sign in (("strain_rate_above", 1.0), ("strain_rate_below", -1.0)):
+        threshold = condition(stage, kind)
+        if threshold is not None:
+            conditions.append((f"until: {kind}", lambda t, th=threshold, sg=sign: sg * (np.abs(rate_at(t)) - th)))
+    # Approaching M p' the quasi-static strain grows without bound: no stage goes past the strain limit.
+    conditions.append((f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %", lambda t: np.abs(axial(gamma_at(t))) - AXIAL_STRAIN_LIMIT))
+    grid = np.linspace(0.0, horizon, 401)
+    t_end, end_reason = horizon, reason or "end of ramp"
+    for name, fn in conditions:
+        values = fn(grid)
+        met = np.nonzero(values >= 0)[0]
+        if not met.size:
+            continue
+        k = int(met[0])
+        t_hit = 0.0 if k == 0 else illinois(lambda x: float(fn(x)[0]), float(grid[k - 1]), float(grid[k]), float(values[k - 1]), float(values[k]), xtol=1e-15)
+        if t_hit < t_end:
+            t_end, end_reason, status = t_hit, name, ("limit" if name.startswith("limit:") else "ok")
+    t = np.unique(np.concatenate([np.linspace(0.0, t_end, 201), [t_end]]))
+    q = q0 + rate_q * t
+    gamma = gamma_at(t)
+    return StageOutput(t, gamma, q, rate_at(t), end_reason, status)
+
+
+def _capacity_time(ctx, q0: float, rate_q: float) -> float:
+    """When the ramp's q reaches M p' (drained: q = M (sigma3 + q/3)); infinite if it never does."""
+    M = ctx.par.M
+    if ctx.path.kind == "drained":
+        s3 = ctx.path.confining
+        limit = M * s3 / (1.0 - M / 3.0) if rate_q > 0 else -M * s3 / (1.0 + M / 3.0)
+    else:
+        limit = math.copysign(M * ctx.path.confining, rate_q)
+    t = (limit - q0) / rate_q
+    return t if t > 0 else math.inf
