@@ -243,3 +243,57 @@ def test_workers_give_the_same_optimum(tmp_path):
     two = fit(spec, starts=4, workers=2)
     for name in TRUTH:
         assert two.values[name] == pytest.approx(one.values[name], rel=1e-4)
+
+
+def _one_test_fit(folder: Path) -> Path:
+    """A one-test fit of M and A0 to noise-free rate-jump data (a minute between readings)."""
+    shutil.copy(SYNTHETIC / "synthetic_sand.yaml", folder / "synthetic_sand.yaml")
+    shutil.copy(SYNTHETIC / "rate_jumps.yaml", folder / "rate_jumps.yaml")
+    write_gdslab_csv(logger_readings(load_protocol(folder / "rate_jumps.yaml"), 60.0), folder / "rate_jumps.csv")
+    (folder / "fit.yaml").write_text(
+        "triaxlab_fit: 1\nmaterial: synthetic_sand.yaml\n"
+        "parameters:\n  M: {bounds: [1.5, 2.9]}\n  A0: {bounds: [300, 5000], scale: log}\n"
+        "tests:\n  - {protocol: rate_jumps.yaml, data: rate_jumps.csv}\n"
+        "options: {starts: 4}\n"
+    )
+    return folder / "fit.yaml"
+
+
+@pytest.mark.parametrize("compare", ["q_vs_time", "axial_strain_vs_time", "q_vs_axial_strain"])
+def test_every_comparison_recovers_noise_free_data(tmp_path, compare):
+    path = _one_test_fit(tmp_path)
+    text = path.read_text().replace("data: rate_jumps.csv}", f"data: rate_jumps.csv, compare: {compare}}}")
+    path.write_text(text)
+    result = fit(path)
+    if compare == "axial_strain_vs_time":
+        # Strain control prescribes the strain: it carries no information on the parameters.
+        assert any("barely moves the residuals" in n for n in result.identifiability)
+        return
+    assert result.values["M"] == pytest.approx(2.267, rel=1e-4)
+    assert result.values["A0"] == pytest.approx(1105.0, rel=1e-4)
+
+
+def test_a_robust_loss_discounts_an_outlier(tmp_path):
+    path = _one_test_fit(tmp_path)
+    data = (tmp_path / "rate_jumps.csv").read_bytes().decode("latin-1").splitlines()
+    fields = data[40].split(",")
+    fields[3] = repr(float(fields[3]) * 3.0)  # one reading of q three times too large
+    data[40] = ",".join(fields)
+    (tmp_path / "rate_jumps.csv").write_bytes(("\r\n".join(data) + "\r\n").encode("latin-1"))
+    plain = fit(path)
+    path.write_text(path.read_text().replace("options: {starts: 4", "options: {starts: 4, loss: soft_l1"))
+    robust = fit(path)
+    err = lambda r: abs(r.values["A0"] / 1105.0 - 1)  # noqa: E731
+    assert err(robust) < 0.2 * err(plain)
+
+
+def test_trial_parameters_that_cannot_run_are_penalised_not_fatal(tmp_path):
+    # Low M puts the q target out of reach: those trial runs stop early; the fit must still find the truth.
+    path = _one_test_fit(tmp_path)
+    proto = tmp_path / "rate_jumps.yaml"
+    proto.write_text(proto.read_text().replace("until: {axial_strain: 8 %}", "until: {q: 300 kPa}"))
+    readings = logger_readings(load_protocol(proto), 60.0)
+    write_gdslab_csv(readings, tmp_path / "rate_jumps.csv")
+    path.write_text(path.read_text().replace("M: {bounds: [1.5, 2.9]}", "M: {bounds: [1.0, 2.9]}"))
+    result = fit(path)
+    assert result.values["M"] == pytest.approx(2.267, rel=1e-3)
