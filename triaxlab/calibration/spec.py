@@ -368,6 +368,8 @@ def _resolve(base_dir: Path, name: str) -> Path:
 
 def _check_timeless(doc: Document, protocol: Protocol, where: tuple, file: str) -> None:
     for stage in protocol.stages:
+        if stage.kind == "consolidate":
+            continue
         if stage.kind != "strain_rate" or stage.rate is None or stage.rate <= 0:
             raise doc.error(
                 f"{file} has no time column, so only loading at a positive strain rate can be compared (q against "
