@@ -60,3 +60,21 @@ def test_regime_calls_slow_high_pressure_negligible():
     s = run_one("toyoura", "1 MPa", "0.0005 %/min")
     assert s.max_viscous_share < 0.01
     assert "rate-independent model" in regime(s)
+
+
+def test_verify_under_the_reference_preset_reports_rounding_not_solver_error():
+    from triaxlab.protocol import load_protocol
+    from triaxlab.resources import shipped_dir
+    from triaxlab.verify import verify
+
+    p = load_protocol(shipped_dir("protocols") / "fig3_yurakucho_multistage_creep.yaml", accuracy="reference")
+    v = verify(p, triaxlab.run(p))
+    assert v.max_axial_strain < 1e-14  # the exact quadrature checked by itself, on the same samples
+    assert p.solver.exact_creep
+
+
+def test_a_custom_tolerance_keeps_the_reference_route():
+    from triaxlab.protocol import protocol_from_text
+
+    p = protocol_from_text("triaxlab: 1\nmaterial: miho\ninitial: {cell_pressure: 50 kPa}\nsolver: {accuracy: reference, rtol: 1e-11}\nstages:\n  - creep: {dq: 5 kPa, duration: 1 h}\n")
+    assert p.solver.exact_creep and p.solver.rtol == 1e-11

@@ -93,10 +93,12 @@ class SolverSettings:
     accuracy: str = "default"
     rtol: float = ACCURACY_PRESETS["default"]["rtol"]
     atol: float = ACCURACY_PRESETS["default"]["atol"]
+    #: creep at constant q by the exact quadrature, not the Rosenbrock method (the reference route)
+    exact_creep: bool = False
 
     @classmethod
     def preset(cls, name: str) -> "SolverSettings":
-        return cls(name, **ACCURACY_PRESETS[name])
+        return cls(name, **ACCURACY_PRESETS[name], exact_creep=name == "reference")
 
 
 #: the longest name or description: it is stored with every result
@@ -356,7 +358,7 @@ def _solver(check: _Checker, raw: Any, accuracy: str | None) -> SolverSettings:
                 raise check.error(f"must lie between 1e-14 and 0.1, got {value:g}", ("solver", tol))
             settings[tol] = value
             custom = True
-    return SolverSettings(name if not custom else f"{name}+custom", settings["rtol"], settings["atol"])
+    return SolverSettings(name if not custom else f"{name}+custom", settings["rtol"], settings["atol"], exact_creep=name == "reference")
 
 
 def _model_options(check: _Checker, raw: Any) -> tuple[bool, bool]:

@@ -9,6 +9,7 @@ import numpy as np
 from .protocol import Protocol, SolverSettings
 
 TIGHTEN = 100.0  # the verifying run's tolerances are this much tighter
+ROUNDING = float(np.finfo(float).eps)
 
 
 @dataclass
@@ -48,7 +49,8 @@ class Verification:
 
 
 def tighter(solver: SolverSettings) -> SolverSettings:
-    return SolverSettings(f"verify:{solver.accuracy}", max(solver.rtol / TIGHTEN, 1e-14), solver.atol / TIGHTEN)
+    # The same method, tighter: a reference run is checked by the exact quadrature again, on the same samples.
+    return SolverSettings(f"verify:{solver.accuracy}", max(solver.rtol / TIGHTEN, 1e-14), solver.atol / TIGHTEN, exact_creep=solver.exact_creep)
 
 
 def verify(protocol: Protocol, result) -> Verification:
@@ -70,9 +72,11 @@ def verify(protocol: Protocol, result) -> Verification:
         # On the coarse run's samples, stage-relative time (event times differ slightly).
         eps_f = np.interp(t, tb, epsb)
         q_f = np.interp(t, tb, qb)
-        dq = float(np.max(np.abs(q - q_f)))
         scale = float(np.max(np.abs(q))) or 1.0
-        diffs.append(StageDifference(s.index, float(np.max(np.abs(eps - eps_f))), dq, dq / scale))
+        # No difference can be resolved below rounding: that is the floor of the estimate.
+        dq = max(float(np.max(np.abs(q - q_f))), ROUNDING * scale)
+        de = max(float(np.max(np.abs(eps - eps_f))), ROUNDING * float(np.max(np.abs(eps))))
+        diffs.append(StageDifference(s.index, de, dq, dq / scale))
     return Verification(settings.rtol, settings.atol, diffs)
 
 

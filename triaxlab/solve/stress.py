@@ -283,7 +283,7 @@ def _ramp_horizon(ctx: Context, q0: float, rate_q: float) -> float:
 
 def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous: bool, q_fixed: float | None = None, cap_reason: str | None = None) -> StageOutput:
     par = ctx.par
-    if q_fixed is not None and ctx.solver.accuracy == "reference":
+    if q_fixed is not None and ctx.solver.exact_creep:
         from .quadrature import creep_reference
 
         ref = creep_reference(ctx, stage, state, q_fixed, p_of_t(0.0), t_cap)
