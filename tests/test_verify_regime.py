@@ -63,11 +63,14 @@ def test_regime_calls_slow_high_pressure_negligible():
 
 
 def test_verify_under_the_reference_preset_reports_rounding_not_solver_error():
-    from triaxlab.protocol import load_protocol
-    from triaxlab.resources import shipped_dir
     from triaxlab.verify import verify
 
-    p = load_protocol(shipped_dir("protocols") / "fig3_yurakucho_multistage_creep.yaml", accuracy="reference")
+    from triaxlab.protocol import protocol_from_text
+
+    p = protocol_from_text(
+        "triaxlab: 1\nmaterial: yurakucho\ninitial: {cell_pressure: 10 kPa}\nsolver: {accuracy: reference}\n"
+        "output: {points_per_decade: 4}\nstages:\n  - creep: {dq: 8 kPa, duration: 100 s}\n"
+    )
     v = verify(p, triaxlab.run(p))
     assert v.max_axial_strain < 1e-14  # the exact quadrature checked by itself, on the same samples
     assert p.solver.exact_creep
