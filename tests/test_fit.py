@@ -297,3 +297,11 @@ def test_trial_parameters_that_cannot_run_are_penalised_not_fatal(tmp_path):
     path.write_text(path.read_text().replace("M: {bounds: [1.5, 2.9]}", "M: {bounds: [1.0, 2.9]}"))
     result = fit(path)
     assert result.values["M"] == pytest.approx(2.267, rel=1e-3)
+
+
+def test_semicolons_and_decimal_commas_read(tmp_path):
+    path = tmp_path / "eu.csv"
+    path.write_text("# Prüfung\nZeit (s);Axial Strain (%);Deviator Stress (kPa)\n0;0,0;0,0\n60;0,25;41,5\n120;0,5;60,25\n", encoding="utf-8")
+    data = read_lab_data(path)
+    np.testing.assert_allclose(data["axial_strain"], [0, 0.0025, 0.005])
+    np.testing.assert_allclose(data["q"], [0, 41.5e3, 60.25e3])

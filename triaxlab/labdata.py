@@ -148,6 +148,8 @@ def read_lab_data(path: str | Path, columns: dict[str, Column] | None = None, *,
     data_rows = rows[header_at + 1 :]
     picked = _pick_columns(header, columns or {}, required, shown, header_line)
 
+    # European exports: fields separated by ';' and decimal commas ("0,25").
+    decimal_comma = _delimiter(text) == ";" and any("," in f for _, row in data_rows[:20] for f in row)
     values: dict[str, list[float]] = {q: [] for q in picked}
     lines: list[int] = []
     skipped: list[int] = []
@@ -163,7 +165,7 @@ def read_lab_data(path: str | Path, columns: dict[str, Column] | None = None, *,
                 missing = True
                 continue
             try:
-                number = float(cell)
+                number = float(cell.replace(",", ".") if decimal_comma else cell)
             except ValueError:
                 raise InputError(
                     f"'{cell}' is not a number (column '{header[index].strip()}'); fix or remove the row",
@@ -213,10 +215,24 @@ def _read_text(path: Path, shown: str) -> str:
         return raw.decode("latin-1")
 
 
+def _delimiter(text: str) -> str:
+    """The field separator: the most frequent of ',', ';' and tab in the last line before the data (the header)."""
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    sample = lines[min(len(lines) - 1, _header_guess(lines))] if lines else ""
+    return max((",", ";", "\t"), key=sample.count) if sample else ","
+
+
+def _header_guess(lines: list[str]) -> int:
+    for i, ln in enumerate(lines[:-1]):
+        nxt = lines[i + 1]
+        if any(ch.isdigit() for ch in nxt) and sum(ch.isalpha() for ch in ln) > sum(ch.isalpha() for ch in nxt):
+            return i
+    return 0
+
+
 def _rows(text: str) -> list[tuple[int, list[str]]]:
     lines = text.splitlines()
-    sample = next((ln for ln in lines if ln.strip() and not ln.lstrip().startswith("#")), "")
-    delimiter = max((",", ";", "\t"), key=sample.count) if sample else ","
+    delimiter = _delimiter(text)
     out = []
     for number, fields_ in zip(range(1, len(lines) + 1), csv.reader(lines, delimiter=delimiter)):
         if not fields_ or fields_[0].lstrip().startswith("#") or not any(f.strip() for f in fields_):
@@ -227,7 +243,7 @@ def _rows(text: str) -> list[tuple[int, list[str]]]:
 
 def _is_number(text: str) -> bool:
     try:
-        float(text)
+        float(text.replace(",", "."))  # a decimal comma counts as a number here
         return True
     except ValueError:
         return False
