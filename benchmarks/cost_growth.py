@@ -1,0 +1,82 @@
+"""How the cost of a run grows: with the creep duration, the number of stages and the number of samples.
+
+    python benchmarks/cost_growth.py        # prints the tables, writes docs/figures/cost_growth.png
+
+Each point is the median of 5 in-process solves (triaxlab.run on a parsed protocol).
+Expected: flat in the creep duration (the solver's steps grow with time), linear in
+the stage count and in the samples.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+import triaxlab
+from triaxlab.protocol import protocol_from_text
+
+ROOT = Path(__file__).resolve().parent.parent
+HEAD = "triaxlab: 1\nmaterial: miho\ninitial: {cell_pressure: 50 kPa}\nlimits: {stages: 100000, samples: 5000000}\n"
+
+
+def timed(text: str) -> tuple[float, int]:
+    proto = protocol_from_text(text)
+    triaxlab.run(proto)
+    times = []
+    for _ in range(5):
+        clock = time.perf_counter()
+        r = triaxlab.run(proto)
+        times.append(time.perf_counter() - clock)
+    return statistics.median(times), int(r["time"].size)
+
+
+def main() -> None:
+    durations = [1.0, 1e2, 1e4, 1e6, 1e8]
+    by_duration = [timed(HEAD + f"stages:\n  - creep: {{dq: 100 kPa, duration: {d:g} s}}\n") for d in durations]
+    counts = [1, 10, 100, 1000]
+    by_stages = [timed(HEAD + f"stages:\n  - repeat: {{times: {n}, stages: [{{creep: {{dq: 0.05 kPa, duration: 10 s}}}}]}}\n") for n in counts]
+    spacings = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
+    by_samples = [
+        timed(HEAD + f"output: {{max_strain_interval: {s:g}}}\nstages:\n  - strain_rate: {{rate: 0.1 %/min, until: {{axial_strain: 1 %}}}}\n")
+        for s in spacings
+    ]
+
+    print("| creep duration | solve (ms) | samples |\n|---|---|---|")
+    for d, (t, n) in zip(durations, by_duration):
+        print(f"| {d:.0e} s | {t * 1e3:.2f} | {n} |")
+    print("\n| stages | solve (ms) | per stage (ms) |\n|---|---|---|")
+    for c, (t, n) in zip(counts, by_stages):
+        print(f"| {c} | {t * 1e3:.1f} | {t * 1e3 / c:.2f} |")
+    print("\n| samples | solve (ms) | per 1000 samples (ms) |\n|---|---|---|")
+    for s, (t, n) in zip(spacings, by_samples):
+        print(f"| {n:,} | {t * 1e3:.1f} | {t * 1e6 / n:.2f} |")
+
+    from triaxlab.plot import pyplot
+
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    axes[0].loglog(durations, [t * 1e3 for t, _ in by_duration], "o-")
+    axes[0].set_xlabel("creep duration (s)")
+    axes[1].loglog(counts, [t * 1e3 for t, _ in by_stages], "o-", label="measured")
+    axes[1].loglog(counts, [by_stages[0][0] * 1e3 * c for c in counts], ":", color="0.5", label="linear")
+    axes[1].set_xlabel("stages")
+    axes[1].legend(fontsize=8)
+    n_samples = [n for _, n in by_samples]
+    axes[2].loglog(n_samples, [t * 1e3 for t, _ in by_samples], "o-", label="measured")
+    axes[2].loglog(n_samples, [by_samples[-1][0] * 1e3 * n / n_samples[-1] for n in n_samples], ":", color="0.5", label="linear")
+    axes[2].set_xlabel("samples")
+    axes[2].legend(fontsize=8)
+    for ax in axes:
+        ax.set_ylabel("solve (ms)")
+        ax.grid(alpha=0.3, which="both")
+    fig.suptitle("How the cost of a run grows (median of 5 solves)")
+    fig.tight_layout()
+    fig.savefig(ROOT / "docs" / "figures" / "cost_growth.png", dpi=110)
+    print("\n-> docs/figures/cost_growth.png")
+
+
+if __name__ == "__main__":
+    main()
