@@ -178,6 +178,9 @@ def run(
                     raise output_error(exc, dest.with_suffix(".png")) from None
                 written.extend(plots)
             checkpoint()
+            # The summary is printed with the handlers still in place: a signal now still says what was written.
+            _report_run(result, proto, dest, plots, json_out, quiet)
+            checkpoint()
         except InputError as exc:
             progress.close()
             _fail(exc, debug)
@@ -187,7 +190,10 @@ def run(
     if _received:
         # A signal whose exception was lost (raised inside a callback): never exit 0 after it.
         _interrupted(KeyboardInterrupt() if _received[0] == signal.SIGINT else Terminated(), dest, written)
+    raise typer.Exit(result.exit_code)
 
+
+def _report_run(result, proto, dest: Path, plots: list, json_out: bool, quiet: bool) -> None:
     for w in result.warnings:
         if not json_out and not quiet:
             typer.echo(f"warning: {w}", err=True)
@@ -204,7 +210,6 @@ def run(
             typer.echo(f"plot: {p}")
     if not result.complete:
         typer.echo(f"stopped early: {result.stopped_reason}; the results computed up to there are in {dest}", err=True)
-    raise typer.Exit(result.exit_code)
 
 
 def _check_picture_options(fmt: str, units: str, style: Optional[Path]) -> None:
@@ -654,10 +659,21 @@ def plot_command(
         _fail(exc, debug)
 
 
+def _exit_at_once(signum, frame):
+    # Between commands (start-up, the way out): nothing is half-done, so exit with the signal's code now.
+    import os
+
+    word, code = ("interrupted", 130) if signum == signal.SIGINT else ("terminated", 143)
+    os.write(2, f"{word}\n".encode())
+    os._exit(code)
+
+
 def main() -> None:
     # Past a file-size limit (ulimit -f) a write must fail with an error we can report, not kill the process.
     if hasattr(signal, "SIGXFSZ"):
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _exit_at_once)
     app()
 
 

@@ -9,25 +9,15 @@ import numpy as np
 
 from .errors import InputError
 from .model import StressPath
-from .protocol import Protocol, Stage
+from .protocol import Protocol
 from .sampling import SampleLimit
 from .solve.common import Context, StageOutput, State, stage_error
+from .solve.consolidation import solve_consolidation
 from .solve.strain import solve_relaxation, solve_strain_rate
 from .solve.stress import solve_creep, solve_stress_rate
 
-def solve_consolidation(ctx: Context, stage: Stage, state: State, start: float) -> StageOutput:
-    """Isotropic, q = 0: this model has no volumetric strain, so only the pressure changes (linearly in time)."""
-    end = stage.q
-    duration = stage.duration or 0.0
-    t = np.array([0.0, duration]) if duration > 0 else np.array([0.0])
-    press = np.linspace(start, end, t.size) if t.size > 1 else np.array([end])
-    n = t.size
-    out = StageOutput(t, np.full(n, state.gamma), np.zeros(n), np.zeros(n), "duration" if duration > 0 else "until: consolidated", confining=press)
-    out.notes.append(f"consolidated from {start / 1e3:.4g} kPa to {end / 1e3:.4g} kPa (no volumetric strain in this model)")
-    return out
-
-
 SOLVERS = {
+    "consolidate": solve_consolidation,
     "strain_rate": solve_strain_rate,
     "relaxation": solve_relaxation,
     "creep": solve_creep,
@@ -50,8 +40,7 @@ class StageRun:
 def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[list[StageRun], Context]:
     par = protocol.material.model(viscous=protocol.viscous, cap_quasi_static=protocol.cap_quasi_static)
     ctx = Context(par, StressPath(protocol.path, protocol.confining), protocol.solver, protocol.output, protocol.source_file)
-    state = State()
-    pressure = protocol.initial_confining if protocol.initial_confining is not None else protocol.confining
+    state = State(confining=protocol.initial_confining if protocol.initial_confining is not None else protocol.confining)
     runs: list[StageRun] = []
     n = len(protocol.stages)
     for i, stage in enumerate(protocol.stages):
@@ -59,11 +48,7 @@ def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[li
             progress(i, n, stage.kind)
         try:
             try:
-                if stage.kind == "consolidate":
-                    out = solve_consolidation(ctx, stage, state, pressure)
-                    pressure = stage.q
-                else:
-                    out = SOLVERS[stage.kind](ctx, stage, state)
+                out = SOLVERS[stage.kind](ctx, stage, state)
             except SampleLimit as exc:
                 raise stage_error(
                     ctx,
@@ -79,7 +64,8 @@ def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[li
         runs.append(StageRun(i, stage.kind, stage.label, state.t, out, stage.name))
         if out.t.size:
             t_end, gamma, q, rate = out.end
-            state = State(state.t + t_end, gamma, q, rate)
+            confining = float(out.confining[-1]) if out.confining is not None else state.confining
+            state = State(state.t + t_end, gamma, q, rate, confining)
         if out.status != "ok":
             break
     if progress:

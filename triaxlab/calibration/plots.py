@@ -14,7 +14,7 @@ from .report import FitResult
 def plot_fit(result: FitResult, folder: Path, fmt: str = "png") -> list[Path]:
     """Write <test>.<fmt> for every test and correlation.<fmt> into folder; return the paths."""
     from ..api import run
-    from ..plot import pyplot
+    from ..plot import pyplot, time_unit
 
     plt = pyplot()
     paths = []
@@ -35,7 +35,7 @@ def plot_fit(result: FitResult, folder: Path, fmt: str = "png") -> list[Path]:
                 y, ym, k, ylabel = data["q"], curve["deviatoric_stress"], 1e-3, "deviatoric stress q (kPa)"
                 xlabel = "axial strain $\\varepsilon_a$ (%)"
             else:
-                scale, tunit = _time_unit(float(np.max(curve["time"])))
+                tunit, scale = time_unit(float(np.max(curve["time"])))
                 x = (data["time"] - test.time_offset) / scale
                 xm = curve["time"] / scale
                 y, ym, k, ylabel = data["axial_strain"], curve["axial_strain"], 100.0, "axial strain $\\varepsilon_a$ (%)"
@@ -102,16 +102,6 @@ def _outside_window(test, code, scale: float):
 
 def _test_material(result: FitResult, i: int):
     return result.spec.tests[i].protocol.material.with_values(**result.values)
-
-
-def _time_unit(t_max: float) -> tuple[float, str]:
-    if t_max > 2 * 86400:
-        return 86400.0, "d"
-    if t_max > 2 * 3600:
-        return 3600.0, "h"
-    if t_max > 300:
-        return 60.0, "min"
-    return 1.0, "s"
 
 
 def _safe(name: str) -> str:

@@ -199,8 +199,7 @@ def build_result(spec: FitSpec, obj: Objective, opt: Optimum, stats: Statistics,
 def _si_unit(name: str) -> str:
     from .. import units
 
-    dim = FIELDS[name][0]
-    return {units.LENGTH: "m", units.DENSITY: "kg/m^3", units.PRESSURE: "Pa"}.get(dim, "1")
+    return units.SI_UNIT.get(FIELDS[name][0], "1")
 
 
 def test_figures(index: int, obj: Objective, pred: Prediction) -> TestFigures:

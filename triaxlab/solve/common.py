@@ -32,6 +32,7 @@ class State:
     gamma: float = 0.0
     q: float = 0.0
     rate: float = 0.0  # shear strain rate at the end of the last stage
+    confining: float | None = None  # sigma3 (or p'), where a consolidation has not yet brought it to the path's
 
 
 @dataclass
