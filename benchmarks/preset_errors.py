@@ -1,4 +1,4 @@
-"""The creep error each accuracy preset delivers on the samples users get (dense output included).
+"""The creep error each accuracy preset delivers on the samples users get, for both creep methods.
 
     python benchmarks/preset_errors.py
 
@@ -25,9 +25,9 @@ import triaxlab  # noqa: E402
 from triaxlab.protocol import SolverSettings, load_protocol  # noqa: E402
 
 
-def protocol_errors(name: str, preset: str) -> float:
+def protocol_errors(name: str, preset: str, creep: str) -> float:
     proto = load_protocol(ROOT / "protocols" / f"{name}.yaml")
-    proto = replace(proto, solver=SolverSettings.preset(preset))
+    proto = replace(proto, solver=replace(SolverSettings.preset(preset), creep=creep))
     r = triaxlab.run(proto)
     par = proto.material.model()
     worst = 0.0
@@ -46,12 +46,13 @@ def protocol_errors(name: str, preset: str) -> float:
 def main() -> None:
     # The independent reference's own quad reports when it reaches rounding: that is its floor, not news.
     warnings.simplefilter("ignore")
-    print("| preset | " + " | ".join(list(CASES) + ["fig3 (7 steps)", "fig6a creep"]) + " | largest |")
-    print("|---" * (len(CASES) + 4) + "|")
-    for preset in ("fast", "default", "high"):
-        errors = [float(creep_error(name, preset)[0].max()) for name in CASES]
-        errors += [protocol_errors("fig3_yurakucho_multistage_creep", preset), protocol_errors("fig6a_miho_rate_jumps", preset)]
-        print(f"| {preset} | " + " | ".join(f"{e:.2g}" for e in errors) + f" | **{max(errors):.2g}** |")
+    print("| creep method | preset | " + " | ".join(list(CASES) + ["fig3 (7 steps)", "fig6a creep"]) + " | largest |")
+    print("|---" * (len(CASES) + 5) + "|")
+    for creep in ("quadrature", "stepping"):
+        for preset in ("fast", "default", "high"):
+            errors = [float(creep_error(name, preset, creep)[0].max()) for name in CASES]
+            errors += [protocol_errors("fig3_yurakucho_multistage_creep", preset, creep), protocol_errors("fig6a_miho_rate_jumps", preset, creep)]
+            print(f"| {creep} | {preset} | " + " | ".join(f"{e:.2g}" for e in errors) + f" | **{max(errors):.2g}** |")
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ from triaxlab import model
 from triaxlab.protocol import ACCURACY_PRESETS, load_protocol, protocol_from_text
 from triaxlab.sampling import SampleClock
 from triaxlab.solve.quadrature import CreepQuadrature
+from triaxlab.solve.gauss_creep import GaussCreep
 from triaxlab.solve.rosenbrock import Rosenbrock4
 from triaxlab.solve.stress import equilibrium_strain
 
@@ -95,6 +96,13 @@ def triaxlab_solve(ivp: Ivp, rtol: float, atol: float):
     return y, sol.nfev + sol.njev
 
 
+def triaxlab_quadrature(ivp: Ivp, rtol: float):
+    """The default route for creep that settles: vectorised Gauss-Legendre quadrature, inverted at the samples."""
+    gamma_eq = equilibrium_strain(SimpleNamespace(par=ivp.par), ivp.gamma0, ivp.q, ivp.p)
+    quad = GaussCreep(ivp.par, ivp.q, ivp.p, ivp.gamma0, gamma_eq, rtol)
+    return quad.strain_at(ivp.times), quad.evaluations
+
+
 def scipy_solve(ivp: Ivp, method: str, rtol: float, atol: float):
     from scipy.integrate import solve_ivp
 
@@ -129,6 +137,8 @@ def main() -> None:
             tol = ACCURACY_PRESETS[preset]
             w, n, e = measure(ivps, lambda ivp: triaxlab_solve(ivp, tol["rtol"], tol["atol"]))
             rows.append((case, f"triaxlab {preset}", tol["rtol"], w, n, e))
+            w, n, e = measure(ivps, lambda ivp: triaxlab_quadrature(ivp, tol["rtol"]))
+            rows.append((case, f"triaxlab-quadrature {preset}", tol["rtol"], w, n, e))
         for rtol in (1e-6, 1e-7):
             w, n, e = measure(ivps, lambda ivp: triaxlab_solve(ivp, rtol, rtol * 1e-6))
             rows.append((case, "triaxlab rtol", rtol, w, n, e))
@@ -146,7 +156,7 @@ def main() -> None:
         if ours and lsoda:
             a = min(ours, key=lambda r: r[3])
             b = min(lsoda, key=lambda r: r[3])
-            summary.append(f"- {case}: at max error ≤ 1e-6, triaxlab {a[1].split()[1]} {a[2]:.0e} takes {a[3] * 1e3:.2f} ms (error {a[5]:.1e}), LSODA at best {b[3] * 1e3:.2f} ms (error {b[5]:.1e}): ratio {a[3] / b[3]:.3f}.")
+            summary.append(f"- {case}: at max error ≤ 1e-6, {a[1]} {a[2]:.0e} takes {a[3] * 1e3:.2f} ms (error {a[5]:.1e}), LSODA at best {b[3] * 1e3:.2f} ms (error {b[5]:.1e}): ratio {a[3] / b[3]:.3f}.")
     table = "\n".join(lines)
     print(table)
     print("\n".join(summary))

@@ -25,14 +25,15 @@ CASES = {
 }
 
 
-def run_case(name, accuracy="default"):
+def run_case(name, accuracy="default", creep=None):
     mat, s3, before, step, duration = CASES[name]
+    method = f", creep: {creep}" if creep else ""
     proto = make_protocol(
         f"""
         triaxlab: 1
         material: {mat}
         initial: {{cell_pressure: {s3}}}
-        solver: {{accuracy: {accuracy}}}
+        solver: {{accuracy: {accuracy}{method}}}
         stages:
           {before}
           - creep: {{{step}, duration: {duration}}}
@@ -75,8 +76,8 @@ def strain_error(par, q, p, times, gamma):
     return err
 
 
-def creep_error(name, accuracy):
-    proto, result = run_case(name, accuracy)
+def creep_error(name, accuracy, creep=None):
+    proto, result = run_case(name, accuracy, creep)
     creep = len(proto.stages) - 1
     # The held q marks the creep samples (stage 0 also holds the isotropic start).
     sel = (result["stage"] == creep) & (result["deviatoric_stress"] == result["deviatoric_stress"][-1])
@@ -89,17 +90,26 @@ def creep_error(name, accuracy):
 
 
 @pytest.mark.parametrize("name", list(CASES))
-def test_default_accuracy_within_1e6_everywhere(name):
-    rel, t = creep_error(name, "default")
+@pytest.mark.parametrize("creep", ["quadrature", "stepping"])
+def test_default_accuracy_within_1e6_everywhere(name, creep):
+    rel, t = creep_error(name, "default", creep)
     assert t.size > 20  # interior samples are checked, not only the end
     assert rel.max() <= 1e-6, f"max relative error {rel.max():.3g}"
     assert rel[-1] <= 1e-6
 
 
-def test_error_shrinks_with_tolerance():
-    errors = {acc: creep_error("miho-50kPa-after-loading", acc)[0].max() for acc in ("fast", "default", "high")}
+def test_stepping_error_shrinks_with_tolerance():
+    errors = {acc: creep_error("miho-50kPa-after-loading", acc, "stepping")[0].max() for acc in ("fast", "default", "high")}
     assert errors["fast"] > errors["default"] > errors["high"]
     assert errors["fast"] < 1e-3
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_quadrature_meets_the_tightest_preset_at_every_preset(name):
+    # The default route for creep that settles: at any preset it is as accurate as the check can tell.
+    for accuracy in ("fast", "default", "high"):
+        rel, _ = creep_error(name, accuracy, "quadrature")
+        assert rel.max() <= 2e-9, (accuracy, rel.max())
 
 
 def test_reference_preset_matches_quadrature():
@@ -116,7 +126,7 @@ def test_error_is_proportional_to_tolerance_over_four_decades():
     rtols = [1e-5, 1e-6, 1e-7, 1e-8, 1e-9]
     errors = []
     for rtol in rtols:
-        p = replace(proto, solver=SolverSettings("custom", rtol, 1e-6 * rtol))
+        p = replace(proto, solver=SolverSettings("custom", rtol, 1e-6 * rtol, creep="stepping"))
         result = triaxlab.run(p)
         sel = (result["stage"] == 0) & (result["deviatoric_stress"] == 600e3)
         t = result["time"][sel]

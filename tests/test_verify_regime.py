@@ -33,7 +33,9 @@ def verify_json(tmp_path, *extra):
 
 def test_verify_small_for_a_smooth_case_and_large_when_coarse(tmp_path):
     fine = verify_json(tmp_path)
-    coarse = verify_json(tmp_path, "--set", "solver.rtol=1e-3", "--set", "solver.atol=1e-9")
+    # The stepping method's error follows its tolerance: verify must see it. (The default quadrature
+    # route for creep stays exact to rounding at any tolerance.)
+    coarse = verify_json(tmp_path, "--set", "solver.rtol=1e-3", "--set", "solver.atol=1e-9", "--set", "solver.creep=stepping")
     assert fine["max_axial_strain_difference"] < 1e-9
     assert coarse["max_axial_strain_difference"] > 1e-7
     assert coarse["max_axial_strain_difference"] > 100 * fine["max_axial_strain_difference"]

@@ -53,6 +53,8 @@ WHY_NEVER = {
     "relaxation": "q and the strain rate do not change after the instant drop of a relaxation stage",
 }
 
+#: how creep at constant q can be solved (solver.creep)
+CREEP_METHODS = ("quadrature", "stepping", "exact")
 ACCURACY_PRESETS: dict[str, dict[str, float]] = {
     "fast": {"rtol": 1e-5, "atol": 1e-11},
     "default": {"rtol": 1e-8, "atol": 1e-14},
@@ -93,12 +95,18 @@ class SolverSettings:
     accuracy: str = "default"
     rtol: float = ACCURACY_PRESETS["default"]["rtol"]
     atol: float = ACCURACY_PRESETS["default"]["atol"]
-    #: creep at constant q by the exact quadrature, not the Rosenbrock method (the reference route)
-    exact_creep: bool = False
+    #: how creep at constant q is solved: "quadrature" (vectorised Gauss-Legendre, the default),
+    #: "stepping" (the Rosenbrock method, as every other stress-controlled stage) or "exact"
+    #: (adaptive scalar quadrature, the reference route)
+    creep: str = "quadrature"
 
     @classmethod
     def preset(cls, name: str) -> "SolverSettings":
-        return cls(name, **ACCURACY_PRESETS[name], exact_creep=name == "reference")
+        return cls(name, **ACCURACY_PRESETS[name], creep="exact" if name == "reference" else "quadrature")
+
+    @property
+    def exact_creep(self) -> bool:
+        return self.creep == "exact"
 
 
 #: the longest name or description: it is stored with every result
@@ -342,7 +350,7 @@ def _document_text(doc: Document) -> str:
 
 def _solver(check: _Checker, raw: Any, accuracy: str | None) -> SolverSettings:
     raw = {} if raw is None else check.mapping(raw, ("solver",), "solver settings")
-    check.keys(raw, ("accuracy", "rtol", "atol"), ("solver",))
+    check.keys(raw, ("accuracy", "rtol", "atol", "creep"), ("solver",))
     name = accuracy or raw.get("accuracy", "default")
     where = ("solver", "accuracy")
     if name not in ACCURACY_PRESETS:
@@ -358,7 +366,10 @@ def _solver(check: _Checker, raw: Any, accuracy: str | None) -> SolverSettings:
                 raise check.error(f"must lie between 1e-14 and 0.1, got {value:g}", ("solver", tol))
             settings[tol] = value
             custom = True
-    return SolverSettings(name if not custom else f"{name}+custom", settings["rtol"], settings["atol"], exact_creep=name == "reference")
+    creep = raw.get("creep", "exact" if name == "reference" else "quadrature")
+    if creep not in CREEP_METHODS:
+        raise check.error(f"creep is one of {', '.join(CREEP_METHODS)}, got {creep!r}", ("solver", "creep"))
+    return SolverSettings(name if not custom else f"{name}+custom", settings["rtol"], settings["atol"], creep=creep)
 
 
 def _model_options(check: _Checker, raw: Any) -> tuple[bool, bool]:

@@ -340,7 +340,7 @@ def provenance(protocol, extra: dict[str, Any] | None = None) -> dict[str, Any]:
         "material_file": protocol.material.file,
         "material_sha256": protocol.material.file_sha256,
         "stress_path": protocol.path,
-        "solver": json.dumps({"accuracy": protocol.solver.accuracy, "rtol": protocol.solver.rtol, "atol": protocol.solver.atol, "method": "Rosenbrock 4(3), scalar" + ("; constant-q creep by exact quadrature" if protocol.solver.exact_creep else "")}),
+        "solver": json.dumps({"accuracy": protocol.solver.accuracy, "rtol": protocol.solver.rtol, "atol": protocol.solver.atol, "method": "Rosenbrock 4(3), scalar", "creep": protocol.solver.creep}),
         "model": json.dumps({"viscous": protocol.viscous, "cap_quasi_static": protocol.cap_quasi_static}),
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "overrides": json.dumps(list(protocol.overrides)),

@@ -50,7 +50,7 @@ class Verification:
 
 def tighter(solver: SolverSettings) -> SolverSettings:
     # The same method, tighter: a reference run is checked by the exact quadrature again, on the same samples.
-    return SolverSettings(f"verify:{solver.accuracy}", max(solver.rtol / TIGHTEN, 1e-14), solver.atol / TIGHTEN, exact_creep=solver.exact_creep)
+    return SolverSettings(f"verify:{solver.accuracy}", max(solver.rtol / TIGHTEN, 1e-14), solver.atol / TIGHTEN, creep=solver.creep)
 
 
 def verify(protocol: Protocol, result) -> Verification:

@@ -18,6 +18,7 @@ from ..model import (
     ScalarRateLaw,
     quasi_static_stress,
     rate_from_stress,
+    rate_jacobian,
     stress_fraction,
 )
 from ..protocol import Stage
@@ -174,6 +175,10 @@ def solve_creep(ctx: Context, stage: Stage, state: State) -> StageOutput:
     if started:
         return _single_sample(state.gamma, q, rate0, started)
     _check_reachable(ctx, stage, state, gamma_eq, rate0, t_cap)
+    if ctx.solver.creep == "quadrature":
+        out = _creep_by_quadrature(ctx, stage, state, q, p, gamma_eq, t_cap)
+        if out is not None:
+            return out
 
     law = ScalarRateLaw(ctx.par)
     fun = lambda t, y: law.rate(y, q, p)  # noqa: E731
@@ -188,6 +193,62 @@ def solve_creep(ctx: Context, stage: Stage, state: State) -> StageOutput:
         if out.status == "limit":
             out.reason = f"steady flow: no quasi-static state at q = {fmt_stress(q)}; axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %"
     return out
+
+
+def _creep_by_quadrature(ctx: Context, stage: Stage, state: State, q: float, p: float, gamma_eq: float | None, t_cap: float) -> StageOutput | None:
+    """The default route for creep that settles: vectorised quadrature (see gauss_creep). None where it does not apply."""
+    from .gauss_creep import GaussCreep
+
+    if gamma_eq is None or abs(gamma_eq) >= GAMMA_LIMIT or gamma_eq == state.gamma or condition(stage, "strain_rate_above") is not None:
+        return None
+    quad = GaussCreep(ctx.par, q, p, state.gamma, gamma_eq, ctx.solver.rtol)
+    if not quad.ok:
+        return None
+    ends = []
+    if math.isfinite(t_cap):
+        ends.append((t_cap, time_reason(stage, t_cap)))
+    eps_target = condition(stage, "axial_strain")
+    if eps_target is not None:
+        g_t = gamma_of_axial(eps_target)
+        if (g_t - state.gamma) * (gamma_eq - g_t) > 0:
+            ends.append((quad.time(g_t), "until: axial_strain"))
+    below = condition(stage, "strain_rate_below")
+    if below is not None:
+        ends.append((_time_rate_falls_to(quad, below), "until: strain_rate_below"))
+    if not ends:
+        return None
+    t_end, reason = min(ends)
+    J0 = abs(float(rate_jacobian(ctx.par, state.gamma, q, p)))
+    first = (1.0 / J0 if J0 > 0 else 1.0) * 1e-2
+    if math.isfinite(t_cap):
+        first = min(first, t_cap * 1e-3)
+    clock = SampleClock(first=first, per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or math.inf, max_samples=ctx.output.max_samples)
+    clock.check(0.0, t_end)
+    times = np.array([0.0] + [t for t in clock.between(0.0, t_end) if t < t_end] + [t_end])
+    gamma = quad.strain_at(times)
+    # A held q gives a monotone strain; rounding next to the quasi-static state must not reverse it.
+    direction = 1.0 if gamma_eq >= state.gamma else -1.0
+    gamma = direction * np.maximum.accumulate(direction * gamma)
+    qv = np.full(times.size, q)
+    rate = rate_from_stress(ctx.par, gamma, qv, np.full(times.size, p))
+    out = StageOutput(times, gamma, qv, np.where(np.isfinite(rate), rate, 0.0), reason)
+    out.stats = {"nfev": quad.evaluations, "njev": 1, "nsteps": 0, "nrejected": 0}
+    return out
+
+
+def _time_rate_falls_to(quad, threshold: float) -> float:
+    """When |γ̇| falls to the threshold: in the tail |γ̇| = k |γ_eq - γ| exactly, before it by a bracketed root."""
+    u_cross = math.log(threshold / quad.k)
+    if u_cross <= quad.u_tail:
+        return float(quad.time_at_u(np.array([u_cross]))[0])
+
+    def excess(u: float) -> float:
+        gamma = quad.gamma_eq - quad.sign * math.exp(u)
+        return abs(float(rate_from_stress(quad.par, gamma, quad.q, quad.p))) - threshold
+
+    lo, hi = quad.u_tail, quad.u0
+    u = illinois(excess, lo, hi, excess(lo), excess(hi), xtol=1e-15)
+    return float(quad.time_at_u(np.array([u]))[0])
 
 
 def _check_reachable(ctx: Context, stage: Stage, state: State, gamma_eq: float | None, rate0: float, t_cap: float) -> None:
