@@ -34,7 +34,7 @@ def fit(spec: FitSpec | str | Path, *, starts: int | None = None, progress: Prog
         spec = spec.with_options(starts=starts, polish=min(spec.options.polish, starts))
     obj = Objective(spec)
     opt = minimise(spec, progress, obj, workers)
-    predictions = obj.predictions(opt.z)
+    predictions = obj.predictions(opt.z, viscous_share=True)
     result = build_result(spec, obj, opt, statistics(obj, opt, predictions), predictions)
     if spec.options.cross_validate and len(spec.tests) > 1:
         result.cross_validation = cross_validate(spec, opt, progress)

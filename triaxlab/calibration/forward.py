@@ -44,6 +44,10 @@ class TestModel:
     """A test ready for thousands of runs: the protocol parsed once, only the material changes."""
 
     def __init__(self, spec: TestSpec):
+        # Strain-controlled stages are evaluated exactly at the measured strains, so their own samples
+        # are needed only to carry the state: no sampling by strain.
+        protocol = spec.protocol
+        spec = replace(spec, protocol=replace(protocol, output=replace(protocol.output, max_strain_interval=1.0)))
         self.spec = spec
         data = spec.data
         self.strain = data["axial_strain"] if data.has("axial_strain") else None
@@ -56,7 +60,8 @@ class TestModel:
         """The measured value of each point's compared quantity (SI)."""
         return np.where(quantity == Q, _or_nan(self.q, self.n), _or_nan(self.strain, self.n))
 
-    def predict(self, material: Material) -> Prediction:
+    def predict(self, material: Material, viscous_share: bool = False) -> Prediction:
+        """The model at every measured point; with viscous_share, also how large the viscous part got (for the report)."""
         self.runs += 1
         protocol = replace(self.spec.protocol, material=material)
         try:
@@ -82,7 +87,7 @@ class TestModel:
             value[sel] = self._stage_values(ctx, run, kind, what, sel)
         if self.time is not None:
             compared &= ~self._at_stage_change(runs)
-        share = _viscous_share(ctx, runs)
+        share = _viscous_share(ctx, runs) if viscous_share else 0.0
         return Prediction(value, quantity, compared & np.isfinite(value), np.array([runs[k].index for k in stage]), failure, share)
 
     # --- which stage, and what to compare ---------------------------------------
@@ -131,8 +136,11 @@ class TestModel:
                 gamma = out.gamma[0] + rate * (self.time[sel] - run.t_start)
             if what == STRAIN:
                 return gamma / GAMMA_PER_AXIAL
-            # Exact: q is algebraic in the strain at a prescribed rate.
-            return stress_at_rate(ctx.par, ctx.path, gamma, rate)
+            # Exact: q is algebraic in the strain at a prescribed rate. Newton starts from the stage's own
+            # samples, so it needs a couple of iterations instead of a dozen.
+            order = np.argsort(out.gamma, kind="stable")
+            guess = np.interp(gamma, out.gamma[order], out.q[order])
+            return stress_at_rate(ctx.par, ctx.path, gamma, rate, q_guess=guess)
         if x == "strain":
             order = np.argsort(out.gamma, kind="stable")
             return np.interp(GAMMA_PER_AXIAL * self.strain[sel], out.gamma[order], out.q[order])

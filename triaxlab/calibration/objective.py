@@ -59,9 +59,9 @@ class Objective:
         values = self.values(z)
         return [m.with_values(**values) for m in self.materials]
 
-    def predictions(self, z: np.ndarray) -> list[Prediction]:
+    def predictions(self, z: np.ndarray, viscous_share: bool = False) -> list[Prediction]:
         self.evaluations += 1
-        return [model.predict(mat) for model, mat in zip(self.models, self.materials_at(z))]
+        return [model.predict(mat, viscous_share) for model, mat in zip(self.models, self.materials_at(z))]
 
     def residuals(self, z: np.ndarray) -> np.ndarray:
         z = np.asarray(z, dtype=float)

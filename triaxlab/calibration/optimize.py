@@ -29,6 +29,8 @@ class Start:
     cost: float = math.nan
     evaluations: int = 0
     message: str = ""
+    jacobian: np.ndarray | None = None  # at z, from the refinement (None when it joined another optimum)
+    residuals: np.ndarray | None = None
 
 
 @dataclass
@@ -67,6 +69,7 @@ def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objecti
     final = objective or Objective(spec)
     coarse = spec.options.search_accuracy
     obj = Objective(spec, accuracy=coarse) if coarse is not None else final
+    used = [obj] if obj is final else [obj, final]  # every objective that ran, for the counts
     say = progress or (lambda message: None)
     pts = candidates(spec)
     starts = []
@@ -74,6 +77,10 @@ def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objecti
         starts.append(Start(z0, obj.cost(z0)))
         say(f"screening start {i + 1}/{len(pts)}")
     starts.sort(key=lambda s: (not math.isfinite(s.screen_cost), s.screen_cost))
+    if final is not obj and _same_residuals(final.residuals(starts[0].z0), obj.residuals(starts[0].z0)):
+        # The looser preset changes nothing the fit can see (creep by quadrature and strain control are
+        # exact at any preset): one level, at the fit's own tolerance.
+        obj = final
     chosen = starts[: spec.options.polish]
     search_tol = max(spec.options.tolerance, SEARCH_TOLERANCE) if final is not obj else spec.options.tolerance
     extra_evaluations = extra_runs = 0
@@ -92,7 +99,7 @@ def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objecti
             before = obj.evaluations
             report = lambda it, cost: say(f"refining start {k + 1}/{len(chosen)}: iteration {it}, cost {cost:.4g}")  # noqa: E731
             try:
-                start.z, start.message, _, _ = _refine(obj, start.z0, report, search_tol, found)
+                start.z, start.message, start.jacobian, start.residuals = _refine(obj, start.z0, report, search_tol, found)
             except _Joined as joined:
                 # This start's path reached an optimum found already: it would only repeat it.
                 start.z, start.message = joined.z, f"joined the optimum of start {joined.index + 1}"
@@ -103,10 +110,14 @@ def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objecti
             if k >= 1 and _same_optimum([s for s in chosen[: k + 1] if s.z is not None], spec.options.tolerance):
                 break
     best = min((s for s in starts if s.z is not None), key=lambda s: s.cost)
-    say("refining the best optimum at full accuracy")
-    z, _, J, r = _refine(final, best.z)
-    evaluations = obj.evaluations + extra_evaluations + (final.evaluations if final is not obj else 0)
-    runs = obj.forward_runs + extra_runs + (final.forward_runs if final is not obj else 0)
+    z, J, r = best.z, best.jacobian, best.residuals
+    if final is not obj:
+        say("refining the best optimum at full accuracy")
+        z, _, J, r = _refine(final, best.z)
+    elif J is None or r is None:
+        J, r = final.jacobian(z), final.residuals(z)
+    evaluations = sum(o.evaluations for o in used) + extra_evaluations
+    runs = sum(o.forward_runs for o in used) + extra_runs
     return Optimum(z, final.cost(z), J, r, starts, evaluations, runs, time.perf_counter() - clock)
 
 
@@ -115,7 +126,7 @@ SEARCH_TOLERANCE = 1e-5
 
 
 #: a refinement whose path comes this close (in the unit coordinates) to a known optimum joins it
-JOIN_DISTANCE = 0.02
+JOIN_DISTANCE = 0.15
 
 
 class _Joined(Exception):
@@ -174,6 +185,10 @@ def _refine_alone(spec: FitSpec, z0: np.ndarray):
     obj = Objective(spec, accuracy=spec.options.search_accuracy)
     z, message, _, _ = _refine(obj, z0, tolerance=max(spec.options.tolerance, SEARCH_TOLERANCE))
     return z, obj.cost(z), obj.evaluations, obj.forward_runs, message
+
+
+def _same_residuals(a: np.ndarray, b: np.ndarray) -> bool:
+    return bool(np.allclose(a, b, rtol=1e-9, atol=1e-12 * (float(np.max(np.abs(a))) or 1.0)))
 
 
 def _same_optimum(done: list[Start], tolerance: float) -> bool:

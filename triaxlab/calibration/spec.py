@@ -83,7 +83,7 @@ class FitOptions:
     outlier_scale: float = 0.02  # residual, as a fraction of the test's scale, where a robust loss discounts a point
     starts: int = 16
     polish: int = 2
-    tolerance: float = 1e-8
+    tolerance: float = 1e-6
     accuracy: str | None = None
     search_accuracy: str | None = "fast"  # solver preset while searching; the optimum is refined at full accuracy
     seed: int = 0

@@ -69,6 +69,7 @@ class GaussCreep:
             return
         self.edges = edges
         self.cumulative = np.concatenate([[0.0], np.cumsum(i16)])  # t at each edge
+        self.slopes = self._h(edges)  # dt/d(-u) at each edge, for the starting guesses of the inversion
 
     def _sum(self, a: np.ndarray, b: np.ndarray, x: np.ndarray, w: np.ndarray) -> np.ndarray:
         """∫_b^a h (a > b) on each panel, all panels in one evaluation."""
@@ -107,16 +108,32 @@ class GaussCreep:
         body = ~tail
         if np.any(body):
             tb = times[body]
-            # Start from the cumulative table, linear between edges, then Newton: dt/du = -h(u).
-            ub = np.interp(tb, self.cumulative, self.edges)
+            ub = self._guess(tb)
             for _ in range(30):
                 step = (self.time_at_u(ub) - tb) / self._h(ub)
                 ub = np.clip(ub + step, self.u_tail, self.u0)
-                # Converged when the strain no longer moves (a step in u moves it by e^u du; near γ_eq the
+                # A step in u moves the strain by e^u du. Newton converges quadratically, so once a step moves
+                # it by under 1e-6 of γ_eq the strain left to correct is of order 1e-12 (and near γ_eq the
                 # rate's own rounding limits u, not the strain).
-                if np.all(np.exp(ub) * np.abs(step) <= 1e-3 * self.tol * max(abs(self.gamma_eq), 1e-300)):
+                if np.all(np.exp(ub) * np.abs(step) <= 1e-6 * max(abs(self.gamma_eq), 1e-300)):
                     break
             u[body] = ub
         gamma = self.gamma_eq - self.sign * np.exp(u)
         gamma[times <= 0] = self.gamma0
         return gamma
+
+    def _guess(self, t: np.ndarray) -> np.ndarray:
+        """u at times t from the cubic Hermite of t(u) on each panel (edge values and slopes), no model calls."""
+        i = np.clip(np.searchsorted(self.cumulative, t, side="right") - 1, 0, self.edges.size - 2)
+        a, b = self.edges[i], self.edges[i + 1]
+        ta, tb_ = self.cumulative[i], self.cumulative[i + 1]
+        w = a - b  # panel width in -u
+        # t(s) on s in [0, 1] from edge a (s = 0) to edge b (s = 1), slopes dt/ds = h * w
+        ma, mb = self.slopes[i] * w, self.slopes[i + 1] * w
+        s = np.clip((t - ta) / np.where(tb_ > ta, tb_ - ta, 1.0), 0.0, 1.0)
+        for _ in range(4):
+            h00, h10, h01, h11 = (1 + 2 * s) * (1 - s) ** 2, s * (1 - s) ** 2, s * s * (3 - 2 * s), s * s * (s - 1)
+            value = h00 * ta + h10 * ma + h01 * tb_ + h11 * mb
+            d = (6 * s * s - 6 * s) * ta + (3 * s * s - 4 * s + 1) * ma + (6 * s - 6 * s * s) * tb_ + (3 * s * s - 2 * s) * mb
+            s = np.clip(s - (value - t) / np.where(d > 0, d, 1.0), 0.0, 1.0)
+        return a - s * w
