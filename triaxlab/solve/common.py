@@ -96,3 +96,20 @@ def fmt_strain(gamma: float) -> str:
 
 def fmt_stress(q: float) -> str:
     return f"{q / 1e3:.4g} kPa"
+
+
+def creep_ends(stage: Stage, t_cap: float, gamma0: float, gamma_eq: float, time_of_strain, time_rate_falls_to) -> list[tuple[float, str]]:
+    """The ways a creep stage solved by quadrature can end, as (time, reason): its time cap, a strain it
+    reaches before settling, and the time its rate falls to strain_rate_below."""
+    ends = []
+    if math.isfinite(t_cap):
+        ends.append((t_cap, time_reason(stage, t_cap)))
+    eps_target = condition(stage, "axial_strain")
+    if eps_target is not None:
+        g_t = gamma_of_axial(eps_target)
+        if (g_t - gamma0) * (gamma_eq - g_t) > 0:
+            ends.append((time_of_strain(g_t), "until: axial_strain"))
+    below = condition(stage, "strain_rate_below")
+    if below is not None:
+        ends.append((time_rate_falls_to(below), "until: strain_rate_below"))
+    return ends

@@ -74,26 +74,20 @@ class CreepQuadrature:
 def creep_reference(ctx, stage, state, q: float, p: float, t_cap: float):
     """The reference solution of a creep stage, or None where the quadrature does not apply."""
     from ..sampling import SampleClock
-    from .common import StageOutput, condition, gamma_of_axial, time_reason
+    from .common import StageOutput, condition, creep_ends
     from .stress import equilibrium_strain
 
     gamma_eq = equilibrium_strain(ctx, state.gamma, q, p)
     if gamma_eq is None or gamma_eq == state.gamma:
         return None
     quad = CreepQuadrature(ctx.par, q, p, state.gamma, gamma_eq)
-    ends = []
-    if math.isfinite(t_cap):
-        ends.append((t_cap, time_reason(stage, t_cap)))
-    eps_target = condition(stage, "axial_strain")
-    if eps_target is not None:
-        g_t = gamma_of_axial(eps_target)
-        ends.append((quad.time(g_t), "until: axial_strain"))
-    below = condition(stage, "strain_rate_below")
-    if below is not None:
+
+    def rate_falls_to(below: float) -> float:
         g0, ge = state.gamma, gamma_eq
         fn = lambda g: abs(quad.rate(g)) - below  # noqa: E731
-        g_b = illinois(fn, g0, ge - (ge - g0) * 1e-15, fn(g0), -below, xtol=1e-15)
-        ends.append((quad.time(g_b), "until: strain_rate_below"))
+        return quad.time(illinois(fn, g0, ge - (ge - g0) * 1e-15, fn(g0), -below, xtol=1e-15))
+
+    ends = creep_ends(stage, t_cap, state.gamma, gamma_eq, quad.time, rate_falls_to)
     if condition(stage, "strain_rate_above") is not None or not ends:
         return None
     t_end, reason = min(ends)

@@ -24,6 +24,7 @@ from ..model import (
 from ..protocol import Stage
 from ..sampling import SampleClock
 from .common import (
+    creep_ends,
     AXIAL_STRAIN_LIMIT,
     Context,
     StageOutput,
@@ -204,17 +205,7 @@ def _creep_by_quadrature(ctx: Context, stage: Stage, state: State, q: float, p: 
     quad = GaussCreep(ctx.par, q, p, state.gamma, gamma_eq, ctx.solver.rtol)
     if not quad.ok:
         return None
-    ends = []
-    if math.isfinite(t_cap):
-        ends.append((t_cap, time_reason(stage, t_cap)))
-    eps_target = condition(stage, "axial_strain")
-    if eps_target is not None:
-        g_t = gamma_of_axial(eps_target)
-        if (g_t - state.gamma) * (gamma_eq - g_t) > 0:
-            ends.append((quad.time(g_t), "until: axial_strain"))
-    below = condition(stage, "strain_rate_below")
-    if below is not None:
-        ends.append((_time_rate_falls_to(quad, below), "until: strain_rate_below"))
+    ends = creep_ends(stage, t_cap, state.gamma, gamma_eq, quad.time, lambda below: _time_rate_falls_to(quad, below))
     if not ends:
         return None
     t_end, reason = min(ends)
