@@ -18,3 +18,11 @@ def write_protocol(tmp_path):
         return path
 
     return _write
+
+
+def write_study(folder, vary: str, base: str, extra: str = ""):
+    """base.yaml and a study.yaml varying `vary` (YAML lines) over it, in folder; returns the study's path."""
+    (folder / "base.yaml").write_text(base)
+    path = folder / "study.yaml"
+    path.write_text(f"triaxlab_study: 1\nname: s\nprotocol: base.yaml\n{extra}vary:\n" + textwrap.indent(textwrap.dedent(vary), "  "))
+    return path

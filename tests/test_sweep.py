@@ -6,7 +6,6 @@ import signal
 import subprocess
 import sys
 import time
-import textwrap
 
 import h5py
 import pytest
@@ -14,6 +13,8 @@ from typer.testing import CliRunner
 
 from triaxlab.cli import app
 from triaxlab.study import load_study
+
+from helpers import write_study as write_study_in
 
 BASE = """\
 triaxlab: 1
@@ -26,10 +27,7 @@ stages:
 
 
 def write_study(tmp_path, vary: str, extra: str = "", base: str = BASE):
-    (tmp_path / "base.yaml").write_text(base)
-    path = tmp_path / "study.yaml"
-    path.write_text(f"triaxlab_study: 1\nname: s\nprotocol: base.yaml\n{extra}vary:\n" + textwrap.indent(textwrap.dedent(vary), "  "))
-    return path
+    return write_study_in(tmp_path, vary, base, extra)
 
 
 def rows(index):

@@ -7,7 +7,6 @@ import signal
 import subprocess
 import sys
 import time
-import textwrap
 from pathlib import Path
 
 import h5py
@@ -16,6 +15,8 @@ from typer.testing import CliRunner
 
 from triaxlab.cli import app
 from triaxlab.sweep import PARTIAL, StudyLock
+
+from helpers import write_study as write_study_in
 
 BASE = """\
 triaxlab: 1
@@ -27,10 +28,7 @@ stages:
 
 
 def write_study(folder: Path, vary: str, base: str = BASE) -> Path:
-    (folder / "base.yaml").write_text(base)
-    path = folder / "study.yaml"
-    path.write_text("triaxlab_study: 1\nname: s\nprotocol: base.yaml\nvary:\n" + textwrap.indent(textwrap.dedent(vary), "  "))
-    return path
+    return write_study_in(folder, vary, base)
 
 
 def sweep(folder: Path, *args, code: int = 0):

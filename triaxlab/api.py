@@ -37,7 +37,7 @@ def run(
     if progress is not None and not callable(progress):
         raise InputError(f"progress must be a function progress(i, n, kind), got {type(progress).__name__}", file="progress=")
     runs, ctx = run_stages(protocol, progress)
-    raw = stitch(runs, protocol.initial_confining, protocol.confining)
+    raw = stitch(runs, protocol.initial_pressure, protocol.confining)
     data = derive_fields(ctx.par, ctx.path, raw)
     if protocol.specimen is not None:
         data.update(specimen_fields(protocol.specimen, data))
@@ -82,11 +82,8 @@ def derive_fields(par: model.ModelParameters, path: model.StressPath, raw: dict[
     gamma = raw["shear_strain"]
     q = raw["deviatoric_stress"]
     rate = raw["shear_strain_rate"]
-    if "confining" in raw:
-        # The confining pressure of each sample (it differs from the path's only in consolidate stages).
-        p = raw["confining"] + (q / 3.0 if path.kind == "drained" else 0.0 * q)
-    else:
-        p = path.p(q)
+    # Each sample's own confining pressure where the raw data carries it (it differs in consolidate stages).
+    p = path.p(q, raw.get("confining"))
     qs = model.quasi_static_stress(par, gamma, p)
     qv = model.viscous_stress(par, gamma, rate, p, qs)
     return {

@@ -88,28 +88,35 @@ def _fail(exc: Exception, debug: bool) -> None:
     raise typer.Exit(getattr(exc, "exit_code", EXIT_INVALID_INPUT))
 
 
-class _Progress:
-    """Stage progress on stderr, shown only on a terminal and only once a run takes over a second."""
+class _Messages:
+    """One-line progress messages on stderr, on a terminal only, once the work takes over a second."""
 
     def __init__(self, enabled: bool):
         self.enabled = enabled and sys.stderr.isatty()
         self.start = time.monotonic()
         self.shown = False
 
-    def __call__(self, i: int, n: int, kind: str) -> None:
+    def __call__(self, message: str) -> None:
         checkpoint()
         if not self.enabled or time.monotonic() - self.start < 1.0:
             return
-        width = 30
-        done = int(width * i / max(n, 1))
-        sys.stderr.write(f"\r[{'#' * done}{'.' * (width - done)}] stage {min(i + 1, n)}/{n} {kind:<12}")
+        sys.stderr.write("\r" + message[:78].ljust(78))
         sys.stderr.flush()
         self.shown = True
 
     def close(self) -> None:
         if self.shown:
-            sys.stderr.write("\r" + " " * 70 + "\r")
+            sys.stderr.write("\r" + " " * 78 + "\r")
             sys.stderr.flush()
+
+
+class _Progress(_Messages):
+    """Stage progress of a run, as a bar."""
+
+    def __call__(self, i: int, n: int, kind: str) -> None:
+        width = 30
+        done = int(width * i / max(n, 1))
+        super().__call__(f"[{'#' * done}{'.' * (width - done)}] stage {min(i + 1, n)}/{n} {kind:<12}")
 
 
 @app.command()
@@ -117,7 +124,7 @@ def run(
     protocol: Path = typer.Argument(..., help="Protocol file (YAML)."),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="Result file; default <protocol stem>.h5 here."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing result file."),
-    plot: bool = typer.Option(False, "--plot", help="Write PNG plots next to the result."),
+    plot: bool = typer.Option(False, "--plot", help="Write the report pictures next to the result."),
     set_: Optional[List[str]] = typer.Option(None, "--set", help="Override a protocol field: KEY=VALUE, e.g. initial.cell_pressure='20 kPa'."),
     accuracy: Optional[str] = typer.Option(None, "--accuracy", help="Solver preset: fast, default, high or reference."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
@@ -305,28 +312,6 @@ def fit(
             typer.echo(line)
         for f in files:
             typer.echo(f"wrote: {f}")
-
-
-class _Messages:
-    """One-line progress messages on stderr, on a terminal only, once the work takes over a second."""
-
-    def __init__(self, enabled: bool):
-        self.enabled = enabled and sys.stderr.isatty()
-        self.start = time.monotonic()
-        self.shown = False
-
-    def __call__(self, message: str) -> None:
-        checkpoint()
-        if not self.enabled or time.monotonic() - self.start < 1.0:
-            return
-        sys.stderr.write("\r" + message[:78].ljust(78))
-        sys.stderr.flush()
-        self.shown = True
-
-    def close(self) -> None:
-        if self.shown:
-            sys.stderr.write("\r" + " " * 78 + "\r")
-            sys.stderr.flush()
 
 
 @app.command()

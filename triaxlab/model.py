@@ -283,10 +283,12 @@ class StressPath:
     kind: str  # "drained" | "constant_p"
     confining: float  # sigma3 for drained, p' for constant_p
 
-    def p(self, q):
+    def p(self, q, confining=None):
+        """p' at q, with the path's confining pressure or the one given (per sample, in consolidation)."""
+        c = self.confining if confining is None else confining
         if self.kind == "drained":
-            return self.confining + q / 3.0
-        return self.confining + 0.0 * q
+            return c + q / 3.0
+        return c + 0.0 * q
 
     @property
     def dp_dq(self) -> float:

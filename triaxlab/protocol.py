@@ -149,6 +149,11 @@ class Protocol:
         return tuple(self.material.warnings) + self.notes
 
     @property
+    def initial_pressure(self) -> float:
+        """sigma3 (or p') at the isotropic start, before any consolidation stage."""
+        return self.initial_confining if self.initial_confining is not None else self.confining
+
+    @property
     def sha256(self) -> str:
         return hashlib.sha256(self.source_text.encode("utf-8")).hexdigest()
 
@@ -160,7 +165,7 @@ class Protocol:
             "description": self.description,
             "material": self.material.as_si_dict(),
             "path": self.path,
-            "initial": {"cell_pressure" if self.path == "drained" else "p": self.initial_confining if self.initial_confining is not None else self.confining},
+            "initial": {"cell_pressure" if self.path == "drained" else "p": self.initial_pressure},
             "solver": asdict(self.solver),
             "model": {"viscous": self.viscous, "cap_quasi_static": self.cap_quasi_static},
             "output": asdict(self.output),

@@ -40,7 +40,7 @@ class StageRun:
 def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[list[StageRun], Context]:
     par = protocol.material.model(viscous=protocol.viscous, cap_quasi_static=protocol.cap_quasi_static)
     ctx = Context(par, StressPath(protocol.path, protocol.confining), protocol.solver, protocol.output, protocol.source_file)
-    state = State(confining=protocol.initial_confining if protocol.initial_confining is not None else protocol.confining)
+    state = State(confining=protocol.initial_pressure)
     runs: list[StageRun] = []
     n = len(protocol.stages)
     for i, stage in enumerate(protocol.stages):
@@ -73,28 +73,28 @@ def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[li
     return runs, ctx
 
 
-def stitch(runs: list[StageRun], initial_confining: float | None = None, confining: float | None = None) -> dict[str, np.ndarray]:
-    """One time axis for the whole run, starting at the isotropic state.
+def stitch(runs: list[StageRun], initial_pressure: float, confining: float) -> dict[str, np.ndarray]:
+    """One time axis for the whole run, starting at the isotropic state at initial_pressure.
 
     A stage's first sample repeats the previous stage's last time; it is kept only
     where some quantity jumps there (a rate jump, a load step, a relaxation drop, a
-    consolidation's change of pressure). With pressures given, the confining
-    pressure of every sample comes too (it changes only in consolidate stages).
+    consolidation's change of pressure). Each sample carries its confining pressure:
+    the path's, except in consolidate stages.
     """
     t = [np.zeros(1)]
     gamma = [np.zeros(1)]
     q = [np.zeros(1)]
     rate = [np.zeros(1)]
     stage = [np.zeros(1, dtype=np.int32)]
-    press = [np.full(1, initial_confining if initial_confining is not None else np.nan)]
-    last = (0.0, 0.0, 0.0, 0.0, press[0][0])
+    press = [np.full(1, initial_pressure)]
+    last = (0.0, 0.0, 0.0, initial_pressure)
     for run in runs:
         out = run.output
         if not out.t.size:
             continue
-        c = out.confining if out.confining is not None else np.full(out.t.size, confining if confining is not None else np.nan)
+        c = out.confining if out.confining is not None else np.full(out.t.size, confining)
         first = (out.gamma[0], out.q[0], out.rate[0], c[0])
-        keep = 0 if (first[:3] != last[1:4] or (first[3] != last[4] and not np.isnan(first[3]))) else 1
+        keep = 0 if first != last else 1
         sl = slice(keep, None)
         t.append(run.t_start + out.t[sl])
         gamma.append(out.gamma[sl])
@@ -102,14 +102,12 @@ def stitch(runs: list[StageRun], initial_confining: float | None = None, confini
         rate.append(out.rate[sl])
         press.append(c[sl])
         stage.append(np.full(out.t[sl].size, run.index, dtype=np.int32))
-        last = (float(out.t[-1]), float(out.gamma[-1]), float(out.q[-1]), float(out.rate[-1]), float(c[-1]))
-    out = {
+        last = (float(out.gamma[-1]), float(out.q[-1]), float(out.rate[-1]), float(c[-1]))
+    return {
         "time": np.concatenate(t),
         "shear_strain": np.concatenate(gamma),
         "deviatoric_stress": np.concatenate(q),
         "shear_strain_rate": np.concatenate(rate),
         "stage": np.concatenate(stage),
+        "confining": np.concatenate(press),
     }
-    if confining is not None:
-        out["confining"] = np.concatenate(press)
-    return out

@@ -128,26 +128,34 @@ class TestModel:
     def _stage_values(self, ctx, run: StageRun, x: str, what: int, sel: np.ndarray) -> np.ndarray:
         out = run.output
         stage = self.spec.protocol.stages[run.index]
-        if run.kind == "strain_rate":
-            rate = GAMMA_PER_AXIAL * stage.rate
-            if x == "strain":
-                gamma = GAMMA_PER_AXIAL * self.strain[sel]
-            else:
-                gamma = out.gamma[0] + rate * (self.time[sel] - run.t_start)
-            if what == STRAIN:
-                return gamma / GAMMA_PER_AXIAL
-            # Exact: q is algebraic in the strain at a prescribed rate. Newton starts from the stage's own
-            # samples, so it needs a couple of iterations instead of a dozen.
-            order = np.argsort(out.gamma, kind="stable")
-            guess = np.interp(gamma, out.gamma[order], out.q[order])
-            return stress_at_rate(ctx.par, ctx.path, gamma, rate, q_guess=guess)
         if x == "strain":
+            gamma = GAMMA_PER_AXIAL * self.strain[sel]
+            if run.kind == "strain_rate":
+                return q_at_strain(ctx, out, gamma, GAMMA_PER_AXIAL * stage.rate)
             order = np.argsort(out.gamma, kind="stable")
-            return np.interp(GAMMA_PER_AXIAL * self.strain[sel], out.gamma[order], out.q[order])
-        t = np.clip(self.time[sel] - run.t_start, out.t[0], out.t[-1])
-        if what == Q:
-            return np.interp(t, out.t, out.q)
-        return hermite(out.t, out.gamma, out.rate, t) / GAMMA_PER_AXIAL
+            return np.interp(gamma, out.gamma[order], out.q[order])
+        gamma, q = stage_at_times(ctx, run, stage, self.time[sel] - run.t_start)
+        return q if what == Q else gamma / GAMMA_PER_AXIAL
+
+
+def stage_at_times(ctx, run: StageRun, stage, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(γ, q) of a stage at times since its start: exact under strain control (the strain is prescribed and
+    q algebraic in it), else from the stage's samples (cubic Hermite in γ with the solver's rates)."""
+    out = run.output
+    if run.kind == "strain_rate":
+        rate = GAMMA_PER_AXIAL * stage.rate
+        gamma = out.gamma[0] + rate * t
+        return gamma, q_at_strain(ctx, out, gamma, rate)
+    t = np.clip(t, out.t[0], out.t[-1])
+    return hermite(out.t, out.gamma, out.rate, t), np.interp(t, out.t, out.q)
+
+
+def q_at_strain(ctx, out, gamma: np.ndarray, rate: float) -> np.ndarray:
+    """q of a strain-controlled stage at given strains, exactly: Newton starts from the stage's own samples,
+    so it needs a couple of iterations instead of a dozen."""
+    order = np.argsort(out.gamma, kind="stable")
+    guess = np.interp(gamma, out.gamma[order], out.q[order])
+    return stress_at_rate(ctx.par, ctx.path, gamma, rate, q_guess=guess)
 
 
 def hermite(t: np.ndarray, y: np.ndarray, dy: np.ndarray, at: np.ndarray) -> np.ndarray:

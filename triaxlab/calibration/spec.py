@@ -102,10 +102,6 @@ class FitSpec:
     options: FitOptions
     source: Any = None
 
-    @property
-    def names(self) -> tuple[str, ...]:
-        return tuple(p.name for p in self.parameters)
-
     def with_options(self, **changes: Any) -> "FitSpec":
         return replace(self, options=replace(self.options, **changes))
 

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model import GAMMA_PER_AXIAL, stress_at_rate
+from ..model import GAMMA_PER_AXIAL
 from ..protocol import Protocol
 from ..sequencer import run_stages
-from .forward import hermite
+from .forward import stage_at_times
 
 
 def logger_readings(protocol: Protocol, every: float) -> dict[str, np.ndarray]:
@@ -34,15 +34,7 @@ def logger_readings(protocol: Protocol, every: float) -> dict[str, np.ndarray]:
     q = np.empty(times.size)
     for k in np.unique(stage):
         sel = stage == k
-        out = runs[k].output
-        spec = protocol.stages[runs[k].index]
-        t = np.clip(times[sel] - runs[k].t_start, 0.0, out.t[-1])
-        if runs[k].kind == "strain_rate":
-            gamma = out.gamma[0] + GAMMA_PER_AXIAL * spec.rate * t
-            q[sel] = stress_at_rate(ctx.par, ctx.path, gamma, GAMMA_PER_AXIAL * spec.rate)
-        else:
-            gamma = hermite(out.t, out.gamma, out.rate, t)
-            q[sel] = np.interp(t, out.t, out.q)
+        gamma, q[sel] = stage_at_times(ctx, runs[k], protocol.stages[runs[k].index], times[sel] - runs[k].t_start)
         strain[sel] = gamma / GAMMA_PER_AXIAL
     return {"time": times, "axial_strain": strain, "q": q, "stage": np.array([runs[k].index for k in stage]),
             "cell_pressure": np.full(times.size, protocol.confining)}
