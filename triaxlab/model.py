@@ -69,6 +69,30 @@ class ModelParameters:
         return replace(self, **changes)
 
 
+#: the fields that vary from case to case in a batch; the switches must be shared
+NUMERIC_FIELDS = ("void_ratio", "d50", "particle_density", "M", "A0", "gamma_r1", "gamma_r2", "m0", "m1", "p_ref", "mu1", "I0")
+
+
+def stack_parameters(pars: "list[ModelParameters]") -> ModelParameters:
+    """Many cases' parameters as one ModelParameters whose fields are arrays indexed by case.
+
+    Every function here broadcasts over them, so one call evaluates the model for
+    all cases at once (with `parameters_at` spreading them over the samples).
+    """
+    first = pars[0]
+    if any(p.viscous != first.viscous or p.cap_quasi_static != first.cap_quasi_static for p in pars):
+        raise ValueError("cases stacked together must share the model's switches (viscous, cap_quasi_static)")
+    values = {name: np.array([getattr(p, name) for p in pars], dtype=float) for name in NUMERIC_FIELDS}
+    return ModelParameters(**values, viscous=first.viscous, cap_quasi_static=first.cap_quasi_static)
+
+
+def parameters_at(par: ModelParameters, owner: np.ndarray) -> ModelParameters:
+    """Stacked parameters picked per sample (owner[i] is sample i's case), shaped like owner."""
+    from dataclasses import replace
+
+    return replace(par, **{name: getattr(par, name)[owner] for name in NUMERIC_FIELDS})
+
+
 # --- quasi-static part, Eqs. (9)-(11), (14) ---------------------------------
 
 
@@ -310,7 +334,7 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
     # q must keep p' > 0.
     q_floor = -3.0 * sigma3 * (1.0 - 1e-12)
     q = np.maximum(q, 0.5 * q_floor)
-    scale = max(sigma3, 1e-300)
+    scale = np.maximum(sigma3, 1e-300)
     for _ in range(100):
         p = sigma3 + q / 3.0
         h = q - deviatoric_stress(par, gamma, rate, p)

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..model import GAMMA_PER_AXIAL, ModelParameters, StressPath
+from ..model import GAMMA_PER_AXIAL, ModelParameters, StressPath, parameters_at, stack_parameters, stress_at_rate
 from ..protocol import OutputSettings, SolverSettings, Stage
 
 #: Axial strain beyond which a stage stops: far outside what a triaxial specimen can take.
@@ -22,6 +22,57 @@ class Context:
     solver: SolverSettings
     output: OutputSettings
     file: str | None = None
+
+
+class Cases:
+    """Cases solved together, one stage at a time: their contexts, and their parameters stacked
+    so that one call evaluates the model at every case's samples (`owner` says whose each is)."""
+
+    def __init__(self, ctxs: list[Context]):
+        self.ctxs = list(ctxs)
+        self.par = stack_parameters([c.par for c in self.ctxs])
+        self.kind = self.ctxs[0].path.kind
+        self.confining = np.array([c.path.confining for c in self.ctxs], dtype=float)
+
+    def __len__(self) -> int:
+        return len(self.ctxs)
+
+    def subset(self, which: list[int]) -> "Cases":
+        return Cases([self.ctxs[k] for k in which])
+
+    def par_at(self, owner: np.ndarray) -> ModelParameters:
+        return parameters_at(self.par, owner)
+
+    def path_at(self, owner: np.ndarray) -> StressPath:
+        return StressPath(self.kind, self.confining[owner])
+
+    def q_at(self, owner: np.ndarray, gamma: np.ndarray, rate, q_guess=None) -> np.ndarray:
+        """q under strain control at each sample (its case's parameters)."""
+        return stress_at_rate(self.par_at(owner), self.path_at(owner), gamma, rate, q_guess=q_guess)
+
+
+def each(solve, *args):
+    """One case's part of a solver of many: its error is its own result, and the other cases go on."""
+    try:
+        return solve(*args)
+    except Exception as exc:
+        return exc
+
+
+def only(outputs: list) -> "StageOutput":
+    """The one case's output of a solver of many, raising its error as solving it alone would."""
+    (out,) = outputs
+    if isinstance(out, Exception):
+        raise out
+    return out
+
+
+def ragged(parts: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-case arrays as one flat array, the case of each element and the offsets of each case."""
+    sizes = np.array([p.size for p in parts], dtype=np.int64)
+    offsets = np.concatenate([[0], np.cumsum(sizes)])
+    flat = np.concatenate(parts) if parts else np.zeros(0)
+    return flat, np.repeat(np.arange(len(parts)), sizes), offsets
 
 
 @dataclass(frozen=True)

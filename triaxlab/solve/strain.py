@@ -7,6 +7,7 @@ Covers `strain_rate` stages (monotonic loading, rate jumps, unloading) and
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -15,6 +16,7 @@ from ..protocol import Stage
 from ..sampling import SampleClock
 from .common import (
     AXIAL_STRAIN_LIMIT,
+    Cases,
     Context,
     StageOutput,
     State,
@@ -22,15 +24,14 @@ from .common import (
     condition,
     fmt_strain,
     fmt_stress,
+    each,
+    only,
+    ragged,
     stage_error,
     time_limit,
     time_reason,
 )
-from .roots import illinois
-
-
-def _q_at(ctx: Context, gamma, rate):
-    return stress_at_rate(ctx.par, ctx.path, gamma, rate)
+from .roots import illinois_many
 
 
 def _stress_target(ctx: Context, stage: Stage) -> tuple[float, str] | None:
@@ -47,13 +48,31 @@ def _stress_target(ctx: Context, stage: Stage) -> tuple[float, str] | None:
 
 
 def solve_strain_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
+    return only(solve_strain_rate_many(Cases([ctx]), [stage], [state]))
+
+
+@dataclass
+class _Plan:
+    """One case's strain-rate stage before any evaluation: its clock, horizon and stopping rules."""
+
+    k: int
+    rate: float
+    t_cap: float
+    t_strain_limit: float
+    horizon: float
+    reason: str
+    clock: SampleClock
+    target: tuple[float, str] | None
+    times: np.ndarray | None = None
+    hit: bool = False
+    notes: list[str] = field(default_factory=list)
+
+
+def _plan(ctx: Context, stage: Stage, state: State, k: int) -> _Plan:
     eps_rate = stage.rate
-    rate = GAMMA_PER_AXIAL * eps_rate
     eps0 = axial(state.gamma)
     t_cap = time_limit(stage)
     reason = time_reason(stage, t_cap) if math.isfinite(t_cap) else ""
-    notes: list[str] = []
-
     eps_target = condition(stage, "axial_strain")
     if eps_target is not None:
         t_eps = (eps_target - eps0) / eps_rate
@@ -68,7 +87,6 @@ def solve_strain_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
             )
         if t_eps <= t_cap:
             t_cap, reason = t_eps, "until: axial_strain"
-
     # Strain control cannot run away, but it must stop somewhere when only q is asked for.
     t_strain_limit = (math.copysign(AXIAL_STRAIN_LIMIT, eps_rate) - eps0) / eps_rate
     target = _stress_target(ctx, stage)
@@ -78,43 +96,75 @@ def solve_strain_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
         max_dt=min(ctx.output.max_interval or math.inf, ctx.output.max_strain_interval / abs(eps_rate)),
         max_samples=ctx.output.max_samples,
     )
-    q_start = float(_q_at(ctx, np.array([state.gamma]), rate)[0])
     horizon = min(t_cap, t_strain_limit)
     clock.check(0.0, horizon)
+    return _Plan(k, GAMMA_PER_AXIAL * eps_rate, t_cap, t_strain_limit, horizon, reason, clock, target)
 
-    hit = False
-    if target is None:
-        times = np.array([0.0] + clock.between(0.0, horizon))
-        if times[-1] < horizon:
-            times = np.append(times, horizon)
-    else:
-        q_target, target_reason = target
-        jumped = (state.q - q_target) * (q_start - q_target) <= 0 and state.q != q_target
-        if jumped:
+
+def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State]) -> list[StageOutput | Exception]:
+    """Strain-rate stages of many cases at once: one model evaluation for every case's samples.
+
+    Each case's samples and end are those of solving it alone; only the evaluations are shared.
+    """
+    results: list[StageOutput | Exception | None] = [None] * len(cases)
+    plans: list[_Plan] = []
+    for k, (ctx, stage, state) in enumerate(zip(cases.ctxs, stages, states)):
+        try:
+            plans.append(_plan(ctx, stage, state, k))
+        except Exception as exc:  # this case's own error; the others go on
+            results[k] = exc
+    if not plans:
+        return results
+    owners = np.array([pl.k for pl in plans])
+    g0 = np.array([states[pl.k].gamma for pl in plans])
+    q_start = cases.q_at(owners, g0, np.array([pl.rate for pl in plans]))
+    marching = []
+    for pl, qs0 in zip(plans, q_start):
+        state = states[pl.k]
+        if pl.target is None:
+            times = np.concatenate([[0.0], pl.clock.between(0.0, pl.horizon)])
+            pl.times = times if times[-1] >= pl.horizon else np.append(times, pl.horizon)
+            continue
+        q_target, target_reason = pl.target
+        if (state.q - q_target) * (qs0 - q_target) <= 0 and state.q != q_target:
             # The change of rate itself carried q to or past the target: met at the stage's start.
-            times, hit = np.array([0.0]), True
-            notes.append(
+            pl.times, pl.hit = np.array([0.0]), True
+            pl.notes.append(
                 f"{target_reason} met at the start: the change of rate carried q from {fmt_stress(state.q)} "
-                f"to {fmt_stress(q_start)}, past the target {fmt_stress(q_target)}"
+                f"to {fmt_stress(float(qs0))}, past the target {fmt_stress(q_target)}"
             )
+        elif qs0 == q_target:
+            pl.times, pl.hit = np.array([0.0]), True
         else:
-            times, hit = _march_to_stress(ctx, stage, state, rate, clock, horizon, q_target, q_start)
-        if hit:
-            reason = target_reason
-    if not hit and horizon == t_strain_limit and t_strain_limit < t_cap:
+            marching.append((pl, float(qs0)))
+    _march_to_stress(cases, states, marching)
+
+    gamma_parts = [states[pl.k].gamma + pl.rate * pl.times for pl in plans]
+    gamma, owner, offsets = ragged(gamma_parts)
+    rate = np.repeat([pl.rate for pl in plans], np.diff(offsets))
+    q = cases.q_at(owners[owner], gamma, rate)
+    for i, pl in enumerate(plans):
+        sl = slice(offsets[i], offsets[i + 1])
+        results[pl.k] = _output(cases.ctxs[pl.k], states[pl.k], pl, gamma[sl], q[sl])
+    return results
+
+
+def _output(ctx: Context, state: State, pl: _Plan, gamma: np.ndarray, q: np.ndarray) -> StageOutput:
+    reason = pl.reason
+    if pl.hit:
+        reason = pl.target[1]
+    elif pl.horizon == pl.t_strain_limit and pl.t_strain_limit < pl.t_cap:
         # The specimen's strain limit comes before the stage's own end: a stop, never "target reached".
         reason = f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %"
-        if target is not None:
-            q_end = float(_q_at(ctx, np.array([state.gamma + rate * horizon]), rate)[0])
-            reason += f" before q reached {fmt_stress(target[0])} (q went from {fmt_stress(q_start)} to {fmt_stress(q_end)})"
-    gamma = state.gamma + rate * times
-    q = _q_at(ctx, gamma, rate)
-    out = StageOutput(times, gamma, q, np.full_like(times, rate), reason, notes=notes)
+        if pl.target is not None:
+            q_first = float(stress_at_rate(ctx.par, ctx.path, np.array([state.gamma]), pl.rate)[0])
+            reason += f" before q reached {fmt_stress(pl.target[0])} (q went from {fmt_stress(q_first)} to {fmt_stress(float(q[-1]))})"
+    out = StageOutput(pl.times, gamma, q, np.full_like(pl.times, pl.rate), reason, notes=pl.notes)
     if reason.startswith("limit:"):
         out.status = "limit"
     if ctx.par.viscous and ctx.par.mu1 < ctx.par.mu_s:
         mu_m = mobilized_friction(ctx.par, gamma, ctx.path.p(q))
-        if np.any(mu_m > ctx.par.mu1) and rate > 0:
+        if np.any(mu_m > ctx.par.mu1) and pl.rate > 0:
             out.notes.append(
                 f"negative rate sensitivity: mu_m exceeds mu1 = {ctx.par.mu1:.4g} from "
                 f"{fmt_strain(float(gamma[np.argmax(mu_m > ctx.par.mu1)]))}, so a faster rate gives a lower q (P&N type)"
@@ -122,47 +172,87 @@ def solve_strain_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
     return out
 
 
-def _march_to_stress(ctx, stage, state, rate, clock, horizon, q_target, q_start):
-    """Samples up to the first crossing of q = q_target (located exactly), or to the horizon."""
-    side = math.copysign(1.0, q_start - q_target) if q_start != q_target else 0.0
-    if side == 0.0:
-        return np.array([0.0]), True
-    chunks = [np.array([0.0])]
-    t_a = 0.0
-    span = max(clock.first * 100, 1e-300)
-    while t_a < horizon:
-        t_b = min(horizon, t_a + span)
-        t = np.array(clock.between(t_a, t_b) or [t_b])
-        if t[-1] < t_b:
-            t = np.append(t, t_b)
-        q = _q_at(ctx, state.gamma + rate * t, rate)
-        crossed = np.nonzero(np.sign(q - q_target) != side)[0]
-        if crossed.size:
-            k = int(crossed[0])
-            lo = t[k - 1] if k > 0 else t_a
-            q_lo = float(q[k - 1]) if k > 0 else float(_q_at(ctx, np.array([state.gamma + rate * t_a]), rate)[0])
+def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Plan, float]]) -> None:
+    """Each case's samples up to its first crossing of q = q_target (located exactly), or to its horizon.
 
-            guess = [float(q[k])]
+    The cases march together through chunks of growing length, so that a target met early
+    costs little even when the horizon (the strain limit) is far.
+    """
+    live = []
+    for pl, qs0 in marching:
+        live.append({"pl": pl, "side": math.copysign(1.0, qs0 - pl.target[0]), "chunks": [np.array([0.0])], "t_a": 0.0, "q_a": qs0, "span": max(pl.clock.first * 100, 1e-300)})
+    brackets = []
+    while live:
+        parts = []
+        for m in live:
+            pl = m["pl"]
+            t_b = min(pl.horizon, m["t_a"] + m["span"])
+            t = np.array(pl.clock.between(m["t_a"], t_b) or [t_b])
+            if t[-1] < t_b:
+                t = np.append(t, t_b)
+            parts.append(t)
+        t_flat, which, offsets = ragged(parts)
+        plans = [m["pl"] for m in live]
+        owners = np.array([pl.k for pl in plans])[which]
+        g0 = np.array([states[pl.k].gamma for pl in plans])[which]
+        rates = np.array([pl.rate for pl in plans])[which]
+        q_flat = cases.q_at(owners, g0 + rates * t_flat, rates)
+        still = []
+        for i, m in enumerate(live):
+            t, q = parts[i], q_flat[offsets[i] : offsets[i + 1]]
+            q_target = m["pl"].target[0]
+            crossed = np.nonzero(np.sign(q - q_target) != m["side"])[0]
+            if crossed.size:
+                j = int(crossed[0])
+                lo, q_lo = (float(t[j - 1]), float(q[j - 1])) if j > 0 else (m["t_a"], m["q_a"])
+                m["chunks"].append(t[:j])
+                brackets.append((m, lo, float(t[j]), q_lo, float(q[j])))
+                continue
+            m["chunks"].append(t)
+            m["t_a"], m["q_a"] = float(t[-1]), float(q[-1])
+            m["span"] *= 4.0
+            if m["t_a"] < m["pl"].horizon:
+                still.append(m)
+            else:
+                m["pl"].times = np.concatenate(m["chunks"])
+        live = still
+    if not brackets:
+        return
+    plans = [m["pl"] for m, *_ in brackets]
+    owners = np.array([pl.k for pl in plans])
+    g0 = np.array([states[pl.k].gamma for pl in plans])
+    rates = np.array([pl.rate for pl in plans])
+    targets = np.array([pl.target[0] for pl in plans])
+    guess = np.array([b[4] for b in brackets])
 
-            def residual(tt: float) -> float:
-                # Each trial starts Newton from the last one's q: a few iterations instead of a dozen.
-                value = float(stress_at_rate(ctx.par, ctx.path, np.array([state.gamma + rate * tt]), rate, q_guess=guess)[0])
-                guess[0] = value
-                return value - q_target
+    def residual(tt: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        # Each trial starts Newton from the last one's q: a few iterations instead of a dozen.
+        value = cases.q_at(owners[idx], g0[idx] + rates[idx] * tt, rates[idx], q_guess=guess[idx])
+        guess[idx] = value
+        return value - targets[idx]
 
-            t_hit = illinois(residual, lo, float(t[k]), q_lo - q_target, float(q[k]) - q_target, xtol=1e-15)
-            chunks.append(np.append(t[:k], t_hit))
-            return np.concatenate(chunks), True
-        chunks.append(t)
-        t_a = t_b
-        span *= 4.0
-    return np.concatenate(chunks), False
+    lo = np.array([b[1] for b in brackets])
+    hi = np.array([b[2] for b in brackets])
+    f_lo = np.array([b[3] for b in brackets]) - targets
+    f_hi = np.array([b[4] for b in brackets]) - targets
+    t_hit = illinois_many(residual, lo, hi, f_lo, f_hi, xtol=1e-15)
+    for (m, *_), th in zip(brackets, t_hit):
+        m["pl"].times = np.append(np.concatenate(m["chunks"]), th)
+        m["pl"].hit = True
 
 
 def solve_relaxation(ctx: Context, stage: Stage, state: State) -> StageOutput:
+    return only(solve_relaxation_many(Cases([ctx]), [stage], [state]))
+
+
+def solve_relaxation_many(cases: Cases, stages: list[Stage], states: list[State]) -> list[StageOutput | Exception]:
     """Strain held: the viscous stress vanishes at t = 0+, q drops to q^s and stays."""
+    q_rest = cases.q_at(np.arange(len(cases)), np.array([s.gamma for s in states]), 0.0)
+    return [each(_relaxation, ctx, stage, state, float(qr)) for ctx, stage, state, qr in zip(cases.ctxs, stages, states, q_rest)]
+
+
+def _relaxation(ctx: Context, stage: Stage, state: State, q_rest: float) -> StageOutput:
     t_end = time_limit(stage)
-    q_rest = float(_q_at(ctx, np.array([state.gamma]), 0.0)[0])
     clock = SampleClock(first=t_end * 1e-3, per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or t_end / 10, max_samples=ctx.output.max_samples)
     times = np.array([0.0] + clock.between(0.0, t_end))
     if times[-1] < t_end:
