@@ -74,23 +74,28 @@ NUMERIC_FIELDS = ("void_ratio", "d50", "particle_density", "M", "A0", "gamma_r1"
 
 
 def stack_parameters(pars: "list[ModelParameters]") -> ModelParameters:
-    """Many cases' parameters as one ModelParameters whose fields are arrays indexed by case.
+    """Many cases' parameters as one ModelParameters whose varying fields are arrays indexed by case.
 
     Every function here broadcasts over them, so one call evaluates the model for
-    all cases at once (with `parameters_at` spreading them over the samples).
+    all cases at once (with `parameters_at` spreading them over the samples). A
+    field shared by all cases stays a float: one case computes exactly as alone.
     """
     first = pars[0]
     if any(p.viscous != first.viscous or p.cap_quasi_static != first.cap_quasi_static for p in pars):
         raise ValueError("cases stacked together must share the model's switches (viscous, cap_quasi_static)")
-    values = {name: np.array([getattr(p, name) for p in pars], dtype=float) for name in NUMERIC_FIELDS}
+    values = {}
+    for name in NUMERIC_FIELDS:
+        column = [getattr(p, name) for p in pars]
+        values[name] = column[0] if all(v == column[0] for v in column) else np.array(column, dtype=float)
     return ModelParameters(**values, viscous=first.viscous, cap_quasi_static=first.cap_quasi_static)
 
 
-def parameters_at(par: ModelParameters, owner: np.ndarray) -> ModelParameters:
+def parameters_at(par: ModelParameters, owner) -> ModelParameters:
     """Stacked parameters picked per sample (owner[i] is sample i's case), shaped like owner."""
     from dataclasses import replace
 
-    return replace(par, **{name: getattr(par, name)[owner] for name in NUMERIC_FIELDS})
+    varying = {name: getattr(par, name)[owner] for name in NUMERIC_FIELDS if isinstance(getattr(par, name), np.ndarray)}
+    return replace(par, **varying) if varying else par
 
 
 # --- quasi-static part, Eqs. (9)-(11), (14) ---------------------------------

@@ -15,17 +15,21 @@ import numpy as np
 from ..model import (
     RUNAWAY_R,
     SQRT3,
+    ModelParameters,
     ScalarRateLaw,
+    parameters_at,
     quasi_static_stress,
     rate_from_stress,
     rate_jacobian,
     stress_fraction,
+    stack_parameters,
 )
 from ..protocol import Stage
 from ..sampling import SampleClock
 from .common import (
     creep_ends,
     AXIAL_STRAIN_LIMIT,
+    Cases,
     Context,
     StageOutput,
     State,
@@ -34,12 +38,15 @@ from .common import (
     fmt_strain,
     fmt_stress,
     gamma_of_axial,
+    each,
+    only,
+    ragged,
     stage_error,
     time_limit,
     time_reason,
 )
 from .rosenbrock import Event, Rosenbrock4
-from .roots import illinois
+from .roots import illinois, illinois_many
 
 GAMMA_LIMIT = gamma_of_axial(AXIAL_STRAIN_LIMIT)
 RUNAWAY_REASON = "runaway: mu reached mu1"
@@ -72,22 +79,36 @@ def _runaway_reason(ctx: Context, q: float, qs: float, p: float) -> str:
 
 def equilibrium_strain(ctx: Context, gamma0: float, q: float, p: float) -> float | None:
     """First strain from gamma0, in the direction of creep, where q^s = q; None if there is none."""
-    par = ctx.par
-    qs0 = quasi_static_stress(par, gamma0, p)
-    if qs0 == q:
-        return gamma0
-    direction = 1.0 if q > qs0 else -1.0
-    span = GAMMA_LIMIT * 1.5
-    grid = gamma0 + direction * np.concatenate([[0.0], np.logspace(-12, math.log10(span), 1200)])
-    g = quasi_static_stress(par, grid, p) - q
-    sign0 = math.copysign(1.0, g[0])
-    crossed = np.nonzero(np.sign(g) != sign0)[0]
-    if crossed.size == 0:
-        return None
-    k = int(crossed[0])
-    from .roots import illinois
+    (found,) = equilibrium_strains(stack_parameters([ctx.par]), np.array([gamma0]), np.array([q]), np.array([p]))
+    return None if math.isnan(found) else float(found)
 
-    return illinois(lambda x: float(quasi_static_stress(par, x, p)) - q, float(grid[k - 1]), float(grid[k]), float(g[k - 1]), float(g[k]), xtol=1e-15)
+
+def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """equilibrium_strain of many cases at once (stacked parameters); NaN where there is none."""
+    n = gamma0.size
+    owner = np.arange(n)
+    cases = parameters_at(par, owner)
+    qs0 = np.asarray(quasi_static_stress(cases, gamma0, p), dtype=float)
+    out = np.full(n, np.nan)
+    at_rest = qs0 == q
+    out[at_rest] = gamma0[at_rest]
+    direction = np.where(q > qs0, 1.0, -1.0)
+    span = GAMMA_LIMIT * 1.5
+    steps = np.concatenate([[0.0], np.logspace(-12, math.log10(span), 1200)])
+    grid = gamma0[:, None] + direction[:, None] * steps[None, :]
+    g = quasi_static_stress(parameters_at(par, owner[:, None]), grid, p[:, None] + 0.0 * grid) - q[:, None]
+    crossed = (np.sign(g) != np.where(g[:, :1] >= 0, 1.0, -1.0)) & ~at_rest[:, None]
+    found = crossed.any(axis=1)
+    rows = np.nonzero(found)[0]
+    if rows.size:
+        k = np.argmax(crossed[rows], axis=1)
+
+        def residual(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
+            r = rows[idx]
+            return quasi_static_stress(parameters_at(par, r), x, p[r]) - q[r]
+
+        out[rows] = illinois_many(residual, grid[rows, k - 1], grid[rows, k], g[rows, k - 1], g[rows, k], xtol=1e-15)
+    return out
 
 
 def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -159,28 +180,63 @@ def _empty(reason: str, status: str) -> StageOutput:
 
 
 def solve_creep(ctx: Context, stage: Stage, state: State) -> StageOutput:
-    q = stage.q if stage.q is not None else state.q + stage.dq
-    p = float(ctx.path.p(q))
-    if p <= 0:
-        raise stage_error(ctx, stage, f"q = {fmt_stress(q)} makes p' = {fmt_stress(p)} non-positive; the cell pressure cannot carry it", ("q" if stage.q is not None else "dq",))
-    t_cap = time_limit(stage)
-    if not ctx.par.viscous:
-        return _creep_quasi_static(ctx, stage, state, q, p, t_cap)
-    invalid = _validity(ctx, state.gamma, q, p)
-    if invalid:
-        return _empty(invalid[1], invalid[0])
+    return only(solve_creep_many(Cases([ctx]), [stage], [state]))
 
-    gamma_eq = equilibrium_strain(ctx, state.gamma, q, p)
-    rate0 = float(rate_from_stress(ctx.par, state.gamma, q, p))
-    started = _met_at_start(stage, state.gamma, rate0)
-    if started:
-        return _single_sample(state.gamma, q, rate0, started)
-    _check_reachable(ctx, stage, state, gamma_eq, rate0, t_cap)
-    if ctx.solver.creep == "quadrature":
-        out = _creep_by_quadrature(ctx, stage, state, q, p, gamma_eq, t_cap)
-        if out is not None:
-            return out
 
+def solve_creep_many(cases: Cases, stages: list[Stage], states: list[State]) -> list[StageOutput | Exception]:
+    """Creep stages of many cases: the checks per case, the equilibrium strains and the quadrature together."""
+    results: list[StageOutput | Exception | None] = [None] * len(cases)
+    pending = []
+    for k, (ctx, stage, state) in enumerate(zip(cases.ctxs, stages, states)):
+        try:
+            q = stage.q if stage.q is not None else state.q + stage.dq
+            p = float(ctx.path.p(q))
+            if p <= 0:
+                raise stage_error(ctx, stage, f"q = {fmt_stress(q)} makes p' = {fmt_stress(p)} non-positive; the cell pressure cannot carry it", ("q" if stage.q is not None else "dq",))
+            t_cap = time_limit(stage)
+            if not ctx.par.viscous:
+                results[k] = _creep_quasi_static(ctx, stage, state, q, p, t_cap)
+                continue
+            invalid = _validity(ctx, state.gamma, q, p)
+            if invalid:
+                results[k] = _empty(invalid[1], invalid[0])
+                continue
+            pending.append((k, q, p, t_cap))
+        except Exception as exc:  # this case's own error; the others go on
+            results[k] = exc
+    if not pending:
+        return results
+    ks = np.array([k for k, *_ in pending])
+    g_eq = equilibrium_strains(
+        parameters_at(cases.par, ks), np.array([states[k].gamma for k in ks]), np.array([x[1] for x in pending]), np.array([x[2] for x in pending])
+    )
+    by_quadrature = []
+    for (k, q, p, t_cap), geq in zip(pending, g_eq):
+        ctx, stage, state = cases.ctxs[k], stages[k], states[k]
+        gamma_eq = None if math.isnan(geq) else float(geq)
+        try:
+            rate0 = float(rate_from_stress(ctx.par, state.gamma, q, p))
+            started = _met_at_start(stage, state.gamma, rate0)
+            if started:
+                results[k] = _single_sample(state.gamma, q, rate0, started)
+                continue
+            _check_reachable(ctx, stage, state, gamma_eq, rate0, t_cap)
+        except Exception as exc:
+            results[k] = exc
+            continue
+        item = (k, q, p, t_cap, gamma_eq)
+        if ctx.solver.creep == "quadrature" and _quadrature_applies(stage, state, gamma_eq):
+            by_quadrature.append(item)
+        else:
+            results[k] = each(_creep_stepping, ctx, stage, state, q, p, gamma_eq, t_cap)
+    for item, out in zip(by_quadrature, _creep_by_quadrature(cases, stages, states, by_quadrature)):
+        k, q, p, t_cap, gamma_eq = item
+        results[k] = out if out is not None else each(_creep_stepping, cases.ctxs[k], stages[k], states[k], q, p, gamma_eq, t_cap)
+    return results
+
+
+def _creep_stepping(ctx: Context, stage: Stage, state: State, q: float, p: float, gamma_eq: float | None, t_cap: float) -> StageOutput:
+    """Creep by the Rosenbrock method (or the exact quadrature): for every creep the quadrature does not cover."""
     law = ScalarRateLaw(ctx.par)
     fun = lambda t, y: law.rate(y, q, p)  # noqa: E731
     jac = lambda t, y: law.jacobian(y, q, p)  # noqa: E731
@@ -196,50 +252,83 @@ def solve_creep(ctx: Context, stage: Stage, state: State) -> StageOutput:
     return out
 
 
-def _creep_by_quadrature(ctx: Context, stage: Stage, state: State, q: float, p: float, gamma_eq: float | None, t_cap: float) -> StageOutput | None:
-    """The default route for creep that settles: vectorised quadrature (see gauss_creep). None where it does not apply."""
+def _quadrature_applies(stage: Stage, state: State, gamma_eq: float | None) -> bool:
+    """Creep that settles, without strain_rate_above (which a settling creep never meets)."""
+    return gamma_eq is not None and abs(gamma_eq) < GAMMA_LIMIT and gamma_eq != state.gamma and condition(stage, "strain_rate_above") is None
+
+
+def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State], items: list) -> list[StageOutput | None]:
+    """The default route for creep that settles: vectorised quadrature (see gauss_creep), all cases together.
+    None for a case where it does not apply."""
     from .gauss_creep import GaussCreep
 
-    if gamma_eq is None or abs(gamma_eq) >= GAMMA_LIMIT or gamma_eq == state.gamma or condition(stage, "strain_rate_above") is not None:
-        return None
-    quad = GaussCreep(ctx.par, q, p, state.gamma, gamma_eq, ctx.solver.rtol)
-    if not quad.ok:
-        return None
-    ends = creep_ends(stage, t_cap, state.gamma, gamma_eq, quad.time, lambda below: _time_rate_falls_to(quad, below))
-    if not ends:
-        return None
-    t_end, reason = min(ends)
-    J0 = abs(float(rate_jacobian(ctx.par, state.gamma, q, p)))
-    first = (1.0 / J0 if J0 > 0 else 1.0) * 1e-2
-    if math.isfinite(t_cap):
-        first = min(first, t_cap * 1e-3)
-    clock = SampleClock(first=first, per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or math.inf, max_samples=ctx.output.max_samples)
-    clock.check(0.0, t_end)
-    times = np.array([0.0] + [t for t in clock.between(0.0, t_end) if t < t_end] + [t_end])
-    gamma = quad.strain_at(times)
-    # A held q gives a monotone strain; rounding next to the quasi-static state must not reverse it.
-    direction = 1.0 if gamma_eq >= state.gamma else -1.0
-    gamma = direction * np.maximum.accumulate(direction * gamma)
-    qv = np.full(times.size, q)
-    rate = rate_from_stress(ctx.par, gamma, qv, np.full(times.size, p))
-    out = StageOutput(times, gamma, qv, np.where(np.isfinite(rate), rate, 0.0), reason)
-    out.stats = {"nfev": quad.evaluations, "njev": 1, "nsteps": 0, "nrejected": 0}
-    return out
+    if not items:
+        return []
+    ks = np.array([it[0] for it in items])
+    q = np.array([it[1] for it in items])
+    p = np.array([it[2] for it in items])
+    g0 = np.array([states[k].gamma for k in ks])
+    g_eq = np.array([it[4] for it in items])
+    par = parameters_at(cases.par, ks)
+    quad = GaussCreep(par, q, p, g0, g_eq, np.array([cases.ctxs[k].solver.rtol for k in ks]))
+    J0 = np.abs(np.asarray(rate_jacobian(par, g0, q, p), dtype=float))
+    outputs: list[StageOutput | None] = [None] * len(items)
+    plans = []
+    for j, (k, qj, pj, t_cap, gamma_eq) in enumerate(items):
+        if not quad.ok[j]:
+            continue
+        ctx, stage = cases.ctxs[k], stages[k]
+        ends = creep_ends(stage, t_cap, g0[j], gamma_eq, lambda g, j=j: quad.time(g, j), lambda below, j=j: _time_rate_falls_to(quad, j, below))
+        if not ends:
+            continue
+        t_end, reason = min(ends)
+        first = (1.0 / J0[j] if J0[j] > 0 else 1.0) * 1e-2
+        if math.isfinite(t_cap):
+            first = min(first, t_cap * 1e-3)
+        clock = SampleClock(first=first, per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or math.inf, max_samples=ctx.output.max_samples)
+        try:
+            clock.check(0.0, t_end)
+            times = np.array([0.0] + [t for t in clock.between(0.0, t_end) if t < t_end] + [t_end])
+        except Exception as exc:
+            outputs[j] = exc
+            continue
+        plans.append((j, times, reason))
+    if not plans:
+        return outputs
+    times, which, offsets = ragged([t for _, t, _ in plans])
+    owner = np.array([j for j, _, _ in plans])[which]
+    gamma = quad.strain_at(times, owner)
+    for i, (j, _, _) in enumerate(plans):
+        sl = slice(offsets[i], offsets[i + 1])
+        # A held q gives a monotone strain; rounding next to the quasi-static state must not reverse it.
+        direction = 1.0 if g_eq[j] >= g0[j] else -1.0
+        gamma[sl] = direction * np.maximum.accumulate(direction * gamma[sl])
+    rate = rate_from_stress(parameters_at(par, owner), gamma, q[owner], p[owner])
+    for i, (j, t, reason) in enumerate(plans):
+        sl = slice(offsets[i], offsets[i + 1])
+        rj = rate[sl]
+        out = StageOutput(t, gamma[sl], np.full(t.size, q[j]), np.where(np.isfinite(rj), rj, 0.0), reason)
+        out.stats = {"nfev": quad.evaluations, "njev": 1, "nsteps": 0, "nrejected": 0}
+        outputs[j] = out
+    return outputs
 
 
-def _time_rate_falls_to(quad, threshold: float) -> float:
+def _time_rate_falls_to(quad, case: int, threshold: float) -> float:
     """When |γ̇| falls to the threshold: in the tail |γ̇| = k |γ_eq - γ| exactly, before it by a bracketed root."""
-    u_cross = math.log(threshold / quad.k)
-    if u_cross <= quad.u_tail:
-        return float(quad.time_at_u(np.array([u_cross]))[0])
+    k, u_tail, u0 = float(quad.k[case]), float(quad.u_tail[case]), float(quad.u0[case])
+    owner = np.array([case])
+    u_cross = math.log(threshold / k)
+    if u_cross <= u_tail:
+        return float(quad.time_at_u(np.array([u_cross]), owner)[0])
+    par = parameters_at(quad.par, case)
+    g_eq, sign, q, p = float(quad.gamma_eq[case]), float(quad.sign[case]), float(quad.q[case]), float(quad.p[case])
 
     def excess(u: float) -> float:
-        gamma = quad.gamma_eq - quad.sign * math.exp(u)
-        return abs(float(rate_from_stress(quad.par, gamma, quad.q, quad.p))) - threshold
+        gamma = g_eq - sign * math.exp(u)
+        return abs(float(rate_from_stress(par, gamma, q, p))) - threshold
 
-    lo, hi = quad.u_tail, quad.u0
-    u = illinois(excess, lo, hi, excess(lo), excess(hi), xtol=1e-15)
-    return float(quad.time_at_u(np.array([u]))[0])
+    u = illinois(excess, u_tail, u0, excess(u_tail), excess(u0), xtol=1e-15)
+    return float(quad.time_at_u(np.array([u]), owner)[0])
 
 
 def _check_reachable(ctx: Context, stage: Stage, state: State, gamma_eq: float | None, rate0: float, t_cap: float) -> None:
