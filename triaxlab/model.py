@@ -53,6 +53,8 @@ class ModelParameters:
     I0: float
     viscous: bool = True
     cap_quasi_static: bool = True
+    #: the fields that are arrays indexed by case (stack_parameters)
+    varying: tuple[str, ...] = ()
 
     @property
     def stiffness_scale(self) -> float:
@@ -87,15 +89,17 @@ def stack_parameters(pars: "list[ModelParameters]") -> ModelParameters:
     for name in NUMERIC_FIELDS:
         column = [getattr(p, name) for p in pars]
         values[name] = column[0] if all(v == column[0] for v in column) else np.array(column, dtype=float)
-    return ModelParameters(**values, viscous=first.viscous, cap_quasi_static=first.cap_quasi_static)
+    varying = tuple(name for name in NUMERIC_FIELDS if isinstance(values[name], np.ndarray))
+    return ModelParameters(**values, viscous=first.viscous, cap_quasi_static=first.cap_quasi_static, varying=varying)
 
 
 def parameters_at(par: ModelParameters, owner) -> ModelParameters:
     """Stacked parameters picked per sample (owner[i] is sample i's case), shaped like owner."""
+    if not par.varying:
+        return par
     from dataclasses import replace
 
-    varying = {name: getattr(par, name)[owner] for name in NUMERIC_FIELDS if isinstance(getattr(par, name), np.ndarray)}
-    return replace(par, **varying) if varying else par
+    return replace(par, **{name: getattr(par, name)[owner] for name in par.varying})
 
 
 # --- quasi-static part, Eqs. (9)-(11), (14) ---------------------------------

@@ -48,7 +48,12 @@ def illinois_many(
 
     fn(c, which) evaluates the function of the brackets `which` (indices) at c; an element
     stops as soon as its own bracket has converged, so each root equals the scalar one.
+    One bracket is solved by the scalar method itself (fn(c, 0) with a float c), where
+    numpy's overhead per step would dominate.
     """
+    if np.size(a) == 1:
+        root = illinois(lambda c: float(fn(c, 0)), float(np.ravel(a)[0]), float(np.ravel(b)[0]), float(np.ravel(fa)[0]), float(np.ravel(fb)[0]), xtol=xtol, maxiter=maxiter)
+        return np.array([root])
     a, b = np.array(a, dtype=float), np.array(b, dtype=float)
     fa, fb = np.array(fa, dtype=float), np.array(fb, dtype=float)
     root = np.where(fa == 0.0, a, b)
