@@ -11,10 +11,10 @@ from .errors import InputError
 from .model import StressPath
 from .protocol import Protocol
 from .sampling import SampleLimit
-from .solve.common import Context, StageOutput, State, stage_error
+from .solve.common import Cases, Context, StageOutput, State, each, stage_error
 from .solve.consolidation import solve_consolidation
-from .solve.strain import solve_relaxation, solve_strain_rate
-from .solve.stress import solve_creep, solve_stress_rate
+from .solve.strain import solve_relaxation, solve_relaxation_many, solve_strain_rate, solve_strain_rate_many
+from .solve.stress import solve_creep, solve_creep_many, solve_stress_rate
 
 SOLVERS = {
     "consolidate": solve_consolidation,
@@ -22,6 +22,12 @@ SOLVERS = {
     "relaxation": solve_relaxation,
     "creep": solve_creep,
     "stress_rate": solve_stress_rate,
+}
+#: stage kinds solved for many cases together (one model evaluation for all); the others case by case
+MANY_SOLVERS = {
+    "strain_rate": solve_strain_rate_many,
+    "relaxation": solve_relaxation_many,
+    "creep": solve_creep_many,
 }
 
 Progress = Callable[[int, int, str], None]
@@ -37,40 +43,85 @@ class StageRun:
     name: str = ""  # the user's label
 
 
-def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[list[StageRun], Context]:
+def context(protocol: Protocol) -> Context:
     par = protocol.material.model(viscous=protocol.viscous, cap_quasi_static=protocol.cap_quasi_static)
-    ctx = Context(par, StressPath(protocol.path, protocol.confining), protocol.solver, protocol.output, protocol.source_file)
-    state = State(confining=protocol.initial_pressure)
-    runs: list[StageRun] = []
-    n = len(protocol.stages)
-    for i, stage in enumerate(protocol.stages):
-        if progress:
-            progress(i, n, stage.kind)
-        try:
-            try:
-                out = SOLVERS[stage.kind](ctx, stage, state)
-            except SampleLimit as exc:
-                raise stage_error(
-                    ctx,
-                    stage,
-                    f"would produce {exc}, more than the limit of {ctx.output.max_samples:,} a stage; give a longer "
-                    "output.max_interval (or output.max_strain_interval), or raise limits.samples",
-                ) from None
-        except InputError as exc:
-            if not runs:
-                raise  # nothing computed yet: an input error, nothing is written
-            # Found only once the earlier stages ran: stop here and keep what was computed.
-            out = StageOutput(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), f"unreachable: {exc}", status="unreachable")
-        runs.append(StageRun(i, stage.kind, stage.label, state.t, out, stage.name))
-        if out.t.size:
-            t_end, gamma, q, rate = out.end
-            confining = float(out.confining[-1]) if out.confining is not None else state.confining
-            state = State(state.t + t_end, gamma, q, rate, confining)
-        if out.status != "ok":
+    return Context(par, StressPath(protocol.path, protocol.confining), protocol.solver, protocol.output, protocol.source_file)
+
+
+def run_stages(protocol: Protocol, progress: Progress | None = None) -> tuple[list[StageRun], Context]:
+    """A protocol's stages in order, each from the state the last one left."""
+    (outcome,) = run_stages_many([protocol], progress)
+    if isinstance(outcome, BaseException):
+        raise outcome
+    return outcome
+
+
+def run_stages_many(protocols: list[Protocol], progress: Progress | None = None) -> list[tuple[list[StageRun], Context] | Exception]:
+    """run_stages for many protocols, each outcome its runs or the error that stopped it before any stage.
+
+    Protocols whose stages are of the same kinds advance together, stage by stage,
+    so that every stage kind in MANY_SOLVERS costs one model evaluation for all of
+    them; each case's results are those of running it alone.
+    """
+    outcomes: list = [None] * len(protocols)
+    groups: dict[tuple, list[int]] = {}
+    for i, protocol in enumerate(protocols):
+        key = (protocol.path, protocol.viscous, protocol.cap_quasi_static, tuple(s.kind for s in protocol.stages))
+        groups.setdefault(key, []).append(i)
+    for members in groups.values():
+        for i, outcome in zip(members, _advance([protocols[i] for i in members], progress)):
+            outcomes[i] = outcome
+    return outcomes
+
+
+def _advance(protocols: list[Protocol], progress: Progress | None) -> list:
+    ctxs = [context(p) for p in protocols]
+    states = [State(confining=p.initial_pressure) for p in protocols]
+    runs: list[list[StageRun]] = [[] for _ in protocols]
+    errors: list[Exception | None] = [None] * len(protocols)
+    active = list(range(len(protocols)))
+    cases = Cases(ctxs)
+    n = len(protocols[0].stages)
+    for i in range(n):
+        if not active:
             break
+        kind = protocols[0].stages[i].kind
+        if progress:
+            progress(i, n, kind)
+        if len(active) != len(cases):
+            cases = Cases([ctxs[k] for k in active])
+        stages = [protocols[k].stages[i] for k in active]
+        here = [states[k] for k in active]
+        if kind in MANY_SOLVERS:
+            outputs = MANY_SOLVERS[kind](cases, stages, here)
+        else:
+            outputs = [each(SOLVERS[kind], ctxs[k], stage, state) for k, stage, state in zip(active, stages, here)]
+        still = []
+        for k, stage, state, out in zip(active, stages, here, outputs):
+            if isinstance(out, SampleLimit):
+                out = stage_error(
+                    ctxs[k],
+                    stage,
+                    f"would produce {out}, more than the limit of {ctxs[k].output.max_samples:,} a stage; give a longer "
+                    "output.max_interval (or output.max_strain_interval), or raise limits.samples",
+                )
+            if isinstance(out, Exception):
+                if not isinstance(out, InputError) or not runs[k]:
+                    errors[k] = out  # nothing computed yet (an input error, nothing is written), or a fault
+                    continue
+                # Found only once the earlier stages ran: stop here and keep what was computed.
+                out = StageOutput(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), f"unreachable: {out}", status="unreachable")
+            runs[k].append(StageRun(i, stage.kind, stage.label, state.t, out, stage.name))
+            if out.t.size:
+                t_end, gamma, q, rate = out.end
+                confining = float(out.confining[-1]) if out.confining is not None else state.confining
+                states[k] = State(state.t + t_end, gamma, q, rate, confining)
+            if out.status == "ok":
+                still.append(k)
+        active = still
     if progress:
         progress(n, n, "done")
-    return runs, ctx
+    return [errors[k] if errors[k] is not None else (runs[k], ctxs[k]) for k in range(len(protocols))]
 
 
 def stitch(runs: list[StageRun], initial_pressure: float, confining: float) -> dict[str, np.ndarray]:

@@ -94,10 +94,12 @@ class GaussCreep:
             bad = np.abs(i16 - i8) > 0.1 * self.tol[owner] * np.maximum(total, case_total[owner] * 1e-300)
             needs = _per_case_any(bad, owner, self.ok.size) & self.ok
             done = ~needs[owner] & self.ok[owner]
-            finished_a.append(a[done])
-            finished_b.append(b[done])
-            finished_o.append(owner[done])
-            finished_i.append(i16[done])
+            if done.all():
+                finished_a.append(a), finished_b.append(b), finished_o.append(owner), finished_i.append(i16)
+            else:
+                finished_a.append(a[done]), finished_b.append(b[done]), finished_o.append(owner[done]), finished_i.append(i16[done])
+            if not needs.any():
+                break
             keep = needs[owner]
             a, b, owner, bad = a[keep], b[keep], owner[keep], bad[keep]
             # Halve the bad panels in place: each becomes (a, mid) and (mid, b), the order kept.
@@ -112,8 +114,10 @@ class GaussCreep:
         else:
             self.ok[np.unique(owner)] = False  # still not converged after the last level
         A, B, O, I = (np.concatenate(x) if x else np.zeros(0) for x in (finished_a, finished_b, finished_o, finished_i))
-        order = np.argsort(O, kind="stable")
-        A, B, O, I = A[order], B[order], O[order].astype(np.int64), I[order]
+        O = O.astype(np.int64)
+        if len(finished_o) > 1:
+            order = np.argsort(O, kind="stable")
+            A, B, O, I = A[order], B[order], O[order], I[order]
         # Per case: edges (its panels' upper edges, then its last lower edge), t at each edge, slopes there.
         counts = np.bincount(O, minlength=self.ok.size)
         self.panel_offsets = np.concatenate([[0], np.cumsum(counts)])
@@ -221,14 +225,16 @@ class GaussCreep:
 
 
 def _per_case_any(flags: np.ndarray, owner: np.ndarray, n: int) -> np.ndarray:
+    if n == 1:
+        return np.array([bool(flags.any())])
     return np.bincount(owner[flags], minlength=n) > 0 if flags.size else np.zeros(n, bool)
 
 
 def _segment_cumsum(values: np.ndarray, owner: np.ndarray) -> np.ndarray:
     """Running sums restarting at each case (values grouped by owner, in order), each case's
     sums exactly those of np.cumsum on its values alone (the rows of a padded table)."""
-    if not values.size:
-        return values
+    if not values.size or owner[0] == owner[-1]:
+        return np.cumsum(values)
     starts = np.concatenate([[True], owner[1:] != owner[:-1]])
     first = np.maximum.accumulate(np.where(starts, np.arange(values.size), 0))
     pos = np.arange(values.size) - first
@@ -241,7 +247,9 @@ def _segment_cumsum(values: np.ndarray, owner: np.ndarray) -> np.ndarray:
 def _segment_last(values: np.ndarray, owner: np.ndarray, n: int) -> np.ndarray:
     """Each case's last value (0 for a case with none)."""
     out = np.zeros(n)
-    if values.size:
+    if values.size and n == 1:
+        out[0] = values[-1]
+    elif values.size:
         ends = np.concatenate([owner[1:] != owner[:-1], [True]])
         out[owner[ends]] = values[ends]
     return out
