@@ -2,7 +2,7 @@
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__", "run", "load_protocol", "Result", "fit", "load_fit", "read_lab_data", "InputError"]
+__all__ = ["__version__", "run", "run_batch", "BatchResult", "open_study", "load_protocol", "Result", "fit", "load_fit", "read_lab_data", "InputError"]
 
 
 def __getattr__(name: str):
@@ -11,6 +11,10 @@ def __getattr__(name: str):
         from .api import run
 
         return run
+    if name in ("run_batch", "BatchResult"):
+        from . import batch
+
+        return getattr(batch, name)
     if name == "load_protocol":
         from .protocol import load_protocol
 

@@ -9,10 +9,11 @@ import numpy as np
 
 from . import model
 from .errors import InputError
-from .protocol import Protocol, load_protocol, protocol_from_document, protocol_from_text
-from .yamlsource import Document
+from .protocol import Protocol, protocol_from_document
+from .yamlsource import Document, load_file, parse_text
 from .result import Result, StageRecord, provenance
-from .sequencer import Progress, run_stages, stitch
+from .sequencer import Progress, StageRun, run_stages, stitch
+from .solve.common import Context
 
 
 def run(
@@ -37,24 +38,37 @@ def run(
     if progress is not None and not callable(progress):
         raise InputError(f"progress must be a function progress(i, n, kind), got {type(progress).__name__}", file="progress=")
     runs, ctx = run_stages(protocol, progress)
-    raw = stitch(runs, protocol.initial_pressure, protocol.confining)
-    data = derive_fields(ctx.par, ctx.path, raw)
-    if protocol.specimen is not None:
-        data.update(specimen_fields(protocol.specimen, data))
+    return result_of(protocol, runs, ctx)
+
+
+def result_of(protocol: Protocol, runs: list[StageRun], ctx: Context, data: dict[str, np.ndarray] | None = None) -> Result:
+    """The Result of a protocol's stage runs; `data` where its datasets are computed already (a batch)."""
+    if data is None:
+        data = derive_fields(ctx.par, ctx.path, stitch(runs, protocol.initial_pressure, protocol.confining))
+        if protocol.specimen is not None:
+            data.update(specimen_fields(protocol.specimen, data))
     stages = [_record(run, data, ctx.par.I0) for run in runs]
     return Result(data, stages, provenance(protocol), warnings=list(protocol.warnings))
 
 
+def document_from_any(source: Protocol | str | Path | Mapping[str, Any]) -> tuple[Document, Path]:
+    """The document of a protocol given in any form `run` accepts, and the folder its relative paths start from."""
+    if isinstance(source, Protocol):
+        base = Path(source.source_file).resolve().parent if source.source_file and Path(source.source_file).exists() else Path.cwd()
+        return Document(source.document, source.source_file), base
+    if isinstance(source, Mapping):
+        return Document(_plain_mapping(source), "<mapping>"), Path.cwd()
+    if isinstance(source, str) and ("\n" in source or source.lstrip().startswith("triaxlab:")):
+        return parse_text(source, "<protocol>"), Path.cwd()
+    if isinstance(source, (str, Path)):
+        return load_file(source), Path(source).resolve().parent
+    raise InputError(f"protocol must be a path, YAML text, a mapping or a Protocol, got {type(source).__name__}", file="protocol=")
+
+
 def protocol_from_any(source: str | Path | Mapping[str, Any], overrides: list[str] | None = None, accuracy: str | None = None) -> Protocol:
     """A Protocol from a file path, YAML text or a mapping."""
-    if isinstance(source, Mapping):
-        doc = Document(_plain_mapping(source), "<mapping>")
-        return protocol_from_document(doc, overrides, accuracy, base_dir=Path.cwd())
-    if isinstance(source, str) and ("\n" in source or source.lstrip().startswith("triaxlab:")):
-        return protocol_from_text(source, overrides, accuracy)
-    if isinstance(source, (str, Path)):
-        return load_protocol(source, overrides, accuracy)
-    raise InputError(f"protocol must be a path, YAML text, a mapping or a Protocol, got {type(source).__name__}", file="protocol=")
+    doc, base_dir = document_from_any(source)
+    return protocol_from_document(doc, overrides, accuracy, base_dir=base_dir)
 
 
 def _plain_mapping(value: Any) -> Any:

@@ -88,7 +88,11 @@ def pin_result(result) -> list[list[list[float]]]:
             continue
         eps = result["axial_strain"][sel]
         q = result["deviatoric_stress"][sel]
-        rows = [[float(t[0]), float(eps[0]), float(q[0])]]  # the stage's own first sample, after any jump
+        # The state at the stage's start, after any jump: its own first sample, or where the stage
+        # starts without a jump (that sample is the previous stage's last), the shared one.
+        k = int(np.argmax(sel))
+        first = k - 1 if t[0] > s.start_time and k > 0 else k
+        rows = [[float(result["time"][first]), float(result["axial_strain"][first]), float(result["deviatoric_stress"][first])]]
         for frac in PINNED_FRACTIONS[1:]:
             tt = s.start_time + frac * (s.end_time - s.start_time)
             rows.append([tt, float(np.interp(tt, t, eps)), float(np.interp(tt, t, q))])

@@ -263,7 +263,27 @@ def _check_physical(values: dict[str, float], doc: Document, path: tuple) -> Non
         fail("M", f"must be below 3 (q = M p' has no drained solution otherwise), got {values['M']:g}")
 
 
+#: materials read from files, by (file, its modification time and size, name): a batch of cases reads one file once
+_LOADED: dict[tuple, Material] = {}
+
+
 def load_material_file(path: str | Path, name: str | None = None) -> Material:
+    try:
+        st = Path(path).stat()
+        key = (str(Path(path).resolve()), st.st_mtime_ns, st.st_size, name)
+    except OSError:
+        key = None
+    if key in _LOADED:
+        return _LOADED[key]
+    material = _read_material_file(path, name)
+    if key is not None:
+        if len(_LOADED) >= 64:
+            _LOADED.clear()
+        _LOADED[key] = material
+    return material
+
+
+def _read_material_file(path: str | Path, name: str | None = None) -> Material:
     doc = load_file(path)
     if not isinstance(doc.data, dict):
         raise doc.error("a material file must be a mapping of field: value", ())

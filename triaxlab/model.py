@@ -332,7 +332,8 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
     """Solve q = q^s(gamma, p'(q)) + q^v(gamma, rate, p'(q)) for q (strain control).
 
     Explicit for constant p'. Drained: a vectorised Newton iteration on the
-    scalar residual, which is monotone in q for M < 3, solved to 1e-13 relative.
+    scalar residual, which is monotone in q for M < 3, solved to 1e-13 relative,
+    each sample stopping by its own test.
     """
     gamma = np.asarray(gamma, dtype=float)
     rate = np.broadcast_to(np.asarray(rate, dtype=float), gamma.shape)
@@ -344,6 +345,7 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
     q_floor = -3.0 * sigma3 * (1.0 - 1e-12)
     q = np.maximum(q, 0.5 * q_floor)
     scale = np.maximum(sigma3, 1e-300)
+    finished = np.zeros(q.shape, dtype=bool)
     for _ in range(100):
         p = sigma3 + q / 3.0
         h = q - deviatoric_stress(par, gamma, rate, p)
@@ -356,8 +358,11 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
         q_new = q - step
         # Keep p' positive: halve the way to the floor instead of crossing it.
         q_new = np.where(q_new <= q_floor, 0.5 * (q + q_floor), q_new)
-        done = np.abs(q_new - q) <= 1e-14 * (np.abs(q_new) + scale)
+        # Each sample stops at its own convergence: its q does not depend on the others in the array
+        # (one case solved alone or among thousands gives the same bits).
+        q_new = np.where(finished, q, q_new)
+        finished = finished | (np.abs(q_new - q) <= 1e-14 * (np.abs(q_new) + scale))
         q = q_new
-        if bool(np.all(done)):
+        if bool(np.all(finished)):
             break
     return q

@@ -58,6 +58,34 @@ def apply_overrides(doc: Document, assignments: list[str]) -> Document:
     return Document(data, doc.file, doc.lines, origins)
 
 
+def with_values(doc: Document, values: list[tuple[tuple, Any, str]]) -> Document:
+    """A new Document with each (path, value, origin) set; only the nodes on the paths are copied,
+    so many variants of one document cost little (the rest is shared, and never changed)."""
+    data = doc.data
+    origins = dict(doc.origins)
+    for path, value, origin in values:
+        data = _assign(_copy_along(data, path), path, value, origin)
+        origins[path] = origin
+    return Document(data, doc.file, doc.lines, origins)
+
+
+def _copy_along(data: Any, path: tuple) -> Any:
+    """data with every container on `path` copied (shallowly), ready for _assign to change."""
+    if not isinstance(data, (dict, list)):
+        return data
+    top = copy.copy(data)
+    node = top
+    for part in path[:-1]:
+        if isinstance(node, dict) and part in node and isinstance(node[part], (dict, list)):
+            node[part] = copy.copy(node[part])
+        elif isinstance(node, list) and isinstance(part, int) and part < len(node) and isinstance(node[part], (dict, list)):
+            node[part] = copy.copy(node[part])
+        else:
+            break
+        node = node[part]
+    return top
+
+
 def _assign(data: Any, path: tuple, value: Any, origin: str) -> Any:
     if not isinstance(data, dict):
         raise InputError("the protocol is not a mapping; cannot apply overrides", file=origin)

@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 
 #: samples one stage may produce unless the protocol raises it (limits: {samples: N}); 2 million samples are 200 MB of result
 DEFAULT_MAX_SAMPLES = 2_000_000
@@ -53,33 +55,47 @@ class SampleClock:
 
     def between(self, ta: float, tb: float) -> list[float]:
         """Sample times in (ta, tb], measured from the stage start."""
+        return self.times(ta, tb).tolist()
+
+    def times(self, ta: float, tb: float) -> np.ndarray:
+        """between(), as an array: a slice of the clock's whole sequence, made once per clock."""
         if tb <= ta:
-            return []
+            return np.zeros(0)
         n = self.estimate(ta, tb)
         if n > self.max_samples:
             raise SampleLimit(f"{n:.3g} samples")
-        k_switch, t_switch = self._switch
-        out: list[float] = []
-        n = self.per_decade
-        if ta < t_switch:
-            lo = ta if ta > 0 else self.first * 0.5
-            k0 = max(0, math.floor(n * math.log10(lo / self.first)))
-            k = k0
-            while k <= k_switch:
-                t = self.first * 10.0 ** (k / n)
-                if t > tb:
-                    break
-                if t > ta:
-                    out.append(t)
-                k += 1
-        if tb > t_switch and math.isfinite(t_switch):
-            j0 = max(1, math.floor((ta - t_switch) / self.max_dt))
-            j = j0
-            while True:
-                t = t_switch + j * self.max_dt
-                if t > tb:
-                    break
-                if t > ta:
-                    out.append(t)
-                j += 1
-        return out
+        full = _sequence(self, tb)
+        return full[np.searchsorted(full, ta, side="right") : np.searchsorted(full, tb, side="right")]
+
+
+#: each clock's sequence so far (its times up to a horizon): many cases and steps share a clock
+_SEQUENCES: dict[SampleClock, tuple[float, np.ndarray]] = {}
+
+
+def _sequence(clock: SampleClock, tb: float) -> np.ndarray:
+    """Every sample time of the clock up to at least tb (the logarithmic part, then the uniform one)."""
+    known = _SEQUENCES.get(clock)
+    if known is not None and known[0] >= tb:
+        return known[1]
+    horizon = max(tb, 2.0 * known[0]) if known is not None else tb
+    if clock.estimate(0.0, horizon) > clock.max_samples:
+        horizon = tb
+    k_switch, t_switch = clock._switch
+    n = clock.per_decade
+    log_part = []
+    k = 0
+    while k <= k_switch:
+        t = clock.first * 10.0 ** (k / n)
+        if t > horizon:
+            break
+        log_part.append(t)
+        k += 1
+    full = np.array(log_part)
+    if horizon > t_switch and math.isfinite(t_switch):
+        count = int(math.floor((horizon - t_switch) / clock.max_dt)) + 1
+        uniform = t_switch + np.arange(1, count + 1, dtype=float) * clock.max_dt
+        full = np.concatenate([full, uniform[uniform <= horizon]])
+    if len(_SEQUENCES) >= 256:
+        _SEQUENCES.clear()
+    _SEQUENCES[clock] = (horizon, full)
+    return full

@@ -129,7 +129,8 @@ def stitch(runs: list[StageRun], initial_pressure: float, confining: float) -> d
 
     A stage's first sample repeats the previous stage's last time; it is kept only
     where some quantity jumps there (a rate jump, a load step, a relaxation drop, a
-    consolidation's change of pressure). Each sample carries its confining pressure:
+    consolidation's change of pressure), not where two evaluations of one state differ
+    in their last bits. Each sample carries its confining pressure:
     the path's, except in consolidate stages.
     """
     t = [np.zeros(1)]
@@ -145,7 +146,7 @@ def stitch(runs: list[StageRun], initial_pressure: float, confining: float) -> d
             continue
         c = out.confining if out.confining is not None else np.full(out.t.size, confining)
         first = (out.gamma[0], out.q[0], out.rate[0], c[0])
-        keep = 0 if first != last else 1
+        keep = 1 if _same_state(first, last) else 0
         sl = slice(keep, None)
         t.append(run.t_start + out.t[sl])
         gamma.append(out.gamma[sl])
@@ -162,3 +163,8 @@ def stitch(runs: list[StageRun], initial_pressure: float, confining: float) -> d
         "stage": np.concatenate(stage),
         "confining": np.concatenate(press),
     }
+
+
+def _same_state(a: tuple, b: tuple) -> bool:
+    """Two states equal to rounding (1e-12 relative in each quantity)."""
+    return all(abs(x - y) <= 1e-12 * max(abs(x), abs(y)) for x, y in zip(a, b))

@@ -48,7 +48,24 @@ class Cases:
 
     def q_at(self, owner: np.ndarray, gamma: np.ndarray, rate, q_guess=None) -> np.ndarray:
         """q under strain control at each sample (its case's parameters)."""
-        return stress_at_rate(self.par_at(owner), self.path_at(owner), gamma, rate, q_guess=q_guess)
+        gamma = np.asarray(gamma, dtype=float)
+        if gamma.size <= CHUNK:
+            return stress_at_rate(self.par_at(owner), self.path_at(owner), gamma, rate, q_guess=q_guess)
+        rate = np.broadcast_to(np.asarray(rate, dtype=float), gamma.shape)
+        out = np.empty(gamma.shape)
+        for sl in chunks(gamma.size):
+            guess = None if q_guess is None else q_guess[sl]
+            out[sl] = stress_at_rate(self.par_at(owner[sl]), self.path_at(owner[sl]), gamma[sl], rate[sl], q_guess=guess)
+        return out
+
+
+#: samples evaluated at once: small enough for the temporaries to stay in the cache, large enough to amortise each call
+CHUNK = 32768
+
+
+def chunks(n: int, size: int = CHUNK) -> list[slice]:
+    """Slices covering range(n) in pieces of `size`."""
+    return [slice(k, min(k + size, n)) for k in range(0, n, size)]
 
 
 def each(solve, *args):

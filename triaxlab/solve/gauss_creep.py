@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from ..model import ModelParameters, parameters_at, rate_from_stress, rate_jacobian
+from .common import CHUNK, chunks
 
 _X8, _W8 = np.polynomial.legendre.leggauss(8)
 _X16, _W16 = np.polynomial.legendre.leggauss(16)
@@ -63,10 +64,13 @@ class GaussCreep:
         return np.exp(w) / f
 
     def _sum(self, a: np.ndarray, b: np.ndarray, owner: np.ndarray, x: np.ndarray, w: np.ndarray) -> np.ndarray:
-        """∫_b^a h (a > b) on each panel, all panels in one evaluation."""
-        half = 0.5 * (a - b)
-        nodes = (0.5 * (a + b))[:, None] + half[:, None] * x[None, :]
-        return half * (self._h(nodes, owner[:, None]) @ w)
+        """∫_b^a h (a > b) on each panel, all panels in one evaluation (in cache-sized pieces)."""
+        out = np.empty(a.shape)
+        for sl in chunks(a.size, CHUNK // x.size):
+            half = 0.5 * (a[sl] - b[sl])
+            nodes = (0.5 * (a[sl] + b[sl]))[:, None] + half[:, None] * x[None, :]
+            out[sl] = half * (self._h(nodes, owner[sl, None]) @ w)
+        return out
 
     def _panels(self) -> None:
         cases = np.nonzero(self.ok)[0]
@@ -189,7 +193,10 @@ class GaussCreep:
                 idx = np.nonzero(live)[0]
                 if not idx.size:
                     break
-                step = (self.time_at_u(ub[idx], ob[idx]) - tb[idx]) / self._h(ub[idx], ob[idx])
+                step = np.empty(idx.size)
+                for sl in chunks(idx.size):
+                    part = idx[sl]
+                    step[sl] = (self.time_at_u(ub[part], ob[part]) - tb[part]) / self._h(ub[part], ob[part])
                 ub[idx] = np.clip(ub[idx] + step, lo[idx], hi[idx])
                 # A step in u moves the strain by e^u du. Newton converges quadratically, so once a step moves
                 # it by under 1e-6 of γ_eq the strain left to correct is of order 1e-12 (and near γ_eq the

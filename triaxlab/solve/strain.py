@@ -122,7 +122,7 @@ def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State
     for pl, qs0 in zip(plans, q_start):
         state = states[pl.k]
         if pl.target is None:
-            times = np.concatenate([[0.0], pl.clock.between(0.0, pl.horizon)])
+            times = np.concatenate([[0.0], pl.clock.times(0.0, pl.horizon)])
             pl.times = times if times[-1] >= pl.horizon else np.append(times, pl.horizon)
             continue
         q_target, target_reason = pl.target
@@ -143,13 +143,23 @@ def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State
     gamma, owner, offsets = ragged(gamma_parts)
     rate = np.repeat([pl.rate for pl in plans], np.diff(offsets))
     q = cases.q_at(owners[owner], gamma, rate)
+    above_mu1 = _above_mu1(cases, owners[owner], gamma, q)
     for i, pl in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
-        results[pl.k] = _output(cases.ctxs[pl.k], states[pl.k], pl, gamma[sl], q[sl])
+        results[pl.k] = _output(cases.ctxs[pl.k], states[pl.k], pl, gamma[sl], q[sl], above_mu1[sl])
     return results
 
 
-def _output(ctx: Context, state: State, pl: _Plan, gamma: np.ndarray, q: np.ndarray) -> StageOutput:
+def _above_mu1(cases: Cases, owner: np.ndarray, gamma: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Where the mobilised friction exceeds mu1 (for a material with mu1 < mu_s, where the law turns over)."""
+    par = cases.par
+    if not par.viscous or not np.any(np.asarray(par.mu1) < np.asarray(par.M) / math.sqrt(3.0)):
+        return np.zeros(gamma.shape, bool)
+    at = cases.par_at(owner)
+    return mobilized_friction(at, gamma, cases.path_at(owner).p(q)) > at.mu1
+
+
+def _output(ctx: Context, state: State, pl: _Plan, gamma: np.ndarray, q: np.ndarray, above_mu1: np.ndarray) -> StageOutput:
     reason = pl.reason
     if pl.hit:
         reason = pl.target[1]
@@ -162,13 +172,11 @@ def _output(ctx: Context, state: State, pl: _Plan, gamma: np.ndarray, q: np.ndar
     out = StageOutput(pl.times, gamma, q, np.full_like(pl.times, pl.rate), reason, notes=pl.notes)
     if reason.startswith("limit:"):
         out.status = "limit"
-    if ctx.par.viscous and ctx.par.mu1 < ctx.par.mu_s:
-        mu_m = mobilized_friction(ctx.par, gamma, ctx.path.p(q))
-        if np.any(mu_m > ctx.par.mu1) and pl.rate > 0:
-            out.notes.append(
-                f"negative rate sensitivity: mu_m exceeds mu1 = {ctx.par.mu1:.4g} from "
-                f"{fmt_strain(float(gamma[np.argmax(mu_m > ctx.par.mu1)]))}, so a faster rate gives a lower q (P&N type)"
-            )
+    if ctx.par.viscous and ctx.par.mu1 < ctx.par.mu_s and pl.rate > 0 and np.any(above_mu1):
+        out.notes.append(
+            f"negative rate sensitivity: mu_m exceeds mu1 = {ctx.par.mu1:.4g} from "
+            f"{fmt_strain(float(gamma[np.argmax(above_mu1)]))}, so a faster rate gives a lower q (P&N type)"
+        )
     return out
 
 
@@ -187,8 +195,8 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
         for m in live:
             pl = m["pl"]
             t_b = min(pl.horizon, m["t_a"] + m["span"])
-            t = np.array(pl.clock.between(m["t_a"], t_b) or [t_b])
-            if t[-1] < t_b:
+            t = pl.clock.times(m["t_a"], t_b)
+            if not t.size or t[-1] < t_b:
                 t = np.append(t, t_b)
             parts.append(t)
         t_flat, which, offsets = ragged(parts)

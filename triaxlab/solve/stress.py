@@ -29,6 +29,7 @@ from ..sampling import SampleClock
 from .common import (
     creep_ends,
     AXIAL_STRAIN_LIMIT,
+    CHUNK,
     Cases,
     Context,
     StageOutput,
@@ -38,6 +39,7 @@ from .common import (
     fmt_strain,
     fmt_stress,
     gamma_of_axial,
+    chunks,
     each,
     only,
     ragged,
@@ -95,19 +97,25 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
     direction = np.where(q > qs0, 1.0, -1.0)
     span = GAMMA_LIMIT * 1.5
     steps = np.concatenate([[0.0], np.logspace(-12, math.log10(span), 1200)])
-    grid = gamma0[:, None] + direction[:, None] * steps[None, :]
-    g = quasi_static_stress(parameters_at(par, owner[:, None]), grid, p[:, None] + 0.0 * grid) - q[:, None]
-    crossed = (np.sign(g) != np.where(g[:, :1] >= 0, 1.0, -1.0)) & ~at_rest[:, None]
-    found = crossed.any(axis=1)
-    rows = np.nonzero(found)[0]
+    # The first sign change on the grid, a few cases at a time (the grid is large).
+    lo = np.zeros((n, 3))  # per case: strain and q^s - q on both sides of the change, and whether there is one
+    hi = np.zeros((n, 2))
+    for sl in chunks(n, max(1, CHUNK // steps.size)):
+        grid = gamma0[sl, None] + direction[sl, None] * steps[None, :]
+        g = quasi_static_stress(parameters_at(par, owner[sl, None]), grid, p[sl, None] + 0.0 * grid) - q[sl, None]
+        crossed = (np.sign(g) != np.where(g[:, :1] >= 0, 1.0, -1.0)) & ~at_rest[sl, None]
+        k = np.argmax(crossed, axis=1)
+        rows = np.arange(grid.shape[0])
+        lo[sl] = np.stack([grid[rows, k - 1], g[rows, k - 1], crossed.any(axis=1)], axis=1)
+        hi[sl] = np.stack([grid[rows, k], g[rows, k]], axis=1)
+    rows = np.nonzero(lo[:, 2] > 0)[0]
     if rows.size:
-        k = np.argmax(crossed[rows], axis=1)
 
         def residual(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
             r = rows[idx]
             return quasi_static_stress(parameters_at(par, r), x, p[r]) - q[r]
 
-        out[rows] = illinois_many(residual, grid[rows, k - 1], grid[rows, k], g[rows, k - 1], g[rows, k], xtol=1e-15)
+        out[rows] = illinois_many(residual, lo[rows, 0], hi[rows, 0], lo[rows, 1], hi[rows, 1], xtol=1e-15)
     return out
 
 
@@ -303,7 +311,10 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
         # A held q gives a monotone strain; rounding next to the quasi-static state must not reverse it.
         direction = 1.0 if g_eq[j] >= g0[j] else -1.0
         gamma[sl] = direction * np.maximum.accumulate(direction * gamma[sl])
-    rate = rate_from_stress(parameters_at(par, owner), gamma, q[owner], p[owner])
+    rate = np.empty(gamma.size)
+    for sl in chunks(gamma.size):
+        o = owner[sl]
+        rate[sl] = rate_from_stress(parameters_at(par, o), gamma[sl], q[o], p[o])
     for i, (j, t, reason) in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
         rj = rate[sl]

@@ -1,0 +1,257 @@
+"""Many parameter sets of one protocol at once: `run_batch(protocol, table) -> BatchResult`.
+
+The table maps `--set` paths to one value per case. The cases are validated one
+by one, exactly as `triaxlab run --set` would validate them, and solved together:
+stage by stage, each stage kind that allows it (strain control, relaxation, creep
+at constant q) in one model evaluation for all cases. A case's results are those
+of running it alone.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from . import units
+from .errors import InputError
+from .model import StressPath, parameters_at, stack_parameters
+from .overrides import parse_path, with_values
+from .protocol import Protocol, protocol_from_document
+from .result import Result
+from .sequencer import run_stages_many, stitch
+from .solve.common import chunks
+from .yamlsource import Document
+
+#: the fields of the per-stage table of a batch, (cases, stages) arrays
+STAGE_TABLE = ("start_time", "end_time", "axial_strain_end", "q_end")
+
+
+@dataclass
+class BatchResult:
+    """The results of many cases of one protocol, as arrays indexed by case.
+
+    `data[name]` holds every case's samples end to end: case i's are
+    `data[name][offsets[i]:offsets[i + 1]]` (`samples(name, i)`), and `case` says
+    whose each sample is. `status[i]` is a run's status ("complete", "runaway",
+    "model_limit", "limit", "unreachable") or "failed" for a case whose inputs were
+    refused, with `message[i]` saying why. `batch[i]` is case i's full Result, the
+    same as `triaxlab.run` gives for it.
+    """
+
+    table: dict[str, np.ndarray]
+    status: np.ndarray
+    message: list[str]
+    offsets: np.ndarray
+    data: dict[str, np.ndarray]
+    stage_table: dict[str, np.ndarray]  # STAGE_TABLE field -> (cases, stages), NaN where a stage did not run
+    _cases: list[Any] = field(default_factory=list, repr=False)  # per case: (protocol, runs, ctx) or None
+
+    def __len__(self) -> int:
+        return self.status.size
+
+    @property
+    def case(self) -> np.ndarray:
+        """The case of each sample of `data`."""
+        return np.repeat(np.arange(len(self)), np.diff(self.offsets))
+
+    @property
+    def ok(self) -> np.ndarray:
+        """True for the cases that ran to their last stage."""
+        return self.status == "complete"
+
+    def samples(self, name: str, i: int) -> np.ndarray:
+        """Case i's samples of dataset `name`."""
+        return self.data[name][self.offsets[i] : self.offsets[i + 1]]
+
+    def final(self, name: str) -> np.ndarray:
+        """Each case's last sample of dataset `name` (NaN for a failed case)."""
+        out = np.full(len(self), np.nan)
+        has = np.diff(self.offsets) > 0
+        out[has] = self.data[name][self.offsets[1:][has] - 1]
+        return out
+
+    def __getitem__(self, i: int) -> Result:
+        """Case i's Result, with its stage table and provenance (built on demand)."""
+        from .api import result_of
+
+        if not -len(self) <= i < len(self):
+            raise IndexError(f"case {i} of a batch of {len(self)}")
+        i %= len(self)
+        if self._cases[i] is None:
+            raise InputError(self.message[i], file=f"case {i}")
+        protocol, runs, ctx = self._cases[i]
+        data = {name: self.samples(name, i) for name in self.data}
+        if protocol.specimen is None:
+            data = {k: v for k, v in data.items() if k not in _SPECIMEN}
+        return result_of(protocol, runs, ctx, data)
+
+
+_SPECIMEN = ("axial_displacement", "axial_force", "deviator_force")
+
+
+def run_batch(
+    protocol: Protocol | str | Path | Mapping[str, Any],
+    table: Mapping[str, Sequence[Any]],
+    *,
+    accuracy: str | None = None,
+) -> BatchResult:
+    """Run one protocol for many parameter sets together.
+
+    Parameters
+    ----------
+    protocol: as for `triaxlab.run` (a Protocol, a file path, YAML text or a mapping).
+    table: `--set` paths to one value per case, all of one length, e.g.
+        {"material.M": [1.2, 1.3], "initial.cell_pressure": ["50 kPa", "100 kPa"]}.
+        Numbers are SI (as a study's values); strings may carry their unit ("50 kPa").
+    accuracy: a solver preset for every case, overriding the protocol's.
+
+    A case whose inputs are refused is "failed" with the message `triaxlab run`
+    would give; the other cases run.
+    """
+    from .api import document_from_any
+
+    columns, n = _columns(table)
+    doc, base_dir = document_from_any(protocol)
+    protocols = _protocols(doc, base_dir, columns, n, accuracy)
+    if isinstance(protocol, Protocol) and accuracy is None:
+        # A Protocol's solver may differ from its document's (an accuracy given when it was loaded).
+        protocols = [replace(p, solver=protocol.solver) if isinstance(p, Protocol) else p for p in protocols]
+    return solve_protocols(protocols, columns)
+
+
+def solve_protocols(protocols: list[Protocol | Exception], columns: dict[str, np.ndarray] | None = None) -> BatchResult:
+    """Solve validated protocols together (an Exception in the list is a case that failed validation)."""
+    valid = [i for i, p in enumerate(protocols) if isinstance(p, Protocol)]
+    outcomes = run_stages_many([protocols[i] for i in valid])
+    n = len(protocols)
+    cases: list[Any] = [None] * n
+    message = [str(p) if isinstance(p, Exception) else "" for p in protocols]
+    for i, outcome in zip(valid, outcomes):
+        if isinstance(outcome, Exception):
+            message[i] = str(outcome) if isinstance(outcome, InputError) else f"{type(outcome).__name__}: {outcome}"
+        else:
+            cases[i] = (protocols[i],) + tuple(outcome)
+    data, offsets = _datasets(cases)
+    status = np.array(["failed"] * n, dtype=object)
+    n_stages = max((len(c[0].stages) for c in cases if c is not None), default=0)
+    stage_table = {name: np.full((n, n_stages), np.nan) for name in STAGE_TABLE}
+    for i, c in enumerate(cases):
+        if c is None:
+            continue
+        _, runs, _ = c
+        status[i] = next((r.output.status for r in runs if r.output.status != "ok"), "complete")
+        stopped = next((r for r in runs if r.output.status != "ok"), None)
+        if stopped is not None:
+            message[i] = f"stage {stopped.index} ({stopped.label}): {stopped.output.reason}"
+        for r in runs:
+            stage_table["start_time"][i, r.index] = r.t_start
+            if r.output.t.size:
+                t_end, gamma, q, _ = r.output.end
+                stage_table["end_time"][i, r.index] = r.t_start + t_end
+                stage_table["axial_strain_end"][i, r.index] = gamma / (math.sqrt(3.0) / 2.0)
+                stage_table["q_end"][i, r.index] = q
+    return BatchResult(dict(columns or {}), status.astype(str), message, offsets, data, stage_table, cases)
+
+
+def _datasets(cases: list) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Every case's datasets, end to end, derived for all cases of one model at once."""
+    from .api import derive_fields, specimen_fields
+
+    raws = [stitch(c[1], c[0].initial_pressure, c[0].confining) if c is not None else None for c in cases]
+    sizes = np.array([r["time"].size if r is not None else 0 for r in raws], dtype=np.int64)
+    offsets = np.concatenate([[0], np.cumsum(sizes)])
+    data: dict[str, np.ndarray] = {}
+    # Cases of one model (switches and path) are derived in one evaluation.
+    groups: dict[tuple, list[int]] = {}
+    for i, c in enumerate(cases):
+        if c is not None:
+            ctx = c[2]
+            groups.setdefault((ctx.path.kind, ctx.par.viscous, ctx.par.cap_quasi_static), []).append(i)
+    total = int(offsets[-1])
+    for (kind, _, _), members in groups.items():
+        raw = {key: np.concatenate([raws[i][key] for i in members]) for key in raws[members[0]]}
+        owner = np.repeat(np.arange(len(members)), sizes[members])
+        stacked = stack_parameters([cases[i][2].par for i in members])
+        parts = [derive_fields(parameters_at(stacked, owner[sl]), StressPath(kind, 0.0), {k: v[sl] for k, v in raw.items()}) for sl in chunks(owner.size)]
+        fields = {name: np.concatenate([part[name] for part in parts]) for name in parts[0]} if len(parts) > 1 else parts[0]
+        if len(groups) == 1:
+            data = fields  # every case with samples is in this one group, in order
+            break
+        where = np.concatenate([np.arange(offsets[i], offsets[i + 1]) for i in members])
+        for name, values in fields.items():
+            if name not in data:
+                data[name] = np.full(total, np.nan) if values.dtype.kind == "f" else np.zeros(total, dtype=values.dtype)
+            data[name][where] = values
+    specimen = [i for i, c in enumerate(cases) if c is not None and c[0].specimen is not None]
+    if specimen:
+        for name in _SPECIMEN:
+            data[name] = np.full(total, np.nan)
+        for i in specimen:
+            sl = slice(offsets[i], offsets[i + 1])
+            for name, values in specimen_fields(cases[i][0].specimen, {k: v[sl] for k, v in data.items()}).items():
+                data[name][sl] = values
+    return data, offsets
+
+
+def _columns(table: Mapping[str, Sequence[Any]]) -> tuple[dict[str, np.ndarray], int]:
+    if not isinstance(table, Mapping) or not table:
+        raise InputError("the table must map --set paths to lists of values, e.g. {'material.M': [1.2, 1.3]}", file="table=")
+    columns: dict[str, np.ndarray] = {}
+    n = None
+    for key, values in table.items():
+        try:
+            parse_path(str(key))
+        except ValueError as exc:
+            raise InputError(f"bad key: {exc}", file=f"table[{key!r}]") from None
+        if isinstance(values, (str, bytes)) or not hasattr(values, "__len__"):
+            raise InputError("expected a list of values, one per case", file=f"table[{key!r}]")
+        arr = np.asarray(values)
+        if arr.ndim != 1:
+            raise InputError(f"expected one value per case (a flat list), got an array of shape {arr.shape}", file=f"table[{key!r}]")
+        if n is not None and arr.size != n:
+            raise InputError(f"has {arr.size} values where the other columns have {n}; give one value per case in every column", file=f"table[{key!r}]")
+        n = arr.size
+        columns[str(key)] = arr
+    if not n:
+        raise InputError("the table has no cases (its columns are empty)", file="table=")
+    return columns, n
+
+
+def _cell(value: Any) -> Any:
+    """A table value as a protocol value: numbers are SI, strings carry their own unit."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return units.SI(float(value))
+    if isinstance(value, (str, np.str_)):
+        return str(value)
+    return value
+
+
+def _protocols(doc: Document, base_dir: Path, columns: dict[str, np.ndarray], n: int, accuracy: str | None) -> list[Protocol | Exception]:
+    paths = {key: parse_path(key) for key in columns}
+    # The base protocol must be valid by itself: a broken base is one error, not n.
+    base = protocol_from_document(doc, None, accuracy, base_dir=base_dir)
+    material_only = all(p[0] == "material" and len(p) > 1 for p in paths.values())
+    out: list[Protocol | Exception] = []
+    for i in range(n):
+        values = [(paths[key], _cell(col[i].item() if hasattr(col[i], "item") else col[i]), f"table {key}[{i}]") for key, col in columns.items()]
+        case_doc = with_values(doc, values)
+        try:
+            if material_only:
+                # Only the material differs from the base: the rest of the protocol is validated once.
+                from .materials import resolve_material
+
+                material = resolve_material(case_doc.data["material"], case_doc, ("material",), base_dir)
+                protocol = replace(base, material=material, document=case_doc.data)
+            else:
+                protocol = protocol_from_document(case_doc, None, accuracy, base_dir=base_dir)
+            out.append(replace(protocol, overrides=tuple(f"{key}={columns[key][i]}" for key in columns)))
+        except InputError as exc:
+            out.append(exc)
+    return out
+
