@@ -176,8 +176,15 @@ def _datasets(cases: list) -> tuple[dict[str, np.ndarray], np.ndarray]:
         raw = {key: np.concatenate([raws[i][key] for i in members]) for key in raws[members[0]]}
         owner = np.repeat(np.arange(len(members)), sizes[members])
         stacked = stack_parameters([cases[i][2].par for i in members])
-        parts = [derive_fields(parameters_at(stacked, owner[sl]), StressPath(kind, 0.0), {k: v[sl] for k, v in raw.items()}) for sl in chunks(owner.size)]
-        fields = {name: np.concatenate([part[name] for part in parts]) for name in parts[0]} if len(parts) > 1 else parts[0]
+        fields: dict[str, np.ndarray] = {}
+        for sl in chunks(owner.size):
+            part = derive_fields(parameters_at(stacked, owner[sl]), StressPath(kind, 0.0), {k: v[sl] for k, v in raw.items()})
+            for name, values in part.items():
+                if name not in fields:
+                    # The raw datasets are kept as they are; the derived ones are filled in piece by piece.
+                    fields[name] = raw[name] if name in raw else np.empty(owner.size, dtype=values.dtype)
+                if name not in raw:
+                    fields[name][sl] = values
         if len(groups) == 1:
             data = fields  # every case with samples is in this one group, in order
             break

@@ -81,18 +81,18 @@ def pin_result(result) -> list[list[list[float]]]:
     """Per stage, [t, eps_a, q] at fixed fractions of the stage's duration."""
     out = []
     for s in result.stages:
-        sel = stage_samples(result, s.index)
-        t = result["time"][sel]
-        if not t.size:
+        sel = np.nonzero(stage_samples(result, s.index))[0]
+        if not sel.size:
             out.append([])
             continue
+        # From the state at the stage's start, after any jump: its own first sample, or where the
+        # stage starts without a jump (that sample is the previous stage's last), the shared one.
+        if result["time"][sel[0]] > s.start_time and sel[0] > 0:
+            sel = np.concatenate([[sel[0] - 1], sel])
+        t = result["time"][sel]
         eps = result["axial_strain"][sel]
         q = result["deviatoric_stress"][sel]
-        # The state at the stage's start, after any jump: its own first sample, or where the stage
-        # starts without a jump (that sample is the previous stage's last), the shared one.
-        k = int(np.argmax(sel))
-        first = k - 1 if t[0] > s.start_time and k > 0 else k
-        rows = [[float(result["time"][first]), float(result["axial_strain"][first]), float(result["deviatoric_stress"][first])]]
+        rows = [[float(t[0]), float(eps[0]), float(q[0])]]
         for frac in PINNED_FRACTIONS[1:]:
             tt = s.start_time + frac * (s.end_time - s.start_time)
             rows.append([tt, float(np.interp(tt, t, eps)), float(np.interp(tt, t, q))])

@@ -340,6 +340,7 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
     if path.kind != "drained":
         return deviatoric_stress(par, gamma, rate, path.p(0.0 * gamma))
     sigma3 = path.confining
+    law = _DrainedResidual(par, gamma, rate, sigma3)
     q = np.array(quasi_static_stress(par, gamma, sigma3 + 0.0 * gamma), dtype=float) if q_guess is None else np.array(q_guess, dtype=float)
     # q must keep p' > 0.
     q_floor = -3.0 * sigma3 * (1.0 - 1e-12)
@@ -347,15 +348,9 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
     scale = np.maximum(sigma3, 1e-300)
     finished = np.zeros(q.shape, dtype=bool)
     for _ in range(100):
-        p = sigma3 + q / 3.0
-        h = q - deviatoric_stress(par, gamma, rate, p)
-        dq = 1e-7 * (np.abs(q) + scale)
-        p2 = sigma3 + (q + dq) / 3.0
-        h2 = (q + dq) - deviatoric_stress(par, gamma, rate, p2)
-        dh = (h2 - h) / dq
+        h, dh = law(q)
         dh = np.where(dh > 1e-3, dh, 1e-3)
-        step = h / dh
-        q_new = q - step
+        q_new = q - h / dh
         # Keep p' positive: halve the way to the floor instead of crossing it.
         q_new = np.where(q_new <= q_floor, 0.5 * (q + q_floor), q_new)
         # Each sample stops at its own convergence: its q does not depend on the others in the array
@@ -366,3 +361,46 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
         if bool(np.all(finished)):
             break
     return q
+
+
+class _DrainedResidual:
+    """h(q) = q - q^s - q^v on a drained path (p' = sigma3 + q/3) and dh/dq, for Newton's method.
+
+    The same equations as `deviatoric_stress`, with everything that depends on the
+    strain alone computed once (the agreement of the two is a test).
+    """
+
+    def __init__(self, par: ModelParameters, gamma: np.ndarray, rate: np.ndarray, sigma3):
+        g = np.abs(gamma)
+        self.par, self.sigma3 = par, sigma3
+        self.sign_g = np.sign(gamma)
+        # |q^s| before the cap = sqrt(3) A(g) (p_a/(1+e)^3) g (p'/p_ref)^m(g)
+        self.qs_factor = SQRT3 * par.A0 / (1.0 + g / par.gamma_r2) * par.stiffness_scale * g
+        self.m = exponent_m(par, gamma)
+        self.viscous = par.viscous
+        if self.viscous:
+            self.sign_r = np.sign(rate)
+            self.I_factor = np.abs(rate) * par.d50 * par.particle_density**0.5  # I = I_factor / sqrt(p')
+
+    def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        par = self.par
+        p = self.sigma3 + q / 3.0
+        qs_free = self.qs_factor * np.exp(self.m * np.log(p / par.p_ref))
+        d_aqs = qs_free * self.m / p  # d|q^s|/dp' below the cap
+        if par.cap_quasi_static:
+            limit = par.M * p
+            capped = qs_free >= limit
+            aqs = np.where(capped, limit, qs_free)
+            d_aqs = np.where(capped, par.M, d_aqs)
+        else:
+            aqs = qs_free
+        h = q - self.sign_g * aqs
+        dh_dp = self.sign_g * d_aqs
+        if self.viscous:
+            I = self.I_factor / np.sqrt(p)
+            r = I / (par.I0 + I)
+            capacity = SQRT3 * par.mu1 * p - aqs
+            h = h - capacity * r * self.sign_r
+            dr_dp = -par.I0 / (par.I0 + I) ** 2 * I / (2.0 * p)
+            dh_dp = dh_dp + self.sign_r * ((SQRT3 * par.mu1 - d_aqs) * r + capacity * dr_dp)
+        return h, 1.0 - dh_dp / 3.0

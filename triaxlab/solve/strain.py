@@ -19,6 +19,7 @@ from .common import (
     Cases,
     Context,
     StageOutput,
+    chunks,
     State,
     axial,
     condition,
@@ -101,6 +102,77 @@ def _plan(ctx: Context, stage: Stage, state: State, k: int) -> _Plan:
     return _Plan(k, GAMMA_PER_AXIAL * eps_rate, t_cap, t_strain_limit, horizon, reason, clock, target)
 
 
+def _plans(cases: Cases, stages: list[Stage], states: list[State], members: list[int], results: list) -> list[_Plan]:
+    """_plan for cases that share one stage, in arrays: the same numbers, without a loop over cases.
+
+    A case whose stage cannot start (its target behind it, too many samples) is planned alone,
+    which raises its own error into results.
+    """
+    stage, ctx = stages[members[0]], cases.ctxs[members[0]]
+    ks = np.array(members)
+    eps_rate = stage.rate
+    eps0 = np.array([states[k].gamma for k in members]) / GAMMA_PER_AXIAL
+    cap = time_limit(stage)
+    t_cap = np.full(ks.size, cap)
+    cap_reason = time_reason(stage, cap) if math.isfinite(cap) else ""
+    by_strain = np.zeros(ks.size, bool)
+    fine = np.ones(ks.size, bool)
+    eps_target = condition(stage, "axial_strain")
+    if eps_target is not None:
+        t_eps = (eps_target - eps0) / eps_rate
+        fine = ~((t_eps < 0) | ((t_eps == 0) & (eps_target != eps0)))
+        by_strain = t_eps <= t_cap
+        t_cap = np.where(by_strain, t_eps, t_cap)
+    t_limit = (math.copysign(AXIAL_STRAIN_LIMIT, eps_rate) - eps0) / eps_rate
+    first = np.minimum(1e-6 / abs(eps_rate), np.where(np.isfinite(t_cap), t_cap / 100, np.inf))
+    horizon = np.minimum(t_cap, t_limit)
+    out = ctx.output
+    max_dt = min(out.max_interval or math.inf, out.max_strain_interval / abs(eps_rate))
+    clocks: dict[float, SampleClock] = {}
+    plans = []
+    stress_targets = {}
+    for i, k in enumerate(members):
+        if not fine[i]:
+            results[k] = each(_plan, cases.ctxs[k], stage, states[k], k)
+            continue
+        clock = clocks.get(first[i])
+        if clock is None:
+            clock = clocks[first[i]] = SampleClock(first=float(first[i]), per_decade=out.points_per_decade, max_dt=max_dt, max_samples=out.max_samples)
+        if clock.estimate(0.0, float(horizon[i])) > clock.max_samples:
+            results[k] = each(_plan, cases.ctxs[k], stage, states[k], k)
+            continue
+        confining = cases.ctxs[k].path.confining
+        if confining not in stress_targets:
+            try:
+                stress_targets[confining] = _stress_target(cases.ctxs[k], stage)
+            except Exception as exc:
+                stress_targets[confining] = exc
+        target = stress_targets[confining]
+        if isinstance(target, Exception):
+            results[k] = target
+            continue
+        reason = "until: axial_strain" if by_strain[i] else cap_reason
+        plans.append(_Plan(k, GAMMA_PER_AXIAL * eps_rate, float(t_cap[i]), float(t_limit[i]), float(horizon[i]), reason, clock, target))
+    # The samples of the cases without a stress target: slices of each clock's sequence.
+    for clock in clocks.values():
+        mine = [pl for pl in plans if pl.clock is clock and pl.target is None]
+        if not mine:
+            continue
+        ends = np.array([pl.horizon for pl in mine])
+        full = clock.times(0.0, float(ends.max()))
+        counts = np.searchsorted(full, ends, side="right")
+        for pl, n, end in zip(mine, counts, ends):
+            times = np.empty(n + 2)
+            times[0] = 0.0
+            times[1 : n + 1] = full[:n]
+            if (full[n - 1] if n else 0.0) >= end:
+                pl.times = times[: n + 1]
+            else:
+                times[n + 1] = end
+                pl.times = times
+    return plans
+
+
 def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State]) -> list[StageOutput | Exception]:
     """Strain-rate stages of many cases at once: one model evaluation for every case's samples.
 
@@ -108,13 +180,15 @@ def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State
     """
     results: list[StageOutput | Exception | None] = [None] * len(cases)
     plans: list[_Plan] = []
-    for k, (ctx, stage, state) in enumerate(zip(cases.ctxs, stages, states)):
-        try:
-            plans.append(_plan(ctx, stage, state, k))
-        except Exception as exc:  # this case's own error; the others go on
-            results[k] = exc
+    # Cases given the same stage (and output settings) are planned together; the rest one by one.
+    shared: dict[tuple, list[int]] = {}
+    for k, (ctx, stage) in enumerate(zip(cases.ctxs, stages)):
+        shared.setdefault((id(stage), ctx.output, ctx.path.kind), []).append(k)
+    for members in shared.values():
+        plans.extend(_plans(cases, stages, states, members, results))
     if not plans:
         return results
+    plans.sort(key=lambda pl: pl.k)
     owners = np.array([pl.k for pl in plans])
     g0 = np.array([states[pl.k].gamma for pl in plans])
     q_start = cases.q_at(owners, g0, np.array([pl.rate for pl in plans]))
@@ -122,8 +196,6 @@ def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State
     for pl, qs0 in zip(plans, q_start):
         state = states[pl.k]
         if pl.target is None:
-            times = np.concatenate([[0.0], pl.clock.times(0.0, pl.horizon)])
-            pl.times = times if times[-1] >= pl.horizon else np.append(times, pl.horizon)
             continue
         q_target, target_reason = pl.target
         if (state.q - q_target) * (qs0 - q_target) <= 0 and state.q != q_target:
@@ -153,10 +225,13 @@ def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State
 def _above_mu1(cases: Cases, owner: np.ndarray, gamma: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Where the mobilised friction exceeds mu1 (for a material with mu1 < mu_s, where the law turns over)."""
     par = cases.par
+    out = np.zeros(gamma.shape, bool)
     if not par.viscous or not np.any(np.asarray(par.mu1) < np.asarray(par.M) / math.sqrt(3.0)):
-        return np.zeros(gamma.shape, bool)
-    at = cases.par_at(owner)
-    return mobilized_friction(at, gamma, cases.path_at(owner).p(q)) > at.mu1
+        return out
+    for sl in chunks(gamma.size):
+        at = cases.par_at(owner[sl])
+        out[sl] = mobilized_friction(at, gamma[sl], cases.path_at(owner[sl]).p(q[sl])) > at.mu1
+    return out
 
 
 def _output(ctx: Context, state: State, pl: _Plan, gamma: np.ndarray, q: np.ndarray, above_mu1: np.ndarray) -> StageOutput:
