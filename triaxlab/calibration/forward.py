@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import InputError
 from ..materials import Material
 from ..model import GAMMA_PER_AXIAL, stress_at_rate, viscous_stress, quasi_static_stress
-from ..sequencer import StageRun, run_stages
+from ..sequencer import StageRun, run_stages_many
 from .spec import TestSpec
 
 #: compared quantity codes
@@ -62,18 +62,25 @@ class TestModel:
 
     def predict(self, material: Material, viscous_share: bool = False) -> Prediction:
         """The model at every measured point; with viscous_share, also how large the viscous part got (for the report)."""
-        self.runs += 1
-        protocol = replace(self.spec.protocol, material=material)
-        try:
-            runs, ctx = run_stages(protocol)
-        except InputError as exc:
+        return self.predict_many([material], viscous_share)[0]
+
+    def predict_many(self, materials: list[Material], viscous_share: bool = False) -> list[Prediction]:
+        """predict for several materials, their protocols solved together (one evaluation per stage for all)."""
+        self.runs += len(materials)
+        protocols = [replace(self.spec.protocol, material=m) for m in materials]
+        return [self._prediction(outcome, viscous_share) for outcome in run_stages_many(protocols)]
+
+    def _prediction(self, outcome, viscous_share: bool) -> Prediction:
+        n = self.n
+        if isinstance(outcome, Exception):
+            if not isinstance(outcome, InputError):
+                raise outcome
             # A trial parameter set for which the protocol cannot run (a q target out of reach).
-            n = self.n
-            return Prediction(np.full(n, np.nan), np.full(n, Q), np.zeros(n, bool), np.zeros(n, int), failure=exc.message)
+            return Prediction(np.full(n, np.nan), np.full(n, Q), np.zeros(n, bool), np.zeros(n, int), failure=outcome.message)
+        runs, ctx = outcome
         runs = [r for r in runs if r.output.t.size]
         failure = next((r.output.reason for r in runs if r.output.status != "ok"), "")
         if not runs:
-            n = self.n
             return Prediction(np.full(n, np.nan), np.full(n, Q), np.zeros(n, bool), np.zeros(n, int), failure=failure or "no stage ran")
         stage = self._stage_of_points(runs)
         value = np.empty(self.n)

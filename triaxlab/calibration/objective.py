@@ -60,8 +60,18 @@ class Objective:
         return [m.with_values(**values) for m in self.materials]
 
     def predictions(self, z: np.ndarray, viscous_share: bool = False) -> list[Prediction]:
-        self.evaluations += 1
-        return [model.predict(mat, viscous_share) for model, mat in zip(self.models, self.materials_at(z))]
+        return [preds[0] for preds in self._predictions_many([z], viscous_share)]
+
+    def _predictions_many(self, zs: list[np.ndarray], viscous_share: bool = False) -> list[list[Prediction]]:
+        """Per test, the predictions at every z: each test's runs for all z solved together."""
+        self.evaluations += len(zs)
+        materials = [self.materials_at(z) for z in zs]
+        return [model.predict_many([m[t] for m in materials], viscous_share) for t, model in enumerate(self.models)]
+
+    def residuals_many(self, zs: list[np.ndarray]) -> list[np.ndarray]:
+        """residuals at several points, their forward runs together."""
+        per_test = self._predictions_many(zs)
+        return [self.scaled([preds[j] for preds in per_test]) for j in range(len(zs))]
 
     def residuals(self, z: np.ndarray) -> np.ndarray:
         z = np.asarray(z, dtype=float)
@@ -87,11 +97,11 @@ class Objective:
         z = np.asarray(z, dtype=float)
         r0 = self.residuals(z)
         J = np.empty((r0.size, z.size))
-        for j in range(z.size):
-            step = JACOBIAN_STEP if z[j] + JACOBIAN_STEP <= 1.0 else -JACOBIAN_STEP
-            zj = z.copy()
-            zj[j] += step
-            J[:, j] = (self.scaled(self.predictions(zj)) - r0) / step
+        steps = np.where(z + JACOBIAN_STEP <= 1.0, JACOBIAN_STEP, -JACOBIAN_STEP)
+        shifted = [z + np.eye(z.size)[j] * steps[j] for j in range(z.size)]
+        # The n shifted parameter sets run as one batch.
+        for j, r in enumerate(self.residuals_many(shifted)):
+            J[:, j] = (r - r0) / steps[j]
         return J
 
     def outlier_scale(self) -> np.ndarray:
@@ -115,7 +125,10 @@ class Objective:
 
     def cost(self, z: np.ndarray) -> float:
         """0.5 * sum rho(r^2): the quantity least_squares minimises."""
-        r = self.residuals(z)
+        return self.cost_of(self.residuals(z))
+
+    def cost_of(self, r: np.ndarray) -> float:
+        """The cost of given residuals."""
         if self.spec.options.loss == "linear":
             return 0.5 * float(r @ r)
         c2 = self.outlier_scale() ** 2

@@ -72,10 +72,9 @@ def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objecti
     used = [obj] if obj is final else [obj, final]  # every objective that ran, for the counts
     say = progress or (lambda message: None)
     pts = candidates(spec)
-    starts = []
-    for i, z0 in enumerate(pts):
-        starts.append(Start(z0, obj.cost(z0)))
-        say(f"screening start {i + 1}/{len(pts)}")
+    say(f"screening {len(pts)} starts")
+    # The starts run as one batch: every stage one model evaluation for all of them.
+    starts = [Start(z0, obj.cost_of(r)) for z0, r in zip(pts, obj.residuals_many(list(pts)))]
     starts.sort(key=lambda s: (not math.isfinite(s.screen_cost), s.screen_cost))
     if final is not obj and _same_residuals(final.residuals(starts[0].z0), obj.residuals(starts[0].z0)):
         # The looser preset changes nothing the fit can see (creep by quadrature and strain control are
