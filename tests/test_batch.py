@@ -1,0 +1,152 @@
+"""run_batch: many parameter sets of one protocol solved together give each case's single-run results."""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import triaxlab
+from triaxlab.errors import InputError
+
+PROTOCOLS = Path(__file__).resolve().parent.parent / "protocols"
+
+MIXED = textwrap.dedent(
+    """
+    triaxlab: 1
+    material: toyoura
+    path: drained
+    initial: {cell_pressure: 100 kPa}
+    output: {max_interval: 60 s}
+    stages:
+      - consolidate: {to: 80 kPa, duration: 10 min}
+      - strain_rate: {rate: 0.1 %/min, until: {q: 120 kPa}}
+      - creep: {dq: 5 kPa, until: {strain_rate_below: 1e-8 1/s}}
+      - stress_rate: {rate: 2 kPa/min, until: {axial_strain: 2 %}}
+      - relaxation: {duration: 20 min}
+      - strain_rate: {rate: -0.05 %/min, until: {q: 20 kPa}}
+    """
+)
+
+
+def assert_same_as_single(batch, source, table, rtol=1e-12):
+    """Every case of the batch against triaxlab.run with the same values as --set options."""
+    for i in range(len(batch)):
+        sets = [f"{key}={_text(values[i])}" for key, values in table.items()]
+        try:
+            single = triaxlab.run(source, overrides=sets)
+        except InputError as exc:
+            assert batch.status[i] == "failed"
+            assert str(exc).split(": ", 1)[-1] in batch.message[i]
+            continue
+        got = batch[i]
+        assert got.status == single.status, (i, got.status, single.status)
+        assert [s.reason for s in got.stages] == [s.reason for s in single.stages]
+        assert set(got.data) == set(single.data)
+        for name, expected in single.data.items():
+            assert got.data[name].shape == expected.shape, (i, name)
+            scale = max(float(np.max(np.abs(expected))), 1e-300) if expected.size else 1.0
+            assert np.max(np.abs(got.data[name] - expected), initial=0.0) <= rtol * scale, (i, name)
+
+
+def _text(value) -> str:
+    return repr(float(value)) if isinstance(value, (float, np.floating, int, np.integer)) else str(value)
+
+
+def test_rate_jumps_and_creep_equal_single_runs():
+    rng = np.random.default_rng(3)
+    n = 12
+    table = {
+        "material.M": rng.uniform(2.0, 2.5, n),
+        "material.A0": rng.uniform(900, 1300, n),
+        "material.gamma_r1": rng.uniform(1e-3, 4e-3, n),
+        "material.I0": 10 ** rng.uniform(-7, -6, n),
+    }
+    source = PROTOCOLS / "fig6a_miho_rate_jumps.yaml"
+    batch = triaxlab.run_batch(source, table)
+    assert len(batch) == n and batch.offsets.size == n + 1
+    # Several outcomes among the cases: the test covers stops as well as complete runs.
+    assert "complete" in set(batch.status)
+    assert_same_as_single(batch, source, table)
+
+
+def test_every_stage_kind_pressure_and_stage_values_vary():
+    """Stages solved together and case by case (consolidation, ramps), with the cell pressure and a
+    stage's own value varied: the general path, not only the material."""
+    table = {
+        "initial.cell_pressure": ["100 kPa", "150 kPa", "100 kPa", "0.2 MPa"],
+        "stages[1].strain_rate.rate": ["0.1 %/min", "0.1 %/min", "0.5 %/min", "0.02 %/min"],
+        "material.mu1": [1.4, 1.2, 1.6, 1.3],
+    }
+    batch = triaxlab.run_batch(MIXED, table)
+    assert_same_as_single(batch, MIXED, table)
+
+
+@pytest.mark.parametrize(
+    "model, path, creep",
+    [
+        ("{viscous: false}", "drained\ninitial: {cell_pressure: 100 kPa}", "{dq: 5 kPa, duration: 1 h}"),
+        ("{viscous: true}", "constant_p\ninitial: {p: 100 kPa}", "{dq: 5 kPa, until: {strain_rate_below: 1e-8 1/s}}"),
+    ],
+)
+def test_rate_independent_and_constant_p(model, path, creep):
+    text = (
+        f"triaxlab: 1\nmaterial: toyoura\nmodel: {model}\npath: {path}\noutput: {{max_interval: 60 s}}\nstages:\n"
+        "  - strain_rate: {rate: 0.1 %/min, until: {q: 120 kPa}}\n"
+        f"  - creep: {creep}\n"
+        "  - stress_rate: {rate: 2 kPa/min, until: {axial_strain: 2 %}}\n"
+        "  - relaxation: {duration: 20 min}\n"
+    )
+    table = {"material.M": [1.1, 1.3, 1.5], "material.A0": [600.0, 800.0, 1000.0]}
+    batch = triaxlab.run_batch(text, table)
+    assert_same_as_single(batch, text, table)
+
+
+def test_a_refused_case_fails_alone_with_the_message_run_gives():
+    table = {"material.M": [1.3, -1.0, 1.2], "material.A0": [800.0, 800.0, 900.0]}
+    batch = triaxlab.run_batch(MIXED, table)
+    assert list(batch.status[[0, 2]]) != ["failed", "failed"]
+    assert batch.status[1] == "failed"
+    assert "table material.M[1]" in batch.message[1] and "M" in batch.message[1]
+    assert math.isnan(batch.final("deviatoric_stress")[1])
+    assert batch.offsets[2] == batch.offsets[1]  # no samples
+    with pytest.raises(InputError, match="M"):
+        batch[1]
+    assert_same_as_single(batch, MIXED, table)
+
+
+def test_arrays_indexed_by_case():
+    table = {"material.M": [1.2, 1.3, 1.4]}
+    batch = triaxlab.run_batch(MIXED, table)
+    ends = batch.stage_table["q_end"]
+    assert ends.shape == (3, 6)
+    for i in range(3):
+        single = batch[i]
+        assert np.allclose(ends[i, : len(single.stages)], [s.q_end for s in single.stages], rtol=1e-12)
+        assert batch.final("axial_strain")[i] == single["axial_strain"][-1]
+        assert np.array_equal(batch.samples("time", i), single["time"])
+    assert np.array_equal(np.bincount(batch.case, minlength=3), np.diff(batch.offsets))
+    assert list(batch.table) == ["material.M"]
+
+
+@pytest.mark.parametrize(
+    "table, message",
+    [
+        ({}, "no cases|must map"),
+        ({"material.M": [1.2, 1.3], "material.A0": [800.0]}, "has 1 values where the other columns have 2"),
+        ({"material..M": [1.2]}, "bad key"),
+        ({"material.M": 1.2}, "a list of values"),
+        ({"material.M": [[1.2, 1.3]]}, "one value per case"),
+    ],
+)
+def test_bad_tables_are_refused(table, message):
+    with pytest.raises(InputError, match=message):
+        triaxlab.run_batch(MIXED, table)
+
+
+def test_a_base_protocol_that_is_invalid_is_one_error():
+    with pytest.raises(InputError, match="stages"):
+        triaxlab.run_batch(MIXED.replace("stages:", "stagez:"), {"material.M": [1.2, 1.3]})
