@@ -2,12 +2,14 @@
 
 import csv
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
 
 import h5py
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -84,7 +86,7 @@ def test_serial_pool_and_dask_give_the_same_index(tmp_path):
     assert all(r["status"] == "ok" for r in serial)
     assert len({r["id"] for r in serial}) == 6
     for r in serial:
-        assert (tmp_path / "serial" / "cases" / r["file"]).exists()
+        assert r["file"] == "study.h5"
         assert float(r["time_to_quasi_static_1"]) > 0
         assert float(r["q_end_1"]) == pytest.approx(15e3)
 
@@ -149,17 +151,24 @@ def test_resume_after_a_kill_runs_every_case_once(tmp_path):
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err
-    done_before = {r["file"]: os.stat(out / "cases" / r["file"]).st_mtime_ns for r in rows(partial) if r["status"] == "ok"}
+    done_before = [r for r in rows(partial) if r["status"] == "ok"]
     assert 5 <= len(done_before) < 60
-    res = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
+    shards = {r["file"]: os.stat(out / r["file"]).st_mtime_ns for r in done_before}
+    assert all(name.startswith("shards/") for name in shards)
+    res = subprocess.run([c for c in cmd if c != "--quiet"] + ["--resume"], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
+    done = int(re.search(r"(\d+) already done", res.stdout).group(1))
+    assert done >= len(done_before) and f"{60 - done} run" in res.stdout  # the finished cases were not run again
     final = rows(out / "index.csv")
     assert [int(r["case"]) for r in final] == list(range(60))
     assert len({r["id"] for r in final}) == 60
-    assert all(r["status"] == "ok" for r in final)
-    for case_id, mtime in done_before.items():  # not run again
-        assert os.stat(out / "cases" / case_id).st_mtime_ns == mtime
-    assert len(list((out / "cases").iterdir())) == 60
+    assert all(r["status"] == "ok" and r["file"] == "study.h5" for r in final)
+    # One study file in the end: the shards were merged into it and removed.
+    assert not (out / "shards").exists()
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == ["index.csv", "index.h5", "study.h5"]
+    with h5py.File(out / "study.h5") as f:
+        assert list(f["id"].asstr()[()]) == [r["id"] for r in final]
+        assert (f["row_size"][()] > 0).all() and f["time"].shape == (f["row_size"][()].sum(),)
 
 
 def test_dry_run_and_plot(tmp_path):
@@ -202,3 +211,30 @@ def test_resume_reruns_failed_cases_unless_kept(tmp_path):
     assert res.exit_code == 4 and "0 run, 2 already done" in res.output
     res = CliRunner().invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(out), "--resume"])
     assert res.exit_code == 4 and "1 run, 1 already done, 1 failed" in res.output
+
+
+def test_open_study_gives_one_dataset_with_inputs_outputs_and_samples(tmp_path):
+    pytest.importorskip("xarray")
+    import triaxlab
+    from triaxlab.study_store import case_samples
+
+    write_study(tmp_path, SMALL)
+    out = run_sweep(tmp_path, "r")
+    ds = triaxlab.open_study(out)
+    index = rows(out / "index.csv")
+    assert ds.sizes["case"] == 6 and list(ds["case"].values) == list(range(6))
+    assert ds.sizes["sample"] == int(ds["row_size"].sum())
+    assert list(ds["status"].values) == [r["status"] for r in index]
+    assert np.allclose(ds["initial.cell_pressure"].values, [float(r["initial.cell_pressure"]) for r in index])
+    assert np.allclose(ds["axial_strain_end"].values, [float(r["axial_strain_end"]) for r in index], rtol=1e-12)
+    assert ds["time"].attrs["units"] == "s"
+    # Case 3's samples are those of running it alone.
+    values = dict(list(load_study(tmp_path / "study.yaml").cases())[3].values)
+    alone = triaxlab.run(tmp_path / "base.yaml", overrides=[f"initial.cell_pressure={values['initial.cell_pressure']} Pa", f"material.I0={values['material.I0']}"])
+    mine = case_samples(ds, 3)
+    for name in ("time", "axial_strain", "deviatoric_stress", "inertial_number"):
+        assert np.allclose(mine[name].values, alone[name], rtol=1e-12, atol=0), name
+    assert float(ds["axial_strain_end"][3]) == pytest.approx(alone["axial_strain"][-1], rel=1e-12)
+    ds.close()
+    with pytest.raises(triaxlab.InputError, match="holds no study.h5"):
+        triaxlab.open_study(tmp_path)

@@ -3,6 +3,7 @@ files, one sweep per folder, workers that die with their coordinator, and finish
 
 import csv
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -52,8 +53,9 @@ def test_resume_reruns_the_cases_whose_inputs_changed(tmp_path):
     after = {r["case"]: r for r in rows(tmp_path / "r" / "index.csv")}
     assert float(after["1"]["initial.cell_pressure"]) == 12e3 and after["1"]["id"] != before["1"]["id"]
     assert after["0"]["id"] == before["0"]["id"]
-    files = {p.name for p in (tmp_path / "r" / "cases").glob("*.h5")}
-    assert files == {r["file"] for r in after.values()}  # the old case's file went with its row
+    with h5py.File(tmp_path / "r" / "study.h5") as f:  # the old case's samples went with its row
+        assert list(f["id"].asstr()[()]) == [after[k]["id"] for k in ("0", "1", "2")]
+        assert float(f["initial.cell_pressure"][1]) == 12e3
 
 
 def test_resume_after_the_base_protocol_changed_reruns_everything(tmp_path):
@@ -68,29 +70,56 @@ def test_a_torn_journal_line_is_dropped_and_its_case_rebuilt(tmp_path):
     write_study(tmp_path, "initial.cell_pressure: [5 kPa, 10 kPa, 20 kPa]\n")
     sweep(tmp_path)
     out = tmp_path / "r"
+    rows_before = rows(out / "index.csv")
     index = (out / "index.csv").read_bytes()
     (out / "index.csv").unlink()
     (out / PARTIAL).write_bytes(index[: len(index) - 25])  # a crash mid-row
-    mtimes = {p.name: p.stat().st_mtime_ns for p in (out / "cases").iterdir()}
-    sweep(tmp_path, "--resume")
+    res = sweep(tmp_path, "--resume")
+    assert "0 run, 3 already done" in res.output  # the torn row rebuilt from the study file, not rerun
     final = rows(out / "index.csv")
     assert [r["case"] for r in final] == ["0", "1", "2"] and all(r["status"] == "ok" for r in final)
-    assert {p.name: p.stat().st_mtime_ns for p in (out / "cases").iterdir()} == mtimes  # rebuilt from the file, not rerun
+    assert final == rows_before
 
 
 @pytest.mark.parametrize("damage", ["truncate", "zero", "random"])
-def test_a_damaged_case_file_is_run_again(tmp_path, damage):
+def test_a_damaged_shard_is_run_again(tmp_path, damage):
+    from triaxlab.study import load_study
+    from triaxlab.sweep import sweep as run_sweep
+
+    write_study(tmp_path, "initial.cell_pressure: [5 kPa, 10 kPa, 20 kPa, 40 kPa]\n")
+    tasks = []
+
+    def stop_after_two():
+        tasks.append(1)
+        if len(tasks) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(load_study(tmp_path / "study.yaml"), tmp_path / "r", progress=False, checkpoint=stop_after_two)
+    out = tmp_path / "r"
+    done = rows(out / PARTIAL)
+    shards = sorted({r["file"] for r in done})
+    assert len(done) == 2 and len(shards) == 2
+    victim = out / shards[1]
+    size = victim.stat().st_size
+    victim.write_bytes({"truncate": victim.read_bytes()[: size // 3], "zero": bytes(size), "random": os.urandom(size)}[damage])
+    res = sweep(tmp_path, "--resume")
+    assert "3 run, 1 already done" in res.output  # the damaged shard's case and the two never run
+    final = rows(out / "index.csv")
+    assert [r["status"] for r in final] == ["ok"] * 4
+    with h5py.File(out / "study.h5") as f:
+        assert list(f["id"].asstr()[()]) == [r["id"] for r in final] and (f["row_size"][()] > 0).all()
+
+
+def test_a_damaged_study_file_is_rebuilt(tmp_path):
     write_study(tmp_path, "initial.cell_pressure: [5 kPa, 10 kPa]\n")
     sweep(tmp_path)
     out = tmp_path / "r"
-    victim = out / "cases" / rows(out / "index.csv")[1]["file"]
-    size = victim.stat().st_size
-    data = {"truncate": victim.read_bytes()[: size // 3], "zero": bytes(size), "random": os.urandom(size)}[damage]
-    victim.write_bytes(data)
+    (out / "study.h5").write_bytes(b"not hdf5")
     res = sweep(tmp_path, "--resume")
-    assert "1 run, 1 already done" in res.output
-    with h5py.File(victim) as f:
-        assert victim.stem.endswith(f.attrs["case_id"]) and victim.name.startswith("case000001-")
+    assert "2 run, 0 already done" in res.output
+    with h5py.File(out / "study.h5") as f:
+        assert f["case"].shape == (2,)
 
 
 def test_a_second_sweep_on_a_locked_folder_is_refused(tmp_path):
@@ -152,16 +181,16 @@ def test_sigterm_to_a_pool_sweep_keeps_every_finished_case(tmp_path):
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 143, err
-    recorded = {r["file"] for r in rows(partial) if r["status"] == "ok"}
-    cases = tmp_path / "r" / "cases"
-    files = {p.name: p.stat().st_mtime_ns for p in cases.glob("*.h5")}
-    assert recorded and recorded <= set(files)
-    # Cases finished inside a batch still in flight have a file but no row yet: resume verifies and keeps them.
-    res = subprocess.run([sys.executable, "-m", "triaxlab.cli", "sweep", str(tmp_path / "study.yaml"), "-o", str(tmp_path / "r"), "--resume", "--quiet", "--workers", "2"],
+    recorded = [r for r in rows(partial) if r["status"] == "ok"]
+    shards = {p.name for p in (tmp_path / "r" / "shards").glob("shard*.h5")}
+    assert recorded and {r["file"].split("/")[1] for r in recorded} <= shards
+    # Tasks finished while others were in flight have a shard, maybe no rows yet: resume verifies and keeps them.
+    res = subprocess.run([sys.executable, "-m", "triaxlab.cli", "sweep", str(tmp_path / "study.yaml"), "-o", str(tmp_path / "r"), "--resume", "--workers", "2"],
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert len(rows(tmp_path / "r" / "index.csv")) == 200
-    assert all((cases / k).stat().st_mtime_ns == v for k, v in files.items())  # none run twice
+    done = int(re.search(r"(\d+) already done", res.stdout).group(1))
+    assert done >= len(recorded) and f"{200 - done} run" in res.stdout  # none run twice
 
 
 def test_stale_part_files_of_a_killed_writer_are_removed(tmp_path):

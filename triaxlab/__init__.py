@@ -15,6 +15,10 @@ def __getattr__(name: str):
         from . import batch
 
         return getattr(batch, name)
+    if name == "open_study":
+        from .study_store import open_study
+
+        return open_study
     if name == "load_protocol":
         from .protocol import load_protocol
 

@@ -11,7 +11,7 @@ from . import model
 from .errors import InputError
 from .protocol import Protocol, protocol_from_document
 from .yamlsource import Document, load_file, parse_text
-from .result import Result, StageRecord, provenance
+from .result import Result, StageRecord, provenance as provenance_of
 from .sequencer import Progress, StageRun, run_stages, stitch
 from .solve.common import Context
 
@@ -41,14 +41,15 @@ def run(
     return result_of(protocol, runs, ctx)
 
 
-def result_of(protocol: Protocol, runs: list[StageRun], ctx: Context, data: dict[str, np.ndarray] | None = None) -> Result:
+def result_of(protocol: Protocol, runs: list[StageRun], ctx: Context, data: dict[str, np.ndarray] | None = None, *, provenance: bool = True) -> Result:
     """The Result of a protocol's stage runs; `data` where its datasets are computed already (a batch)."""
     if data is None:
         data = derive_fields(ctx.par, ctx.path, stitch(runs, protocol.initial_pressure, protocol.confining))
         if protocol.specimen is not None:
             data.update(specimen_fields(protocol.specimen, data))
     stages = [_record(run, data, ctx.par.I0) for run in runs]
-    return Result(data, stages, provenance(protocol), warnings=list(protocol.warnings))
+    attrs = provenance_of(protocol) if provenance else {}
+    return Result(data, stages, attrs, warnings=list(protocol.warnings))
 
 
 def document_from_any(source: Protocol | str | Path | Mapping[str, Any]) -> tuple[Document, Path]:

@@ -76,6 +76,10 @@ class BatchResult:
 
     def __getitem__(self, i: int) -> Result:
         """Case i's Result, with its stage table and provenance (built on demand)."""
+        return self.result(i)
+
+    def result(self, i: int, *, provenance: bool = True) -> Result:
+        """Case i's Result; without provenance (the protocol, versions) where only its data and stages matter."""
         from .api import result_of
 
         if not -len(self) <= i < len(self):
@@ -87,7 +91,7 @@ class BatchResult:
         data = {name: self.samples(name, i) for name in self.data}
         if protocol.specimen is None:
             data = {k: v for k, v in data.items() if k not in _SPECIMEN}
-        return result_of(protocol, runs, ctx, data)
+        return result_of(protocol, runs, ctx, data, provenance=provenance)
 
 
 _SPECIMEN = ("axial_displacement", "axial_force", "deviator_force")

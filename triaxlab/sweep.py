@@ -1,9 +1,11 @@
-"""Running a study: every case in its own HDF5 file, an index of scalar outputs, resumable.
+"""Running a study: its cases in tasks solved together, an index of scalar outputs, resumable.
 
 Cases run serially, on a local process pool, or on a dask.distributed cluster
-through its standard executor interface (`Client.get_executor()`). Whatever
-runs them, the coordinator keeps only a bounded window of cases in flight and
-streams each finished row to disk, so its memory does not grow with the study.
+through its standard executor interface (`Client.get_executor()`). Each task
+solves its cases as one batch and writes them as one shard; when the study ends,
+the shards are merged into one study file (study_store). Whatever runs them, the
+coordinator keeps only a bounded window of tasks in flight and streams each
+finished row to disk, so its memory does not grow with the study.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from typing import Any, Callable, Iterable, Iterator
 
 import numpy as np
 
-from .atomic import atomic_hdf5, atomic_output
+from .atomic import atomic_output
 from .errors import OUTPUT_FULL, InputError, OutputError
 from .study import Study
 
@@ -34,10 +36,9 @@ class CaseJob:
     number: int
     protocol: str
     assignments: tuple[str, ...]
-    outdir: str
+    outdir: str  # the study folder (shards are written below it)
     quasi_static_rate: float
     n_stages: int
-    reuse: bool = False  # take a verified case file of the same id instead of running again
 
 
 def is_output_column(name: str) -> bool:
@@ -63,73 +64,99 @@ def output_columns(n_stages: int) -> list[str]:
     return cols
 
 
-def run_case(job: CaseJob) -> dict[str, Any]:
-    """Run one case (in whichever process) and return its index row. Never raises."""
-    from .api import run
+def run_task(jobs: list[CaseJob]) -> list[dict[str, Any]]:
+    """Run several cases (in whichever process) as one batch, write them as one shard, return their rows.
+
+    Never raises: a case that cannot run is a failed row, and a shard that cannot be
+    written fails the task's rows (marked fatal when the disk is full).
+    """
+    from .batch import solve_protocols
     from .protocol import load_protocol
+    from .study_store import StoredCase, write_shard
 
-    row: dict[str, Any] = {"case": job.number, "id": "", "status": "failed", "message": ""}
-    try:
-        proto = load_protocol(job.protocol, list(job.assignments))
-        row["id"] = case_id(proto)
-        row["file"] = case_file_name(job.number, row["id"])
-        path = Path(job.outdir) / row["file"]
-        if job.reuse and verified_case_file(path, row["id"]):
-            # Its row was lost (a crash between the file and the row): rebuilt from the file.
-            from .result import Result
-
-            result = Result.read_hdf5(path)
-        else:
-            result = run(proto)
-            result.attrs["case_id"] = row["id"]
-            result.write_hdf5(path, overwrite=True)
-        row.update(scalar_outputs(result, job.n_stages, job.quasi_static_rate))
-        row["status"] = "ok" if result.complete else result.status
-        row["message"] = result.stopped_reason or ""
-    except InputError as exc:
-        row["message"] = str(exc)
-    except OSError as exc:
-        row["message"] = f"could not write the case file: {exc.strerror or exc}"
-        row["fatal"] = exc.errno in OUTPUT_FULL
-    except Exception as exc:  # a failing case is recorded, the study goes on
-        row["message"] = f"{type(exc).__name__}: {exc}"
-    return row
-
-
-def run_batch(jobs: list[CaseJob]) -> list[dict[str, Any]]:
-    """Several cases in one task: a case takes milliseconds, a round trip to a worker about as much."""
-    return [run_case(job) for job in jobs]
-
-
-def _batches(jobs: Iterable[CaseJob], size: int) -> Iterator[list[CaseJob]]:
-    batch: list[CaseJob] = []
+    rows: list[dict[str, Any]] = []
+    protocols: list = []
     for job in jobs:
-        batch.append(job)
-        if len(batch) >= size:
-            yield batch
-            batch = []
-    if batch:
-        yield batch
-
-
-def case_file_name(number: int, identity: str) -> str:
-    """A case's file says which row it is, and which inputs (the hash of its resolved protocol)."""
-    return f"case{number:06d}-{identity}.h5"
-
-
-def verified_case_file(path: Path, expected_id: str) -> bool:
-    """A case file counts only if it opens, was completed (its status is recorded) and holds this case's id."""
-    if not path.is_file() or path.stat().st_size == 0:
-        return False
+        row: dict[str, Any] = {"case": job.number, "id": "", "status": "failed", "message": "", "file": ""}
+        try:
+            proto = load_protocol(job.protocol, list(job.assignments))
+            row["id"] = case_id(proto)
+            protocols.append(proto)
+        except InputError as exc:
+            row["message"] = str(exc)
+            protocols.append(exc)
+        rows.append(row)
+    stored = []
     try:
-        import h5py
+        batch = solve_protocols(protocols)
+        for i, (job, row) in enumerate(zip(jobs, rows)):
+            data = None
+            if batch.status[i] == "failed":
+                row["message"] = row["message"] or batch.message[i]
+            else:
+                result = batch.result(i, provenance=False)
+                row.update(scalar_outputs(result, job.n_stages, job.quasi_static_rate))
+                row["status"] = "ok" if result.complete else result.status
+                row["message"] = result.stopped_reason or ""
+                data = result.data
+            stored.append(StoredCase(job.number, row["id"], row, data))
+        name = write_shard(Path(jobs[0].outdir), stored)
+        for row in rows:
+            row["file"] = name
+    except OSError as exc:
+        for row in rows:
+            row.update(status="failed", message=f"could not write the task's shard: {exc.strerror or exc}", file="", fatal=exc.errno in OUTPUT_FULL)
+    except Exception as exc:  # a failing task is recorded, the study goes on
+        for row in rows:
+            if row["status"] != "failed" or not row["message"]:
+                row.update(status="failed", message=f"{type(exc).__name__}: {exc}", file="")
+    for row in rows:
+        for key, value in row.items():
+            # One line a row: the journal is read back by line.
+            if isinstance(value, str) and ("\n" in value or "\r" in value):
+                row[key] = value.replace("\r", " ").replace("\n", "; ")
+    return rows
 
-        with h5py.File(path, "r") as f:
-            case = f.attrs.get("case_id")
-            case = case.decode() if isinstance(case, bytes) else case
-            return case == expected_id and "status" in f.attrs and "stages" in f and "time" in f
-    except (OSError, KeyError, ValueError):
-        return False
+
+class _TaskSizes:
+    """Tasks that take about TARGET seconds each: big enough for batching to pay, small enough for
+    progress and for what an interrupt loses; never more than the study's size / MAX_SHARDS."""
+
+    TARGET = 2.0
+    MAX_SHARDS = 40
+
+    def __init__(self, total: int, workers: int):
+        self.cap = max(1, math.ceil(total / self.MAX_SHARDS))
+        self.first = max(1, min(8, self.cap, math.ceil(total / (4 * max(workers, 1)))))
+        self.per_case: float | None = None
+
+    def next(self) -> int:
+        if self.per_case is None:
+            return self.first
+        return int(min(self.cap, max(1, self.TARGET / max(self.per_case, 1e-6))))
+
+    def measured(self, cases: int, seconds: float) -> None:
+        each = seconds / max(cases, 1)
+        self.per_case = each if self.per_case is None else 0.5 * (self.per_case + each)
+
+
+def _tasks(jobs: Iterable[CaseJob], sizes: _TaskSizes) -> Iterator[list[CaseJob]]:
+    task: list[CaseJob] = []
+    want = sizes.next()
+    for job in jobs:
+        task.append(job)
+        if len(task) >= want:
+            yield task
+            task = []
+            want = sizes.next()
+    if task:
+        yield task
+
+
+def _timed_task(jobs: list[CaseJob]) -> tuple[list[dict[str, Any]], float]:
+    start = time.perf_counter()
+    rows = run_task(jobs)
+    return rows, time.perf_counter() - start
 
 
 def case_id(protocol) -> str:
@@ -249,12 +276,12 @@ def sweep(
     progress: bool = True,
     checkpoint: Callable[[], None] | None = None,
 ) -> SweepSummary:
-    """Run every case of `study` into `outdir`; `checkpoint` is called after each case (to stop on a signal).
+    """Run every case of `study` into `outdir`; `checkpoint` is called after each task (to stop on a signal).
 
     The folder is locked for the life of the sweep. With `resume`, a case counts as
     done only when its row's id is the case's current id (the hash of its resolved
-    protocol) and its result file is verified; every other case runs again, failed
-    ones too unless `keep_failed`.
+    protocol) and the file its row names holds it with that id; every other case runs
+    again, failed ones too unless `keep_failed`.
     """
     from .protocol import load_protocol
 
@@ -265,18 +292,22 @@ def sweep(
 
 
 def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progress, checkpoint, load_protocol) -> SweepSummary:
+    from .study_store import SHARDS, Shelf
+
     partial = outdir / PARTIAL
     index_csv = outdir / "index.csv"
     if (index_csv.exists() or partial.exists()) and not resume:
         raise InputError("holds a study already; pass --resume to continue it, or choose another -o", file=str(outdir))
-    cases_dir = outdir / "cases"
-    cases_dir.mkdir(exist_ok=True)
+    (outdir / SHARDS).mkdir(exist_ok=True)
     n_stages = len(load_protocol(study.protocol).stages)
     columns = list(BASE_COLUMNS) + list(study.parameters) + output_columns(n_stages)
 
     journal = _read_partial(partial if partial.exists() else index_csv) if resume else {}
-    for stale in cases_dir.glob(".*.part"):
-        stale.unlink()  # a half-written case of an interrupted run: it runs again
+    for stale in (outdir / SHARDS).glob(".*.part"):
+        stale.unlink()  # a half-written shard of an interrupted run: its cases run again
+    shelf = Shelf(outdir)
+    # Cases finished in shards whose rows never reached the journal (a crash, a signal between the two).
+    unrecorded = shelf.scan() if resume else {}
     # The executor first: an unreachable scheduler must leave the folder as it was.
     executor, closer = _executor(workers, scheduler)
     bar = _Progress(study.size, progress)
@@ -293,44 +324,56 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
             nonlocal changed
             for case in study.cases():
                 assignments = tuple(case.assignments())
-                row = journal.get(case.number)
+                row = journal.pop(case.number, None)
                 if row is not None:
-                    status = _still_done(row, study, assignments, cases_dir, keep_failed, load_protocol)
+                    status = _still_done(row, study, assignments, shelf, keep_failed, load_protocol)
                     if status == "done":
                         finished[case.number] = row
                         writer.writerow(row)
                         bar.update(row, skipped=True)
                         continue
                     changed += status == "changed"
+                elif case.number in unrecorded:
+                    rebuilt = _rebuilt_row(case.number, unrecorded.pop(case.number), study, assignments, shelf, load_protocol)
+                    if rebuilt is not None:
+                        rebuilt.update(dict(case.values))
+                        finished[case.number] = rebuilt
+                        writer.writerow(rebuilt)
+                        bar.update(rebuilt, skipped=True)
+                        continue
                 params[case.number] = dict(case.values)
-                yield CaseJob(case.number, str(study.protocol), assignments, str(cases_dir), study.quasi_static_rate, n_stages, reuse=resume)
+                yield CaseJob(case.number, str(study.protocol), assignments, str(outdir), study.quasi_static_rate, n_stages)
 
         ran = failed = 0
         window = None
+        sizes = _TaskSizes(study.size, workers)
         try:
             if executor is None:
-                results: Iterable[dict] = map(run_case, jobs())
+                results: Iterable = map(_timed_task, _tasks(jobs(), sizes))
             else:
-                size = max(1, min(32, study.size // (8 * max(workers, 1))))
-                window = _Window(executor, run_batch, _batches(jobs(), size), 4 * max(workers, 1))
-                results = (row for batch in window for row in batch)
-            for row in results:
-                row.update(params.pop(row["case"], {}))
-                writer.writerow(row)
+                window = _Window(executor, _timed_task, _tasks(jobs(), sizes), 4 * max(workers, 1))
+                results = window
+            for rows, seconds in results:
+                sizes.measured(len(rows), seconds)
+                for row in rows:
+                    row.update(params.pop(row["case"], {}))
+                    writer.writerow(row)
                 fh.flush()
-                if row.pop("fatal", False):
-                    # A full disk fails every case the same way: stop instead of flooding the index.
-                    raise OutputError(f"{row['message']}; free space and continue with --resume", file=str(outdir))
-                ran += 1
-                failed += row["status"] == "failed"
-                bar.update(row)
+                for row in rows:
+                    if row.pop("fatal", False):
+                        # A full disk fails every case the same way: stop instead of flooding the index.
+                        raise OutputError(f"{row['message']}; free space and continue with --resume", file=str(outdir))
+                    ran += 1
+                    failed += row["status"] == "failed"
+                    bar.update(row)
                 if checkpoint:
                     checkpoint()
         except BaseException:
-            # Interrupted: the cases that finished meanwhile are recorded, so --resume need not redo them.
+            # Interrupted: the tasks that finished meanwhile are recorded, so --resume need not redo them.
             if window is not None:
-                for batch in window.finished():
-                    for row in batch:
+                for rows, _ in window.finished():
+                    for row in rows:
+                        row.pop("fatal", None)
                         row.update(params.pop(row["case"], {}))
                         writer.writerow(row)
                 fh.flush()
@@ -340,13 +383,11 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
             closer(aborted=False)
         finally:
             bar.close()
-    index_h5 = _write_index(partial, index_csv, outdir / "index.h5", columns, study)
-    if resume:
-        _remove_orphans(cases_dir, index_csv)
+    index_h5 = _finish(partial, index_csv, outdir, columns, study)
     return SweepSummary(study.size, ran, len(finished), failed + sum(r["status"] == "failed" for r in finished.values()), index_csv, index_h5, changed)
 
 
-def _still_done(row: dict, study: Study, assignments: tuple, cases_dir: Path, keep_failed: bool, load_protocol) -> str:
+def _still_done(row: dict, study: Study, assignments: tuple, shelf, keep_failed: bool, load_protocol) -> str:
     """'done', 'changed' (the case's inputs or the base protocol differ now), or 'redo'."""
     if row["status"] == "failed":
         return "done" if keep_failed else "redo"
@@ -356,16 +397,50 @@ def _still_done(row: dict, study: Study, assignments: tuple, cases_dir: Path, ke
         return "redo"
     if current != row["id"]:
         return "changed"
-    return "done" if verified_case_file(cases_dir / case_file_name(int(row["case"]), row["id"]), row["id"]) else "redo"
+    return "done" if shelf.holds(row.get("file", ""), int(row["case"]), row["id"]) else "redo"
 
 
-def _remove_orphans(cases_dir: Path, index_csv: Path) -> None:
-    """Case files of cases whose inputs changed belong to no row any more."""
-    with open(index_csv, newline="") as fh:
-        names = {r["file"] for r in csv.DictReader(fh)}
-    for path in cases_dir.glob("*.h5"):
-        if path.name not in names:
-            path.unlink()
+def _rebuilt_row(number: int, stored: list[tuple[str, str]], study: Study, assignments: tuple, shelf, load_protocol) -> dict | None:
+    """A case's row from the shard that holds it with its current inputs, where its row was lost."""
+    try:
+        current = case_id(load_protocol(study.protocol, list(assignments)))
+    except InputError:
+        return None
+    for name, identity in stored:
+        if identity == current:
+            row = shelf.row(name, number)
+            row["file"] = name
+            return row
+    return None
+
+
+def _finish(partial: Path, index_csv: Path, outdir: Path, columns: list[str], study: Study) -> Path:
+    """Merge the shards into study.h5, then write the index sorted by case number, then drop the shards.
+
+    Each step's output appears whole before the next starts, and the journal goes
+    last: a crash at any point leaves what --resume needs. Memory stays bounded:
+    the rows are read back from the journal one at a time, in case order.
+    """
+    from .study_store import STUDY_FILE, merge, remove_shards, sorted_rows
+
+    numeric = _numeric_columns(columns, study)
+    attrs = dict(study=study.name, protocol=str(study.protocol), parameters=list(study.parameters))
+    try:
+        merge(outdir, sorted_rows(partial, columns), columns, numeric, attrs)
+        index_h5 = _write_index(sorted_rows(partial, columns), index_csv, outdir / "index.h5", columns, numeric, study, STUDY_FILE)
+    except OSError as exc:
+        from .errors import output_error
+
+        raise output_error(exc, outdir) from None
+    os.unlink(partial)
+    remove_shards(outdir)
+    return index_h5
+
+
+def _numeric_columns(columns: list[str], study: Study) -> set[str]:
+    dims = dict(study.dimensions)
+    text = {"id", "status", "message", "file"} | {c for c in columns if c.startswith("label_")}
+    return {c for c in columns if c not in text and (c not in study.parameters or dims.get(c) is not None)}
 
 
 class StudyLock:
@@ -523,28 +598,24 @@ def _worker_init(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _write_index(partial: Path, index_csv: Path, index_h5: Path, columns: list[str], study: Study) -> Path:
-    """Sorted by case number: the same study gives the same index however it ran."""
-    with open(partial, newline="") as fh:
-        rows = sorted((r for r in csv.DictReader(fh) if r.get("status")), key=lambda r: int(r["case"]))
-    with atomic_output(index_csv, overwrite=True) as tmp, open(tmp, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
-        writer.writeheader()
-        # The varied inputs as a person reads them (25000, not 24999.999999999993); index.h5 keeps them as generated.
-        writer.writerows({**r, **{p: _shown(r.get(p, "")) for p in study.parameters}} for r in rows)
-    import h5py
+def _write_index(rows: Iterable[dict], index_csv: Path, index_h5: Path, columns: list[str], numeric: set[str], study: Study, study_file: str) -> Path:
+    """index.h5 and index.csv from the rows in case order, a block at a time (index.csv last: it marks a finished study)."""
+    from .study_store import ColumnWriter
 
-    with atomic_hdf5(index_h5, overwrite=True) as f:
-        case = f.create_dataset("case", data=np.array([int(r["case"]) for r in rows], dtype=np.int64))
-        case.make_scale("case")
-        text = h5py.string_dtype("utf-8")
-        for col in columns[1:]:
-            values = [r.get(col, "") for r in rows]
-            numeric = _as_float(values)
-            ds = f.create_dataset(col, data=numeric) if numeric is not None else f.create_dataset(col, data=np.array(values, dtype=object), dtype=text)
-            ds.dims[0].attach_scale(case)
-        f.attrs.update(study=study.name, protocol=str(study.protocol), parameters=list(study.parameters))
-    os.unlink(partial)
+    with atomic_output(index_h5, overwrite=True) as tmp_h5, atomic_output(index_csv, overwrite=True) as tmp_csv:
+        import h5py
+
+        with h5py.File(tmp_h5, "w") as f, open(tmp_csv, "w", newline="") as fh:
+            table = ColumnWriter(f, columns, numeric)
+            writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
+            writer.writeheader()
+            for row in rows:
+                row = {**row, "file": study_file if row.get("file") and row.get("status") != "failed" else ""}
+                table.add(row)
+                # The varied inputs as a person reads them (25000, not 24999.999999999993); index.h5 keeps them as generated.
+                writer.writerow({**row, **{p: _shown(row.get(p, "")) for p in study.parameters}})
+            table.close()
+            f.attrs.update(study=study.name, protocol=str(study.protocol), parameters=list(study.parameters))
     return index_h5
 
 
@@ -553,10 +624,3 @@ def _shown(value: str) -> str:
         return f"{float(value):.12g}"
     except ValueError:
         return value
-
-
-def _as_float(values: list) -> np.ndarray | None:
-    try:
-        return np.array([float(v) if v != "" else math.nan for v in values], dtype=float)
-    except (TypeError, ValueError):
-        return None
