@@ -105,7 +105,7 @@ def main() -> None:
         "\"ok\" means the promised exit code, one line on stderr and no traceback.",
         "Exit codes: 2 invalid input (nothing written), 3 a stop at a model or specimen limit",
         "(the stages so far written), 5 the output could not be written (nothing left in place).",
-        "The sweep attacks (stale resume, a torn journal, damaged case files, two sweeps on one",
+        "The sweep attacks (stale resume, a torn journal, damaged shards and study files, two sweeps on one",
         "folder, killed coordinators, SIGTERM to a pool, a full disk) are tests in",
         "`tests/test_sweep_safety.py`; the signals after the write are in `tests/test_signals.py`.",
         "",

@@ -6,7 +6,10 @@
   `triaxlab run` over the first `--loop` of the same cases, extrapolated to N;
 - scaling: `--workers 2` against `--workers 1`;
 - overhead: `--scheduler local --workers 2` (a dask LocalCluster) against `--workers 2`;
-- memory: the coordinator's peak resident memory in `--dry-run` mode at two study sizes.
+- memory: the coordinator's peak resident memory in `--dry-run` mode at two study sizes;
+- scale (`--large N`, default 100000): a real sweep of N cases against one of --cases cases, serially:
+  the coordinator's peak resident memory in both (its growth is the target), the most files the
+  study folder held while it ran, and the files it holds at the end.
 """
 
 from __future__ import annotations
@@ -57,11 +60,39 @@ def peak_rss_mb(cmd: list[str]) -> float:
     return int(out.split()[-1]) / 1024.0
 
 
+def sweep_scale(cmd: list[str], folder: Path, n: int) -> dict:
+    """One serial sweep of n cases: wall time, peak RSS, the most files in the folder while it ran, files at the end."""
+    import threading
+
+    study = write_study(folder, n)
+    out = folder / f"scale_{n}"
+    most = [0]
+    running = [True]
+
+    def count() -> None:
+        while running[0]:
+            if out.exists():
+                most[0] = max(most[0], sum(len(files) for _, _, files in __import__("os").walk(out)))
+            time.sleep(0.2)
+
+    watcher = threading.Thread(target=count, daemon=True)
+    watcher.start()
+    t0 = time.perf_counter()
+    rss = peak_rss_mb(cmd + ["sweep", str(study), "-o", str(out), "--quiet"])
+    seconds = time.perf_counter() - t0
+    running[0] = False
+    watcher.join()
+    final = sum(len(files) for _, _, files in __import__("os").walk(out))
+    return {"cases": n, "seconds": seconds, "peak_rss_mb": rss, "most_files_while_running": most[0], "files_at_end": final,
+            "study_h5_mb": (out / "study.h5").stat().st_size / 1e6}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", type=int, default=1000)
     ap.add_argument("--loop", type=int, default=20)
     ap.add_argument("--dry", default="1000,100000")
+    ap.add_argument("--large", type=int, default=0, help="also run a real sweep of this many cases (e.g. 100000)")
     args = ap.parse_args()
     cmd = triaxlab()
     with tempfile.TemporaryDirectory() as tmp:
@@ -88,6 +119,10 @@ def main() -> None:
         for n in sizes:
             s = write_study(tmp, n)
             memory[n] = peak_rss_mb(cmd + ["sweep", str(s), "-o", str(tmp / f"dry_{n}"), "--dry-run", "--quiet"])
+        scale = {}
+        if args.large:
+            small, large = sweep_scale(cmd, tmp, args.cases), sweep_scale(cmd, tmp, args.large)
+            scale = {"small": small, "large": large, "coordinator_growth_mb": large["peak_rss_mb"] - small["peak_rss_mb"]}
     result = {
         "cases": args.cases,
         "sweep_workers1_s": t1,
@@ -98,6 +133,7 @@ def main() -> None:
         "scaling_ratio": t1 / t2,
         "dask_overhead_ratio": td / t2,
         "dry_run_peak_rss_mb": memory,
+        "scale": scale,
     }
     print(json.dumps(result, indent=2))
 

@@ -32,6 +32,8 @@ STUDY_FILE = "study.h5"
 SAMPLE_FIELDS = {**DATASETS, **SPECIMEN_DATASETS}
 #: samples copied at once when shards are merged: the merge's memory does not grow with the study
 COPY_CHUNK = 1 << 20
+#: bytes of chunk cache per dataset of the files a merge reads and writes
+CHUNK_CACHE = 1 << 20
 
 
 @dataclass
@@ -204,7 +206,8 @@ def merge(folder: Path, rows: Iterable[dict[str, Any]], columns: list[str], nume
     _check_space(folder)
     shelf = Shelf(folder)
     with atomic_output(dest, overwrite=True) as tmp:
-        with h5py.File(tmp, "w") as out, _Sources(folder) as sources:
+        # A small chunk cache: the copy streams through each chunk once (the default cache is 8 MiB a dataset).
+        with h5py.File(tmp, "w", rdcc_nbytes=CHUNK_CACHE) as out, _Sources(folder) as sources:
             table = ColumnWriter(out, ["case"] + [c for c in columns if c != "case"] + ["row_size"], numeric | {"case", "row_size"})
             samples = _SampleWriter(out)
             for row in rows:
@@ -239,11 +242,20 @@ class _Sources:
         for f in self.files.values():
             f.close()
 
+    #: files kept open at once: each open HDF5 file holds its own caches, and the cases come in order
+    OPEN = 4
+
     def file(self, name: str):
         import h5py
 
-        if name not in self.files:
-            self.files[name] = h5py.File(self.folder / name, "r")
+        if name in self.files:
+            self.files[name] = self.files.pop(name)  # the most recently used last
+            return self.files[name]
+        while len(self.files) >= self.OPEN:
+            oldest = next(iter(self.files))
+            self.files.pop(oldest).close()
+        self.files[name] = h5py.File(self.folder / name, "r", rdcc_nbytes=CHUNK_CACHE)
+        if name not in self.offsets:
             self.offsets[name] = np.concatenate([[0], np.cumsum(self.files[name]["row_size"][()])])
         return self.files[name]
 

@@ -600,12 +600,12 @@ def _worker_init(parent: int) -> None:
 
 def _write_index(rows: Iterable[dict], index_csv: Path, index_h5: Path, columns: list[str], numeric: set[str], study: Study, study_file: str) -> Path:
     """index.h5 and index.csv from the rows in case order, a block at a time (index.csv last: it marks a finished study)."""
-    from .study_store import ColumnWriter
+    from .study_store import CHUNK_CACHE, ColumnWriter
 
     with atomic_output(index_h5, overwrite=True) as tmp_h5, atomic_output(index_csv, overwrite=True) as tmp_csv:
         import h5py
 
-        with h5py.File(tmp_h5, "w") as f, open(tmp_csv, "w", newline="") as fh:
+        with h5py.File(tmp_h5, "w", rdcc_nbytes=CHUNK_CACHE) as f, open(tmp_csv, "w", newline="") as fh:
             table = ColumnWriter(f, columns, numeric)
             writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
             writer.writeheader()
