@@ -1,10 +1,12 @@
-"""How the cost of a run grows: with the creep duration, the number of stages and the number of samples.
+"""How the cost of a run grows: with the creep duration, the stages, the samples and the cases of a batch.
 
     python benchmarks/cost_growth.py        # prints the tables, writes docs/figures/cost_growth.png
 
 Each point is the median of 5 in-process solves (triaxlab.run on a parsed protocol).
 Expected: flat in the creep duration (the solver's steps grow with time), linear in
-the stage count and in the samples.
+the stage count and in the samples. A batch (triaxlab.run_batch) of the creep study's
+base protocol, its cell pressure varied: the time per case should fall with the batch
+size and then stay flat (one timing each; the larger batches are long enough).
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ import statistics
 import time
 from pathlib import Path
 
+
+import numpy as np
 
 import triaxlab
 from triaxlab.protocol import protocol_from_text
@@ -43,6 +47,14 @@ def main() -> None:
         for s in spacings
     ]
 
+    base = ROOT / "protocols" / "studies" / "creep_base.yaml"
+    batch_sizes = [1, 10, 100, 1000, 10_000, 100_000]
+    by_batch = []
+    for n in batch_sizes:
+        clock = time.perf_counter()
+        triaxlab.run_batch(base, {"initial.cell_pressure": np.logspace(4, 5, n)})
+        by_batch.append((time.perf_counter() - clock) / n)
+
     print("| creep duration | solve (ms) | samples |\n|---|---|---|")
     for d, (t, n) in zip(durations, by_duration):
         print(f"| {d:.0e} s | {t * 1e3:.2f} | {n} |")
@@ -53,10 +65,14 @@ def main() -> None:
     for s, (t, n) in zip(spacings, by_samples):
         print(f"| {n:,} | {t * 1e3:.1f} | {t * 1e6 / n:.2f} |")
 
+    print("\n| cases in a batch | per case (ms) |\n|---|---|")
+    for n, t in zip(batch_sizes, by_batch):
+        print(f"| {n:,} | {t * 1e3:.3f} |")
+
     from triaxlab.plot import pyplot
 
     plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    fig, axes = plt.subplots(1, 4, figsize=(17, 3.8))
     axes[0].loglog(durations, [t * 1e3 for t, _ in by_duration], "o-")
     axes[0].set_xlabel("creep duration (s)")
     axes[1].loglog(counts, [t * 1e3 for t, _ in by_stages], "o-", label="measured")
@@ -68,8 +84,12 @@ def main() -> None:
     axes[2].loglog(n_samples, [by_samples[-1][0] * 1e3 * n / n_samples[-1] for n in n_samples], ":", color="0.5", label="linear")
     axes[2].set_xlabel("samples")
     axes[2].legend(fontsize=8)
-    for ax in axes:
+    axes[3].loglog(batch_sizes, [t * 1e3 for t in by_batch], "o-")
+    axes[3].set_xlabel("cases in one run_batch")
+    for ax in axes[:3]:
         ax.set_ylabel("solve (ms)")
+    axes[3].set_ylabel("per case (ms)")
+    for ax in axes:
         ax.grid(alpha=0.3, which="both")
     fig.suptitle("How the cost of a run grows (median of 5 solves)")
     fig.tight_layout()

@@ -89,13 +89,20 @@ def _plain(value: Any) -> Any:
 class Shelf:
     """The cases each stored file holds (read once per file), to verify rows and rebuild lost ones."""
 
+    #: files whose case lists are kept: the cases are met in order, a few files at a time
+    KEEP = 8
+
     def __init__(self, folder: Path):
         self.folder = Path(folder)
         self._files: dict[str, dict[int, tuple[int, str]] | None] = {}
 
     def cases(self, name: str) -> dict[int, tuple[int, str]] | None:
         """case number -> (position, id) in a stored file; None if it is missing, damaged or incomplete."""
-        if name not in self._files:
+        if name in self._files:
+            self._files[name] = self._files.pop(name)  # the most recently used last
+        else:
+            while len(self._files) >= self.KEEP:
+                del self._files[next(iter(self._files))]
             self._files[name] = _read_cases(self.folder / name)
         return self._files[name]
 
@@ -375,7 +382,9 @@ def sorted_rows(journal: Path, columns: list[str]) -> Iterator[dict[str, Any]]:
     import csv
     import io
 
-    offsets: dict[int, tuple[int, int]] = {}
+    # Per case number, where its last row starts and how long it is (-1: no row): two integers a case.
+    starts = np.full(1024, -1, dtype=np.int64)
+    lengths = np.zeros(1024, dtype=np.int64)
     with open(journal, "rb") as fh:
         header = fh.readline()
         position = fh.tell()
@@ -384,13 +393,17 @@ def sorted_rows(journal: Path, columns: list[str]) -> Iterator[dict[str, Any]]:
                 try:
                     number = int(line.split(b",", 1)[0])
                 except ValueError:
-                    number = None
-                if number is not None:
-                    offsets[number] = (position, len(line))
+                    number = -1
+                if number >= 0:
+                    if number >= starts.size:
+                        grow = max(number + 1, 2 * starts.size)
+                        starts = np.concatenate([starts, np.full(grow - starts.size, -1, dtype=np.int64)])
+                        lengths = np.concatenate([lengths, np.zeros(grow - lengths.size, dtype=np.int64)])
+                    starts[number], lengths[number] = position, len(line)
             position += len(line)
         names = next(csv.reader([header.decode("utf-8")]))
-        for number in sorted(offsets):
-            start, length = offsets[number]
+        for number in np.nonzero(starts >= 0)[0]:
+            start, length = int(starts[number]), int(lengths[number])
             fh.seek(start)
             line = fh.read(length).decode("utf-8")
             values = next(csv.reader(io.StringIO(line)))
