@@ -61,10 +61,14 @@ class SampleClock:
         """between(), as an array: a slice of the clock's whole sequence, made once per clock."""
         if tb <= ta:
             return np.zeros(0)
-        n = self.estimate(ta, tb)
-        if n > self.max_samples:
-            raise SampleLimit(f"{n:.3g} samples")
-        full = _sequence(self, tb)
+        known = _SEQUENCES.get(self)
+        if known is not None and known[0] >= tb:
+            full = known[1]  # made already, within the limit
+        else:
+            n = self.estimate(ta, tb)
+            if n > self.max_samples:
+                raise SampleLimit(f"{n:.3g} samples")
+            full = _sequence(self, tb)
         return full[np.searchsorted(full, ta, side="right") : np.searchsorted(full, tb, side="right")]
 
 

@@ -218,7 +218,7 @@ def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State
     above_mu1 = _above_mu1(cases, owners[owner], gamma, q)
     for i, pl in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
-        results[pl.k] = _output(cases.ctxs[pl.k], states[pl.k], pl, gamma[sl], q[sl], above_mu1[sl])
+        results[pl.k] = _output(cases.ctxs[pl.k], states[pl.k], pl, gamma[sl], q[sl], rate[sl], above_mu1[sl])
     return results
 
 
@@ -234,7 +234,7 @@ def _above_mu1(cases: Cases, owner: np.ndarray, gamma: np.ndarray, q: np.ndarray
     return out
 
 
-def _output(ctx: Context, state: State, pl: _Plan, gamma: np.ndarray, q: np.ndarray, above_mu1: np.ndarray) -> StageOutput:
+def _output(ctx: Context, state: State, pl: _Plan, gamma: np.ndarray, q: np.ndarray, rate: np.ndarray, above_mu1: np.ndarray) -> StageOutput:
     reason = pl.reason
     if pl.hit:
         reason = pl.target[1]
@@ -244,7 +244,7 @@ def _output(ctx: Context, state: State, pl: _Plan, gamma: np.ndarray, q: np.ndar
         if pl.target is not None:
             q_first = float(stress_at_rate(ctx.par, ctx.path, np.array([state.gamma]), pl.rate)[0])
             reason += f" before q reached {fmt_stress(pl.target[0])} (q went from {fmt_stress(q_first)} to {fmt_stress(float(q[-1]))})"
-    out = StageOutput(pl.times, gamma, q, np.full_like(pl.times, pl.rate), reason, notes=pl.notes)
+    out = StageOutput(pl.times, gamma, q, rate, reason, notes=pl.notes)
     if reason.startswith("limit:"):
         out.status = "limit"
     if ctx.par.viscous and ctx.par.mu1 < ctx.par.mu_s and pl.rate > 0 and np.any(above_mu1):
