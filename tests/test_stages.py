@@ -176,6 +176,17 @@ def test_rate_independent_creep_is_instant():
     assert model.quasi_static_stress(par, r["shear_strain"][-1], r["mean_effective_stress"][-1]) == pytest.approx(60e3, rel=1e-12)
 
 
+def test_the_rate_independent_law_by_name_is_viscous_false_and_is_recorded():
+    stages = "  - strain_rate: {rate: 0.0625 %/min, until: {q: 60 kPa}}\n  - creep: {dq: 5 kPa, duration: 1 h}\n"
+    _, by_name = run(stages, extra="model: {law: rate_independent}\n")
+    _, by_flag = run(stages, extra="model: {viscous: false}\n")
+    _, unified = run(stages, extra="model: {law: unified}\n")
+    for name in by_flag.data:
+        assert np.array_equal(by_name[name], by_flag[name]), name
+    assert by_name.attrs["law"] == "rate_independent" and unified.attrs["law"] == "unified"
+    assert np.max(np.abs(by_name["viscous_stress"])) == 0.0 < np.max(np.abs(unified["viscous_stress"]))
+
+
 def test_miho_negative_rate_sensitivity_is_flagged():
     # Miho: mu1 = 1.235 < mu_s = 1.309, so past mu_m = mu1 a faster rate lowers q.
     _, r = run("  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 12 %}}\n")

@@ -377,15 +377,33 @@ def _solver(check: _Checker, raw: Any, accuracy: str | None) -> SolverSettings:
     return SolverSettings(name if not custom else f"{name}+custom", settings["rtol"], settings["atol"], creep=creep)
 
 
+#: the constitutive laws a protocol can name (model.law): the paper's unified law, and its quasi-static part alone
+LAWS = {"unified": True, "rate_independent": False}
+
+
+def law_name(viscous: bool) -> str:
+    """The name of the law a protocol runs (model.law)."""
+    return next(name for name, v in LAWS.items() if v == viscous)
+
+
 def _model_options(check: _Checker, raw: Any) -> tuple[bool, bool]:
     raw = {} if raw is None else check.mapping(raw, ("model",), "model options")
-    check.keys(raw, ("viscous", "cap_quasi_static"), ("model",))
+    check.keys(raw, ("law", "viscous", "cap_quasi_static"), ("model",))
     out = []
     for key in ("viscous", "cap_quasi_static"):
         value = raw.get(key, True)
         if not isinstance(value, bool):
             raise check.error(f"expected true or false, got {_kind(value)}", ("model", key))
         out.append(value)
+    if "law" in raw:
+        law = raw["law"]
+        if law not in LAWS:
+            hint = difflib.get_close_matches(str(law), list(LAWS), n=1)
+            tail = f"; did you mean '{hint[0]}'?" if hint else ""
+            raise check.error(f"unknown law {law!r}{tail}; the laws are {', '.join(LAWS)}", ("model", "law"))
+        if "viscous" in raw and raw["viscous"] != LAWS[law]:
+            raise check.error(f"law {law} and viscous: {str(raw['viscous']).lower()} contradict each other; give one of them", ("model", "viscous"))
+        out[0] = LAWS[law]
     return out[0], out[1]
 
 
