@@ -257,3 +257,61 @@ def test_rate_independent_ramp_below_threshold_and_strain_limit():
     assert abs(r["shear_strain_rate"][-1]) == pytest.approx(threshold, rel=1e-6)
     r = triaxlab.run(RATE_INDEPENDENT + "  - stress_rate: {rate: 2 kPa/min, duration: 10 h}\n")
     assert r.stages[0].status == "limit" and r["axial_strain"].max() <= 1.0 + 1e-12
+
+
+CYCLIC_HEAD = "triaxlab: 1\nmaterial: toyoura\ninitial: {cell_pressure: 100 kPa}\noutput: {max_interval: 60 s}\nstages:\n"
+
+
+@pytest.mark.parametrize(
+    "cyclic, on, low, high",
+    [
+        ("{cycles: 3, rate: 0.05 %/min, between: {axial_strain: [0.2 %, 0.4 %]}}", "axial_strain", 0.002, 0.004),
+        ("{cycles: 3, rate: 0.05 %/min, between: {q: [60 kPa, 150 kPa]}}", "deviatoric_stress", 60e3, 150e3),
+        ("{cycles: 3, stress_rate: 5 kPa/min, between: {q: [60 kPa, 150 kPa]}}", "deviatoric_stress", 60e3, 150e3),
+    ],
+)
+def test_cyclic_legs_end_exactly_on_their_limits_and_are_numbered(cyclic, on, low, high):
+    text = CYCLIC_HEAD + "  - strain_rate: {rate: 0.05 %/min, until: {q: 100 kPa}}\n" + f"  - cyclic: {cyclic}\n"
+    proto = make_protocol(text)
+    r = triaxlab.run(proto)
+    assert r.complete and len(r.stages) == 1 + 2 * 3
+    legs = r.stages[1:]
+    assert [s.cycle for s in legs] == [1, 1, 2, 2, 3, 3] and r.stages[0].cycle == 0
+    for s, target in zip(legs, [high, low] * 3):
+        end = r[on][r["stage"] == s.index][-1]
+        assert end == pytest.approx(target, rel=1e-9)
+    # The cycle dataset: each sample numbered by its stage's cycle.
+    for s in r.stages:
+        assert set(r["cycle"][r["stage"] == s.index]) <= {s.cycle}
+    assert "(cycle 2/3, down)" in legs[3].label
+
+
+def test_cyclic_held_steps_and_the_cycle_in_files(tmp_path):
+    text = CYCLIC_HEAD + "  - strain_rate: {rate: 0.05 %/min, until: {q: 100 kPa}}\n  - cyclic: {cycles: 2, hold: 10 min, between: {q: [60 kPa, 150 kPa]}, label: steps}\n"
+    r = triaxlab.run(make_protocol(text))
+    legs = r.stages[1:]
+    assert [s.kind for s in legs] == ["creep"] * 4 and [s.name for s in legs] == ["steps"] * 4
+    assert [s.q_end for s in legs] == pytest.approx([150e3, 60e3, 150e3, 60e3])
+    assert [s.end_time - s.start_time for s in legs] == pytest.approx([600.0] * 4)
+    path = r.write_hdf5(tmp_path / "c.h5")
+    back = triaxlab.Result.read_hdf5(path)
+    assert np.array_equal(back["cycle"], r["cycle"]) and [s.cycle for s in back.stages] == [0, 1, 1, 2, 2]
+    plain = triaxlab.run(make_protocol(CYCLIC_HEAD + "  - strain_rate: {rate: 0.05 %/min, until: {q: 100 kPa}}\n"))
+    assert "cycle" not in plain.data  # only protocols with cycles carry the dataset
+
+
+@pytest.mark.parametrize(
+    "cyclic, fragment",
+    [
+        ("{cycles: 2, between: {q: [60 kPa, 150 kPa]}}", "driven by one of 'rate'"),
+        ("{cycles: 2, rate: 0.1 %/min, hold: 1 min, between: {q: [60 kPa, 150 kPa]}}", "got rate and hold"),
+        ("{cycles: 0, rate: 0.1 %/min, between: {q: [60 kPa, 150 kPa]}}", "at least 1"),
+        ("{cycles: 2, rate: 0.1 %/min, between: {q: [150 kPa, 60 kPa]}}", "lower limit must be below"),
+        ("{cycles: 2, stress_rate: 1 kPa/min, between: {axial_strain: [0.1 %, 0.2 %]}}", "unknown key 'axial_strain'"),
+        ("{cycles: 2, rate: 0.1 %/min, between: {q: [60 kPa]}}", "two limits"),
+        ("{cycles: 2, rate: 0.1 %/min, between: {q: [60, 150]}}", "kPa"),
+    ],
+)
+def test_bad_cyclic_stages_are_refused(cyclic, fragment):
+    with pytest.raises(triaxlab.InputError, match=fragment):
+        make_protocol(CYCLIC_HEAD + f"  - cyclic: {cyclic}\n")

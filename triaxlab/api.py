@@ -47,6 +47,8 @@ def result_of(protocol: Protocol, runs: list[StageRun], ctx: Context, data: dict
         data = derive_fields(ctx.par, ctx.path, stitch(runs, protocol.initial_pressure, protocol.confining))
         if protocol.specimen is not None:
             data.update(specimen_fields(protocol.specimen, data))
+    if not protocol.cyclic:
+        data = {k: v for k, v in data.items() if k != "cycle"}
     stages = [_record(run, data, ctx.par.I0) for run in runs]
     attrs = provenance_of(protocol) if provenance else {}
     return Result(data, stages, attrs, warnings=list(protocol.warnings))
@@ -114,6 +116,7 @@ def derive_fields(par: model.ModelParameters, path: model.StressPath, raw: dict[
         "friction": q / (model.SQRT3 * p),
         "mobilized_friction": qs / (model.SQRT3 * p),
         "inertial_number": model.inertial_number(par, rate, p),
+        "cycle": raw["cycle"],
     }
 
 
@@ -179,4 +182,5 @@ def _record(run, data: dict[str, np.ndarray], I0: float) -> StageRecord:
         max_inertial_ratio=float(I.max() / I0) if I.size else 0.0,
         max_viscous_share=share,
         notes="\n".join(out.notes),
+        cycle=run.cycle,
     )

@@ -82,6 +82,7 @@ class Stage:
     line: int | None = None
     #: fields of this stage set from the command line: (path inside the stage, the option)
     origins: tuple[tuple[tuple, str], ...] = ()
+    cycle: int = 0  # the cycle of a cyclic stage this stage is a leg of (1, 2, ...); 0 outside cycles
 
     def origin_of(self, key: tuple) -> str | None:
         for path, origin in self.origins:
@@ -147,6 +148,11 @@ class Protocol:
     def warnings(self) -> tuple[str, ...]:
         """Legal but implausible inputs (usually a unit slip), the material's first."""
         return tuple(self.material.warnings) + self.notes
+
+    @property
+    def cyclic(self) -> bool:
+        """True where the protocol has cyclic stages (its results carry a cycle dataset)."""
+        return any(s.cycle for s in self.stages)
 
     @property
     def initial_pressure(self) -> float:
@@ -463,6 +469,9 @@ def _count_stages(raw: Any) -> int:
             times = body.get("times")
             times = times if isinstance(times, int) and not isinstance(times, bool) and times > 0 else 1
             total += times * _count_stages(body.get("stages"))
+        elif isinstance(entry, dict) and len(entry) == 1 and "cyclic" in entry and isinstance(entry["cyclic"], dict):
+            cycles = entry["cyclic"].get("cycles")
+            total += 2 * (cycles if isinstance(cycles, int) and not isinstance(cycles, bool) and cycles > 0 else 1)
         else:
             total += 1
         if total > 10**12:
@@ -493,16 +502,19 @@ def _stages(check: _Checker, raw: Any, path: tuple, repeat_tag: str = ""):
         where = path + (i,)
         if not isinstance(entry, dict) or len(entry) != 1:
             raise check.error(
-                f"a stage is a mapping with one key, the stage kind ({', '.join(STAGE_KINDS + ('repeat',))})", where
+                f"a stage is a mapping with one key, the stage kind ({', '.join(STAGE_KINDS + ('repeat', 'cyclic'))})", where
             )
         (kind, body), = entry.items()
         if kind == "repeat":
             yield from _repeat(check, body, where + ("repeat",), repeat_tag)
             continue
+        if kind == "cyclic":
+            yield from _cyclic(check, body, where + ("cyclic",), repeat_tag)
+            continue
         if kind not in STAGE_KINDS:
-            hint = difflib.get_close_matches(str(kind), list(STAGE_KINDS) + ["repeat"], n=1)
+            hint = difflib.get_close_matches(str(kind), list(STAGE_KINDS) + ["repeat", "cyclic"], n=1)
             tail = f"; did you mean '{hint[0]}'?" if hint else ""
-            raise check.error(f"unknown stage kind '{kind}': expected one of {', '.join(STAGE_KINDS)}, repeat{tail}", where)
+            raise check.error(f"unknown stage kind '{kind}': expected one of {', '.join(STAGE_KINDS)}, repeat, cyclic{tail}", where)
         yield _stage(check, kind, body, where + (kind,), repeat_tag)
 
 
@@ -519,6 +531,68 @@ def _repeat(check: _Checker, body: Any, where: tuple, tag: str):
         suffix = f"{tag} ({n + 1}/{times})"
         for stage in _stages(check, body["stages"], where + ("stages",), suffix):
             yield stage
+
+
+#: how a cyclic stage is driven: the key that gives it, and the stage kind of its legs
+CYCLIC_DRIVES = {"rate": "strain_rate", "stress_rate": "stress_rate", "hold": "creep"}
+#: the limits a cyclic stage turns at, for each drive
+CYCLIC_LIMITS = {"strain_rate": ("axial_strain", "q"), "stress_rate": ("q",), "creep": ("q",)}
+
+
+def _cyclic(check: _Checker, body: Any, where: tuple, tag: str):
+    """N cycles between two limits, as two legs a cycle (each an ordinary stage, numbered by its cycle).
+
+    Strain-controlled (`rate`) between two axial strains or two q values, stress-controlled
+    (`stress_rate`) between two q values, or held steps (`hold`: creep at each q for that long).
+    Each cycle goes to the upper limit first, then back to the lower one.
+    """
+    body = check.mapping(body, where, "the cyclic stage's settings")
+    check.keys(body, ("cycles", "between", "label") + tuple(CYCLIC_DRIVES), where, required=("cycles", "between"))
+    cycles = body["cycles"]
+    if isinstance(cycles, bool) or not isinstance(cycles, int) or cycles < 1:
+        raise check.error(f"'cycles' must be a whole number of at least 1, got {_kind(cycles)}", where + ("cycles",))
+    drives = [k for k in CYCLIC_DRIVES if k in body]
+    if len(drives) != 1:
+        raise check.error(
+            "a cyclic stage is driven by one of 'rate' (strain control, e.g. rate: 0.1 %/min), 'stress_rate' "
+            f"(e.g. stress_rate: 5 kPa/min) or 'hold' (held steps, e.g. hold: 10 min); got {' and '.join(drives) or 'none'}",
+            where,
+        )
+    drive = drives[0]
+    leg = CYCLIC_DRIVES[drive]
+    between = check.mapping(body["between"], where + ("between",), "the two limits, e.g. {axial_strain: [0.5 %, 1 %]}")
+    allowed = CYCLIC_LIMITS[leg]
+    check.keys(between, allowed, where + ("between",))
+    if len(between) != 1:
+        raise check.error(f"give one pair of limits, on {' or '.join(allowed)}, e.g. {{{allowed[0]}: [lower, upper]}}", where + ("between",))
+    (on, pair), = between.items()
+    if not isinstance(pair, list) or len(pair) != 2:
+        raise check.error(f"expected two limits [lower, upper], got {_kind(pair)}", where + ("between", on))
+    dim = CONDITION_DIMENSIONS[on]
+    low, high = (check.quantity(v, dim, where + ("between", on, i)) for i, v in enumerate(pair))
+    if not low < high:
+        raise check.error(f"the lower limit must be below the upper one, got [{pair[0]}, {pair[1]}]", where + ("between", on))
+    name = ""
+    if "label" in body:
+        if not isinstance(body["label"], str) or not body["label"].strip() or len(body["label"]) > 200:
+            raise check.error("a stage's label is a short text (up to 200 characters)", where + ("label",))
+        name = body["label"].strip()
+    if drive == "hold":
+        duration = check.quantity(body["hold"], units.TIME, where + ("hold",), positive=True)
+        _in_range(check, "duration", duration, body["hold"], where + ("hold",))
+        legs = [dict(kind="creep", q=high, duration=duration), dict(kind="creep", q=low, duration=duration)]
+    else:
+        dim = units.RATE if leg == "strain_rate" else units.PRESSURE_RATE
+        rate = abs(check.quantity(body[drive], dim, where + (drive,), nonzero=True))
+        _in_range(check, leg, rate, body[drive], where + (drive,))
+        legs = [dict(kind=leg, rate=rate, until=(Condition(on, high),)), dict(kind=leg, rate=-rate, until=(Condition(on, low),))]
+    origins = tuple((path[len(where):], origin) for path, origin in check.doc.origins.items() if path[: len(where)] == where)
+    from .errors import format_path
+
+    label = format_path(where[:-1])
+    for n in range(1, cycles + 1):
+        for fields, direction in zip(legs, ("up", "down")):
+            yield Stage(label=f"{label}{tag} (cycle {n}/{cycles}, {direction})", name=name, line=check.doc.line_of(where), origins=origins, cycle=n, **fields)
 
 
 def _stage(check: _Checker, kind: str, body: Any, where: tuple, tag: str) -> Stage:

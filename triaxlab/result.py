@@ -36,9 +36,15 @@ SPECIMEN_DATASETS: dict[str, tuple[str, str]] = {
     "axial_force": ("N", "axial force on the specimen, (q + sigma3) times its current area"),
     "deviator_force": ("N", "deviator force q times the current area, as an internal load cell reads it"),
 }
+#: written when the protocol has cyclic stages
+CYCLE_DATASETS: dict[str, tuple[str, str]] = {
+    "cycle": ("1", "cycle of the cyclic stage each sample belongs to (1, 2, ...; 0 outside cycles)"),
+}
+#: the datasets a result has only when its protocol asks for them
+OPTIONAL_DATASETS = {**SPECIMEN_DATASETS, **CYCLE_DATASETS}
 STAGE_COLUMNS = (
     "kind", "label", "start_time", "end_time", "reason", "status",
-    "axial_strain_end", "q_end", "max_inertial_ratio", "max_viscous_share", "notes", "name",
+    "axial_strain_end", "q_end", "max_inertial_ratio", "max_viscous_share", "notes", "name", "cycle",
 )
 
 
@@ -57,6 +63,7 @@ class StageRecord:
     max_viscous_share: float  # largest |q^v| over the largest |q| of the stage (its starting state included)
     notes: str = ""
     name: str = ""  # the user's label of the stage
+    cycle: int = 0  # the cycle of a cyclic stage this stage is a leg of; 0 outside cycles
 
     def as_dict(self) -> dict[str, Any]:
         return {k: getattr(self, k) for k in ("index",) + STAGE_COLUMNS}
@@ -106,7 +113,7 @@ class Result:
         if units not in ("si", "lab"):
             raise InputError(f"units is 'si' or 'lab', got {units!r}", file="units=")
         out = {}
-        present = DATASETS | {k: v for k, v in SPECIMEN_DATASETS.items() if k in self.data}
+        present = DATASETS | {k: v for k, v in OPTIONAL_DATASETS.items() if k in self.data}
         for name, (unit, _) in present.items():
             values = self.data[name]
             if units == "lab" and name in LAB_UNITS:
@@ -193,8 +200,8 @@ class Result:
                 f"{s.index:3d} {s.kind:<12} t = {_fmt_time(s.end_time):>10}  eps_a = {s.axial_strain_end * 100:8.4f} %  "
                 f"q = {_kpa(s.q_end):>9} kPa  {s.reason}"
             )
-            if s.name:
-                lines.append(f"      label: {s.name}")
+            if s.name or s.cycle:
+                lines.append("      " + ", ".join(([f"label: {s.name}"] if s.name else []) + ([f"cycle {s.cycle}"] if s.cycle else [])))
             lines.append(f"      regime: {regime(s)}")
             if s.notes:
                 lines.extend(f"      note: {n}" for n in s.notes.split("\n"))
@@ -231,7 +238,7 @@ class Result:
         sample.make_scale("sample")
         sample.attrs["long_name"] = "sample number"
         packing = _packing(n_samples)
-        for name, (unit, long_name) in (DATASETS | {k: v for k, v in SPECIMEN_DATASETS.items() if k in self.data}).items():
+        for name, (unit, long_name) in (DATASETS | {k: v for k, v in OPTIONAL_DATASETS.items() if k in self.data}).items():
             ds = f.create_dataset(name, data=self.data[name], **packing)
             ds.attrs["units"] = unit
             ds.attrs["long_name"] = long_name
@@ -250,6 +257,8 @@ class Result:
             if col in units:
                 ds = g.create_dataset(col, data=np.array(values, dtype=float))
                 ds.attrs["units"] = units[col]
+            elif col == "cycle":
+                ds = g.create_dataset(col, data=np.array(values, dtype=np.int32))
             else:
                 ds = g.create_dataset(col, data=np.array(values, dtype=object), dtype=text)
             ds.dims[0].attach_scale(idx)
@@ -266,7 +275,7 @@ class Result:
 
         with h5py.File(path, "r") as f:
             data = {name: f[name][()] for name in DATASETS}
-            data.update({name: f[name][()] for name in SPECIMEN_DATASETS if name in f})
+            data.update({name: f[name][()] for name in OPTIONAL_DATASETS if name in f})
             g = f["stages"]
             cols = {c: g[c][()] for c in STAGE_COLUMNS if c in g}
             stages = []
@@ -274,6 +283,8 @@ class Result:
                 row = {c: (cols[c][i].decode() if isinstance(cols[c][i], bytes) else cols[c][i]) for c in cols}
                 for c in ("start_time", "end_time", "axial_strain_end", "q_end", "max_inertial_ratio", "max_viscous_share"):
                     row[c] = float(row[c])
+                if "cycle" in row:
+                    row["cycle"] = int(row["cycle"])
                 stages.append(StageRecord(index=i, **row))
             attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
         for k in ("status", "complete", "stopped"):

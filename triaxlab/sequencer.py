@@ -41,6 +41,7 @@ class StageRun:
     t_start: float
     output: StageOutput
     name: str = ""  # the user's label
+    cycle: int = 0  # the cycle of a cyclic stage this stage is a leg of
 
 
 def context(protocol: Protocol) -> Context:
@@ -111,7 +112,7 @@ def _advance(protocols: list[Protocol], progress: Progress | None) -> list:
                     continue
                 # Found only once the earlier stages ran: stop here and keep what was computed.
                 out = StageOutput(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), f"unreachable: {out}", status="unreachable")
-            runs[k].append(StageRun(i, stage.kind, stage.label, state.t, out, stage.name))
+            runs[k].append(StageRun(i, stage.kind, stage.label, state.t, out, stage.name, stage.cycle))
             if out.t.size:
                 t_end, gamma, q, rate = out.end
                 confining = float(out.confining[-1]) if out.confining is not None else state.confining
@@ -138,6 +139,7 @@ def stitch(runs: list[StageRun], initial_pressure: float, confining: float) -> d
     q = [np.zeros(1)]
     rate = [np.zeros(1)]
     stage = [np.zeros(1, dtype=np.int32)]
+    cycle = [np.zeros(1, dtype=np.int32)]
     press = [np.full(1, initial_pressure)]
     last = (0.0, 0.0, 0.0, initial_pressure)
     for run in runs:
@@ -154,6 +156,7 @@ def stitch(runs: list[StageRun], initial_pressure: float, confining: float) -> d
         rate.append(out.rate[sl])
         press.append(c[sl])
         stage.append(np.full(out.t[sl].size, run.index, dtype=np.int32))
+        cycle.append(np.full(out.t[sl].size, run.cycle, dtype=np.int32))
         last = (float(out.gamma[-1]), float(out.q[-1]), float(out.rate[-1]), float(c[-1]))
     return {
         "time": np.concatenate(t),
@@ -161,6 +164,7 @@ def stitch(runs: list[StageRun], initial_pressure: float, confining: float) -> d
         "deviatoric_stress": np.concatenate(q),
         "shear_strain_rate": np.concatenate(rate),
         "stage": np.concatenate(stage),
+        "cycle": np.concatenate(cycle),
         "confining": np.concatenate(press),
     }
 

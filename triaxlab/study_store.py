@@ -24,12 +24,12 @@ import numpy as np
 
 from .atomic import atomic_hdf5, atomic_output
 from .errors import InputError, OutputError
-from .result import DATASETS, SPECIMEN_DATASETS
+from .result import DATASETS, OPTIONAL_DATASETS
 
 SHARDS = "shards"
 STUDY_FILE = "study.h5"
 #: the sample datasets of a study, in the order they are written
-SAMPLE_FIELDS = {**DATASETS, **SPECIMEN_DATASETS}
+SAMPLE_FIELDS = {**DATASETS, **OPTIONAL_DATASETS}
 #: samples copied at once when shards are merged: the merge's memory does not grow with the study
 COPY_CHUNK = 1 << 20
 #: bytes of chunk cache per dataset of the files a merge reads and writes
@@ -296,7 +296,7 @@ class _SampleWriter:
         src = (sources or self._sources).file(name)
         for key in SAMPLE_FIELDS:
             if key in src and key not in self.datasets:
-                integer = key == "stage"
+                integer = key in ("stage", "cycle")
                 self.datasets[key] = self.out.create_dataset(
                     key, shape=(self.n,), maxshape=(None,), chunks=(65536,), dtype="i4" if integer else "f8",
                     compression="gzip", compression_opts=1, shuffle=True, fillvalue=-1 if integer else np.nan,
