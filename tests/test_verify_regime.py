@@ -83,3 +83,16 @@ def test_a_custom_tolerance_keeps_the_reference_route():
 
     p = protocol_from_text("triaxlab: 1\nmaterial: miho\ninitial: {cell_pressure: 50 kPa}\nsolver: {accuracy: reference, rtol: 1e-11}\nstages:\n  - creep: {dq: 5 kPa, duration: 1 h}\n")
     assert p.solver.exact_creep and p.solver.rtol == 1e-11
+
+
+def test_verify_from_python_is_typed_and_written():
+    from pathlib import Path
+
+    import pytest
+
+    r = triaxlab.run(Path(__file__).resolve().parent.parent / "protocols" / "fig6a_miho_rate_jumps.yaml", verify=True)
+    v = r.verification
+    assert v.rtol == pytest.approx(1e-10) and len(v.stages) == len(r.stages)
+    assert 0 < v.max_q_relative < 1e-6
+    assert r.summary_dict()["verify"] == v.as_dict()
+    assert any(line.startswith("verify: largest difference") for line in r.summary_lines())

@@ -22,6 +22,7 @@ def run(
     overrides: str | Sequence[str] | None = None,
     accuracy: str | None = None,
     progress: Progress | None = None,
+    verify: bool = False,
 ) -> Result:
     """Run a protocol and return its Result.
 
@@ -32,13 +33,20 @@ def run(
     overrides: `--set`-style assignments, e.g. ["initial.cell_pressure=80 kPa"] (one string is one assignment).
     accuracy: a solver preset (fast, default, high, reference), overriding the protocol's.
     progress: called as progress(stage_index, n_stages, kind) before each stage.
+    verify: also run the protocol at 100x tighter tolerances and compare on this run's samples;
+        the estimate is `result.verification` (and the `verify` attribute of its file).
     """
     if not isinstance(protocol, Protocol):
         protocol = protocol_from_any(protocol, _overrides(overrides), accuracy)
     if progress is not None and not callable(progress):
         raise InputError(f"progress must be a function progress(i, n, kind), got {type(progress).__name__}", file="progress=")
     runs, ctx = run_stages(protocol, progress)
-    return result_of(protocol, runs, ctx)
+    result = result_of(protocol, runs, ctx)
+    if verify:
+        from .verify import verify as verify_run
+
+        result.verification = verify_run(protocol, result)
+    return result
 
 
 def result_of(protocol: Protocol, runs: list[StageRun], ctx: Context, data: dict[str, np.ndarray] | None = None, *, provenance: bool = True) -> Result:

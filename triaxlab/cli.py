@@ -160,14 +160,8 @@ def run(
                 _check_picture_options(fmt, units, style)
                 for picture in plot_destinations(dest.with_suffix(""), fmt):
                     check_destination(picture, overwrite)
-            result = run_protocol(proto, progress=progress)
+            result = run_protocol(proto, progress=progress, verify=verify)
             checkpoint()
-            if verify:
-                import json
-
-                from .verify import verify as verify_run
-
-                result.attrs["verify"] = json.dumps(verify_run(proto, result).as_dict())
             progress.close()
             # The result is committed once its file is renamed into place; pictures come after.
             try:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import os
 import math
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -269,8 +270,8 @@ _LOADED: dict[tuple, Material] = {}
 
 def load_material_file(path: str | Path, name: str | None = None) -> Material:
     try:
-        st = Path(path).stat()
-        key = (str(Path(path).resolve()), st.st_mtime_ns, st.st_size, name)
+        st = os.stat(path)
+        key = (os.path.abspath(path), st.st_ino, st.st_mtime_ns, st.st_size, name)
     except OSError:
         key = None
     if key in _LOADED:

@@ -176,7 +176,8 @@ class Protocol:
             "model": {"viscous": self.viscous, "cap_quasi_static": self.cap_quasi_static},
             "output": asdict(self.output),
             "stages": [
-                {k: v for k, v in asdict(s).items() if v not in (None, ())} | {"until": [asdict(c) for c in s.until]}
+                # (cycle 0, outside cycles, is left out: a protocol's identity does not change with the feature)
+                {k: v for k, v in asdict(s).items() if v not in (None, ()) and not (k == "cycle" and v == 0)} | {"until": [asdict(c) for c in s.until]}
                 for s in self.stages
             ],
         }

@@ -75,6 +75,8 @@ class Result:
     stages: list[StageRecord]
     attrs: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    #: the error estimate of run(..., verify=True): a verify.Verification
+    verification: Any = None
 
     @property
     def status(self) -> str:
@@ -190,8 +192,14 @@ class Result:
             "q_end_Pa": float(self.data["deviatoric_stress"][-1]),
             "stages": [s.as_dict() | f for s, f in zip(self.stages, figures)],
             "warnings": list(self.warnings),
-            "verify": json.loads(self.attrs["verify"]) if "verify" in self.attrs else None,
+            "verify": self.verification_summary(),
         }
+
+    def verification_summary(self) -> dict | None:
+        """The error estimate of a verified run (from this run, or from the file it was read from)."""
+        if self.verification is not None:
+            return self.verification.as_dict()
+        return json.loads(self.attrs["verify"]) if self.attrs.get("verify") else None
 
     def summary_lines(self) -> list[str]:
         lines = []
@@ -205,9 +213,8 @@ class Result:
             lines.append(f"      regime: {regime(s)}")
             if s.notes:
                 lines.extend(f"      note: {n}" for n in s.notes.split("\n"))
-        verification = self.attrs.get("verify")
-        if verification:
-            v = json.loads(verification)
+        v = self.verification_summary()
+        if v:
             lines.append(
                 f"verify: largest difference against rtol = {v['against']['rtol']:.0e}: "
                 f"eps_a {v['max_axial_strain_difference'] * 100:.2e} %, q {v['max_q_difference_Pa'] / 1e3:.2e} kPa "
@@ -264,6 +271,8 @@ class Result:
             ds.dims[0].attach_scale(idx)
         for key, value in self.attrs.items():
             f.attrs[key] = value
+        if self.verification is not None:
+            f.attrs["verify"] = json.dumps(self.verification.as_dict())
         f.attrs["status"] = self.status
         f.attrs["complete"] = np.int8(self.complete)
         if self.stopped_reason:

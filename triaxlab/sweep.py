@@ -71,15 +71,15 @@ def run_task(jobs: list[CaseJob]) -> list[dict[str, Any]]:
     written fails the task's rows (marked fatal when the disk is full).
     """
     from .batch import solve_protocols
-    from .protocol import load_protocol
     from .study_store import StoredCase, write_shard
 
     rows: list[dict[str, Any]] = []
     protocols: list = []
+    documents: dict[str, Any] = {}
     for job in jobs:
         row: dict[str, Any] = {"case": job.number, "id": "", "status": "failed", "message": "", "file": ""}
         try:
-            proto = load_protocol(job.protocol, list(job.assignments))
+            proto = case_protocol(job.protocol, job.assignments, documents)
             row["id"] = case_id(proto)
             protocols.append(proto)
         except InputError as exc:
@@ -157,6 +157,18 @@ def _timed_task(jobs: list[CaseJob]) -> tuple[list[dict[str, Any]], float]:
     start = time.perf_counter()
     rows = run_task(jobs)
     return rows, time.perf_counter() - start
+
+
+def case_protocol(path: str, assignments: tuple[str, ...] | list[str], documents: dict | None = None):
+    """load_protocol(path, assignments), the base file read once for all the cases that share `documents`."""
+    from .protocol import protocol_from_document
+    from .yamlsource import load_file
+
+    documents = {} if documents is None else documents
+    if path not in documents:
+        documents[path] = (load_file(path), Path(path).resolve().parent)
+    doc, base_dir = documents[path]
+    return protocol_from_document(doc, list(assignments), None, base_dir=base_dir)
 
 
 def case_id(protocol) -> str:
