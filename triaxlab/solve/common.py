@@ -84,12 +84,16 @@ def only(outputs: list) -> "StageOutput":
     return out
 
 
-def ragged(parts: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per-case arrays as one flat array, the case of each element and the offsets of each case."""
+def ragged(parts: list[np.ndarray], labels=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-case arrays as one flat array, the label of each element's part (its index, or labels[index])
+    and the offsets of each part. One part costs no label array (a broadcast view)."""
     sizes = np.array([p.size for p in parts], dtype=np.int64)
     offsets = np.concatenate([[0], np.cumsum(sizes)])
+    labels = np.arange(len(parts)) if labels is None else np.asarray(labels)
+    if len(parts) == 1:
+        return parts[0], np.broadcast_to(labels[:1], parts[0].shape), offsets
     flat = np.concatenate(parts) if parts else np.zeros(0)
-    return flat, np.repeat(np.arange(len(parts)), sizes), offsets
+    return flat, np.repeat(labels, sizes), offsets
 
 
 @dataclass(frozen=True)

@@ -212,10 +212,10 @@ def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State
     _march_to_stress(cases, states, marching)
 
     gamma_parts = [states[pl.k].gamma + pl.rate * pl.times for pl in plans]
-    gamma, owner, offsets = ragged(gamma_parts)
-    rate = np.repeat([pl.rate for pl in plans], np.diff(offsets))
-    q = cases.q_at(owners[owner], gamma, rate)
-    above_mu1 = _above_mu1(cases, owners[owner], gamma, q)
+    gamma, owner, offsets = ragged(gamma_parts, owners)
+    rate = ragged([np.full(pl.times.size, pl.rate) for pl in plans])[0]
+    q = cases.q_at(owner, gamma, rate)
+    above_mu1 = _above_mu1(cases, owner, gamma, q)
     for i, pl in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
         results[pl.k] = _output(cases.ctxs[pl.k], states[pl.k], pl, gamma[sl], q[sl], rate[sl], above_mu1[sl])
@@ -274,11 +274,10 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
             if not t.size or t[-1] < t_b:
                 t = np.append(t, t_b)
             parts.append(t)
-        t_flat, which, offsets = ragged(parts)
         plans = [m["pl"] for m in live]
-        owners = np.array([pl.k for pl in plans])[which]
-        g0 = np.array([states[pl.k].gamma for pl in plans])[which]
-        rates = np.array([pl.rate for pl in plans])[which]
+        t_flat, owners, offsets = ragged(parts, [pl.k for pl in plans])
+        g0 = ragged([np.full(t.size, states[pl.k].gamma) for t, pl in zip(parts, plans)])[0]
+        rates = ragged([np.full(t.size, pl.rate) for t, pl in zip(parts, plans)])[0]
         q_flat = cases.q_at(owners, g0 + rates * t_flat, rates)
         still = []
         for i, m in enumerate(live):

@@ -303,8 +303,7 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
         plans.append((j, times, reason))
     if not plans:
         return outputs
-    times, which, offsets = ragged([t for _, t, _ in plans])
-    owner = np.array([j for j, _, _ in plans])[which]
+    times, owner, offsets = ragged([t for _, t, _ in plans], [j for j, _, _ in plans])
     gamma = quad.strain_at(times, owner)
     for i, (j, _, _) in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
