@@ -86,7 +86,7 @@ def test_serial_pool_and_dask_give_the_same_index(tmp_path):
     assert all(r["status"] == "ok" for r in serial)
     assert len({r["id"] for r in serial}) == 6
     for r in serial:
-        assert r["file"] == "study.h5"
+        assert r["file"].startswith("shards/shard") and (tmp_path / "serial" / r["file"]).exists()
         assert float(r["time_to_quasi_static_1"]) > 0
         assert float(r["q_end_1"]) == pytest.approx(15e3)
 
@@ -162,10 +162,10 @@ def test_resume_after_a_kill_runs_every_case_once(tmp_path):
     final = rows(out / "index.csv")
     assert [int(r["case"]) for r in final] == list(range(60))
     assert len({r["id"] for r in final}) == 60
-    assert all(r["status"] == "ok" and r["file"] == "study.h5" for r in final)
-    # One study file in the end: the shards were merged into it and removed.
-    assert not (out / "shards").exists()
-    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == ["index.csv", "index.h5", "study.h5"]
+    assert all(r["status"] == "ok" and r["file"].startswith("shards/") for r in final)
+    # A few files in the end: the index, the study file, and the shards it reads (none left over).
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == ["index.csv", "index.h5", "shards", "study.h5"]
+    assert {p.name for p in (out / "shards").iterdir()} == {r["file"].split("/")[1] for r in final}
     with h5py.File(out / "study.h5") as f:
         assert list(f["id"].asstr()[()]) == [r["id"] for r in final]
         assert (f["row_size"][()] > 0).all() and f["time"].shape == (f["row_size"][()].sum(),)

@@ -111,13 +111,13 @@ def test_a_damaged_shard_is_run_again(tmp_path, damage):
         assert list(f["id"].asstr()[()]) == [r["id"] for r in final] and (f["row_size"][()] > 0).all()
 
 
-def test_a_damaged_study_file_is_rebuilt(tmp_path):
+def test_a_damaged_study_file_is_made_again_from_the_shards(tmp_path):
     write_study(tmp_path, "initial.cell_pressure: [5 kPa, 10 kPa]\n")
     sweep(tmp_path)
     out = tmp_path / "r"
     (out / "study.h5").write_bytes(b"not hdf5")
     res = sweep(tmp_path, "--resume")
-    assert "2 run, 0 already done" in res.output
+    assert "0 run, 2 already done" in res.output  # the study file is a view of the shards: made again, nothing rerun
     with h5py.File(out / "study.h5") as f:
         assert f["case"].shape == (2,)
 

@@ -1,13 +1,18 @@
-"""A study's results in few files: one shard per task while it runs, one study file when it ends.
+"""A study's results in few files: one shard per task, and one study file that presents them as one.
 
-Both hold cases end to end in the contiguous ragged layout of netCDF's CF
-conventions: every sample dataset runs along one `sample` dimension, and
-`row_size[case]` says how many samples each case has (a case that failed has
-none). A shard appears whole or not at all (written beside its name, then
-renamed) and says which cases it holds and with which inputs (`case_id`, the
-hash of each case's resolved protocol), so a half-written or stale shard is
-never taken for a result. `study.h5` also carries the index's columns, so that
-`open_study` gives inputs, scalar outputs and samples as one xarray dataset.
+A shard holds its task's cases end to end in the contiguous ragged layout of
+netCDF's CF conventions: every sample dataset runs along one `sample` dimension,
+compressed, and `row_size[case]` says how many samples each case has (a case
+that failed has none). A shard appears whole or not at all (written beside its
+name, then renamed) and says which cases it holds and with which inputs
+(`case_id`, the hash of each case's resolved protocol), so a half-written or
+stale shard is never taken for a result.
+
+`study.h5` holds the index's columns along `case`, and every sample dataset as
+an HDF5 virtual dataset: the cases in case order, each range read from the shard
+that holds it (named relative to the study folder, so the folder can move). No
+sample is copied, so finishing a study takes the same time however large it is,
+and `open_study` gives inputs, scalar outputs and samples as one xarray dataset.
 """
 
 from __future__ import annotations
@@ -15,7 +20,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Iterator
@@ -23,16 +27,16 @@ from typing import Any, Iterable, Iterator
 import numpy as np
 
 from .atomic import atomic_hdf5, atomic_output
-from .errors import InputError, OutputError
+from .errors import InputError
 from .result import DATASETS, OPTIONAL_DATASETS
 
 SHARDS = "shards"
 STUDY_FILE = "study.h5"
 #: the sample datasets of a study, in the order they are written
 SAMPLE_FIELDS = {**DATASETS, **OPTIONAL_DATASETS}
-#: samples copied at once when shards are merged: the merge's memory does not grow with the study
-COPY_CHUNK = 1 << 20
-#: bytes of chunk cache per dataset of the files a merge reads and writes
+#: samples in one compressed chunk of a shard
+CHUNK_SAMPLES = 65536
+#: bytes of chunk cache per dataset of the files written a block at a time (HDF5's default is 8 MiB a dataset)
 CHUNK_CACHE = 1 << 20
 
 
@@ -72,9 +76,11 @@ def write_shard(folder: Path, cases: list[StoredCase]) -> str:
             f.create_dataset(key, data=np.array(values, dtype=object), dtype=text).dims[0].attach_scale(case)
         f.create_dataset("row_size", data=sizes).dims[0].attach_scale(case)
         sample = _netcdf_dimension(f, "sample", int(sizes.sum()))
+        total = int(sizes.sum())
+        packing = {"chunks": (min(total, CHUNK_SAMPLES),), "compression": "gzip", "compression_opts": 1, "shuffle": True} if total else {}
         for key in fields:
             parts = [c.data[key] if key in c.data else np.full(c.data["time"].size, np.nan) for c in cases if c.data is not None]
-            ds = f.create_dataset(key, data=np.concatenate(parts) if parts else np.zeros(0))
+            ds = f.create_dataset(key, data=np.concatenate(parts) if parts else np.zeros(0), **packing)
             ds.dims[0].attach_scale(sample)
         f.attrs["complete"] = np.int8(1)
     return name
@@ -111,26 +117,18 @@ class Shelf:
         return found is not None and found[1] == identity
 
     def row(self, name: str, number: int) -> dict[str, Any]:
-        """The index row stored with a case (a shard keeps it whole, the study file as its columns)."""
+        """The index row a shard stores with a case."""
         import h5py
 
         position, _ = self.cases(name)[number]
         with h5py.File(self.folder / name, "r") as f:
-            if "row" in f:
-                return json.loads(f["row"].asstr()[position])
-            row = {}
-            for key, ds in f.items():
-                if isinstance(ds, h5py.Dataset) and ds.ndim == 1 and ds.shape[0] == f["case"].shape[0] and key not in ("row_size",):
-                    value = ds[position]
-                    row[key] = value.decode() if isinstance(value, bytes) else ("" if isinstance(value, float) and np.isnan(value) else value)
-            row["case"] = int(row["case"])
-            return {k: (v.item() if isinstance(v, np.generic) else v) for k, v in row.items()}
+            return json.loads(f["row"].asstr()[position])
 
     def scan(self) -> dict[int, list[tuple[str, str]]]:
         """Every verified stored file's cases: number -> [(file, id)], for cases whose rows were lost."""
         found: dict[int, list[tuple[str, str]]] = {}
         names = [f"{SHARDS}/{p.name}" for p in sorted((self.folder / SHARDS).glob("shard*.h5"))]
-        for name in names + [STUDY_FILE]:
+        for name in names:
             for number, (_, identity) in (self.cases(name) or {}).items():
                 found.setdefault(number, []).append((name, identity))
         return found
@@ -200,124 +198,67 @@ class ColumnWriter:
         return scale
 
 
-def merge(folder: Path, rows: Iterable[dict[str, Any]], columns: list[str], numeric: set[str], attrs: dict[str, Any]) -> Path:
-    """Write study.h5 from the rows in case order (each row's `file` says where its case's samples are).
+def link(folder: Path, rows: Iterable[dict[str, Any]], columns: list[str], numeric: set[str], attrs: dict[str, Any]) -> tuple[Path, set[str]]:
+    """Write study.h5 from the rows in case order (each row's `file` names the shard that holds its case).
 
-    Samples are copied in runs of consecutive cases from one source, COPY_CHUNK at a
-    time, and the per-case columns a block at a time: memory does not grow with the
-    study. The study file appears whole, then replaces the old one (which may be a source).
+    The per-case columns are written a block at a time, and each sample dataset is a
+    virtual dataset mapping runs of consecutive cases to their shards: memory and time
+    do not grow with the samples. Returns the study file and the shards it uses.
     """
     import h5py
 
     dest = folder / STUDY_FILE
-    _check_space(folder)
     shelf = Shelf(folder)
+    runs: list[list] = []  # [shard, first sample there, samples, first sample in the study]
+    fields: dict[str, Any] = {}  # sample dataset -> dtype, from the shards that have it
+    lengths: dict[str, int] = {}
+    keys: dict[str, set[str]] = {}  # the sample datasets each shard has
+    used: set[str] = set()
+    n_samples = 0
     with atomic_output(dest, overwrite=True) as tmp:
-        # A small chunk cache: the copy streams through each chunk once (the default cache is 8 MiB a dataset).
-        with h5py.File(tmp, "w", rdcc_nbytes=CHUNK_CACHE) as out, _Sources(folder) as sources:
+        with h5py.File(tmp, "w", rdcc_nbytes=CHUNK_CACHE) as out:
             table = ColumnWriter(out, ["case"] + [c for c in columns if c != "case"] + ["row_size"], numeric | {"case", "row_size"})
-            samples = _SampleWriter(out)
+            offsets: dict[str, np.ndarray] = {}
             for row in rows:
                 name, number = row.get("file", ""), int(row["case"])
                 size = 0
                 if name and row.get("status") != "failed" and shelf.holds(name, number, row.get("id", "")):
-                    start, size = sources.span(name, shelf.cases(name)[number][0])
-                    samples.take(sources, name, start, size)
-                table.add({**row, "file": STUDY_FILE if size else "", "row_size": size})
-            samples.finish()
-            scale = table.close()
+                    if name not in offsets:
+                        with h5py.File(folder / name, "r") as src:
+                            offsets[name] = np.concatenate([[0], np.cumsum(src["row_size"][()])])
+                            lengths[name] = int(offsets[name][-1])
+                            keys[name] = {key for key in SAMPLE_FIELDS if key in src}
+                            for key in keys[name]:
+                                fields.setdefault(key, src[key].dtype)
+                        if len(offsets) > Shelf.KEEP:
+                            offsets.pop(next(iter(offsets)))
+                    position = shelf.cases(name)[number][0]
+                    start, size = int(offsets[name][position]), int(offsets[name][position + 1] - offsets[name][position])
+                    if runs and runs[-1][0] == name and runs[-1][1] + runs[-1][2] == start:
+                        runs[-1][2] += size
+                    elif size:
+                        runs.append([name, start, size, n_samples])
+                    used.add(name)
+                    n_samples += size
+                table.add({**row, "file": name if size else "", "row_size": size})
+            table.close()
             out["row_size"].attrs["sample_dimension"] = "sample"
             out["id"].attrs["long_name"] = "the case's identity: the hash of its resolved protocol"
+            sample = _netcdf_dimension(out, "sample", n_samples)
+            for key, dtype in fields.items():
+                layout = h5py.VirtualLayout(shape=(n_samples,), dtype=dtype)
+                for name, start, count, at in runs:
+                    if key not in keys[name]:
+                        continue  # left at the fill value (a dataset only some cases have)
+                    layout[at : at + count] = h5py.VirtualSource(name, key, shape=(lengths[name],))[start : start + count]
+                integer = np.issubdtype(dtype, np.integer)
+                ds = out.create_virtual_dataset(key, layout, fillvalue=-1 if integer else np.nan)
+                unit, long_name = SAMPLE_FIELDS[key]
+                ds.attrs.update(units=unit, long_name=long_name)
+                ds.dims[0].attach_scale(sample)
             out.attrs.update(attrs)
             out.attrs["complete"] = np.int8(1)
-            del scale
-    return dest
-
-
-class _Sources:
-    """The open stored files a merge copies from, with each one's sample offsets."""
-
-    def __init__(self, folder: Path):
-        self.folder = folder
-        self.files: dict[str, Any] = {}
-        self.offsets: dict[str, np.ndarray] = {}
-
-    def __enter__(self) -> "_Sources":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for f in self.files.values():
-            f.close()
-
-    #: files kept open at once: each open HDF5 file holds its own caches, and the cases come in order
-    OPEN = 4
-
-    def file(self, name: str):
-        import h5py
-
-        if name in self.files:
-            self.files[name] = self.files.pop(name)  # the most recently used last
-            return self.files[name]
-        while len(self.files) >= self.OPEN:
-            oldest = next(iter(self.files))
-            self.files.pop(oldest).close()
-        self.files[name] = h5py.File(self.folder / name, "r", rdcc_nbytes=CHUNK_CACHE)
-        if name not in self.offsets:
-            self.offsets[name] = np.concatenate([[0], np.cumsum(self.files[name]["row_size"][()])])
-        return self.files[name]
-
-    def span(self, name: str, position: int) -> tuple[int, int]:
-        self.file(name)
-        start = int(self.offsets[name][position])
-        return start, int(self.offsets[name][position + 1]) - start
-
-
-class _SampleWriter:
-    """Sample datasets appended from runs of consecutive cases of one source."""
-
-    def __init__(self, out):
-        self.out = out
-        self.n = 0
-        self.datasets: dict[str, Any] = {}
-        self.run: tuple[str, int, int] | None = None  # source, first sample, samples
-
-    def take(self, sources: _Sources, name: str, start: int, size: int) -> None:
-        if self.run and self.run[0] == name and self.run[1] + self.run[2] == start:
-            self.run = (name, self.run[1], self.run[2] + size)
-            return
-        self._copy(sources)
-        self.run = (name, start, size)
-        self._sources = sources
-
-    def _copy(self, sources: _Sources | None = None) -> None:
-        if not self.run or not self.run[2]:
-            return
-        name, start, count = self.run
-        src = (sources or self._sources).file(name)
-        for key in SAMPLE_FIELDS:
-            if key in src and key not in self.datasets:
-                integer = key in ("stage", "cycle")
-                self.datasets[key] = self.out.create_dataset(
-                    key, shape=(self.n,), maxshape=(None,), chunks=(65536,), dtype="i4" if integer else "f8",
-                    compression="gzip", compression_opts=1, shuffle=True, fillvalue=-1 if integer else np.nan,
-                )
-        for key, ds in self.datasets.items():
-            ds.resize((self.n + count,))
-            if key in src:
-                for k in range(0, count, COPY_CHUNK):
-                    m = min(COPY_CHUNK, count - k)
-                    ds[self.n + k : self.n + k + m] = src[key][start + k : start + k + m]
-        self.n += count
-        self.run = None
-
-    def finish(self) -> None:
-        self._copy()
-        sample = _netcdf_dimension(self.out, "sample", self.n)
-        for key, ds in self.datasets.items():
-            ds.resize((self.n,))
-            unit, long_name = SAMPLE_FIELDS[key]
-            ds.attrs.update(units=unit, long_name=long_name)
-            ds.dims[0].attach_scale(sample)
+    return dest, used
 
 
 def _floats(values: list) -> np.ndarray:
@@ -331,29 +272,11 @@ def _floats(values: list) -> np.ndarray:
     return out
 
 
-def _check_space(folder: Path) -> None:
-    """Before merging: room for a copy of what the shards hold (the merge writes it whole before any is removed)."""
-    need = sum(p.stat().st_size for p in (folder / SHARDS).glob("*.h5")) if (folder / SHARDS).is_dir() else 0
-    study = folder / STUDY_FILE
-    need += study.stat().st_size if study.exists() else 0
-    free = shutil.disk_usage(folder).free
-    if need > free:
-        raise OutputError(
-            f"needs about {need / 1e6:.0f} MB to merge the study's shards into {STUDY_FILE}, and {free / 1e6:.0f} MB are free; "
-            "free space and continue with --resume",
-            file=str(folder),
-        )
-
-
 def remove_shards(folder: Path, keep: set[str] = frozenset()) -> None:
-    """Shards that no row needs any more."""
+    """Shards that no case needs any more (their cases ran again, or failed)."""
     for path in (folder / SHARDS).glob("*.h5") if (folder / SHARDS).is_dir() else []:
         if f"{SHARDS}/{path.name}" not in keep:
             path.unlink()
-    try:
-        (folder / SHARDS).rmdir()
-    except OSError:
-        pass
 
 
 def open_study(folder: str | Path):

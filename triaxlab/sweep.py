@@ -3,7 +3,7 @@
 Cases run serially, on a local process pool, or on a dask.distributed cluster
 through its standard executor interface (`Client.get_executor()`). Each task
 solves its cases as one batch and writes them as one shard; when the study ends,
-the shards are merged into one study file (study_store). Whatever runs them, the
+one study file presents the shards as one (study_store). Whatever runs them, the
 coordinator keeps only a bounded window of tasks in flight and streams each
 finished row to disk, so its memory does not grow with the study.
 """
@@ -427,25 +427,25 @@ def _rebuilt_row(number: int, stored: list[tuple[str, str]], study: Study, assig
 
 
 def _finish(partial: Path, index_csv: Path, outdir: Path, columns: list[str], study: Study) -> Path:
-    """Merge the shards into study.h5, then write the index sorted by case number, then drop the shards.
+    """Write study.h5 (a view of the shards), then the index sorted by case number, then drop unused shards.
 
     Each step's output appears whole before the next starts, and the journal goes
     last: a crash at any point leaves what --resume needs. Memory stays bounded:
     the rows are read back from the journal one at a time, in case order.
     """
-    from .study_store import STUDY_FILE, merge, remove_shards, sorted_rows
+    from .study_store import link, remove_shards, sorted_rows
 
     numeric = _numeric_columns(columns, study)
     attrs = dict(study=study.name, protocol=str(study.protocol), parameters=list(study.parameters))
     try:
-        merge(outdir, sorted_rows(partial, columns), columns, numeric, attrs)
-        index_h5 = _write_index(sorted_rows(partial, columns), index_csv, outdir / "index.h5", columns, numeric, study, STUDY_FILE)
+        _, used = link(outdir, sorted_rows(partial, columns), columns, numeric, attrs)
+        index_h5 = _write_index(sorted_rows(partial, columns), index_csv, outdir / "index.h5", columns, numeric, study, used)
     except OSError as exc:
         from .errors import output_error
 
         raise output_error(exc, outdir) from None
     os.unlink(partial)
-    remove_shards(outdir)
+    remove_shards(outdir, keep=used)
     return index_h5
 
 
@@ -610,7 +610,7 @@ def _worker_init(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _write_index(rows: Iterable[dict], index_csv: Path, index_h5: Path, columns: list[str], numeric: set[str], study: Study, study_file: str) -> Path:
+def _write_index(rows: Iterable[dict], index_csv: Path, index_h5: Path, columns: list[str], numeric: set[str], study: Study, used: set[str]) -> Path:
     """index.h5 and index.csv from the rows in case order, a block at a time (index.csv last: it marks a finished study)."""
     from .study_store import CHUNK_CACHE, ColumnWriter
 
@@ -622,7 +622,7 @@ def _write_index(rows: Iterable[dict], index_csv: Path, index_h5: Path, columns:
             writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
             writer.writeheader()
             for row in rows:
-                row = {**row, "file": study_file if row.get("file") and row.get("status") != "failed" else ""}
+                row = {**row, "file": row["file"] if row.get("file") in used and row.get("status") != "failed" else ""}
                 table.add(row)
                 # The varied inputs as a person reads them (25000, not 24999.999999999993); index.h5 keeps them as generated.
                 writer.writerow({**row, **{p: _shown(row.get(p, "")) for p in study.parameters}})
