@@ -36,6 +36,11 @@ def _arr(x) -> np.ndarray:
     return np.atleast_1d(np.asarray(x, dtype=float))
 
 
+def _sub(x, where):
+    """x[where], where x is per element (an array) or the same for all (a scalar: one case alone)."""
+    return x if np.ndim(x) == 0 else x[where]
+
+
 class GaussCreep:
     """t(γ) and its inverse for a batch of creep stages (arrays indexed by case); `ok[k]` is False
     where the method does not apply to case k. Scalars make a batch of one."""
@@ -50,8 +55,13 @@ class GaussCreep:
         with np.errstate(divide="ignore"):
             self.u0 = np.log(np.abs(self.gamma_eq - self.gamma0))
         self.u_tail = np.log(np.maximum(TAIL * np.abs(self.gamma_eq), 1e-300))
-        self.k = np.abs(np.asarray(rate_jacobian(par, self.gamma_eq, self.q, self.p), dtype=float))
+        if n == 1:  # the scalar form: the same equations, without numpy's cost per call
+            self.k = np.array([abs(float(rate_jacobian(par, float(self.gamma_eq[0]), float(self.q[0]), float(self.p[0]))))])
+        else:
+            self.k = np.abs(np.asarray(rate_jacobian(par, self.gamma_eq, self.q, self.p), dtype=float))
         self.ok = (self.u_tail < self.u0) & (self.k > 0) & np.isfinite(self.k)
+        # One case alone is looked up without per-element case indices (the same numbers, less work).
+        self.single = n == 1
         self._panels()
 
     # --- the integrand and its panels ------------------------------------------------
@@ -69,7 +79,7 @@ class GaussCreep:
         for sl in chunks(a.size, CHUNK // x.size):
             half = 0.5 * (a[sl] - b[sl])
             nodes = (0.5 * (a[sl] + b[sl]))[:, None] + half[:, None] * x[None, :]
-            out[sl] = half * (self._h(nodes, owner[sl, None]) @ w)
+            out[sl] = half * (self._h(nodes, owner if np.ndim(owner) == 0 else owner[sl, None]) @ w)
         return out
 
     def _panels(self) -> None:
@@ -118,6 +128,9 @@ class GaussCreep:
         else:
             self.ok[np.unique(owner)] = False  # still not converged after the last level
         A, B, O, I = (np.concatenate(x) if x else np.zeros(0) for x in (finished_a, finished_b, finished_o, finished_i))
+        if self.single and A.size:
+            self._one_case(A, B, I)
+            return
         O = O.astype(np.int64)
         if len(finished_o) > 1:
             order = np.argsort(O, kind="stable")
@@ -148,23 +161,41 @@ class GaussCreep:
         self._span = float(np.max((self.u0 - self.u_tail)[has])) + 2.0 if np.any(has) else 2.0
         self._u_keys = edge_owner * self._span + np.where(valid, self.u0[edge_owner] - np.nan_to_num(edges, nan=0.0), 0.0)
 
+    def _one_case(self, A: np.ndarray, B: np.ndarray, I: np.ndarray) -> None:
+        """The per-case tables of _panels for one case: its edges, t at each edge, slopes there."""
+        self.edges = np.append(A, B[-1])
+        self.cumulative = np.concatenate([[0.0], np.cumsum(I)])
+        self.edge_owner = np.zeros(self.edges.size, np.int64)
+        self.panel_offsets = np.array([0, A.size])
+        self.edge_offsets = np.array([0, self.edges.size])
+        self.t_tail = self.cumulative[-1:]
+        self.slopes = self._h(self.edges, 0)
+        self._span = float(self.u0[0] - self.u_tail[0]) + 2.0
+        self._u_keys = self.u0[0] - self.edges
+
     # --- t(u) and its inverse --------------------------------------------------------
 
     def _panel_of_u(self, u: np.ndarray, owner: np.ndarray) -> np.ndarray:
         """Index (into edges) of the upper edge of the panel holding u, for each u of case owner."""
+        if self.single:
+            return np.clip(np.searchsorted(-self.edges, -u, side="right") - 1, 0, self.edges.size - 2)
         mine = owner * self._span + (self.u0[owner] - u)
         i = np.searchsorted(self._u_keys, mine, side="right") - 1
         return np.clip(i, self.edge_offsets[owner], self.edge_offsets[owner + 1] - 2)
 
+    def _owner(self, owner, shape):
+        return 0 if self.single else (np.zeros(shape, np.int64) if owner is None else np.asarray(owner))
+
     def time_at_u(self, u, owner=None) -> np.ndarray:
         u = _arr(u)
-        owner = np.zeros(u.shape, np.int64) if owner is None else np.asarray(owner)
+        owner = self._owner(owner, u.shape)
         out = np.empty(u.shape)
         tail = u <= self.u_tail[owner]
-        out[tail] = self.t_tail[owner[tail]] + (self.u_tail[owner[tail]] - u[tail]) / self.k[owner[tail]]
+        ot = _sub(owner, tail)
+        out[tail] = self.t_tail[ot] + (self.u_tail[ot] - u[tail]) / self.k[ot]
         body = ~tail
         if np.any(body):
-            ob = owner[body]
+            ob = _sub(owner, body)
             i = self._panel_of_u(u[body], ob)
             out[body] = self.cumulative[i] + self._sum(self.edges[i], u[body], ob, _X16, _W16)
         return out
@@ -177,14 +208,14 @@ class GaussCreep:
     def strain_at(self, times, owner=None) -> np.ndarray:
         """γ at each time (s since the stage start) of case owner, by Newton on t(u) = t."""
         times = _arr(times)
-        owner = np.zeros(times.shape, np.int64) if owner is None else np.asarray(owner)
+        owner = self._owner(owner, times.shape)
         u = np.empty(times.shape)
         tail = times >= self.t_tail[owner]
-        ot = owner[tail]
+        ot = _sub(owner, tail)
         u[tail] = self.u_tail[ot] - self.k[ot] * (times[tail] - self.t_tail[ot])
         body = np.nonzero(~tail)[0]
         if body.size:
-            tb, ob = times[body], owner[body]
+            tb, ob = times[body], _sub(owner, body)
             ub = self._guess(tb, ob)
             lo, hi = self.u_tail[ob], self.u0[ob]
             scale = 1e-6 * np.maximum(np.abs(self.gamma_eq[ob]), 1e-300)
@@ -196,27 +227,34 @@ class GaussCreep:
                 step = np.empty(idx.size)
                 for sl in chunks(idx.size):
                     part = idx[sl]
-                    step[sl] = (self.time_at_u(ub[part], ob[part]) - tb[part]) / self._h(ub[part], ob[part])
-                ub[idx] = np.clip(ub[idx] + step, lo[idx], hi[idx])
+                    step[sl] = (self.time_at_u(ub[part], _sub(ob, part)) - tb[part]) / self._h(ub[part], _sub(ob, part))
+                ub[idx] = np.clip(ub[idx] + step, _sub(lo, idx), _sub(hi, idx))
                 # A step in u moves the strain by e^u du. Newton converges quadratically, so once a step moves
                 # it by under 1e-6 of γ_eq the strain left to correct is of order 1e-12 (and near γ_eq the
                 # rate's own rounding limits u, not the strain). A case stops when all its samples have.
-                small = np.exp(ub[idx]) * np.abs(step) <= scale[idx]
+                small = np.exp(ub[idx]) * np.abs(step) <= _sub(scale, idx)
+                if self.single:
+                    if small.all():
+                        break
+                    continue
                 unfinished = _per_case_any(~small, ob[idx], self.ok.size)
                 live[idx] = unfinished[ob[idx]]
             u[body] = ub
         gamma = self.gamma_eq[owner] - self.sign[owner] * np.exp(u)
         start = times <= 0
-        gamma[start] = self.gamma0[owner[start]]
+        gamma[start] = self.gamma0[_sub(owner, start)]
         return gamma
 
     def _guess(self, t: np.ndarray, owner: np.ndarray) -> np.ndarray:
         """u at times t from the cubic Hermite of t(u) on each panel (edge values and slopes), no model calls."""
-        total = np.nan_to_num(self.t_tail, nan=1.0)
-        total = np.where(total > 0, total, 1.0)
-        keys = self.edge_owner * 4.0 + self.cumulative / total[self.edge_owner]
-        i = np.searchsorted(keys, owner * 4.0 + t / total[owner], side="right") - 1
-        i = np.clip(i, self.edge_offsets[owner], self.edge_offsets[owner + 1] - 2)
+        if self.single:
+            i = np.clip(np.searchsorted(self.cumulative, t, side="right") - 1, 0, self.edges.size - 2)
+        else:
+            total = np.nan_to_num(self.t_tail, nan=1.0)
+            total = np.where(total > 0, total, 1.0)
+            keys = self.edge_owner * 4.0 + self.cumulative / total[self.edge_owner]
+            i = np.searchsorted(keys, owner * 4.0 + t / total[owner], side="right") - 1
+            i = np.clip(i, self.edge_offsets[owner], self.edge_offsets[owner + 1] - 2)
         a, b = self.edges[i], self.edges[i + 1]
         ta, tb_ = self.cumulative[i], self.cumulative[i + 1]
         w = a - b  # panel width in -u

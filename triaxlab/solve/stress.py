@@ -279,7 +279,10 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
     g_eq = np.array([it[4] for it in items])
     par = parameters_at(cases.par, ks)
     quad = GaussCreep(par, q, p, g0, g_eq, np.array([cases.ctxs[k].solver.rtol for k in ks]))
-    J0 = np.abs(np.asarray(rate_jacobian(par, g0, q, p), dtype=float))
+    if len(items) == 1:  # the scalar form: the same equations, without numpy's cost per call
+        J0 = np.array([abs(float(rate_jacobian(par, float(g0[0]), float(q[0]), float(p[0]))))])
+    else:
+        J0 = np.abs(np.asarray(rate_jacobian(par, g0, q, p), dtype=float))
     outputs: list[StageOutput | None] = [None] * len(items)
     plans = []
     for j, (k, qj, pj, t_cap, gamma_eq) in enumerate(items):
