@@ -123,7 +123,7 @@ class _TaskSizes:
     progress and for what an interrupt loses; never more than the study's size / MAX_SHARDS."""
 
     TARGET = 2.0
-    MAX_SHARDS = 90
+    MAX_SHARDS = 80
 
     def __init__(self, total: int, workers: int):
         self.cap = max(1, math.ceil(total / self.MAX_SHARDS))
