@@ -124,8 +124,7 @@ def derive_fields(par: model.ModelParameters, path: model.StressPath, raw: dict[
         "friction": q / (model.SQRT3 * p),
         "mobilized_friction": qs / (model.SQRT3 * p),
         "inertial_number": model.inertial_number(par, rate, p),
-        "cycle": raw["cycle"],
-    }
+    } | ({"cycle": raw["cycle"]} if "cycle" in raw else {})
 
 
 def specimen_fields(specimen: tuple[float, float], data: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
