@@ -70,7 +70,7 @@ class GaussCreep:
         """dt/d(-u) = e^u / |f(γ(u))| at each w, for the case owner (broadcast against w)."""
         self.evaluations += 1
         gamma = self.gamma_eq[owner] - self.sign[owner] * np.exp(w)
-        f = np.abs(rate_from_stress(parameters_at(self.par, owner), gamma, self.q[owner] + 0.0 * w, self.p[owner] + 0.0 * w))
+        f = np.abs(rate_from_stress(parameters_at(self.par, owner), gamma, self.q[owner], self.p[owner]))
         return np.exp(w) / f
 
     def _sum(self, a: np.ndarray, b: np.ndarray, owner: np.ndarray, x: np.ndarray, w: np.ndarray) -> np.ndarray:

@@ -85,9 +85,15 @@ def equilibrium_strain(ctx: Context, gamma0: float, q: float, p: float) -> float
     return None if math.isnan(found) else float(found)
 
 
+#: distances from the creep's start at which the first sign change of q^s - q is looked for
+_EQUILIBRIUM_STEPS = np.concatenate([[0.0], np.logspace(-12, math.log10(GAMMA_LIMIT * 1.5), 1200)])
+
+
 def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray, p: np.ndarray) -> np.ndarray:
     """equilibrium_strain of many cases at once (stacked parameters); NaN where there is none."""
     n = gamma0.size
+    if n == 1 and not par.varying:
+        return np.array([_equilibrium_strain_alone(par, float(gamma0[0]), float(q[0]), float(p[0]))])
     owner = np.arange(n)
     cases = parameters_at(par, owner)
     qs0 = np.asarray(quasi_static_stress(cases, gamma0, p), dtype=float)
@@ -95,8 +101,7 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
     at_rest = qs0 == q
     out[at_rest] = gamma0[at_rest]
     direction = np.where(q > qs0, 1.0, -1.0)
-    span = GAMMA_LIMIT * 1.5
-    steps = np.concatenate([[0.0], np.logspace(-12, math.log10(span), 1200)])
+    steps = _EQUILIBRIUM_STEPS
     # The first sign change on the grid, a few cases at a time (the grid is large).
     lo = np.zeros((n, 3))  # per case: strain and q^s - q on both sides of the change, and whether there is one
     hi = np.zeros((n, 2))
@@ -113,10 +118,26 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
 
         def residual(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
             r = rows[idx]
+            if np.ndim(r) == 0:  # one bracket, solved by the scalar method: plain floats are far cheaper than numpy's
+                return float(quasi_static_stress(parameters_at(par, r), float(x), float(p[r]))) - float(q[r])
             return quasi_static_stress(parameters_at(par, r), x, p[r]) - q[r]
 
         out[rows] = illinois_many(residual, lo[rows, 0], hi[rows, 0], lo[rows, 1], hi[rows, 1], xtol=1e-15)
     return out
+
+
+def _equilibrium_strain_alone(par: ModelParameters, gamma0: float, q: float, p: float) -> float:
+    """equilibrium_strains for one case, in floats: the same grid and the same root, without per-case arrays."""
+    qs0 = float(quasi_static_stress(par, gamma0, p))
+    if qs0 == q:
+        return gamma0
+    grid = gamma0 + (1.0 if q > qs0 else -1.0) * _EQUILIBRIUM_STEPS
+    g = quasi_static_stress(par, grid, p) - q
+    crossed = np.nonzero(np.sign(g) != (1.0 if g[0] >= 0 else -1.0))[0]
+    if not crossed.size:
+        return math.nan
+    k = int(crossed[0])
+    return illinois(lambda x: float(quasi_static_stress(par, x, p)) - q, float(grid[k - 1]), float(grid[k]), float(g[k - 1]), float(g[k]), xtol=1e-15)
 
 
 def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray) -> np.ndarray:
