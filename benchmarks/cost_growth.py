@@ -73,7 +73,8 @@ def main() -> None:
 
     plt = pyplot()
     fig, axes = plt.subplots(1, 4, figsize=(17, 3.8))
-    axes[0].loglog(durations, [t * 1e3 for t, _ in by_duration], "o-")
+    axes[0].semilogx(durations, [t * 1e3 for t, _ in by_duration], "o-")
+    axes[0].set_ylim(0, 2 * max(t * 1e3 for t, _ in by_duration))  # flat: a linear axis from 0 shows it
     axes[0].set_xlabel("creep duration (s)")
     axes[1].loglog(counts, [t * 1e3 for t, _ in by_stages], "o-", label="measured")
     axes[1].loglog(counts, [by_stages[0][0] * 1e3 * c for c in counts], ":", color="0.5", label="linear")

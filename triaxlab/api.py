@@ -183,7 +183,7 @@ def _record(run, data: dict[str, np.ndarray], I0: float) -> StageRecord:
         start_time=run.t_start,
         end_time=t_end,
         reason=out.reason,
-        status=out.status,
+        status=str(out.status),
         axial_strain_end=eps,
         q_end=q,
         max_inertial_ratio=float(I.max() / I0) if I.size else 0.0,

@@ -147,7 +147,7 @@ def solve_protocols(protocols: list[Protocol | Exception], columns: dict[str, np
         if c is None:
             continue
         _, runs, _ = c
-        status[i] = next((r.output.status for r in runs if r.output.status != "ok"), "complete")
+        status[i] = next((str(r.output.status) for r in runs if r.output.status != "ok"), "complete")
         stopped = next((r for r in runs if r.output.status != "ok"), None)
         if stopped is not None:
             message[i] = f"stage {stopped.index} ({stopped.label}): {stopped.output.reason}"

@@ -11,7 +11,7 @@ from .errors import InputError
 from .model import StressPath
 from .protocol import Protocol
 from .sampling import SampleLimit
-from .solve.common import Cases, Context, StageOutput, State, each, stage_error
+from .solve.common import Cases, Context, StageOutput, StageStatus, State, each, stage_error
 from .solve.consolidation import solve_consolidation
 from .solve.strain import solve_relaxation, solve_relaxation_many, solve_strain_rate, solve_strain_rate_many
 from .solve.stress import solve_creep, solve_creep_many, solve_stress_rate
@@ -111,13 +111,13 @@ def _advance(protocols: list[Protocol], progress: Progress | None) -> list:
                     errors[k] = out  # nothing computed yet (an input error, nothing is written), or a fault
                     continue
                 # Found only once the earlier stages ran: stop here and keep what was computed.
-                out = StageOutput(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), f"unreachable: {out}", status="unreachable")
+                out = StageOutput(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), f"unreachable: {out}", status=StageStatus.UNREACHABLE)
             runs[k].append(StageRun(i, stage.kind, stage.label, state.t, out, stage.name, stage.cycle))
             if out.t.size:
                 t_end, gamma, q, rate = out.end
                 confining = float(out.confining[-1]) if out.confining is not None else state.confining
                 states[k] = State(state.t + t_end, gamma, q, rate, confining)
-            if out.status == "ok":
+            if out.status == StageStatus.OK:
                 still.append(k)
         active = still
     if progress:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
@@ -107,6 +108,16 @@ class State:
     confining: float | None = None  # sigma3 (or p'), where a consolidation has not yet brought it to the path's
 
 
+class StageStatus(StrEnum):
+    """How a stage ended. Anything but OK stops the run after the stage (its results are kept)."""
+
+    OK = "ok"  # its own end: a duration or an until condition
+    RUNAWAY = "runaway"  # the flow became collisional (mu reached mu1), or flowed backwards
+    MODEL_LIMIT = "model_limit"  # the law has no state there (mu_m at mu1, q above M p', a solver failure)
+    LIMIT = "limit"  # a bound of the run: the axial strain limit, or a horizon without the stage's condition
+    UNREACHABLE = "unreachable"  # its condition cannot be met from where the earlier stages left it
+
+
 @dataclass
 class StageOutput:
     t: np.ndarray  # since the stage start; t[0] = 0 is the stage's first sample
@@ -114,7 +125,7 @@ class StageOutput:
     q: np.ndarray
     rate: np.ndarray
     reason: str
-    status: str = "ok"  # ok | runaway | model_limit | limit
+    status: StageStatus = StageStatus.OK
     notes: list[str] = field(default_factory=list)
     stats: dict[str, float] = field(default_factory=dict)
     confining: np.ndarray | None = None  # the confining pressure per sample, where it changes (consolidation)

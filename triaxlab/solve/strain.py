@@ -19,6 +19,7 @@ from .common import (
     Cases,
     Context,
     StageOutput,
+    StageStatus,
     chunks,
     State,
     axial,
@@ -235,18 +236,16 @@ def _above_mu1(cases: Cases, owner: np.ndarray, gamma: np.ndarray, q: np.ndarray
 
 
 def _output(ctx: Context, state: State, pl: _Plan, gamma: np.ndarray, q: np.ndarray, rate: np.ndarray, above_mu1: np.ndarray) -> StageOutput:
-    reason = pl.reason
+    reason, status = pl.reason, StageStatus.OK
     if pl.hit:
         reason = pl.target[1]
     elif pl.horizon == pl.t_strain_limit and pl.t_strain_limit < pl.t_cap:
         # The specimen's strain limit comes before the stage's own end: a stop, never "target reached".
-        reason = f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %"
+        reason, status = f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %", StageStatus.LIMIT
         if pl.target is not None:
             q_first = float(stress_at_rate(ctx.par, ctx.path, np.array([state.gamma]), pl.rate)[0])
             reason += f" before q reached {fmt_stress(pl.target[0])} (q went from {fmt_stress(q_first)} to {fmt_stress(float(q[-1]))})"
-    out = StageOutput(pl.times, gamma, q, rate, reason, notes=pl.notes)
-    if reason.startswith("limit:"):
-        out.status = "limit"
+    out = StageOutput(pl.times, gamma, q, rate, reason, status=status, notes=pl.notes)
     if ctx.par.viscous and ctx.par.mu1 < ctx.par.mu_s and pl.rate > 0 and np.any(above_mu1):
         out.notes.append(
             f"negative rate sensitivity: mu_m exceeds mu1 = {ctx.par.mu1:.4g} from "

@@ -32,6 +32,7 @@ from .common import (
     CHUNK,
     Cases,
     Context,
+    StageStatus,
     StageOutput,
     State,
     axial,
@@ -59,12 +60,12 @@ def _validity(ctx: Context, gamma: float, q: float, p: float) -> tuple[str, str]
     r, qs = stress_fraction(ctx.par, gamma, q, p)
     if SQRT3 * ctx.par.mu1 * p <= abs(qs) and q != qs:
         return (
-            "model_limit",
+            StageStatus.MODEL_LIMIT,
             f"model limit: mu_m = {abs(qs) / (SQRT3 * p):.4g} is at or above mu1 = {ctx.par.mu1:.4g}; "
             "the rate inverse has no physical solution under stress control",
         )
     if abs(r) >= RUNAWAY_R:
-        return "runaway", _runaway_reason(ctx, q, qs, p)
+        return StageStatus.RUNAWAY, _runaway_reason(ctx, q, qs, p)
     return None
 
 
@@ -199,7 +200,7 @@ def _met_at_start(stage: Stage, gamma0: float, rate0: float) -> str | None:
     return None
 
 
-def _single_sample(state_gamma: float, q: float, rate: float, reason: str, status: str = "ok") -> StageOutput:
+def _single_sample(state_gamma: float, q: float, rate: float, reason: str, status: StageStatus = StageStatus.OK) -> StageOutput:
     return StageOutput(np.zeros(1), np.array([state_gamma]), np.array([q]), np.array([rate]), reason, status)
 
 
@@ -276,7 +277,7 @@ def _creep_stepping(ctx: Context, stage: Stage, state: State, q: float, p: float
             f"steady flow: q = {fmt_stress(q)} exceeds every quasi-static state (q^s <= {fmt_stress(qs_end)}); "
             f"the strain rate tends to {abs(out.rate[-1]):.3g} 1/s"
         )
-        if out.status == "limit":
+        if out.status == StageStatus.LIMIT:
             out.reason = f"steady flow: no quasi-static state at q = {fmt_stress(q)}; axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %"
     return out
 
@@ -508,24 +509,24 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
         r_end, qs_end = stress_fraction(par, sol.y_end, q_end, p_end)
         mu_m = abs(qs_end) / (SQRT3 * p_end)
         if abs(r_end) > 0.99 and SQRT3 * par.mu1 * p_end > abs(qs_end):
-            out.status, out.reason = "runaway", _runaway_reason(ctx, q_end, qs_end, p_end)
+            out.status, out.reason = StageStatus.RUNAWAY, _runaway_reason(ctx, q_end, qs_end, p_end)
         elif mu_m > par.mu1 * (1 - 1e-3):
-            out.status = "model_limit"
+            out.status = StageStatus.MODEL_LIMIT
             out.reason = (
                 f"model limit: mu_m = {mu_m:.4g} is at or above mu1 = {par.mu1:.4g} (below mu_s = {par.mu_s:.4g}) "
                 f"at q = {fmt_stress(q_end)}; the rate inverse has no physical solution under stress control"
             )
         else:
-            out.status, out.reason = "model_limit", f"solver failure: {sol.message}"
+            out.status, out.reason = StageStatus.MODEL_LIMIT, f"solver failure: {sol.message}"
     elif sol.event == RUNAWAY_REASON:
-        out.status = "runaway"
+        out.status = StageStatus.RUNAWAY
         out.reason = _runaway_reason(ctx, q[-1], float(quasi_static_stress(par, gamma[-1], p[-1])), p[-1])
     elif sol.event == "strain limit":
-        out.status = "limit"
+        out.status = StageStatus.LIMIT
         out.reason = f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %"
-    if no_reason and out.status == "ok":
+    if no_reason and out.status == StageStatus.OK:
         # No condition met before the integration horizon: a stop, never a stage without a reason.
-        out.status = "limit"
+        out.status = StageStatus.LIMIT
         out.reason = f"limit: {horizon:.0e} s passed without meeting the stage's condition; give it a duration"
     out.stats = {"nfev": sol.nfev, "njev": sol.njev, "nsteps": sol.nsteps, "nrejected": sol.nrejected}
     return out
@@ -534,7 +535,7 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
 def _creep_quasi_static(ctx: Context, stage: Stage, state: State, q: float, p: float, t_cap: float) -> StageOutput:
     """Rate-independent model: the strain jumps to the quasi-static state at once."""
     if _quasi_static_capacity_exceeded(ctx, q, p):
-        return _empty(f"model limit: q = {fmt_stress(q)} exceeds the quasi-static capacity M p' = {fmt_stress(ctx.par.M * p)}", "model_limit")
+        return _empty(f"model limit: q = {fmt_stress(q)} exceeds the quasi-static capacity M p' = {fmt_stress(ctx.par.M * p)}", StageStatus.MODEL_LIMIT)
     gamma = float(strain_at_stress(ctx, np.array([q]), np.array([p]))[0])
     if not math.isfinite(t_cap):
         return _single_sample(gamma, q, 0.0, "until: strain_rate_below" if condition(stage, "strain_rate_below") else "quasi-static")
@@ -551,13 +552,13 @@ def _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason) -> Stag
     """
     rate_q = q_of_t(1.0) - q_of_t(0.0)
     q0 = q_of_t(0.0)
-    status = "ok"
+    status = StageStatus.OK
     horizon = t_cap
     if ctx.par.cap_quasi_static:
         t_full = _capacity_time(ctx, q0, rate_q)
         if t_full < horizon:
             horizon = t_full * (1.0 - 1e-12)
-            status, reason = "model_limit", f"model limit: q reaches the quasi-static capacity M p' at t = {t_full:.4g} s"
+            status, reason = StageStatus.MODEL_LIMIT, f"model limit: q reaches the quasi-static capacity M p' at t = {t_full:.4g} s"
 
     def gamma_at(t):
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -577,16 +578,18 @@ def _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason) -> Stag
     eps_target = condition(stage, "axial_strain")
     if eps_target is not None:
         direction = math.copysign(1.0, eps_target - axial(state.gamma)) if eps_target != axial(state.gamma) else 1.0
-        conditions.append(("until: axial_strain", lambda t: direction * (axial(gamma_at(t)) - eps_target)))
+        conditions.append(("until: axial_strain", StageStatus.OK, lambda t: direction * (axial(gamma_at(t)) - eps_target)))
     for kind, sign in (("strain_rate_above", 1.0), ("strain_rate_below", -1.0)):
         threshold = condition(stage, kind)
         if threshold is not None:
-            conditions.append((f"until: {kind}", lambda t, th=threshold, sg=sign: sg * (np.abs(rate_at(t)) - th)))
+            conditions.append((f"until: {kind}", StageStatus.OK, lambda t, th=threshold, sg=sign: sg * (np.abs(rate_at(t)) - th)))
     # Approaching M p' the quasi-static strain grows without bound: no stage goes past the strain limit.
-    conditions.append((f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %", lambda t: np.abs(axial(gamma_at(t))) - AXIAL_STRAIN_LIMIT))
+    conditions.append(
+        (f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %", StageStatus.LIMIT, lambda t: np.abs(axial(gamma_at(t))) - AXIAL_STRAIN_LIMIT)
+    )
     grid = np.linspace(0.0, horizon, 401)
     t_end, end_reason = horizon, reason or "end of ramp"
-    for name, fn in conditions:
+    for name, ends_as, fn in conditions:
         values = fn(grid)
         met = np.nonzero(values >= 0)[0]
         if not met.size:
@@ -594,7 +597,7 @@ def _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason) -> Stag
         k = int(met[0])
         t_hit = 0.0 if k == 0 else illinois(lambda x: float(fn(x)[0]), float(grid[k - 1]), float(grid[k]), float(values[k - 1]), float(values[k]), xtol=1e-15)
         if t_hit < t_end:
-            t_end, end_reason, status = t_hit, name, ("limit" if name.startswith("limit:") else "ok")
+            t_end, end_reason, status = t_hit, name, ends_as
     t = np.unique(np.concatenate([np.linspace(0.0, t_end, 201), [t_end]]))
     q = q0 + rate_q * t
     gamma = gamma_at(t)
