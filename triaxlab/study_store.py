@@ -198,8 +198,11 @@ class ColumnWriter:
         return scale
 
 
-def link(folder: Path, rows: Iterable[dict[str, Any]], columns: list[str], numeric: set[str], attrs: dict[str, Any]) -> tuple[Path, set[str]]:
-    """Write study.h5 from the rows in case order (each row's `file` names the shard that holds its case).
+def link(
+    folder: Path, rows: Iterable[dict[str, Any]], columns: list[str], numeric: set[str], attrs: dict[str, Any], sink=None
+) -> tuple[Path, set[str]]:
+    """Write study.h5 from the rows in case order (each row's `file` names the shard that holds its case);
+    `sink`, if given, receives each row as written (its `file` empty where no shard holds the case).
 
     The per-case columns are written a block at a time, and each sample dataset is a
     virtual dataset mapping runs of consecutive cases to their shards: memory and time
@@ -240,7 +243,10 @@ def link(folder: Path, rows: Iterable[dict[str, Any]], columns: list[str], numer
                         runs.append([name, start, size, n_samples])
                     used.add(name)
                     n_samples += size
-                table.add({**row, "file": name if size else "", "row_size": size})
+                final = {**row, "file": name if size else ""}
+                table.add({**final, "row_size": size})
+                if sink is not None:
+                    sink(final)
             table.close()
             out["row_size"].attrs["sample_dimension"] = "sample"
             out["id"].attrs["long_name"] = "the case's identity: the hash of its resolved protocol"

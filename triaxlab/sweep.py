@@ -437,9 +437,11 @@ def _finish(partial: Path, index_csv: Path, outdir: Path, columns: list[str], st
 
     numeric = _numeric_columns(columns, study)
     attrs = dict(study=study.name, protocol=str(study.protocol), parameters=list(study.parameters))
+    index_h5 = outdir / "index.h5"
     try:
-        _, used = link(outdir, sorted_rows(partial, columns), columns, numeric, attrs)
-        index_h5 = _write_index(sorted_rows(partial, columns), index_csv, outdir / "index.h5", columns, numeric, study, used)
+        # One pass over the journal: each row goes to the study file and to the index as it is read.
+        with _IndexWriter(index_csv, index_h5, columns, numeric, study) as index:
+            _, used = link(outdir, sorted_rows(partial, columns), columns, numeric, attrs, sink=index.add)
     except OSError as exc:
         from .errors import output_error
 
@@ -610,25 +612,41 @@ def _worker_init(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _write_index(rows: Iterable[dict], index_csv: Path, index_h5: Path, columns: list[str], numeric: set[str], study: Study, used: set[str]) -> Path:
-    """index.h5 and index.csv from the rows in case order, a block at a time (index.csv last: it marks a finished study)."""
-    from .study_store import CHUNK_CACHE, ColumnWriter
+class _IndexWriter:
+    """index.h5 and index.csv from rows in case order, a block at a time; they appear when it closes."""
 
-    with atomic_output(index_h5, overwrite=True) as tmp_h5, atomic_output(index_csv, overwrite=True) as tmp_csv:
+    def __init__(self, index_csv: Path, index_h5: Path, columns: list[str], numeric: set[str], study: Study):
+        self.paths, self.columns, self.numeric, self.study = (index_csv, index_h5), columns, numeric, study
+
+    def __enter__(self) -> "_IndexWriter":
+        import contextlib
+
         import h5py
 
-        with h5py.File(tmp_h5, "w", rdcc_nbytes=CHUNK_CACHE) as f, open(tmp_csv, "w", newline="") as fh:
-            table = ColumnWriter(f, columns, numeric)
-            writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
-            writer.writeheader()
-            for row in rows:
-                row = {**row, "file": row["file"] if row.get("file") in used and row.get("status") != "failed" else ""}
-                table.add(row)
-                # The varied inputs as a person reads them (25000, not 24999.999999999993); index.h5 keeps them as generated.
-                writer.writerow({**row, **{p: _shown(row.get(p, "")) for p in study.parameters}})
-            table.close()
-            f.attrs.update(study=study.name, protocol=str(study.protocol), parameters=list(study.parameters))
-    return index_h5
+        from .study_store import CHUNK_CACHE, ColumnWriter
+
+        index_csv, index_h5 = self.paths
+        self.stack = contextlib.ExitStack()
+        # Entered in this order, renamed in the reverse: index.h5 first, then index.csv (which marks a finished study).
+        tmp_csv = self.stack.enter_context(atomic_output(index_csv, overwrite=True))
+        tmp_h5 = self.stack.enter_context(atomic_output(index_h5, overwrite=True))
+        self.f = self.stack.enter_context(h5py.File(tmp_h5, "w", rdcc_nbytes=CHUNK_CACHE))
+        fh = self.stack.enter_context(open(tmp_csv, "w", newline=""))
+        self.table = ColumnWriter(self.f, self.columns, self.numeric)
+        self.writer = csv.DictWriter(fh, fieldnames=self.columns, extrasaction="ignore")
+        self.writer.writeheader()
+        return self
+
+    def add(self, row: dict) -> None:
+        self.table.add(row)
+        # The varied inputs as a person reads them (25000, not 24999.999999999993); index.h5 keeps them as generated.
+        self.writer.writerow({**row, **{p: _shown(row.get(p, "")) for p in self.study.parameters}})
+
+    def __exit__(self, *exc) -> None:
+        if exc[0] is None:
+            self.table.close()
+            self.f.attrs.update(study=self.study.name, protocol=str(self.study.protocol), parameters=list(self.study.parameters))
+        self.stack.__exit__(*exc)
 
 
 def _shown(value: str) -> str:
