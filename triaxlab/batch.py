@@ -21,7 +21,7 @@ from .errors import InputError
 from .model import StressPath, parameters_at, stack_parameters
 from .overrides import parse_path, with_values
 from .protocol import Protocol, protocol_from_document
-from .result import Result
+from .result import SPECIMEN_DATASETS, Result
 from .sequencer import run_stages_many, stitch
 from .solve.common import chunks
 from .yamlsource import Document
@@ -94,7 +94,7 @@ class BatchResult:
         return result_of(protocol, runs, ctx, data, provenance=provenance)
 
 
-_SPECIMEN = ("axial_displacement", "axial_force", "deviator_force")
+_SPECIMEN = tuple(SPECIMEN_DATASETS)
 
 
 def run_batch(
