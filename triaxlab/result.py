@@ -325,7 +325,7 @@ def regime(s: StageRecord) -> str:
     if s.max_viscous_share < VISCOUS_SHARE_THRESHOLD:
         text += (
             f"; the viscous part stays under {VISCOUS_SHARE_THRESHOLD * 100:g} % of q, so the rate-independent model "
-            "(model.viscous: false) gives this stage to within that"
+            "(model: {law: rate_independent}) gives this stage to within that"
         )
     elif s.max_inertial_ratio > 1:
         text += "; viscous (I > I0)"
