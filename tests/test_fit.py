@@ -216,7 +216,7 @@ def test_existing_folder_refused_then_replaced(tmp_path):
 def test_sigint_leaves_no_output(tmp_path):
     fit_file = _problem(tmp_path, 3)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "triaxlab.cli", "fit", str(fit_file), "-o", str(out), "--starts", "256"],
+    proc = subprocess.Popen([sys.executable, "-m", "triaxlab.cli", "fit", str(fit_file), "-o", str(out), "--starts", "4096"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(1.5)
     proc.send_signal(signal.SIGINT)
