@@ -63,12 +63,10 @@ def run_protocols(names, overrides: list[str] | None = None) -> dict[str, Run]:
 
 
 def stage_samples(result, index: int) -> np.ndarray:
-    """A stage's samples. Stage 0 also holds the isotropic start; it is left out where the stage jumps from it."""
-    sel = result["stage"] == index
-    t = result["time"]
-    if index == 0 and t.size > 1 and t[0] == t[1]:
-        sel[0] = False
-    return sel
+    """A stage's own samples, as a mask; stage 0's isotropic start is left out where stage 0 jumps from it."""
+    mask = np.zeros(result["time"].size, dtype=bool)
+    mask[result.stage_samples(index, from_start=index == 0)] = True
+    return mask
 
 
 def jump(result, index: int, name: str = "deviatoric_stress") -> tuple[float, float]:
@@ -81,14 +79,11 @@ def pin_result(result) -> list[list[list[float]]]:
     """Per stage, [t, eps_a, q] at fixed fractions of the stage's duration."""
     out = []
     for s in result.stages:
-        sel = np.nonzero(stage_samples(result, s.index))[0]
+        # From the state at the stage's start, after any jump.
+        sel = result.stage_samples(s.index, from_start=True)
         if not sel.size:
             out.append([])
             continue
-        # From the state at the stage's start, after any jump: its own first sample, or where the
-        # stage starts without a jump (that sample is the previous stage's last), the shared one.
-        if result["time"][sel[0]] > s.start_time and sel[0] > 0:
-            sel = np.concatenate([[sel[0] - 1], sel])
         t = result["time"][sel]
         eps = result["axial_strain"][sel]
         q = result["deviatoric_stress"][sel]

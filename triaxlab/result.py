@@ -103,8 +103,24 @@ class Result:
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[name]
 
-    def stage_slice(self, index: int) -> np.ndarray:
-        return self.data["stage"] == index
+    def stage_samples(self, index: int, *, from_start: bool = False) -> np.ndarray:
+        """The indices of stage `index`'s samples, in order.
+
+        A stage's own samples are those recorded with its index. A stage that starts
+        without a jump shares its first state with the previous stage's last sample,
+        which is not repeated; stage 0 also holds the isotropic start. With
+        from_start, the samples run from the state at the stage's start after any
+        jump: the shared sample is included, and stage 0's isotropic start is left
+        out where stage 0 jumps from it at once.
+        """
+        own = np.nonzero(self.data["stage"] == index)[0]
+        if not from_start or not own.size:
+            return own
+        t = self.data["time"]
+        if index == 0:
+            return own[1:] if own.size > 1 and t[own[0]] == t[own[1]] else own
+        start = self.stages[index].start_time if index < len(self.stages) else t[own[0]]
+        return np.concatenate([[own[0] - 1], own]) if t[own[0]] > start and own[0] > 0 else own
 
     # --- summaries -----------------------------------------------------------
 
@@ -387,7 +403,7 @@ def stage_figures(result: "Result", s: StageRecord) -> dict[str, float]:
     import math
 
     d = result.data
-    sel = np.nonzero(d["stage"] == s.index)[0]
+    sel = result.stage_samples(s.index)
     out = dict.fromkeys(STAGE_FIGURES, math.nan)
     if not sel.size:
         return out

@@ -191,10 +191,10 @@ def scalar_outputs(result, n_stages: int, rate_threshold: float) -> dict[str, fl
     for s, figures in zip(result.stages[:n_stages], result.stage_figures()):
         out[f"label_{s.index}"] = s.name
         out.update({f"{name}_{s.index}": value for name, value in figures.items()})
-        sel = d["stage"] == s.index
-        if s.index and sel.any():
+        sel = result.stage_samples(s.index)
+        if s.index and sel.size:
             # Relative jump of q where the stage starts (a rate jump, a load step, a relaxation).
-            k = int(np.argmax(sel))
+            k = int(sel[0])
             before = d["deviatoric_stress"][k - 1]
             out[f"q_jump_{s.index}"] = float((d["deviatoric_stress"][k] - before) / before) if before else math.nan
         rate = np.abs(d["shear_strain_rate"][sel])

@@ -81,8 +81,8 @@ def verify(protocol: Protocol, result) -> Verification:
 
 
 def _stage_curve(result, index: int, start: float):
-    sel = result["stage"] == index
-    if sel.sum() < 1:
+    sel = result.stage_samples(index)
+    if not sel.size:
         return None
     t = result["time"][sel] - start
     keep = t >= 0
