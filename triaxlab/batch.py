@@ -22,7 +22,7 @@ from .model import StressPath, parameters_at, stack_parameters
 from .overrides import parse_path, with_values
 from .protocol import Protocol, protocol_from_document
 from .result import SPECIMEN_DATASETS, Result
-from .sequencer import run_stages_many, stitch
+from .sequencer import RAW_FIELDS, join_parts, run_stages_many, stitch_parts
 from .solve.common import chunks
 from .yamlsource import Document
 
@@ -165,8 +165,8 @@ def _datasets(cases: list) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Every case's datasets, end to end, derived for all cases of one model at once."""
     from .api import derive_fields, specimen_fields
 
-    raws = [stitch(c[1], c[0].initial_pressure, c[0].confining) if c is not None else None for c in cases]
-    sizes = np.array([r["time"].size if r is not None else 0 for r in raws], dtype=np.int64)
+    raws = [stitch_parts(c[1], c[0].initial_pressure, c[0].confining) if c is not None else None for c in cases]
+    sizes = np.array([sum(p.size for p in r["time"]) if r is not None else 0 for r in raws], dtype=np.int64)
     offsets = np.concatenate([[0], np.cumsum(sizes)])
     data: dict[str, np.ndarray] = {}
     # Cases of one model (switches and path) are derived in one evaluation.
@@ -177,7 +177,7 @@ def _datasets(cases: list) -> tuple[dict[str, np.ndarray], np.ndarray]:
             groups.setdefault((ctx.path.kind, ctx.par.viscous, ctx.par.cap_quasi_static), []).append(i)
     total = int(offsets[-1])
     for (kind, _, _), members in groups.items():
-        raw = {key: np.concatenate([raws[i][key] for i in members]) for key in raws[members[0]]}
+        raw = {key: join_parts([part for i in members for part in raws[i][key]], key) for key in RAW_FIELDS}
         owner = np.repeat(np.arange(len(members)), sizes[members])
         stacked = stack_parameters([cases[i][2].par for i in members])
         fields: dict[str, np.ndarray] = {}

@@ -125,6 +125,10 @@ def _advance(protocols: list[Protocol], progress: Progress | None) -> list:
     return [errors[k] if errors[k] is not None else (runs[k], ctxs[k]) for k in range(len(protocols))]
 
 
+#: the raw datasets of a run, in the order stitch_parts gives them
+RAW_FIELDS = ("time", "shear_strain", "deviatoric_stress", "shear_strain_rate", "stage", "cycle", "confining")
+
+
 def stitch(runs: list[StageRun], initial_pressure: float, confining: float) -> dict[str, np.ndarray]:
     """One time axis for the whole run, starting at the isotropic state at initial_pressure.
 
@@ -134,39 +138,53 @@ def stitch(runs: list[StageRun], initial_pressure: float, confining: float) -> d
     in their last bits. Each sample carries its confining pressure:
     the path's, except in consolidate stages.
     """
-    t = [np.zeros(1)]
-    gamma = [np.zeros(1)]
-    q = [np.zeros(1)]
-    rate = [np.zeros(1)]
-    stage = [np.zeros(1, dtype=np.int32)]
-    cycle = [np.zeros(1, dtype=np.int32)]
-    press = [np.full(1, initial_pressure)]
+    return {name: join_parts(parts, name) for name, parts in stitch_parts(runs, initial_pressure, confining).items()}
+
+
+#: the integer raw datasets
+_INTEGER = ("stage", "cycle")
+
+
+def stitch_parts(runs: list[StageRun], initial_pressure: float, confining: float) -> dict[str, list]:
+    """stitch's pieces before they are joined (join_parts): arrays, or (value, count) for a value held over
+    a stage's samples. A batch joins every case's pieces at once."""
+    parts: dict[str, list] = {
+        "time": [np.zeros(1)],
+        "shear_strain": [np.zeros(1)],
+        "deviatoric_stress": [np.zeros(1)],
+        "shear_strain_rate": [np.zeros(1)],
+        "stage": [(0, 1)],
+        "cycle": [(0, 1)],
+        "confining": [(initial_pressure, 1)],
+    }
     last = (0.0, 0.0, 0.0, initial_pressure)
     for run in runs:
         out = run.output
         if not out.t.size:
             continue
-        c = out.confining if out.confining is not None else np.full(out.t.size, confining)
-        first = (out.gamma[0], out.q[0], out.rate[0], c[0])
-        keep = 1 if _same_state(first, last) else 0
-        sl = slice(keep, None)
-        t.append(run.t_start + out.t[sl])
-        gamma.append(out.gamma[sl])
-        q.append(out.q[sl])
-        rate.append(out.rate[sl])
-        press.append(c[sl])
-        stage.append(np.full(out.t[sl].size, run.index, dtype=np.int32))
-        cycle.append(np.full(out.t[sl].size, run.cycle, dtype=np.int32))
-        last = (float(out.gamma[-1]), float(out.q[-1]), float(out.rate[-1]), float(c[-1]))
-    return {
-        "time": np.concatenate(t),
-        "shear_strain": np.concatenate(gamma),
-        "deviatoric_stress": np.concatenate(q),
-        "shear_strain_rate": np.concatenate(rate),
-        "stage": np.concatenate(stage),
-        "cycle": np.concatenate(cycle),
-        "confining": np.concatenate(press),
-    }
+        c_first = out.confining[0] if out.confining is not None else confining
+        first = (out.gamma[0], out.q[0], out.rate[0], c_first)
+        sl = slice(1 if _same_state(first, last) else 0, None)
+        n = out.t[sl].size
+        parts["time"].append(run.t_start + out.t[sl])
+        parts["shear_strain"].append(out.gamma[sl])
+        parts["deviatoric_stress"].append(out.q[sl])
+        parts["shear_strain_rate"].append(out.rate[sl])
+        parts["confining"].append(out.confining[sl] if out.confining is not None else (confining, n))
+        parts["stage"].append((run.index, n))
+        parts["cycle"].append((run.cycle, n))
+        c_last = out.confining[-1] if out.confining is not None else confining
+        last = (float(out.gamma[-1]), float(out.q[-1]), float(out.rate[-1]), float(c_last))
+    return parts
+
+
+def join_parts(parts: list, name: str) -> np.ndarray:
+    """One array from stitch_parts' pieces of dataset `name` (of one run, or of many end to end)."""
+    dtype = np.int32 if name in _INTEGER else float
+    if all(isinstance(p, tuple) for p in parts):
+        values, counts = zip(*parts) if parts else ((), ())
+        return np.repeat(np.array(values, dtype=dtype), np.array(counts, dtype=np.int64))
+    return np.concatenate([np.full(p[1], p[0], dtype=dtype) if isinstance(p, tuple) else np.asarray(p, dtype=dtype) for p in parts])
 
 
 def _same_state(a: tuple, b: tuple) -> bool:
