@@ -97,6 +97,11 @@ def ragged(parts: list[np.ndarray], labels=None) -> tuple[np.ndarray, np.ndarray
     return flat, np.repeat(labels, sizes), offsets
 
 
+def spread(values, sizes) -> np.ndarray:
+    """values[i] repeated sizes[i] times, end to end (a per-part value over a ragged array's elements)."""
+    return np.repeat(np.asarray(values, dtype=float), np.asarray(sizes, dtype=np.int64))
+
+
 @dataclass(frozen=True)
 class State:
     """What carries over from stage to stage."""

@@ -29,6 +29,7 @@ from .common import (
     each,
     only,
     ragged,
+    spread,
     stage_error,
     time_limit,
     time_reason,
@@ -214,7 +215,7 @@ def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State
 
     gamma_parts = [states[pl.k].gamma + pl.rate * pl.times for pl in plans]
     gamma, owner, offsets = ragged(gamma_parts, owners)
-    rate = ragged([np.full(pl.times.size, pl.rate) for pl in plans])[0]
+    rate = spread([pl.rate for pl in plans], np.diff(offsets))
     q = cases.q_at(owner, gamma, rate)
     above_mu1 = _above_mu1(cases, owner, gamma, q)
     for i, pl in enumerate(plans):
@@ -275,8 +276,8 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
             parts.append(t)
         plans = [m["pl"] for m in live]
         t_flat, owners, offsets = ragged(parts, [pl.k for pl in plans])
-        g0 = ragged([np.full(t.size, states[pl.k].gamma) for t, pl in zip(parts, plans)])[0]
-        rates = ragged([np.full(t.size, pl.rate) for t, pl in zip(parts, plans)])[0]
+        g0 = spread([states[pl.k].gamma for pl in plans], np.diff(offsets))
+        rates = spread([pl.rate for pl in plans], np.diff(offsets))
         q_flat = cases.q_at(owners, g0 + rates * t_flat, rates)
         still = []
         for i, m in enumerate(live):
