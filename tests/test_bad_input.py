@@ -13,6 +13,8 @@ from triaxlab.resources import shipped_dir
 BAD = Path(__file__).parent / "data" / "bad"
 PROTOCOLS = sorted(BAD.glob("*.yaml"))
 OPTIONS = [line.split(" | ") for line in (BAD / "options.txt").read_text().splitlines() if line and not line.startswith("#")]
+#: the line an error must name, for the protocols where a line is known
+LINES = dict(line.split() for line in (BAD / "lines.txt").read_text().splitlines() if line and not line.startswith("#"))
 runner = CliRunner()
 
 
@@ -43,6 +45,8 @@ def test_bad_protocol(tmp_path, path):
     out = tmp_path / "out.h5"
     res = runner.invoke(app, ["run", str(path), "-o", str(out)])
     check_refused(res, expected_fragment(path), str(path), out)
+    if path.stem in LINES:
+        assert f"error: {path}:{LINES[path.stem]}: " in res.output, res.output
 
 
 @pytest.mark.parametrize("args,fragment", OPTIONS, ids=[a for a, _ in OPTIONS])

@@ -1,4 +1,4 @@
-"""The command line: exit codes, messages with file, line and field, and nothing lost on error."""
+"""The command line: exit codes, summaries, overrides and what is written (bad input: tests/data/bad, test_bad_input.py)."""
 
 import json
 
@@ -108,70 +108,3 @@ def test_materials_list_and_show():
     assert res.exit_code == 2 and "did you mean 'miho'" in res.output
 
 
-BAD = [
-    # (protocol text or None for a special file, fragment the message must contain, line)
-    ("triaxlab: 2\n" + GOOD.split("\n", 1)[1], "unsupported schema version 2", 1),
-    (GOOD.replace("initial:", "intial:"), "did you mean 'initial'", 3),
-    (GOOD.replace("50 kPa", "50 m"), "expected a pressure", 3),
-    (GOOD.replace("50 kPa", "50 kPaa"), "unknown unit 'kPaa'", 3),
-    (GOOD.replace("duration: 10 min", "duration: -10 min"), "must be positive", 6),
-    (GOOD.replace("0.0625 %/min", "0.0625 kPa"), "expected a rate", 5),
-    (GOOD.replace("strain_rate:", "strain_rat:"), "did you mean 'strain_rate'", 5),
-    (GOOD.replace("material: miho", "material: sand"), "unknown material 'sand'", 2),
-    (GOOD.replace("material: miho", "material: {base: miho, relative_density: 120 %}"), "relative_density: must lie in [0, 1]", 2),
-    (GOOD.replace("material: miho", "material: {base: miho, e_min: 1.2}"), "must be larger than e_min", 2),
-    (GOOD.replace("material: miho", "material: {base: miho, mu1: -1}"), "material.mu1: must be positive", 2),
-    (GOOD.replace("{dq: 10 kPa, duration: 10 min}", "{dq: 10 kPa, until: {q: 1 kPa}}"), "'q' can never end a creep stage", 6),
-    (GOOD.replace("stages:", "stages:\n  - repeat: {times: 0, stages: []}"), "'times' must be a whole number of at least 1", 5),
-    ("stages: [\n", "YAML syntax error", 2),
-    ("", "the file is empty", None),
-    (GOOD.replace("{dq: 10 kPa, duration: 10 min}", "{dq: 10 kPa}"), "needs 'until' or 'duration'", 6),
-]
-
-
-@pytest.mark.parametrize("text,fragment,line", BAD)
-def test_bad_protocols(tmp_path, write_protocol, text, fragment, line):
-    path = write_protocol(text)
-    out = tmp_path / "out.h5"
-    res = invoke("run", path, "-o", out)
-    assert res.exit_code == 2, res.output
-    assert fragment in res.output
-    message = [l for l in res.output.splitlines() if l.startswith("error:")]
-    assert len(message) == 1
-    where = f"{path}:{line}:" if line else f"{path}:"
-    assert where in message[0]
-    assert "Traceback" not in res.output
-    assert not out.exists()
-
-
-def test_missing_and_binary_files(tmp_path):
-    res = invoke("run", tmp_path / "nope.yaml", "-o", tmp_path / "o.h5")
-    assert res.exit_code == 2 and "file not found" in res.output
-    binary = tmp_path / "b.yaml"
-    binary.write_bytes(b"\x00\x01\x02binary")
-    res = invoke("run", binary, "-o", tmp_path / "o.h5")
-    assert res.exit_code == 2 and "binary file" in res.output
-    assert not (tmp_path / "o.h5").exists()
-
-
-@pytest.mark.parametrize(
-    "option,fragment",
-    [
-        ("initial.cell_pressure", "expected KEY=VALUE"),
-        ("initial.cell_pressure=20 m", "expected a pressure"),
-        ("stages[9].creep.dq=1 kPa", "out of range"),
-        ("material.I0=abc", "is not a number followed by a unit"),
-        ("bad..key=1", "bad key"),
-    ],
-)
-def test_bad_set_options(tmp_path, option, fragment):
-    res = invoke("run", QUICKSTART, "-o", tmp_path / "o.h5", "--set", option)
-    assert res.exit_code == 2, res.output
-    assert fragment in res.output
-    assert f"--set {option}" in res.output
-    assert not (tmp_path / "o.h5").exists()
-
-
-def test_bad_accuracy_option(tmp_path):
-    res = invoke("run", QUICKSTART, "-o", tmp_path / "o.h5", "--accuracy", "defualt")
-    assert res.exit_code == 2 and "did you mean 'default'" in res.output
