@@ -1,0 +1,166 @@
+"""The building blocks under the solvers, each against an independent form of what it must do."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from triaxlab import model
+from triaxlab.overrides import with_values
+from triaxlab.sampling import SampleClock, SampleLimit
+from triaxlab.sequencer import StageRun, join_parts, stitch, stitch_parts
+from triaxlab.solve.common import StageOutput, ragged, spread
+from triaxlab.solve.gauss_creep import _segment_cumsum
+from triaxlab.solve.roots import illinois, illinois_many
+from triaxlab.yamlsource import Document
+
+
+def reference_between(clock: SampleClock, ta: float, tb: float) -> list[float]:
+    """The sample times in (ta, tb], written as the plain loop over the clock's definition."""
+    n = clock.per_decade
+    ratio = 10.0 ** (1.0 / n)
+    if math.isfinite(clock.max_dt):
+        t_x = clock.max_dt / (ratio - 1.0)
+        k_switch = 0 if clock.first >= t_x else math.ceil(n * math.log10(t_x / clock.first))
+        t_switch = clock.first if clock.first >= t_x else clock.first * 10.0 ** (k_switch / n)
+    else:
+        k_switch, t_switch = math.inf, math.inf
+    out, k = [], 0
+    while k <= k_switch:
+        t = clock.first * 10.0 ** (k / n)
+        if t > tb:
+            break
+        if t > ta:
+            out.append(t)
+        k += 1
+    if math.isfinite(t_switch):
+        j = 1
+        while True:
+            t = t_switch + j * clock.max_dt
+            if t > tb:
+                break
+            if t > ta:
+                out.append(t)
+            j += 1
+    return out
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    first=st.floats(1e-6, 100.0),
+    per_decade=st.sampled_from([1, 5, 20, 40]),
+    max_dt=st.one_of(st.just(math.inf), st.floats(1e-2, 1e3)),
+    ta=st.one_of(st.just(0.0), st.floats(1e-7, 1e4)),
+    span=st.floats(1e-6, 1e5),
+)
+def test_sample_clock_gives_the_times_of_its_definition(first, per_decade, max_dt, ta, span):
+    clock = SampleClock(first=first, per_decade=per_decade, max_dt=max_dt)
+    tb = ta + span
+    if clock.estimate(ta, tb) > 2e5:
+        return
+    assert clock.between(ta, tb) == reference_between(clock, ta, tb)  # the same floats, bit for bit
+    # Any window is a slice of the one sequence.
+    assert clock.between(ta, tb) == [t for t in clock.between(0.0, tb) if t > ta]
+
+
+def test_sample_clock_refuses_too_many_samples():
+    clock = SampleClock(first=1e-3, per_decade=20, max_dt=1e-3, max_samples=1000)
+    with pytest.raises(SampleLimit):
+        clock.between(0.0, 10.0)
+    assert len(clock.between(0.0, 0.5)) < 1000
+
+
+def test_illinois_many_takes_the_scalar_methods_steps():
+    rng = np.random.default_rng(4)
+    roots = rng.uniform(-2, 2, 200)
+    powers = rng.integers(1, 6, 200)
+
+    def f_scalar(i):
+        return lambda x: math.copysign(abs(x - roots[i]) ** powers[i], x - roots[i]) + 0.01 * (x - roots[i])
+
+    a, b = roots - rng.uniform(0.1, 3, 200), roots + rng.uniform(0.1, 3, 200)
+    fa = np.array([f_scalar(i)(a[i]) for i in range(200)])
+    fb = np.array([f_scalar(i)(b[i]) for i in range(200)])
+    calls = []
+
+    def f_many(x, idx):
+        calls.append(np.size(idx))
+        return np.array([f_scalar(i)(xi) for i, xi in zip(np.atleast_1d(idx), np.atleast_1d(x))])
+
+    many = illinois_many(f_many, a, b, fa, fb, xtol=1e-15)
+    alone = np.array([illinois(f_scalar(i), a[i], b[i], fa[i], fb[i], xtol=1e-15) for i in range(200)])
+    assert np.array_equal(many, alone)
+    assert max(calls) == 200 and min(calls) < 200  # converged brackets drop out
+    # An end that is a root already is returned as it is.
+    out = illinois_many(f_many, np.array([0.0, -1.0]), np.array([1.0, 0.0]), np.array([0.0, -1.0]), np.array([1.0, 0.0]))
+    assert list(out) == [0.0, 0.0]
+
+
+def test_segment_cumsum_is_each_cases_own_cumsum():
+    rng = np.random.default_rng(1)
+    sizes = [3, 1, 7, 2, 5]
+    values = [rng.uniform(0, 1e8 if k % 2 else 1e-3, n) for k, n in enumerate(sizes)]
+    owner = np.repeat(np.arange(len(sizes)), sizes)
+    got = _segment_cumsum(np.concatenate(values), owner)
+    assert np.array_equal(got, np.concatenate([np.cumsum(v) for v in values]))  # exact, not to rounding of others
+
+
+def test_ragged_and_spread():
+    parts = [np.arange(3.0), np.arange(2.0) + 10, np.zeros(0), np.ones(1)]
+    flat, labels, offsets = ragged(parts, [7, 8, 9, 10])
+    assert list(flat) == [0, 1, 2, 10, 11, 1] and list(labels) == [7, 7, 7, 8, 8, 10] and list(offsets) == [0, 3, 5, 5, 6]
+    assert list(spread([1.5, 2.5, 9.0, 4.0], np.diff(offsets))) == [1.5] * 3 + [2.5] * 2 + [4.0]
+    one, label, _ = ragged([np.arange(4.0)], [3])
+    assert one.size == 4 and list(label) == [3] * 4 and label.strides == (0,)  # one part: no label array
+
+
+def test_stacked_parameters_keep_shared_fields_as_floats():
+    a = model.ModelParameters(0.7, 1.6e-4, 2650.0, 1.3, 1000.0, 2e-3, 5e-3, 0.5, 1.0, 101325.0, 1.2, 1e-7)
+    b = a.with_options(M=1.4, I0=2e-7)
+    stacked = model.stack_parameters([a, b, a])
+    assert stacked.varying == ("M", "I0")
+    assert isinstance(stacked.A0, float) and list(stacked.M) == [1.3, 1.4, 1.3]
+    picked = model.parameters_at(stacked, np.array([1, 1, 0]))
+    assert list(picked.M) == [1.4, 1.4, 1.3] and picked.A0 == 1000.0
+    assert model.stack_parameters([a]) == a  # one case computes exactly as alone
+    with pytest.raises(ValueError, match="switches"):
+        model.stack_parameters([a, a.with_options(viscous=False)])
+
+
+def _run(index, t_start, t, gamma, q, rate, confining=None, cycle=0):
+    out = StageOutput(np.array(t), np.array(gamma), np.array(q), np.array(rate), "duration", confining=None if confining is None else np.array(confining))
+    return StageRun(index, "creep", f"stages[{index}]", t_start, out, cycle=cycle)
+
+
+def test_stitch_keeps_a_stage_start_only_where_something_jumps():
+    runs = [
+        _run(0, 0.0, [0, 1, 2], [0.0, 1e-3, 2e-3], [0.0, 5e3, 6e3], [1e-4, 1e-4, 1e-4]),
+        # starts where stage 0 ended, to rounding: no jump, its first sample is dropped
+        _run(1, 2.0, [0, 1], [2e-3 * (1 + 1e-15), 3e-3], [6e3, 6e3], [1e-4, 1e-5]),
+        # a rate jump: kept (two samples at t = 3)
+        _run(2, 3.0, [0, 1], [3e-3, 4e-3], [6e3, 7e3], [1e-3, 1e-3], cycle=2),
+        # a consolidation's pressure per sample
+        _run(3, 4.0, [0, 2], [4e-3, 4e-3], [7e3, 7e3], [1e-3, 1e-3], confining=[5e4, 8e4]),
+    ]
+    raw = stitch(runs, 5e4, 5e4)
+    assert list(raw["time"]) == [0, 0, 1, 2, 3, 3, 4, 6]
+    assert list(raw["stage"]) == [0, 0, 0, 0, 1, 2, 2, 3] and raw["stage"].dtype == np.int32
+    assert list(raw["cycle"]) == [0, 0, 0, 0, 0, 2, 2, 0]
+    assert list(raw["confining"]) == [5e4] * 7 + [8e4]
+    # The pieces joined in one go (as a batch joins many runs) give the same arrays.
+    parts = stitch_parts(runs, 5e4, 5e4)
+    for name, values in raw.items():
+        assert np.array_equal(join_parts(parts[name], name), values)
+
+
+def test_with_values_copies_only_what_it_changes():
+    doc = Document({"material": "miho", "initial": {"cell_pressure": "50 kPa"}, "stages": [{"creep": {"dq": "1 kPa"}}]}, "p.yaml")
+    changed = with_values(doc, [(("material", "M"), 1.3, "table M[0]"), (("stages", 0, "creep", "dq"), "2 kPa", "table dq[0]")])
+    assert changed.data["material"] == {"base": "miho", "M": 1.3}
+    assert changed.data["stages"][0]["creep"]["dq"] == "2 kPa"
+    assert doc.data == {"material": "miho", "initial": {"cell_pressure": "50 kPa"}, "stages": [{"creep": {"dq": "1 kPa"}}]}
+    assert changed.data["initial"] is doc.data["initial"]  # untouched parts are shared
+    assert changed.origin_of(("stages", 0, "creep", "dq")) == "table dq[0]" and doc.origins == {}
