@@ -83,6 +83,9 @@ class GaussCreep:
         return out
 
     def _panels(self) -> None:
+        if self.single:
+            self._panels_of_one()
+            return
         cases = np.nonzero(self.ok)[0]
         # Edges from u0 down to the tail, about one unit of u a panel to start with.
         a_parts, b_parts, o_parts = [], [], []
@@ -161,8 +164,35 @@ class GaussCreep:
         self._span = float(np.max((self.u0 - self.u_tail)[has])) + 2.0 if np.any(has) else 2.0
         self._u_keys = edge_owner * self._span + np.where(valid, self.u0[edge_owner] - np.nan_to_num(edges, nan=0.0), 0.0)
 
+    def _panels_of_one(self) -> None:
+        """_panels for one case: the same panels, halved by the same test, without per-panel case indices."""
+        if not self.ok[0]:
+            self._one_case(np.zeros(0), np.zeros(0), np.zeros(0))
+            return
+        u0, u_tail, tol = float(self.u0[0]), float(self.u_tail[0]), float(self.tol[0])
+        edges = np.linspace(u0, u_tail, max(4, int(math.ceil(u0 - u_tail))) + 1)
+        for _ in range(MAX_LEVELS):
+            a, b = edges[:-1], edges[1:]
+            i8, i16 = self._sum(a, b, 0, _X8, _W8), self._sum(a, b, 0, _X16, _W16)
+            if not (np.all(np.isfinite(i16)) and np.all(i16 > 0)):
+                self.ok[0] = False
+                break
+            total = np.cumsum(i16)
+            bad = np.abs(i16 - i8) > 0.1 * tol * np.maximum(total, total[-1] * 1e-300)
+            if not bad.any():
+                self._one_case(a, b, i16)
+                return
+            edges = np.sort(np.concatenate([edges, 0.5 * (a[bad] + b[bad])]))[::-1]
+        self.ok[0] = False
+        self._one_case(np.zeros(0), np.zeros(0), np.zeros(0))
+
     def _one_case(self, A: np.ndarray, B: np.ndarray, I: np.ndarray) -> None:
         """The per-case tables of _panels for one case: its edges, t at each edge, slopes there."""
+        if not A.size:  # the method does not apply: tables that say so
+            self.edges, self.cumulative = np.full(1, np.nan), np.zeros(1)
+            self.edge_owner, self.panel_offsets, self.edge_offsets = np.zeros(1, np.int64), np.array([0, 0]), np.array([0, 1])
+            self.t_tail, self.slopes, self._span, self._u_keys = np.full(1, np.nan), np.full(1, np.nan), 2.0, np.zeros(1)
+            return
         self.edges = np.append(A, B[-1])
         self.cumulative = np.concatenate([[0.0], np.cumsum(I)])
         self.edge_owner = np.zeros(self.edges.size, np.int64)
