@@ -143,6 +143,7 @@ def run(
     dest = output if output is not None else Path.cwd() / f"{protocol.stem}.h5"
     progress = _Progress(not quiet and not json_out)
     written: list[Path] = []
+    before: tuple | None = None  # the destination as it was, once the result is about to be written
     with _Signals():
         try:
             from .api import run as run_protocol
@@ -164,6 +165,7 @@ def run(
             checkpoint()
             progress.close()
             # The result is committed once its file is renamed into place; pictures come after.
+            before = _identity(dest)
             try:
                 result.write_hdf5(dest, overwrite=overwrite)
             except OSError as exc:
@@ -187,11 +189,23 @@ def run(
             _fail(exc, debug)
         except (KeyboardInterrupt, Terminated) as exc:
             progress.close()
+            now = _identity(dest)
+            if before is not None and dest not in written and now and now != before:
+                written.append(dest)  # the signal landed after the file was put in place, before it was noted
             _interrupted(exc, dest, written)
     if _received:
         # A signal whose exception was lost (raised inside a callback): never exit 0 after it.
         _interrupted(KeyboardInterrupt() if _received[0] == signal.SIGINT else Terminated(), dest, written)
     raise typer.Exit(result.exit_code)
+
+
+def _identity(path: Path) -> tuple:
+    """What tells one file at a path from another: (), where there is none."""
+    try:
+        st = path.stat()
+    except OSError:
+        return ()
+    return (st.st_ino, st.st_mtime_ns, st.st_size)
 
 
 def _report_run(result, proto, dest: Path, plots: list, json_out: bool, quiet: bool) -> None:
