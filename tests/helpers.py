@@ -1,3 +1,4 @@
+import csv
 import textwrap
 
 import pytest
@@ -26,3 +27,9 @@ def write_study(folder, vary: str, base: str, extra: str = ""):
     path = folder / "study.yaml"
     path.write_text(f"triaxlab_study: 1\nname: s\nprotocol: base.yaml\n{extra}vary:\n" + textwrap.indent(textwrap.dedent(vary), "  "))
     return path
+
+
+def rows(path) -> list[dict]:
+    """The rows of a study's index (or journal) CSV."""
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))

@@ -164,3 +164,22 @@ def test_with_values_copies_only_what_it_changes():
     assert doc.data == {"material": "miho", "initial": {"cell_pressure": "50 kPa"}, "stages": [{"creep": {"dq": "1 kPa"}}]}
     assert changed.data["initial"] is doc.data["initial"]  # untouched parts are shared
     assert changed.origin_of(("stages", 0, "creep", "dq")) == "table dq[0]" and doc.origins == {}
+
+
+@pytest.mark.parametrize("cap", [True, False])
+@pytest.mark.parametrize("viscous", [True, False])
+def test_the_drained_newton_residual_is_the_law(cap, viscous):
+    """stress_at_rate's residual and derivative against q - q^s - q^v from the law's own functions."""
+    par = model.ModelParameters(0.7, 1.6e-4, 2650.0, 1.3, 1000.0, 2e-3, 5e-3, 0.5, 1.0, 101325.0, 1.2, 1e-7, viscous=viscous, cap_quasi_static=cap)
+    sigma3 = 50e3
+    gamma = np.array([-3e-3, -1e-5, 0.0, 1e-6, 2e-4, 4e-3, 5e-2])
+    rate = np.array([-1e-4, -1e-6, 1e-5, 1e-7, 1e-5, 1e-3, 1e-2])
+    q = np.array([-20e3, -1e2, 0.0, 5e2, 30e3, 80e3, 120e3])
+    h, dh = model._DrainedResidual(par, gamma, rate, sigma3)(q)
+    p = sigma3 + q / 3.0
+    expected = q - model.deviatoric_stress(par, gamma, rate, p)
+    assert np.allclose(h, expected, rtol=1e-12, atol=1e-9)
+    step = 1e-3 * (np.abs(q) + sigma3)
+    h_up, _ = model._DrainedResidual(par, gamma, rate, sigma3)(q + step)
+    h_down, _ = model._DrainedResidual(par, gamma, rate, sigma3)(q - step)
+    assert np.allclose(dh, (h_up - h_down) / (2 * step), rtol=1e-5, atol=1e-6)

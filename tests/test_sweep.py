@@ -1,6 +1,5 @@
 """Studies: expansion, the index, process pool and Dask giving the same answer, resume after a kill."""
 
-import csv
 import os
 import re
 import signal
@@ -16,7 +15,7 @@ from typer.testing import CliRunner
 from triaxlab.cli import app
 from triaxlab.study import load_study
 
-from helpers import write_study as write_study_in
+from helpers import rows, write_study as write_study_in
 
 BASE = """\
 triaxlab: 1
@@ -30,11 +29,6 @@ stages:
 
 def write_study(tmp_path, vary: str, extra: str = "", base: str = BASE):
     return write_study_in(tmp_path, vary, base, extra)
-
-
-def rows(index):
-    with open(index, newline="") as fh:
-        return list(csv.DictReader(fh))
 
 
 def test_expansion_product_zip_and_ranges(tmp_path):

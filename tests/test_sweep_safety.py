@@ -1,7 +1,6 @@
 """A study's results are never stale, lost or corrupted: identity on resume, a torn journal, damaged case
 files, one sweep per folder, workers that die with their coordinator, and finished cases kept on SIGTERM."""
 
-import csv
 import os
 import re
 import signal
@@ -17,7 +16,7 @@ from typer.testing import CliRunner
 from triaxlab.cli import app
 from triaxlab.sweep import PARTIAL, StudyLock
 
-from helpers import write_study as write_study_in
+from helpers import rows, write_study as write_study_in
 
 BASE = """\
 triaxlab: 1
@@ -36,11 +35,6 @@ def sweep(folder: Path, *args, code: int = 0):
     res = CliRunner().invoke(app, ["sweep", str(folder / "study.yaml"), "-o", str(folder / "r"), *args])
     assert res.exit_code == code, res.output
     return res
-
-
-def rows(path: Path) -> list[dict]:
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
 
 
 def test_resume_reruns_the_cases_whose_inputs_changed(tmp_path):

@@ -9,7 +9,6 @@ of running it alone.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -18,7 +17,7 @@ import numpy as np
 
 from . import units
 from .errors import InputError
-from .model import StressPath, parameters_at, stack_parameters
+from .model import GAMMA_PER_AXIAL, StressPath, parameters_at, stack_parameters
 from .overrides import parse_path, with_values
 from .protocol import Protocol, protocol_from_document
 from .result import SPECIMEN_DATASETS, Result
@@ -156,7 +155,7 @@ def solve_protocols(protocols: list[Protocol | Exception], columns: dict[str, np
             if r.output.t.size:
                 t_end, gamma, q, _ = r.output.end
                 stage_table["end_time"][i, r.index] = r.t_start + t_end
-                stage_table["axial_strain_end"][i, r.index] = gamma / (math.sqrt(3.0) / 2.0)
+                stage_table["axial_strain_end"][i, r.index] = gamma / GAMMA_PER_AXIAL
                 stage_table["q_end"][i, r.index] = q
     return BatchResult(dict(columns or {}), status.astype(str), message, offsets, data, stage_table, cases)
 
@@ -250,7 +249,7 @@ def _protocols(doc: Document, base_dir: Path, columns: dict[str, np.ndarray], n:
     material_only = all(p[0] == "material" and len(p) > 1 for p in paths.values())
     out: list[Protocol | Exception] = []
     for i in range(n):
-        values = [(paths[key], _cell(col[i].item() if hasattr(col[i], "item") else col[i]), f"table {key}[{i}]") for key, col in columns.items()]
+        values = [(paths[key], _cell(col[i]), f"table {key}[{i}]") for key, col in columns.items()]
         case_doc = with_values(doc, values)
         try:
             if material_only:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .model import GAMMA_PER_AXIAL
 from .result import Result
 
 PANELS = ("q_strain", "strain_time", "q_time", "rate_time", "creep")
@@ -82,7 +83,7 @@ def _strain_rates(result: Result) -> list[float]:
             continue
         sel = (result["stage"] == s.index) & (result["time"] > s.start_time)
         if np.any(sel):
-            rate = float(result["shear_strain_rate"][sel][0]) / (np.sqrt(3.0) / 2.0) * 100 * 60
+            rate = float(result["shear_strain_rate"][sel][0]) / GAMMA_PER_AXIAL * 100 * 60
             if rate not in out:
                 out.append(rate)
     return out
@@ -142,7 +143,7 @@ def _report_figures(result: Result, data, units: str) -> dict:
 
     # the signed strain rate: relaxation (zero) and unloading (negative) stay visible
     ax = axes("rate_time", f"time t ({t_name})", f"axial strain rate dεa/dt ({r_unit})")
-    rate = d["shear_strain_rate"] / (np.sqrt(3.0) / 2.0) * r_k
+    rate = d["shear_strain_rate"] / GAMMA_PER_AXIAL * r_k
     nonzero = np.abs(rate[rate != 0])
     linthresh = float(nonzero.min()) if nonzero.size else 1e-12
     ax.plot(t, rate, "k.", ms=2, label="model")

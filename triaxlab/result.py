@@ -14,6 +14,7 @@ import numpy as np
 from . import __version__
 from .atomic import atomic_hdf5
 from .errors import EXIT_MODEL_LIMIT, EXIT_OK, InputError
+from .model import GAMMA_PER_AXIAL
 
 #: dataset -> (units, long_name), in the order they are written
 DATASETS: dict[str, tuple[str, str]] = {
@@ -415,7 +416,7 @@ def stage_figures(result: "Result", s: StageRecord) -> dict[str, float]:
         delta_axial_strain=float(eps[last] - eps[first]),
         q_start=float(q[first]),
         q_end=float(q[last]),
-        strain_rate_end=float(d["shear_strain_rate"][last]) / (math.sqrt(3.0) / 2.0),
+        strain_rate_end=float(d["shear_strain_rate"][last]) / GAMMA_PER_AXIAL,
     )
     if s.kind == "creep" and sel.size > 1:
         de = np.abs(eps[sel] - eps[first])

@@ -13,17 +13,15 @@ from .protocol import Protocol
 from .sampling import SampleLimit
 from .solve.common import Cases, Context, StageOutput, StageStatus, State, each, stage_error
 from .solve.consolidation import solve_consolidation
-from .solve.strain import solve_relaxation, solve_relaxation_many, solve_strain_rate, solve_strain_rate_many
-from .solve.stress import solve_creep, solve_creep_many, solve_stress_rate
+from .solve.strain import solve_relaxation_many, solve_strain_rate_many
+from .solve.stress import solve_creep_many, solve_stress_rate
 
+#: stage kinds solved case by case
 SOLVERS = {
     "consolidate": solve_consolidation,
-    "strain_rate": solve_strain_rate,
-    "relaxation": solve_relaxation,
-    "creep": solve_creep,
     "stress_rate": solve_stress_rate,
 }
-#: stage kinds solved for many cases together (one model evaluation for all); the others case by case
+#: stage kinds solved for many cases together (one model evaluation for all)
 MANY_SOLVERS = {
     "strain_rate": solve_strain_rate_many,
     "relaxation": solve_relaxation_many,

@@ -295,15 +295,13 @@ def sweep(
     protocol) and the file its row names holds it with that id; every other case runs
     again, failed ones too unless `keep_failed`.
     """
-    from .protocol import load_protocol
-
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     with StudyLock(outdir):
-        return _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progress, checkpoint, load_protocol)
+        return _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progress, checkpoint)
 
 
-def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progress, checkpoint, load_protocol) -> SweepSummary:
+def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progress, checkpoint) -> SweepSummary:
     from .study_store import SHARDS, Shelf
 
     partial = outdir / PARTIAL
@@ -311,7 +309,16 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
     if (index_csv.exists() or partial.exists()) and not resume:
         raise InputError("holds a study already; pass --resume to continue it, or choose another -o", file=str(outdir))
     (outdir / SHARDS).mkdir(exist_ok=True)
-    n_stages = len(load_protocol(study.protocol).stages)
+    documents: dict = {}  # the base protocol, read once for every case the coordinator checks
+
+    def current_id(assignments: tuple) -> str | None:
+        """The id a case has now; None if its inputs are refused now."""
+        try:
+            return case_id(case_protocol(str(study.protocol), assignments, documents))
+        except InputError:
+            return None
+
+    n_stages = len(case_protocol(str(study.protocol), (), documents).stages)
     columns = list(BASE_COLUMNS) + list(study.parameters) + output_columns(n_stages)
 
     journal = _read_partial(partial if partial.exists() else index_csv) if resume else {}
@@ -338,7 +345,7 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
                 assignments = tuple(case.assignments())
                 row = journal.pop(case.number, None)
                 if row is not None:
-                    status = _still_done(row, study, assignments, shelf, keep_failed, load_protocol)
+                    status = _still_done(row, current_id(assignments) if row["status"] != "failed" else None, shelf, keep_failed)
                     if status == "done":
                         finished[case.number] = row
                         writer.writerow(row)
@@ -346,7 +353,7 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
                         continue
                     changed += status == "changed"
                 elif case.number in unrecorded:
-                    rebuilt = _rebuilt_row(case.number, unrecorded.pop(case.number), study, assignments, shelf, load_protocol)
+                    rebuilt = _rebuilt_row(case.number, unrecorded.pop(case.number), current_id(assignments), shelf)
                     if rebuilt is not None:
                         rebuilt.update(dict(case.values))
                         finished[case.number] = rebuilt
@@ -399,27 +406,22 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
     return SweepSummary(study.size, ran, len(finished), failed + sum(r["status"] == "failed" for r in finished.values()), index_csv, index_h5, changed)
 
 
-def _still_done(row: dict, study: Study, assignments: tuple, shelf, keep_failed: bool, load_protocol) -> str:
-    """'done', 'changed' (the case's inputs or the base protocol differ now), or 'redo'."""
+def _still_done(row: dict, current: str | None, shelf, keep_failed: bool) -> str:
+    """'done', 'changed' (the case's inputs or the base protocol differ now: its current id is not the row's),
+    or 'redo'."""
     if row["status"] == "failed":
         return "done" if keep_failed else "redo"
-    try:
-        current = case_id(load_protocol(study.protocol, list(assignments)))
-    except InputError:
+    if current is None:
         return "redo"
     if current != row["id"]:
         return "changed"
     return "done" if shelf.holds(row.get("file", ""), int(row["case"]), row["id"]) else "redo"
 
 
-def _rebuilt_row(number: int, stored: list[tuple[str, str]], study: Study, assignments: tuple, shelf, load_protocol) -> dict | None:
+def _rebuilt_row(number: int, stored: list[tuple[str, str]], current: str | None, shelf) -> dict | None:
     """A case's row from the shard that holds it with its current inputs, where its row was lost."""
-    try:
-        current = case_id(load_protocol(study.protocol, list(assignments)))
-    except InputError:
-        return None
     for name, identity in stored:
-        if identity == current:
+        if current is not None and identity == current:
             row = shelf.row(name, number)
             row["file"] = name
             return row
@@ -533,14 +535,13 @@ class Plan:
 
 def plan(study: Study, checkpoint: Callable[[], None] | None = None) -> Plan:
     """Validate every case without running it or writing anything (for --dry-run)."""
-    from .protocol import load_protocol
-
     invalid = []
     total = 0
+    documents: dict = {}
     for case in study.cases():
         total += 1
         try:
-            load_protocol(study.protocol, case.assignments())
+            case_protocol(str(study.protocol), case.assignments(), documents)
         except InputError as exc:
             invalid.append((case.number, str(exc)))
         if checkpoint:

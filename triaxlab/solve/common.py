@@ -38,9 +38,6 @@ class Cases:
     def __len__(self) -> int:
         return len(self.ctxs)
 
-    def subset(self, which: list[int]) -> "Cases":
-        return Cases([self.ctxs[k] for k in which])
-
     def par_at(self, owner: np.ndarray) -> ModelParameters:
         return parameters_at(self.par, owner)
 
@@ -75,14 +72,6 @@ def each(solve, *args):
         return solve(*args)
     except Exception as exc:
         return exc
-
-
-def only(outputs: list) -> "StageOutput":
-    """The one case's output of a solver of many, raising its error as solving it alone would."""
-    (out,) = outputs
-    if isinstance(out, Exception):
-        raise out
-    return out
 
 
 def ragged(parts: list[np.ndarray], labels=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -140,9 +140,9 @@ class GaussCreep:
             A, B, O, I = A[order], B[order], O[order], I[order]
         # Per case: edges (its panels' upper edges, then its last lower edge), t at each edge, slopes there.
         counts = np.bincount(O, minlength=self.ok.size)
-        self.panel_offsets = np.concatenate([[0], np.cumsum(counts)])
-        self.edge_offsets = self.panel_offsets + np.arange(self.ok.size + 1)
-        last = self.panel_offsets[1:] - 1
+        panel_offsets = np.concatenate([[0], np.cumsum(counts)])
+        self.edge_offsets = panel_offsets + np.arange(self.ok.size + 1)
+        last = panel_offsets[1:] - 1
         has = counts > 0
         edges = np.empty(A.size + self.ok.size)
         cumulative = np.zeros(A.size + self.ok.size)
@@ -190,13 +190,12 @@ class GaussCreep:
         """The per-case tables of _panels for one case: its edges, t at each edge, slopes there."""
         if not A.size:  # the method does not apply: tables that say so
             self.edges, self.cumulative = np.full(1, np.nan), np.zeros(1)
-            self.edge_owner, self.panel_offsets, self.edge_offsets = np.zeros(1, np.int64), np.array([0, 0]), np.array([0, 1])
+            self.edge_owner, self.edge_offsets = np.zeros(1, np.int64), np.array([0, 1])
             self.t_tail, self.slopes, self._span, self._u_keys = np.full(1, np.nan), np.full(1, np.nan), 2.0, np.zeros(1)
             return
         self.edges = np.append(A, B[-1])
         self.cumulative = np.concatenate([[0.0], np.cumsum(I)])
         self.edge_owner = np.zeros(self.edges.size, np.int64)
-        self.panel_offsets = np.array([0, A.size])
         self.edge_offsets = np.array([0, self.edges.size])
         self.t_tail = self.cumulative[-1:]
         self.slopes = self._h(self.edges, 0)

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import InputError
 from ..model import GAMMA_PER_AXIAL, mobilized_friction, stress_at_rate
 from ..protocol import Stage
 from ..sampling import SampleClock
@@ -22,12 +23,10 @@ from .common import (
     StageStatus,
     chunks,
     State,
-    axial,
     condition,
     fmt_strain,
     fmt_stress,
     each,
-    only,
     ragged,
     spread,
     stage_error,
@@ -50,10 +49,6 @@ def _stress_target(ctx: Context, stage: Stage) -> tuple[float, str] | None:
     return None
 
 
-def solve_strain_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
-    return only(solve_strain_rate_many(Cases([ctx]), [stage], [state]))
-
-
 @dataclass
 class _Plan:
     """One case's strain-rate stage before any evaluation: its clock, horizon and stopping rules."""
@@ -71,44 +66,23 @@ class _Plan:
     notes: list[str] = field(default_factory=list)
 
 
-def _plan(ctx: Context, stage: Stage, state: State, k: int) -> _Plan:
-    eps_rate = stage.rate
-    eps0 = axial(state.gamma)
-    t_cap = time_limit(stage)
-    reason = time_reason(stage, t_cap) if math.isfinite(t_cap) else ""
-    eps_target = condition(stage, "axial_strain")
-    if eps_target is not None:
-        t_eps = (eps_target - eps0) / eps_rate
-        if t_eps < 0 or (t_eps == 0 and eps_target != eps0):
-            direction = "increases" if eps_rate > 0 else "decreases"
-            raise stage_error(
-                ctx,
-                stage,
-                f"axial strain target {eps_target * 100:.4g} % is behind the current {eps0 * 100:.4g} %: "
-                f"the strain {direction} at this rate; change the target or the sign of the rate",
-                ("until", "axial_strain"),
-            )
-        if t_eps <= t_cap:
-            t_cap, reason = t_eps, "until: axial_strain"
-    # Strain control cannot run away, but it must stop somewhere when only q is asked for.
-    t_strain_limit = (math.copysign(AXIAL_STRAIN_LIMIT, eps_rate) - eps0) / eps_rate
-    target = _stress_target(ctx, stage)
-    clock = SampleClock(
-        first=min(1e-6 / abs(eps_rate), t_cap / 100 if math.isfinite(t_cap) else math.inf),
-        per_decade=ctx.output.points_per_decade,
-        max_dt=min(ctx.output.max_interval or math.inf, ctx.output.max_strain_interval / abs(eps_rate)),
-        max_samples=ctx.output.max_samples,
+def _behind(ctx: Context, stage: Stage, eps0: float) -> InputError:
+    """The error of an axial strain target behind the strain the stage starts from."""
+    direction = "increases" if stage.rate > 0 else "decreases"
+    return stage_error(
+        ctx,
+        stage,
+        f"axial strain target {condition(stage, 'axial_strain') * 100:.4g} % is behind the current {eps0 * 100:.4g} %: "
+        f"the strain {direction} at this rate; change the target or the sign of the rate",
+        ("until", "axial_strain"),
     )
-    horizon = min(t_cap, t_strain_limit)
-    clock.check(0.0, horizon)
-    return _Plan(k, GAMMA_PER_AXIAL * eps_rate, t_cap, t_strain_limit, horizon, reason, clock, target)
 
 
 def _plans(cases: Cases, stages: list[Stage], states: list[State], members: list[int], results: list) -> list[_Plan]:
-    """_plan for cases that share one stage, in arrays: the same numbers, without a loop over cases.
+    """The plans of cases that share one stage, computed in arrays.
 
-    A case whose stage cannot start (its target behind it, too many samples) is planned alone,
-    which raises its own error into results.
+    A case whose stage cannot start (its target behind it, too many samples) gets its
+    error in results instead of a plan.
     """
     stage, ctx = stages[members[0]], cases.ctxs[members[0]]
     ks = np.array(members)
@@ -135,13 +109,13 @@ def _plans(cases: Cases, stages: list[Stage], states: list[State], members: list
     stress_targets = {}
     for i, k in enumerate(members):
         if not fine[i]:
-            results[k] = each(_plan, cases.ctxs[k], stage, states[k], k)
+            results[k] = _behind(cases.ctxs[k], stage, float(eps0[i]))
             continue
         clock = clocks.get(first[i])
         if clock is None:
             clock = clocks[first[i]] = SampleClock(first=float(first[i]), per_decade=out.points_per_decade, max_dt=max_dt, max_samples=out.max_samples)
         if clock.estimate(0.0, float(horizon[i])) > clock.max_samples:
-            results[k] = each(_plan, cases.ctxs[k], stage, states[k], k)
+            results[k] = each(clock.check, 0.0, float(horizon[i]))  # the SampleLimit it raises
             continue
         confining = cases.ctxs[k].path.confining
         if confining not in stress_targets:
@@ -321,10 +295,6 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
     for (m, *_), th in zip(brackets, t_hit):
         m["pl"].times = np.append(np.concatenate(m["chunks"]), th)
         m["pl"].hit = True
-
-
-def solve_relaxation(ctx: Context, stage: Stage, state: State) -> StageOutput:
-    return only(solve_relaxation_many(Cases([ctx]), [stage], [state]))
 
 
 def solve_relaxation_many(cases: Cases, stages: list[Stage], states: list[State]) -> list[StageOutput | Exception]:

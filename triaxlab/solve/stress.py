@@ -22,7 +22,6 @@ from ..model import (
     rate_from_stress,
     rate_jacobian,
     stress_fraction,
-    stack_parameters,
 )
 from ..protocol import Stage
 from ..sampling import SampleClock
@@ -42,7 +41,6 @@ from .common import (
     gamma_of_axial,
     chunks,
     each,
-    only,
     ragged,
     stage_error,
     time_limit,
@@ -82,8 +80,8 @@ def _runaway_reason(ctx: Context, q: float, qs: float, p: float) -> str:
 
 def equilibrium_strain(ctx: Context, gamma0: float, q: float, p: float) -> float | None:
     """First strain from gamma0, in the direction of creep, where q^s = q; None if there is none."""
-    (found,) = equilibrium_strains(stack_parameters([ctx.par]), np.array([gamma0]), np.array([q]), np.array([p]))
-    return None if math.isnan(found) else float(found)
+    found = _equilibrium_strain_alone(ctx.par, float(gamma0), float(q), float(p))
+    return None if math.isnan(found) else found
 
 
 #: distances from the creep's start at which the first sign change of q^s - q is looked for
@@ -207,10 +205,6 @@ def _single_sample(state_gamma: float, q: float, rate: float, reason: str, statu
 def _empty(reason: str, status: str) -> StageOutput:
     z = np.zeros(0)
     return StageOutput(z, z, z, z, reason, status)
-
-
-def solve_creep(ctx: Context, stage: Stage, state: State) -> StageOutput:
-    return only(solve_creep_many(Cases([ctx]), [stage], [state]))
 
 
 def solve_creep_many(cases: Cases, stages: list[Stage], states: list[State]) -> list[StageOutput | Exception]:
