@@ -14,6 +14,7 @@ from .yamlsource import Document, load_file, parse_text
 from .result import Result, StageRecord, provenance as provenance_of
 from .sequencer import Progress, StageRun, run_stages, stitch
 from .solve.common import Context
+from .stages import KINDS
 
 
 def run(
@@ -174,7 +175,7 @@ def _record(run, data: dict[str, np.ndarray], I0: float) -> StageRecord:
         t_end = run.t_start
         eps = float(data["axial_strain"][before][-1])
         q = float(data["deviatoric_stress"][before][-1])
-    share = viscous_share(data, sel, run.kind in ("strain_rate", "relaxation"))
+    share = viscous_share(data, sel, KINDS[run.kind].strain_controlled)
     return StageRecord(
         index=run.index,
         kind=run.kind,

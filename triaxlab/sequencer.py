@@ -12,21 +12,6 @@ from .model import StressPath
 from .protocol import Protocol
 from .sampling import SampleLimit
 from .solve.common import Cases, Context, StageOutput, StageStatus, State, each, stage_error
-from .solve.consolidation import solve_consolidation
-from .solve.strain import solve_relaxation_many, solve_strain_rate_many
-from .solve.stress import solve_creep_many, solve_stress_rate
-
-#: stage kinds solved case by case
-SOLVERS = {
-    "consolidate": solve_consolidation,
-    "stress_rate": solve_stress_rate,
-}
-#: stage kinds solved for many cases together (one model evaluation for all)
-MANY_SOLVERS = {
-    "strain_rate": solve_strain_rate_many,
-    "relaxation": solve_relaxation_many,
-    "creep": solve_creep_many,
-}
 
 Progress = Callable[[int, int, str], None]
 
@@ -59,8 +44,8 @@ def run_stages_many(protocols: list[Protocol], progress: Progress | None = None)
     """run_stages for many protocols, each outcome its runs or the error that stopped it before any stage.
 
     Protocols whose stages are of the same kinds advance together, stage by stage,
-    so that every stage kind in MANY_SOLVERS costs one model evaluation for all of
-    them; each case's results are those of running it alone.
+    so that every batched stage kind (StageKind.batched) costs one model evaluation
+    for all of them; each case's results are those of running it alone.
     """
     outcomes: list = [None] * len(protocols)
     groups: dict[tuple, list[int]] = {}
@@ -84,17 +69,18 @@ def _advance(protocols: list[Protocol], progress: Progress | None) -> list:
     for i in range(n):
         if not active:
             break
-        kind = protocols[0].stages[i].kind
+        kind = protocols[0].stages[i].spec
         if progress:
-            progress(i, n, kind)
+            progress(i, n, kind.name)
         if len(active) != len(cases):
             cases = Cases([ctxs[k] for k in active])
         stages = [protocols[k].stages[i] for k in active]
         here = [states[k] for k in active]
-        if kind in MANY_SOLVERS:
-            outputs = MANY_SOLVERS[kind](cases, stages, here)
+        solve = kind.solver()
+        if kind.batched:
+            outputs = solve(cases, stages, here)
         else:
-            outputs = [each(SOLVERS[kind], ctxs[k], stage, state) for k, stage, state in zip(active, stages, here)]
+            outputs = [each(solve, ctxs[k], stage, state) for k, stage, state in zip(active, stages, here)]
         still = []
         for k, stage, state, out in zip(active, stages, here, outputs):
             if isinstance(out, SampleLimit):

@@ -25,6 +25,7 @@ import numpy as np
 
 from .atomic import atomic_output
 from .errors import OUTPUT_FULL, InputError, OutputError
+from .stages import KINDS
 from .study import Study
 
 PARTIAL = "index.partial.csv"
@@ -199,7 +200,7 @@ def scalar_outputs(result, n_stages: int, rate_threshold: float) -> dict[str, fl
             out[f"q_jump_{s.index}"] = float((d["deviatoric_stress"][k] - before) / before) if before else math.nan
         rate = np.abs(d["shear_strain_rate"][sel])
         t = d["time"][sel]
-        if s.kind in ("creep", "stress_rate") and rate.size:
+        if KINDS[s.kind].stress_controlled and rate.size:
             # From the stage's own start on (stage 0 also holds the isotropic state at rest).
             # An until-condition on this rate is located to 1e-6 relative: count that as reached.
             below = np.nonzero((rate <= rate_threshold * (1 + 1e-6)) & (t > s.start_time))[0]

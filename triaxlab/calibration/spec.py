@@ -13,7 +13,8 @@ from .. import units
 from ..errors import InputError
 from ..labdata import LabData, parse_columns, read_lab_data
 from ..materials import FIELDS, Material, derive_material, resolve_material
-from ..protocol import ACCURACY_PRESETS, Protocol, SolverSettings, check_keys, protocol_from_document
+from ..protocol import ACCURACY_PRESETS, Protocol, SolverSettings, protocol_from_document
+from ..schema import check_keys
 from ..yamlsource import Document, load_file
 
 SCHEMA_VERSION = 1

@@ -10,7 +10,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..model import GAMMA_PER_AXIAL, ModelParameters, StressPath, parameters_at, stack_parameters, stress_at_rate
-from ..protocol import OutputSettings, SolverSettings, Stage
+from ..protocol import OutputSettings, SolverSettings
+from ..stages import Stage
 
 #: Axial strain beyond which a stage stops: far outside what a triaxial specimen can take.
 AXIAL_STRAIN_LIMIT = 1.0

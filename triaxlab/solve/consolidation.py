@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..protocol import Stage
+from ..stages import Stage
 from .common import Context, StageOutput, State, fmt_stress
 
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..model import GAMMA_PER_AXIAL, mobilized_friction, stress_at_rate
-from ..protocol import Stage
+from ..stages import Stage
 from ..sampling import SampleClock
 from .common import (
     AXIAL_STRAIN_LIMIT,

@@ -23,7 +23,7 @@ from ..model import (
     rate_jacobian,
     stress_fraction,
 )
-from ..protocol import Stage
+from ..stages import Stage
 from ..sampling import SampleClock
 from .common import (
     creep_ends,
@@ -161,19 +161,19 @@ def _quasi_static_capacity_exceeded(ctx: Context, q, p) -> bool:
     return bool(np.any(np.abs(q) > ctx.par.M * p)) if ctx.par.cap_quasi_static else False
 
 
+def _state_conditions(stage: Stage) -> list:
+    """The stage's conditions on its solved state (strain, strain rate): q, p and time follow the
+    prescribed path and are met in closed form."""
+    return [c for c in stage.until if c.termination.watches in ("shear_strain", "strain_rate")]
+
+
+def _watched(c, gamma, rate):
+    return gamma if c.termination.watches == "shear_strain" else rate
+
+
 def _events(ctx: Context, stage: Stage, q_of_t, p_of_t) -> list[Event]:
     par = ctx.par
-    events: list[Event] = []
-    eps_target = condition(stage, "axial_strain")
-    if eps_target is not None:
-        g_t = gamma_of_axial(eps_target)
-        events.append(Event("until: axial_strain", lambda t, y, f, g_t=g_t: y - g_t))
-    below = condition(stage, "strain_rate_below")
-    if below is not None:
-        events.append(Event("until: strain_rate_below", lambda t, y, f, v=below: abs(f) - v, direction=-1))
-    above = condition(stage, "strain_rate_above")
-    if above is not None:
-        events.append(Event("until: strain_rate_above", lambda t, y, f, v=above: abs(f) - v, direction=+1))
+    events = [Event(c.reason, lambda t, y, f, c=c: c.event(_watched(c, y, f)), direction=c.direction) for c in _state_conditions(stage)]
 
     law = ScalarRateLaw(par)
 
@@ -186,16 +186,7 @@ def _events(ctx: Context, stage: Stage, q_of_t, p_of_t) -> list[Event]:
 
 
 def _met_at_start(stage: Stage, gamma0: float, rate0: float) -> str | None:
-    eps_target = condition(stage, "axial_strain")
-    if eps_target is not None and gamma_of_axial(eps_target) == gamma0:
-        return "until: axial_strain"
-    below = condition(stage, "strain_rate_below")
-    if below is not None and abs(rate0) <= below:
-        return "until: strain_rate_below"
-    above = condition(stage, "strain_rate_above")
-    if above is not None and abs(rate0) >= above:
-        return "until: strain_rate_above"
-    return None
+    return next((c.reason for c in _state_conditions(stage) if c.met_at(_watched(c, gamma0, rate0))), None)
 
 
 def _single_sample(state_gamma: float, q: float, rate: float, reason: str, status: StageStatus = StageStatus.OK) -> StageOutput:
@@ -567,16 +558,15 @@ def _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason) -> Stag
         up, down = strain_at_stress(ctx, q + dq, ctx.path.p(q + dq)), strain_at_stress(ctx, q - dq, ctx.path.p(q - dq))
         return rate_q * (up - down) / (2.0 * dq)
 
-    # Each condition as g(t) >= 0 once it is met.
+    # Each condition as g(t) >= 0 once it is met, by the same event functions as under the other methods.
     conditions = []
-    eps_target = condition(stage, "axial_strain")
-    if eps_target is not None:
-        direction = math.copysign(1.0, eps_target - axial(state.gamma)) if eps_target != axial(state.gamma) else 1.0
-        conditions.append(("until: axial_strain", StageStatus.OK, lambda t: direction * (axial(gamma_at(t)) - eps_target)))
-    for kind, sign in (("strain_rate_above", 1.0), ("strain_rate_below", -1.0)):
-        threshold = condition(stage, kind)
-        if threshold is not None:
-            conditions.append((f"until: {kind}", StageStatus.OK, lambda t, th=threshold, sg=sign: sg * (np.abs(rate_at(t)) - th)))
+    for c in _state_conditions(stage):
+        if c.termination.watches == "shear_strain":
+            start = c.event(state.gamma)
+            direction = -math.copysign(1.0, start) if start != 0 else 1.0  # towards the target
+            conditions.append((c.reason, StageStatus.OK, lambda t, c=c, d=direction: d * c.event(gamma_at(t))))
+        else:
+            conditions.append((c.reason, StageStatus.OK, lambda t, c=c: c.direction * c.event(rate_at(t))))
     # Approaching M p' the quasi-static strain grows without bound: no stage goes past the strain limit.
     conditions.append(
         (f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %", StageStatus.LIMIT, lambda t: np.abs(axial(gamma_at(t))) - AXIAL_STRAIN_LIMIT)
