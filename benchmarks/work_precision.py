@@ -27,7 +27,7 @@ from triaxlab.sampling import SampleClock
 from triaxlab.solve.quadrature import CreepQuadrature
 from triaxlab.solve.gauss_creep import GaussCreep
 from triaxlab.solve.rosenbrock import Rosenbrock4
-from triaxlab.solve.stress import equilibrium_strain
+from triaxlab.solve.equilibrium import equilibrium_strain
 
 ROOT = Path(__file__).resolve().parents[1]
 STIFF = """\

@@ -9,6 +9,7 @@ import numpy as np
 
 from . import model
 from .errors import InputError
+from .laws import law_of
 from .protocol import Protocol, protocol_from_document
 from .yamlsource import Document, load_file, parse_text
 from .result import Result, StageRecord, provenance as provenance_of
@@ -110,8 +111,9 @@ def derive_fields(par: model.ModelParameters, path: model.StressPath, raw: dict[
     rate = raw["shear_strain_rate"]
     # Each sample's own confining pressure where the raw data carries it (it differs in consolidate stages).
     p = path.p(q, raw.get("confining"))
-    qs = model.quasi_static_stress(par, gamma, p)
-    qv = model.viscous_stress(par, gamma, rate, p, qs)
+    law = law_of(par.viscous)
+    qs = law.quasi_static_stress(par, gamma, p)
+    qv = law.viscous_stress(par, gamma, rate, p, qs)
     return {
         "time": raw["time"],
         "stage": raw["stage"],

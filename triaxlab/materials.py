@@ -12,7 +12,7 @@ from typing import Any
 from . import units
 from .errors import InputError
 from .resources import shipped_dir
-from .model import SQRT3, ModelParameters, small_strain_modulus
+from .model import NUMERIC_FIELDS, SQRT3, ModelParameters, small_strain_modulus
 from .yamlsource import Document, load_file
 
 
@@ -111,22 +111,9 @@ class Material:
         return SQRT3 * self.A0 * self.gamma_r2 / (1.0 + self.void_ratio) ** 3
 
     def model(self, *, viscous: bool = True, cap_quasi_static: bool = True) -> ModelParameters:
-        return ModelParameters(
-            void_ratio=self.void_ratio,
-            d50=self.d50,
-            particle_density=self.particle_density,
-            M=self.M,
-            A0=self.A0,
-            gamma_r1=self.gamma_r1,
-            gamma_r2=self.gamma_r2,
-            m0=self.m0,
-            m1=self.m1,
-            p_ref=self.p_ref,
-            mu1=self.mu1,
-            I0=self.I0_si,
-            viscous=viscous,
-            cap_quasi_static=cap_quasi_static,
-        )
+        """The numbers the equations need (SI; I0 for p' in Pa), with the law's switches."""
+        values = {name: getattr(self, name) for name in NUMERIC_FIELDS} | {"I0": self.I0_si}
+        return ModelParameters(**values, viscous=viscous, cap_quasi_static=cap_quasi_static)
 
     def as_si_dict(self) -> dict[str, Any]:
         out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("warnings", "void_ratio_given", "file", "file_sha256")}

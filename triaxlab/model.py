@@ -8,7 +8,7 @@ gamma = (sqrt(3)/2) * axial strain and mu = q / (sqrt(3) p').
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -71,8 +71,8 @@ class ModelParameters:
         return replace(self, **changes)
 
 
-#: the fields that vary from case to case in a batch; the switches must be shared
-NUMERIC_FIELDS = ("void_ratio", "d50", "particle_density", "M", "A0", "gamma_r1", "gamma_r2", "m0", "m1", "p_ref", "mu1", "I0")
+#: the fields that vary from case to case in a batch (the numbers); the switches must be shared
+NUMERIC_FIELDS = tuple(f.name for f in fields(ModelParameters) if f.type == "float")
 
 
 def stack_parameters(pars: "list[ModelParameters]") -> ModelParameters:

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from . import units
+from .laws import LAWS, law_of
 from .materials import Material, resolve_material
 from .overrides import apply_overrides
 from .schema import Checker, describe_value
@@ -85,6 +86,11 @@ class Protocol:
     def warnings(self) -> tuple[str, ...]:
         """Legal but implausible inputs (usually a unit slip), the material's first."""
         return tuple(self.material.warnings) + self.notes
+
+    @property
+    def law(self) -> str:
+        """The name of the constitutive law this protocol runs (model.law)."""
+        return law_of(self.viscous).name
 
     @property
     def cyclic(self) -> bool:
@@ -254,15 +260,6 @@ def _solver(check: Checker, raw: Any, accuracy: str | None) -> SolverSettings:
     return SolverSettings(name if not custom else f"{name}+custom", settings["rtol"], settings["atol"], creep=creep)
 
 
-#: the constitutive laws a protocol can name (model.law): the paper's unified law, and its quasi-static part alone
-LAWS = {"unified": True, "rate_independent": False}
-
-
-def law_name(viscous: bool) -> str:
-    """The name of the law a protocol runs (model.law)."""
-    return next(name for name, v in LAWS.items() if v == viscous)
-
-
 def _model_options(check: Checker, raw: Any) -> tuple[bool, bool]:
     raw = {} if raw is None else check.mapping(raw, ("model",), "model options")
     check.keys(raw, ("law", "viscous", "cap_quasi_static"), ("model",))
@@ -278,9 +275,9 @@ def _model_options(check: Checker, raw: Any) -> tuple[bool, bool]:
             hint = difflib.get_close_matches(str(law), list(LAWS), n=1)
             tail = f"; did you mean '{hint[0]}'?" if hint else ""
             raise check.error(f"unknown law {law!r}{tail}; the laws are {', '.join(LAWS)}", ("model", "law"))
-        if "viscous" in raw and raw["viscous"] != LAWS[law]:
+        if "viscous" in raw and raw["viscous"] != LAWS[law].rate_dependent:
             raise check.error(f"law {law} and viscous: {str(raw['viscous']).lower()} contradict each other; give one of them", ("model", "viscous"))
-        out[0] = LAWS[law]
+        out[0] = LAWS[law].rate_dependent
     return out[0], out[1]
 
 

@@ -364,8 +364,6 @@ def check_destination(dest: Path, overwrite: bool) -> None:
 
 
 def provenance(protocol, extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    from .protocol import law_name
-
     attrs = {
         "triaxlab_version": __version__,
         "name": protocol.name,
@@ -380,8 +378,8 @@ def provenance(protocol, extra: dict[str, Any] | None = None) -> dict[str, Any]:
         "material_sha256": protocol.material.file_sha256,
         "stress_path": protocol.path,
         "solver": json.dumps({"accuracy": protocol.solver.accuracy, "rtol": protocol.solver.rtol, "atol": protocol.solver.atol, "method": "Rosenbrock 4(3), scalar", "creep": protocol.solver.creep}),
-        "model": json.dumps({"law": law_name(protocol.viscous), "viscous": protocol.viscous, "cap_quasi_static": protocol.cap_quasi_static}),
-        "law": law_name(protocol.viscous),
+        "model": json.dumps({"law": protocol.law, "viscous": protocol.viscous, "cap_quasi_static": protocol.cap_quasi_static}),
+        "law": protocol.law,
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "overrides": json.dumps(list(protocol.overrides)),
         "versions": json.dumps(_versions()),

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..materials import Material
-from ..model import GAMMA_PER_AXIAL, stress_at_rate, viscous_stress, quasi_static_stress
+from ..model import GAMMA_PER_AXIAL
 from ..sequencer import StageRun, run_stages_many
 from .spec import TestSpec
 
@@ -162,7 +162,7 @@ def q_at_strain(ctx, out, gamma: np.ndarray, rate: float) -> np.ndarray:
     so it needs a couple of iterations instead of a dozen."""
     order = np.argsort(out.gamma, kind="stable")
     guess = np.interp(gamma, out.gamma[order], out.q[order])
-    return stress_at_rate(ctx.par, ctx.path, gamma, rate, q_guess=guess)
+    return ctx.law.stress_at_rate(ctx.par, ctx.path, gamma, rate, q_guess=guess)
 
 
 def hermite(t: np.ndarray, y: np.ndarray, dy: np.ndarray, at: np.ndarray) -> np.ndarray:
@@ -189,10 +189,10 @@ def _viscous_share(ctx, runs: list[StageRun]) -> float:
     gamma = np.concatenate([r.output.gamma for r in runs])
     q = np.concatenate([r.output.q for r in runs])
     rate = np.concatenate([r.output.rate for r in runs])
-    if not ctx.par.viscous or not q.size:
+    if not ctx.law.rate_dependent or not q.size:
         return 0.0
     p = ctx.path.p(q)
-    qs = quasi_static_stress(ctx.par, gamma, p)
-    qv = viscous_stress(ctx.par, gamma, rate, p, qs)
+    qs = ctx.law.quasi_static_stress(ctx.par, gamma, p)
+    qv = ctx.law.viscous_stress(ctx.par, gamma, rate, p, qs)
     top = float(np.max(np.abs(q)))
     return float(np.max(np.abs(qv)) / top) if top > 0 else 0.0

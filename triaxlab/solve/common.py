@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from enum import StrEnum
 
 import numpy as np
 
 from ..errors import InputError
-from ..model import GAMMA_PER_AXIAL, ModelParameters, StressPath, parameters_at, stack_parameters, stress_at_rate
+from ..laws import ConstitutiveLaw, StageStatus, law_of
+from ..model import GAMMA_PER_AXIAL, ModelParameters, StressPath, parameters_at, stack_parameters
 from ..protocol import OutputSettings, SolverSettings
 from ..stages import Stage
 
@@ -25,6 +25,10 @@ class Context:
     output: OutputSettings
     file: str | None = None
 
+    @property
+    def law(self) -> ConstitutiveLaw:
+        return law_of(self.par.viscous)
+
 
 class Cases:
     """Cases solved together, one stage at a time: their contexts, and their parameters stacked
@@ -34,6 +38,7 @@ class Cases:
         self.ctxs = list(ctxs)
         self.par = stack_parameters([c.par for c in self.ctxs])
         self.kind = self.ctxs[0].path.kind
+        self.law = self.ctxs[0].law  # cases solved together share their law
         self.confining = np.array([c.path.confining for c in self.ctxs], dtype=float)
 
     def __len__(self) -> int:
@@ -49,12 +54,12 @@ class Cases:
         """q under strain control at each sample (its case's parameters)."""
         gamma = np.asarray(gamma, dtype=float)
         if gamma.size <= CHUNK:
-            return stress_at_rate(self.par_at(owner), self.path_at(owner), gamma, rate, q_guess=q_guess)
+            return self.law.stress_at_rate(self.par_at(owner), self.path_at(owner), gamma, rate, q_guess=q_guess)
         rate = np.broadcast_to(np.asarray(rate, dtype=float), gamma.shape)
         out = np.empty(gamma.shape)
         for sl in chunks(gamma.size):
             guess = None if q_guess is None else q_guess[sl]
-            out[sl] = stress_at_rate(self.par_at(owner[sl]), self.path_at(owner[sl]), gamma[sl], rate[sl], q_guess=guess)
+            out[sl] = self.law.stress_at_rate(self.par_at(owner[sl]), self.path_at(owner[sl]), gamma[sl], rate[sl], q_guess=guess)
         return out
 
 
@@ -101,16 +106,6 @@ class State:
     q: float = 0.0
     rate: float = 0.0  # shear strain rate at the end of the last stage
     confining: float | None = None  # sigma3 (or p'), where a consolidation has not yet brought it to the path's
-
-
-class StageStatus(StrEnum):
-    """How a stage ended. Anything but OK stops the run after the stage (its results are kept)."""
-
-    OK = "ok"  # its own end: a duration or an until condition
-    RUNAWAY = "runaway"  # the flow became collisional (mu reached mu1), or flowed backwards
-    MODEL_LIMIT = "model_limit"  # the law has no state there (mu_m at mu1, q above M p', a solver failure)
-    LIMIT = "limit"  # a bound of the run: the axial strain limit, or a horizon without the stage's condition
-    UNREACHABLE = "unreachable"  # its condition cannot be met from where the earlier stages left it
 
 
 @dataclass

@@ -22,7 +22,8 @@ import math
 
 import numpy as np
 
-from ..model import ModelParameters, parameters_at, rate_from_stress, rate_jacobian
+from ..laws import LAWS, ConstitutiveLaw
+from ..model import ModelParameters, parameters_at
 from .common import CHUNK, chunks
 
 _X8, _W8 = np.polynomial.legendre.leggauss(8)
@@ -45,8 +46,8 @@ class GaussCreep:
     """t(γ) and its inverse for a batch of creep stages (arrays indexed by case); `ok[k]` is False
     where the method does not apply to case k. Scalars make a batch of one."""
 
-    def __init__(self, par: ModelParameters, q, p, gamma0, gamma_eq, rtol):
-        self.par = par
+    def __init__(self, par: ModelParameters, q, p, gamma0, gamma_eq, rtol, law: ConstitutiveLaw = LAWS["unified"]):
+        self.par, self.law = par, law
         self.q, self.p, self.gamma0, self.gamma_eq = _arr(q), _arr(p), _arr(gamma0), _arr(gamma_eq)
         n = self.q.size
         self.sign = np.where(self.gamma_eq > self.gamma0, 1.0, -1.0)
@@ -56,9 +57,9 @@ class GaussCreep:
             self.u0 = np.log(np.abs(self.gamma_eq - self.gamma0))
         self.u_tail = np.log(np.maximum(TAIL * np.abs(self.gamma_eq), 1e-300))
         if n == 1:  # the scalar form: the same equations, without numpy's cost per call
-            self.k = np.array([abs(float(rate_jacobian(par, float(self.gamma_eq[0]), float(self.q[0]), float(self.p[0]))))])
+            self.k = np.array([abs(float(law.rate_jacobian(par, float(self.gamma_eq[0]), float(self.q[0]), float(self.p[0]))))])
         else:
-            self.k = np.abs(np.asarray(rate_jacobian(par, self.gamma_eq, self.q, self.p), dtype=float))
+            self.k = np.abs(np.asarray(law.rate_jacobian(par, self.gamma_eq, self.q, self.p), dtype=float))
         self.ok = (self.u_tail < self.u0) & (self.k > 0) & np.isfinite(self.k)
         # One case alone is looked up without per-element case indices (the same numbers, less work).
         self.single = n == 1
@@ -70,7 +71,7 @@ class GaussCreep:
         """dt/d(-u) = e^u / |f(γ(u))| at each w, for the case owner (broadcast against w)."""
         self.evaluations += 1
         gamma = self.gamma_eq[owner] - self.sign[owner] * np.exp(w)
-        f = np.abs(rate_from_stress(parameters_at(self.par, owner), gamma, self.q[owner], self.p[owner]))
+        f = np.abs(self.law.rate_at_stress(parameters_at(self.par, owner), gamma, self.q[owner], self.p[owner]))
         return np.exp(w) / f
 
     def _sum(self, a: np.ndarray, b: np.ndarray, owner: np.ndarray, x: np.ndarray, w: np.ndarray) -> np.ndarray:

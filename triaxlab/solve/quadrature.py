@@ -12,22 +12,25 @@ import math
 
 import numpy as np
 
-from ..model import rate_from_stress, rate_jacobian
+from ..laws import LAWS, ConstitutiveLaw
+from ..sampling import SampleClock
+from .common import StageOutput, condition, creep_ends
+from .equilibrium import equilibrium_strain
 from .roots import illinois
 
 
 class CreepQuadrature:
     """t(gamma) and its inverse for creep from gamma0 at fixed q, p towards gamma_eq."""
 
-    def __init__(self, par, q: float, p: float, gamma0: float, gamma_eq: float, epsrel: float = 1e-13):
-        self.par, self.q, self.p = par, q, p
+    def __init__(self, par, q: float, p: float, gamma0: float, gamma_eq: float, epsrel: float = 1e-13, law: ConstitutiveLaw = LAWS["unified"]):
+        self.par, self.q, self.p, self.law = par, q, p, law
         self.gamma0, self.gamma_eq = gamma0, gamma_eq
         self.sign = 1.0 if gamma_eq > gamma0 else -1.0
         self.epsrel = epsrel
-        self.slope_eq = abs(float(rate_jacobian(par, gamma_eq, q, p)))
+        self.slope_eq = abs(float(law.rate_jacobian(par, gamma_eq, q, p)))
 
     def rate(self, gamma: float) -> float:
-        return float(rate_from_stress(self.par, gamma, self.q, self.p))
+        return float(self.law.rate_at_stress(self.par, gamma, self.q, self.p))
 
     def _integrand(self, u: float) -> float:
         dist = math.exp(u)
@@ -73,14 +76,10 @@ class CreepQuadrature:
 
 def creep_reference(ctx, stage, state, q: float, p: float, t_cap: float):
     """The reference solution of a creep stage, or None where the quadrature does not apply."""
-    from ..sampling import SampleClock
-    from .common import StageOutput, condition, creep_ends
-    from .stress import equilibrium_strain
-
     gamma_eq = equilibrium_strain(ctx, state.gamma, q, p)
     if gamma_eq is None or gamma_eq == state.gamma:
         return None
-    quad = CreepQuadrature(ctx.par, q, p, state.gamma, gamma_eq)
+    quad = CreepQuadrature(ctx.par, q, p, state.gamma, gamma_eq, law=ctx.law)
 
     def rate_falls_to(below: float) -> float:
         g0, ge = state.gamma, gamma_eq
@@ -95,5 +94,5 @@ def creep_reference(ctx, stage, state, q: float, p: float, t_cap: float):
     times = np.array([0.0] + [t for t in clock.between(0.0, t_end) if t < t_end] + [t_end])
     gamma = quad.strain_at(times)
     qv = np.full(times.size, q)
-    rate = rate_from_stress(ctx.par, gamma, qv, np.full(times.size, p))
+    rate = ctx.law.rate_at_stress(ctx.par, gamma, qv, np.full(times.size, p))
     return StageOutput(times, gamma, qv, rate, reason)

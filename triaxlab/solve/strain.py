@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..model import GAMMA_PER_AXIAL, mobilized_friction, stress_at_rate
+from ..model import GAMMA_PER_AXIAL, mobilized_friction
 from ..stages import Stage
 from ..sampling import SampleClock
 from .common import (
@@ -202,7 +202,7 @@ def _above_mu1(cases: Cases, owner: np.ndarray, gamma: np.ndarray, q: np.ndarray
     """Where the mobilised friction exceeds mu1 (for a material with mu1 < mu_s, where the law turns over)."""
     par = cases.par
     out = np.zeros(gamma.shape, bool)
-    if not par.viscous or not np.any(np.asarray(par.mu1) < np.asarray(par.M) / math.sqrt(3.0)):
+    if not cases.law.rate_dependent or not np.any(np.asarray(par.mu1) < np.asarray(par.M) / math.sqrt(3.0)):
         return out
     for sl in chunks(gamma.size):
         at = cases.par_at(owner[sl])
@@ -218,10 +218,10 @@ def _output(ctx: Context, state: State, pl: _Plan, gamma: np.ndarray, q: np.ndar
         # The specimen's strain limit comes before the stage's own end: a stop, never "target reached".
         reason, status = f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %", StageStatus.LIMIT
         if pl.target is not None:
-            q_first = float(stress_at_rate(ctx.par, ctx.path, np.array([state.gamma]), pl.rate)[0])
+            q_first = float(ctx.law.stress_at_rate(ctx.par, ctx.path, np.array([state.gamma]), pl.rate)[0])
             reason += f" before q reached {fmt_stress(pl.target[0])} (q went from {fmt_stress(q_first)} to {fmt_stress(float(q[-1]))})"
     out = StageOutput(pl.times, gamma, q, rate, reason, status=status, notes=pl.notes)
-    if ctx.par.viscous and ctx.par.mu1 < ctx.par.mu_s and pl.rate > 0 and np.any(above_mu1):
+    if ctx.law.rate_dependent and ctx.par.mu1 < ctx.par.mu_s and pl.rate > 0 and np.any(above_mu1):
         out.notes.append(
             f"negative rate sensitivity: mu_m exceeds mu1 = {ctx.par.mu1:.4g} from "
             f"{fmt_strain(float(gamma[np.argmax(above_mu1)]))}, so a faster rate gives a lower q (P&N type)"

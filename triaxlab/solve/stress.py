@@ -12,23 +12,13 @@ import math
 
 import numpy as np
 
-from ..model import (
-    RUNAWAY_R,
-    SQRT3,
-    ModelParameters,
-    ScalarRateLaw,
-    parameters_at,
-    quasi_static_stress,
-    rate_from_stress,
-    rate_jacobian,
-    stress_fraction,
-)
+from ..laws import RUNAWAY_R, RUNAWAY_REASON
+from ..model import parameters_at
 from ..stages import Stage
 from ..sampling import SampleClock
 from .common import (
     creep_ends,
     AXIAL_STRAIN_LIMIT,
-    CHUNK,
     Cases,
     Context,
     StageStatus,
@@ -46,119 +36,11 @@ from .common import (
     time_limit,
     time_reason,
 )
+from .equilibrium import GAMMA_LIMIT, equilibrium_strains, strain_at_stress
+from .quadrature import creep_reference
 from .rosenbrock import Event, Rosenbrock4
-from .roots import illinois, illinois_many
+from .roots import illinois
 
-GAMMA_LIMIT = gamma_of_axial(AXIAL_STRAIN_LIMIT)
-RUNAWAY_REASON = "runaway: mu reached mu1"
-
-
-def _validity(ctx: Context, gamma: float, q: float, p: float) -> tuple[str, str] | None:
-    """Why no physical rate exists at this state, as (status, reason), or None."""
-    r, qs = stress_fraction(ctx.par, gamma, q, p)
-    if SQRT3 * ctx.par.mu1 * p <= abs(qs) and q != qs:
-        return (
-            StageStatus.MODEL_LIMIT,
-            f"model limit: mu_m = {abs(qs) / (SQRT3 * p):.4g} is at or above mu1 = {ctx.par.mu1:.4g}; "
-            "the rate inverse has no physical solution under stress control",
-        )
-    if abs(r) >= RUNAWAY_R:
-        return StageStatus.RUNAWAY, _runaway_reason(ctx, q, qs, p)
-    return None
-
-
-def _runaway_reason(ctx: Context, q: float, qs: float, p: float) -> str:
-    if abs(q) < abs(qs) and (q - qs) * qs < 0:
-        # Unloading: the viscous part would have to carry q^s - q backwards.
-        return (
-            f"runaway: backward flow at q = {fmt_stress(q)}: q^s - q = {fmt_stress(qs - q)} reaches the viscous "
-            f"capacity sqrt(3) p' (mu1 - mu_m) = {fmt_stress(SQRT3 * ctx.par.mu1 * p - abs(qs))}"
-        )
-    mu = q / (SQRT3 * p)
-    return f"{RUNAWAY_REASON} at q = {fmt_stress(q)} (mu = {abs(mu):.4g}, mu1 = {ctx.par.mu1:.4g})"
-
-
-def equilibrium_strain(ctx: Context, gamma0: float, q: float, p: float) -> float | None:
-    """First strain from gamma0, in the direction of creep, where q^s = q; None if there is none."""
-    found = _equilibrium_strain_alone(ctx.par, float(gamma0), float(q), float(p))
-    return None if math.isnan(found) else found
-
-
-#: distances from the creep's start at which the first sign change of q^s - q is looked for
-_EQUILIBRIUM_STEPS = np.concatenate([[0.0], np.logspace(-12, math.log10(GAMMA_LIMIT * 1.5), 1200)])
-
-
-def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """equilibrium_strain of many cases at once (stacked parameters); NaN where there is none."""
-    n = gamma0.size
-    if n == 1 and not par.varying:
-        return np.array([_equilibrium_strain_alone(par, float(gamma0[0]), float(q[0]), float(p[0]))])
-    owner = np.arange(n)
-    cases = parameters_at(par, owner)
-    qs0 = np.asarray(quasi_static_stress(cases, gamma0, p), dtype=float)
-    out = np.full(n, np.nan)
-    at_rest = qs0 == q
-    out[at_rest] = gamma0[at_rest]
-    direction = np.where(q > qs0, 1.0, -1.0)
-    steps = _EQUILIBRIUM_STEPS
-    # The first sign change on the grid, a few cases at a time (the grid is large).
-    lo = np.zeros((n, 3))  # per case: strain and q^s - q on both sides of the change, and whether there is one
-    hi = np.zeros((n, 2))
-    for sl in chunks(n, max(1, CHUNK // steps.size)):
-        grid = gamma0[sl, None] + direction[sl, None] * steps[None, :]
-        g = quasi_static_stress(parameters_at(par, owner[sl, None]), grid, p[sl, None] + 0.0 * grid) - q[sl, None]
-        crossed = (np.sign(g) != np.where(g[:, :1] >= 0, 1.0, -1.0)) & ~at_rest[sl, None]
-        k = np.argmax(crossed, axis=1)
-        rows = np.arange(grid.shape[0])
-        lo[sl] = np.stack([grid[rows, k - 1], g[rows, k - 1], crossed.any(axis=1)], axis=1)
-        hi[sl] = np.stack([grid[rows, k], g[rows, k]], axis=1)
-    rows = np.nonzero(lo[:, 2] > 0)[0]
-    if rows.size:
-
-        def residual(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
-            r = rows[idx]
-            if np.ndim(r) == 0:  # one bracket, solved by the scalar method: plain floats are far cheaper than numpy's
-                return float(quasi_static_stress(parameters_at(par, r), float(x), float(p[r]))) - float(q[r])
-            return quasi_static_stress(parameters_at(par, r), x, p[r]) - q[r]
-
-        out[rows] = illinois_many(residual, lo[rows, 0], hi[rows, 0], lo[rows, 1], hi[rows, 1], xtol=1e-15)
-    return out
-
-
-def _equilibrium_strain_alone(par: ModelParameters, gamma0: float, q: float, p: float) -> float:
-    """equilibrium_strains for one case, in floats: the same grid and the same root, without per-case arrays."""
-    qs0 = float(quasi_static_stress(par, gamma0, p))
-    if qs0 == q:
-        return gamma0
-    grid = gamma0 + (1.0 if q > qs0 else -1.0) * _EQUILIBRIUM_STEPS
-    g = quasi_static_stress(par, grid, p) - q
-    crossed = np.nonzero(np.sign(g) != (1.0 if g[0] >= 0 else -1.0))[0]
-    if not crossed.size:
-        return math.nan
-    k = int(crossed[0])
-    return illinois(lambda x: float(quasi_static_stress(par, x, p)) - q, float(grid[k - 1]), float(grid[k]), float(g[k - 1]), float(g[k]), xtol=1e-15)
-
-
-def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Quasi-static equilibrium strain for each q (rate-independent model), by vectorised bisection."""
-    par = ctx.par
-    q = np.asarray(q, dtype=float)
-    sign = np.where(q < 0, -1.0, 1.0)
-    target = np.abs(q)
-    lo = np.zeros_like(q)
-    hi = np.full_like(q, GAMMA_LIMIT * 1.5)
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        above = quasi_static_stress(par, mid, p) >= target
-        hi = np.where(above, mid, hi)
-        lo = np.where(above, lo, mid)
-        if np.all(hi - lo <= 1e-15 * np.maximum(hi, 1e-300)):
-            break
-    return sign * hi
-
-
-def _quasi_static_capacity_exceeded(ctx: Context, q, p) -> bool:
-    return bool(np.any(np.abs(q) > ctx.par.M * p)) if ctx.par.cap_quasi_static else False
 
 
 def _state_conditions(stage: Stage) -> list:
@@ -175,7 +57,7 @@ def _events(ctx: Context, stage: Stage, q_of_t, p_of_t) -> list[Event]:
     par = ctx.par
     events = [Event(c.reason, lambda t, y, f, c=c: c.event(_watched(c, y, f)), direction=c.direction) for c in _state_conditions(stage)]
 
-    law = ScalarRateLaw(par)
+    law = ctx.law.scalar(par)
 
     def runaway(t, y, f):
         return abs(law.fraction(y, q_of_t(t), p_of_t(t))) - RUNAWAY_R
@@ -209,10 +91,10 @@ def solve_creep_many(cases: Cases, stages: list[Stage], states: list[State]) -> 
             if p <= 0:
                 raise stage_error(ctx, stage, f"q = {fmt_stress(q)} makes p' = {fmt_stress(p)} non-positive; the cell pressure cannot carry it", ("q" if stage.q is not None else "dq",))
             t_cap = time_limit(stage)
-            if not ctx.par.viscous:
+            if not ctx.law.rate_dependent:
                 results[k] = _creep_quasi_static(ctx, stage, state, q, p, t_cap)
                 continue
-            invalid = _validity(ctx, state.gamma, q, p)
+            invalid = ctx.law.limit_at(ctx.par, state.gamma, q, p)
             if invalid:
                 results[k] = _empty(invalid[1], invalid[0])
                 continue
@@ -230,7 +112,7 @@ def solve_creep_many(cases: Cases, stages: list[Stage], states: list[State]) -> 
         ctx, stage, state = cases.ctxs[k], stages[k], states[k]
         gamma_eq = None if math.isnan(geq) else float(geq)
         try:
-            rate0 = float(rate_from_stress(ctx.par, state.gamma, q, p))
+            rate0 = float(ctx.law.rate_at_stress(ctx.par, state.gamma, q, p))
             started = _met_at_start(stage, state.gamma, rate0)
             if started:
                 results[k] = _single_sample(state.gamma, q, rate0, started)
@@ -252,12 +134,12 @@ def solve_creep_many(cases: Cases, stages: list[Stage], states: list[State]) -> 
 
 def _creep_stepping(ctx: Context, stage: Stage, state: State, q: float, p: float, gamma_eq: float | None, t_cap: float) -> StageOutput:
     """Creep by the Rosenbrock method (or the exact quadrature): for every creep the quadrature does not cover."""
-    law = ScalarRateLaw(ctx.par)
+    law = ctx.law.scalar(ctx.par)
     fun = lambda t, y: law.rate(y, q, p)  # noqa: E731
     jac = lambda t, y: law.jacobian(y, q, p)  # noqa: E731
     out = _integrate(ctx, stage, state, fun, jac, t_cap, lambda t: q, lambda t: p, autonomous=True, q_fixed=q)
     if gamma_eq is None:
-        qs_end = float(quasi_static_stress(ctx.par, out.gamma[-1], p))
+        qs_end = float(ctx.law.quasi_static_stress(ctx.par, out.gamma[-1], p))
         out.notes.append(
             f"steady flow: q = {fmt_stress(q)} exceeds every quasi-static state (q^s <= {fmt_stress(qs_end)}); "
             f"the strain rate tends to {abs(out.rate[-1]):.3g} 1/s"
@@ -285,11 +167,11 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
     g0 = np.array([states[k].gamma for k in ks])
     g_eq = np.array([it[4] for it in items])
     par = parameters_at(cases.par, ks)
-    quad = GaussCreep(par, q, p, g0, g_eq, np.array([cases.ctxs[k].solver.rtol for k in ks]))
+    quad = GaussCreep(par, q, p, g0, g_eq, np.array([cases.ctxs[k].solver.rtol for k in ks]), law=cases.law)
     if len(items) == 1:  # the scalar form: the same equations, without numpy's cost per call
-        J0 = np.array([abs(float(rate_jacobian(par, float(g0[0]), float(q[0]), float(p[0]))))])
+        J0 = np.array([abs(float(cases.law.rate_jacobian(par, float(g0[0]), float(q[0]), float(p[0]))))])
     else:
-        J0 = np.abs(np.asarray(rate_jacobian(par, g0, q, p), dtype=float))
+        J0 = np.abs(np.asarray(cases.law.rate_jacobian(par, g0, q, p), dtype=float))
     outputs: list[StageOutput | None] = [None] * len(items)
     plans = []
     for j, (k, qj, pj, t_cap, gamma_eq) in enumerate(items):
@@ -323,7 +205,7 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
     rate = np.empty(gamma.size)
     for sl in chunks(gamma.size):
         o = owner[sl]
-        rate[sl] = rate_from_stress(parameters_at(par, o), gamma[sl], q[o], p[o])
+        rate[sl] = cases.law.rate_at_stress(parameters_at(par, o), gamma[sl], q[o], p[o])
     for i, (j, t, reason) in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
         rj = rate[sl]
@@ -345,7 +227,7 @@ def _time_rate_falls_to(quad, case: int, threshold: float) -> float:
 
     def excess(u: float) -> float:
         gamma = g_eq - sign * math.exp(u)
-        return abs(float(rate_from_stress(par, gamma, q, p))) - threshold
+        return abs(float(quad.law.rate_at_stress(par, gamma, q, p))) - threshold
 
     u = illinois(excess, u_tail, u0, excess(u_tail), excess(u0), xtol=1e-15)
     return float(quad.time_at_u(np.array([u]), owner)[0])
@@ -406,37 +288,37 @@ def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
     p_of_t = lambda t: float(ctx.path.p(q0 + rate_q * t))  # noqa: E731
     # Past the point where mu would reach mu1 (before p' vanishes) the ramp has no state: the runaway
     # event stops it there at the latest.
-    if not ctx.par.viscous:
+    if not ctx.law.rate_dependent:
         # mu1 is the viscous law's limit: the rate-independent ramp ends only at its own capacity M p'.
         return _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason_cap)
     horizon = _ramp_horizon(ctx, q0, rate_q)
     if horizon < t_cap:
         t_cap, reason_cap = horizon, ""
-    invalid = _validity(ctx, state.gamma, q0, p_of_t(0.0))
+    invalid = ctx.law.limit_at(ctx.par, state.gamma, q0, p_of_t(0.0))
     if invalid:
         return _empty(invalid[1], invalid[0])
-    rate0 = float(rate_from_stress(ctx.par, state.gamma, q0, p_of_t(0.0)))
+    rate0 = float(ctx.law.rate_at_stress(ctx.par, state.gamma, q0, p_of_t(0.0)))
     started = _met_at_start(stage, state.gamma, rate0)
     if started:
         return _single_sample(state.gamma, q0, rate0, started)
 
-    law = ScalarRateLaw(ctx.par)
+    law = ctx.law.scalar(ctx.par)
     fun = lambda t, y: law.rate(y, q_of_t(t), p_of_t(t))  # noqa: E731
     jac = lambda t, y: law.jacobian(y, q_of_t(t), p_of_t(t))  # noqa: E731
     return _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, autonomous=False, cap_reason=reason_cap or "end of ramp")
 
 
 def _ramp_horizon(ctx: Context, q0: float, rate_q: float) -> float:
-    """Time at which the ramp would make mu = mu1 (or p' = 0): the ODE stops before it by the runaway event."""
-    par = ctx.par
+    """Time at which the ramp would reach the law's largest stress ratio (mu = mu1, or p' = 0): the ODE
+    stops before it by the runaway event."""
+    k = ctx.law.stress_ratio_limit(ctx.par)
     if ctx.path.kind == "drained":
         s3 = ctx.path.confining
-        # q = sqrt3 mu1 (s3 + q/3)  ->  q (1 - sqrt3 mu1 / 3) = sqrt3 mu1 s3
-        k = SQRT3 * par.mu1
+        # q = k (s3 + q/3)  ->  q (1 - k / 3) = k s3
         q_lim = k * s3 / (1.0 - k / 3.0) if k < 3.0 else math.inf
         q_lim_neg = -k * s3 / (1.0 + k / 3.0)
     else:
-        q_lim = SQRT3 * par.mu1 * ctx.path.confining
+        q_lim = k * ctx.path.confining
         q_lim_neg = -q_lim
     end = q_lim if rate_q > 0 else q_lim_neg
     return abs((end - q0) / rate_q) * 1.0000001 if math.isfinite(end) else 1e15
@@ -445,8 +327,6 @@ def _ramp_horizon(ctx: Context, q0: float, rate_q: float) -> float:
 def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous: bool, q_fixed: float | None = None, cap_reason: str | None = None) -> StageOutput:
     par = ctx.par
     if q_fixed is not None and ctx.solver.exact_creep:
-        from .quadrature import creep_reference
-
         ref = creep_reference(ctx, stage, state, q_fixed, p_of_t(0.0), t_cap)
         if ref is not None:
             return ref
@@ -471,7 +351,7 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
         direction = 1.0 if gamma[-1] >= gamma[0] else -1.0
         gamma = direction * np.maximum.accumulate(direction * gamma)
     p = ctx.path.p(q)
-    rate = rate_from_stress(par, gamma, q, p)
+    rate = ctx.law.rate_at_stress(par, gamma, q, p)
     if sol.status == "event" and sol.event == RUNAWAY_REASON:
         # The last sample sits on the threshold; its rate is the collisional limit's edge.
         rate[-1] = sol.ydot_end
@@ -491,21 +371,10 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
         # Steps fail where trial stages leave the model's domain: next to mu1 that is the runaway,
         # next to mu_m = mu1 (mu1 < mu_s) it is the end of the model's validity.
         q_end, p_end = q_of_t(sol.t_end), p_of_t(sol.t_end)
-        r_end, qs_end = stress_fraction(par, sol.y_end, q_end, p_end)
-        mu_m = abs(qs_end) / (SQRT3 * p_end)
-        if abs(r_end) > 0.99 and SQRT3 * par.mu1 * p_end > abs(qs_end):
-            out.status, out.reason = StageStatus.RUNAWAY, _runaway_reason(ctx, q_end, qs_end, p_end)
-        elif mu_m > par.mu1 * (1 - 1e-3):
-            out.status = StageStatus.MODEL_LIMIT
-            out.reason = (
-                f"model limit: mu_m = {mu_m:.4g} is at or above mu1 = {par.mu1:.4g} (below mu_s = {par.mu_s:.4g}) "
-                f"at q = {fmt_stress(q_end)}; the rate inverse has no physical solution under stress control"
-            )
-        else:
-            out.status, out.reason = StageStatus.MODEL_LIMIT, f"solver failure: {sol.message}"
+        out.status, out.reason = ctx.law.failure_at(par, sol.y_end, q_end, p_end) or (StageStatus.MODEL_LIMIT, f"solver failure: {sol.message}")
     elif sol.event == RUNAWAY_REASON:
         out.status = StageStatus.RUNAWAY
-        out.reason = _runaway_reason(ctx, q[-1], float(quasi_static_stress(par, gamma[-1], p[-1])), p[-1])
+        out.reason = ctx.law.runaway_reason(par, q[-1], float(ctx.law.quasi_static_stress(par, gamma[-1], p[-1])), p[-1])
     elif sol.event == "strain limit":
         out.status = StageStatus.LIMIT
         out.reason = f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %"
@@ -519,8 +388,9 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
 
 def _creep_quasi_static(ctx: Context, stage: Stage, state: State, q: float, p: float, t_cap: float) -> StageOutput:
     """Rate-independent model: the strain jumps to the quasi-static state at once."""
-    if _quasi_static_capacity_exceeded(ctx, q, p):
-        return _empty(f"model limit: q = {fmt_stress(q)} exceeds the quasi-static capacity M p' = {fmt_stress(ctx.par.M * p)}", StageStatus.MODEL_LIMIT)
+    limit = ctx.law.limit_at(ctx.par, state.gamma, q, p)
+    if limit:
+        return _empty(limit[1], limit[0])
     gamma = float(strain_at_stress(ctx, np.array([q]), np.array([p]))[0])
     if not math.isfinite(t_cap):
         return _single_sample(gamma, q, 0.0, "until: strain_rate_below" if condition(stage, "strain_rate_below") else "quasi-static")
@@ -589,8 +459,8 @@ def _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason) -> Stag
 
 
 def _capacity_time(ctx, q0: float, rate_q: float) -> float:
-    """When the ramp's q reaches M p' (drained: q = M (sigma3 + q/3)); infinite if it never does."""
-    M = ctx.par.M
+    """When the ramp's q reaches the law's capacity M p' (drained: q = M (sigma3 + q/3)); infinite if it never does."""
+    M = ctx.law.stress_ratio_limit(ctx.par)
     if ctx.path.kind == "drained":
         s3 = ctx.path.confining
         limit = M * s3 / (1.0 - M / 3.0) if rate_q > 0 else -M * s3 / (1.0 + M / 3.0)

@@ -1,0 +1,190 @@
+"""Constitutive laws: what the solvers ask of a law, and the two laws a protocol can name.
+
+A solver never reads a law's equations or parameters directly: it asks the law
+for the stress at a strain and rate, the rate at a stress, their derivatives,
+and the law's own limits with their reasons. `model: {law: ...}` picks the law
+(`viscous: false` is another spelling of rate_independent), and results record
+which one ran.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import StrEnum
+from typing import ClassVar
+
+from . import model
+from .model import SQRT3, ModelParameters, ScalarRateLaw, StressPath
+
+#: the stress fraction |r| = I/(I0 + I) at which a stress-controlled state counts as running away
+RUNAWAY_R = model.RUNAWAY_R
+RUNAWAY_REASON = "runaway: mu reached mu1"
+
+
+class StageStatus(StrEnum):
+    """How a stage ended. Anything but OK stops the run after the stage (its results are kept)."""
+
+    OK = "ok"  # its own end: a duration or an until condition
+    RUNAWAY = "runaway"  # the flow became collisional (mu reached mu1), or flowed backwards
+    MODEL_LIMIT = "model_limit"  # the law has no state there (mu_m at mu1, q above M p', a solver failure)
+    LIMIT = "limit"  # a bound of the run: the axial strain limit, or a horizon without the stage's condition
+    UNREACHABLE = "unreachable"  # its condition cannot be met from where the earlier stages left it
+
+
+def _kpa(q: float) -> str:
+    return f"{q / 1e3:.4g} kPa"
+
+
+class ConstitutiveLaw:
+    """The questions every solver may ask of a law. Arrays broadcast; `par` may be stacked over cases."""
+
+    name: ClassVar[str]
+    #: whether the strain rate matters: a rate-independent law reaches each state at once
+    rate_dependent: ClassVar[bool]
+    #: the material parameters (ModelParameters fields) the law reads
+    parameters: ClassVar[tuple[str, ...]]
+
+    def options(self) -> dict[str, bool]:
+        """The switches ModelParameters carries for this law."""
+        return {"viscous": self.rate_dependent}
+
+    def quasi_static_stress(self, par: ModelParameters, gamma, p):
+        """q^s: the rate-independent part of q at strain gamma and p'."""
+        return model.quasi_static_stress(par, gamma, p)
+
+    def quasi_static_slope(self, par: ModelParameters, gamma, p):
+        """d q^s / d gamma."""
+        return model.quasi_static_slope(par, gamma, p)
+
+    def viscous_stress(self, par: ModelParameters, gamma, rate, p, qs=None):
+        """q^v: the part of q carried by the strain rate."""
+        raise NotImplementedError
+
+    def stress_at_rate(self, par: ModelParameters, path: StressPath, gamma, rate, q_guess=None):
+        """q at a strain and strain rate on the path (strain control; p' may follow q)."""
+        return model.stress_at_rate(par, path, gamma, rate, q_guess=q_guess)
+
+    def rate_at_stress(self, par: ModelParameters, gamma, q, p):
+        """The strain rate at which q is carried at strain gamma (stress control); NaN where none exists."""
+        raise NotImplementedError
+
+    def rate_jacobian(self, par: ModelParameters, gamma, q, p):
+        """d rate / d gamma at fixed q and p'."""
+        raise NotImplementedError
+
+    def scalar(self, par: ModelParameters) -> ScalarRateLaw:
+        """rate_at_stress and rate_jacobian for one float state, for the step-by-step integrator."""
+        raise NotImplementedError
+
+    def limit_at(self, par: ModelParameters, gamma: float, q: float, p: float) -> tuple[StageStatus, str] | None:
+        """Why the law has no state (or no steady one) at this stress, as (status, reason); None where it has."""
+        raise NotImplementedError
+
+    def stress_ratio_limit(self, par: ModelParameters) -> float:
+        """The largest q/p' the law carries at all (beyond it, no state exists)."""
+        raise NotImplementedError
+
+    def failure_at(self, par: ModelParameters, gamma: float, q: float, p: float) -> tuple[StageStatus, str] | None:
+        """Why an integration that stopped here failed, where the law knows (its limits near this state)."""
+        return None
+
+
+class UnifiedLaw(ConstitutiveLaw):
+    """The paper's law: q = q^s (Oztoprak-Bolton) + q^v (mu(I) rheology through the inertial number)."""
+
+    name = "unified"
+    rate_dependent = True
+    parameters = ("void_ratio", "d50", "particle_density", "M", "A0", "gamma_r1", "gamma_r2", "m0", "m1", "p_ref", "mu1", "I0")
+
+    def viscous_stress(self, par, gamma, rate, p, qs=None):
+        return model.viscous_stress(par, gamma, rate, p, qs)
+
+    def rate_at_stress(self, par, gamma, q, p):
+        return model.rate_from_stress(par, gamma, q, p)
+
+    def rate_jacobian(self, par, gamma, q, p):
+        return model.rate_jacobian(par, gamma, q, p)
+
+    def scalar(self, par):
+        return ScalarRateLaw(par)
+
+    def limit_at(self, par, gamma, q, p):
+        r, qs = model.stress_fraction(par, gamma, q, p)
+        if SQRT3 * par.mu1 * p <= abs(qs) and q != qs:
+            return (
+                StageStatus.MODEL_LIMIT,
+                f"model limit: mu_m = {abs(qs) / (SQRT3 * p):.4g} is at or above mu1 = {par.mu1:.4g}; "
+                "the rate inverse has no physical solution under stress control",
+            )
+        if abs(r) >= RUNAWAY_R:
+            return StageStatus.RUNAWAY, self.runaway_reason(par, q, qs, p)
+        return None
+
+    def stress_ratio_limit(self, par):
+        return SQRT3 * par.mu1  # mu = mu1: the collisional limit
+
+    def failure_at(self, par, gamma, q, p):
+        # Steps fail where trial stages leave the law's domain: next to mu1 that is the runaway,
+        # next to mu_m = mu1 (mu1 < mu_s) it is the end of the law's validity.
+        r, qs = model.stress_fraction(par, gamma, q, p)
+        mu_m = abs(qs) / (SQRT3 * p)
+        if abs(r) > 0.99 and SQRT3 * par.mu1 * p > abs(qs):
+            return StageStatus.RUNAWAY, self.runaway_reason(par, q, qs, p)
+        if mu_m > par.mu1 * (1 - 1e-3):
+            return (
+                StageStatus.MODEL_LIMIT,
+                f"model limit: mu_m = {mu_m:.4g} is at or above mu1 = {par.mu1:.4g} (below mu_s = {par.mu_s:.4g}) "
+                f"at q = {_kpa(q)}; the rate inverse has no physical solution under stress control",
+            )
+        return None
+
+    def runaway_reason(self, par: ModelParameters, q: float, qs: float, p: float) -> str:
+        """Why a stress-controlled state ran away: forward flow at mu1, or backward flow on unloading."""
+        if abs(q) < abs(qs) and (q - qs) * qs < 0:
+            # Unloading: the viscous part would have to carry q^s - q backwards.
+            return (
+                f"runaway: backward flow at q = {_kpa(q)}: q^s - q = {_kpa(qs - q)} reaches the viscous "
+                f"capacity sqrt(3) p' (mu1 - mu_m) = {_kpa(SQRT3 * par.mu1 * p - abs(qs))}"
+            )
+        mu = q / (SQRT3 * p)
+        return f"{RUNAWAY_REASON} at q = {_kpa(q)} (mu = {abs(mu):.4g}, mu1 = {par.mu1:.4g})"
+
+
+class RateIndependentLaw(ConstitutiveLaw):
+    """The quasi-static part alone: q = q^s, reached at once whatever the rate (the law of `viscous: false`)."""
+
+    name = "rate_independent"
+    rate_dependent = False
+    parameters = ("void_ratio", "M", "A0", "gamma_r1", "gamma_r2", "m0", "m1", "p_ref")
+
+    def viscous_stress(self, par, gamma, rate, p, qs=None):
+        return 0.0 * rate
+
+    def limit_at(self, par, gamma, q, p):
+        if par.cap_quasi_static and abs(q) > par.M * p:
+            return StageStatus.MODEL_LIMIT, f"model limit: q = {_kpa(q)} exceeds the quasi-static capacity M p' = {_kpa(par.M * p)}"
+        return None
+
+    def stress_ratio_limit(self, par):
+        return par.M if par.cap_quasi_static else math.inf
+
+    def _no_rate(self):
+        raise TypeError("the rate-independent law reaches each state at once: it has no strain rate at a stress")
+
+    def rate_at_stress(self, par, gamma, q, p):
+        self._no_rate()
+
+    def rate_jacobian(self, par, gamma, q, p):
+        self._no_rate()
+
+    def scalar(self, par):
+        self._no_rate()
+
+
+#: the laws a protocol can name (model.law)
+LAWS: dict[str, ConstitutiveLaw] = {law.name: law for law in (UnifiedLaw(), RateIndependentLaw())}
+
+
+def law_of(viscous: bool) -> ConstitutiveLaw:
+    """The law a ModelParameters' switch stands for."""
+    return LAWS["unified"] if viscous else LAWS["rate_independent"]

@@ -1,0 +1,94 @@
+"""Quasi-static states: the strain where q^s carries a given q (where creep settles, or a
+rate-independent law sits)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model import ModelParameters, parameters_at, quasi_static_stress
+from .common import AXIAL_STRAIN_LIMIT, CHUNK, Context, chunks, gamma_of_axial
+from .roots import illinois, illinois_many
+
+#: the strain beyond which no stage goes
+GAMMA_LIMIT = gamma_of_axial(AXIAL_STRAIN_LIMIT)
+
+
+def equilibrium_strain(ctx: Context, gamma0: float, q: float, p: float) -> float | None:
+    """First strain from gamma0, in the direction of creep, where q^s = q; None if there is none."""
+    found = _equilibrium_strain_alone(ctx.par, float(gamma0), float(q), float(p))
+    return None if math.isnan(found) else found
+
+
+#: distances from the creep's start at which the first sign change of q^s - q is looked for
+_EQUILIBRIUM_STEPS = np.concatenate([[0.0], np.logspace(-12, math.log10(GAMMA_LIMIT * 1.5), 1200)])
+
+
+def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """equilibrium_strain of many cases at once (stacked parameters); NaN where there is none."""
+    n = gamma0.size
+    if n == 1 and not par.varying:
+        return np.array([_equilibrium_strain_alone(par, float(gamma0[0]), float(q[0]), float(p[0]))])
+    owner = np.arange(n)
+    cases = parameters_at(par, owner)
+    qs0 = np.asarray(quasi_static_stress(cases, gamma0, p), dtype=float)
+    out = np.full(n, np.nan)
+    at_rest = qs0 == q
+    out[at_rest] = gamma0[at_rest]
+    direction = np.where(q > qs0, 1.0, -1.0)
+    steps = _EQUILIBRIUM_STEPS
+    # The first sign change on the grid, a few cases at a time (the grid is large).
+    lo = np.zeros((n, 3))  # per case: strain and q^s - q on both sides of the change, and whether there is one
+    hi = np.zeros((n, 2))
+    for sl in chunks(n, max(1, CHUNK // steps.size)):
+        grid = gamma0[sl, None] + direction[sl, None] * steps[None, :]
+        g = quasi_static_stress(parameters_at(par, owner[sl, None]), grid, p[sl, None] + 0.0 * grid) - q[sl, None]
+        crossed = (np.sign(g) != np.where(g[:, :1] >= 0, 1.0, -1.0)) & ~at_rest[sl, None]
+        k = np.argmax(crossed, axis=1)
+        rows = np.arange(grid.shape[0])
+        lo[sl] = np.stack([grid[rows, k - 1], g[rows, k - 1], crossed.any(axis=1)], axis=1)
+        hi[sl] = np.stack([grid[rows, k], g[rows, k]], axis=1)
+    rows = np.nonzero(lo[:, 2] > 0)[0]
+    if rows.size:
+
+        def residual(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
+            r = rows[idx]
+            if np.ndim(r) == 0:  # one bracket, solved by the scalar method: plain floats are far cheaper than numpy's
+                return float(quasi_static_stress(parameters_at(par, r), float(x), float(p[r]))) - float(q[r])
+            return quasi_static_stress(parameters_at(par, r), x, p[r]) - q[r]
+
+        out[rows] = illinois_many(residual, lo[rows, 0], hi[rows, 0], lo[rows, 1], hi[rows, 1], xtol=1e-15)
+    return out
+
+
+def _equilibrium_strain_alone(par: ModelParameters, gamma0: float, q: float, p: float) -> float:
+    """equilibrium_strains for one case, in floats: the same grid and the same root, without per-case arrays."""
+    qs0 = float(quasi_static_stress(par, gamma0, p))
+    if qs0 == q:
+        return gamma0
+    grid = gamma0 + (1.0 if q > qs0 else -1.0) * _EQUILIBRIUM_STEPS
+    g = quasi_static_stress(par, grid, p) - q
+    crossed = np.nonzero(np.sign(g) != (1.0 if g[0] >= 0 else -1.0))[0]
+    if not crossed.size:
+        return math.nan
+    k = int(crossed[0])
+    return illinois(lambda x: float(quasi_static_stress(par, x, p)) - q, float(grid[k - 1]), float(grid[k]), float(g[k - 1]), float(g[k]), xtol=1e-15)
+
+
+def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Quasi-static equilibrium strain for each q (rate-independent model), by vectorised bisection."""
+    par, quasi_static_stress = ctx.par, ctx.law.quasi_static_stress
+    q = np.asarray(q, dtype=float)
+    sign = np.where(q < 0, -1.0, 1.0)
+    target = np.abs(q)
+    lo = np.zeros_like(q)
+    hi = np.full_like(q, GAMMA_LIMIT * 1.5)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        above = quasi_static_stress(par, mid, p) >= target
+        hi = np.where(above, mid, hi)
+        lo = np.where(above, lo, mid)
+        if np.all(hi - lo <= 1e-15 * np.maximum(hi, 1e-300)):
+            break
+    return sign * hi
