@@ -1,0 +1,96 @@
+"""The constitutive-law interface: what each law answers, and that the solvers go through it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import triaxlab
+from triaxlab.laws import LAWS, RateIndependentLaw, StageStatus, UnifiedLaw, law_of
+from triaxlab.materials import load_material_file
+from triaxlab.model import ModelParameters, StressPath
+from triaxlab.protocol import protocol_from_text
+from triaxlab.resources import shipped_dir
+from triaxlab.sequencer import context
+
+UNIFIED, RATE_INDEPENDENT = LAWS["unified"], LAWS["rate_independent"]
+
+
+def load_material(name: str):
+    return load_material_file(shipped_dir("materials") / f"{name}.yaml")
+
+
+@pytest.fixture(scope="module")
+def par():
+    return load_material("toyoura").model()
+
+
+def test_the_registry_names_each_law_by_its_own_name():
+    assert set(LAWS) == {"unified", "rate_independent"}
+    for name, law in LAWS.items():
+        assert law.name == name and law_of(law.rate_dependent) is law
+        assert set(law.parameters) <= {f for f in ModelParameters.__dataclass_fields__}
+    # The rate-independent law reads none of the viscous parameters.
+    assert not {"mu1", "I0", "d50", "particle_density"} & set(RATE_INDEPENDENT.parameters)
+
+
+def test_rate_at_stress_inverts_stress_at_rate(par):
+    path = StressPath("constant_p", 1e5)
+    gamma = np.array([1e-4, 1e-3, 5e-3])
+    rate = np.array([1e-6, 1e-4, 1e-2])
+    q = UNIFIED.stress_at_rate(par, path, gamma, rate)
+    back = UNIFIED.rate_at_stress(par, gamma, q, path.p(q))
+    assert back == pytest.approx(rate, rel=1e-9)
+    # The derivative against a central difference.
+    g, h = 1e-3, 1e-9
+    qv, p = float(q[1]), float(path.p(q[1]))
+    fd = (UNIFIED.rate_at_stress(par, g + h, qv, p) - UNIFIED.rate_at_stress(par, g - h, qv, p)) / (2 * h)
+    assert UNIFIED.rate_jacobian(par, g, qv, p) == pytest.approx(fd, rel=1e-5)
+    # The scalar form used by the integrator gives the same numbers.
+    scalar = UNIFIED.scalar(par)
+    assert scalar.rate(g, qv, p) == pytest.approx(float(UNIFIED.rate_at_stress(par, g, qv, p)), rel=1e-13)
+
+
+def test_the_rate_independent_law_is_the_quasi_static_part_alone(par):
+    ri = load_material("toyoura").model(viscous=False)
+    path = StressPath("drained", 1e5)
+    gamma = np.geomspace(1e-5, 1e-2, 7)
+    fast = RATE_INDEPENDENT.stress_at_rate(ri, path, gamma, 1e-2)
+    slow = RATE_INDEPENDENT.stress_at_rate(ri, path, gamma, 1e-9)
+    assert np.array_equal(fast, slow)
+    p = path.p(fast)
+    assert fast == pytest.approx(RATE_INDEPENDENT.quasi_static_stress(ri, gamma, p), rel=1e-12)
+    assert np.all(RATE_INDEPENDENT.viscous_stress(ri, gamma, np.full(gamma.shape, 1e-2), p) == 0)
+    with pytest.raises(TypeError, match="no strain rate at a stress"):
+        RATE_INDEPENDENT.rate_at_stress(ri, 1e-3, 5e4, 1e5)
+    # Its only limit is its capacity M p'.
+    assert RATE_INDEPENDENT.limit_at(ri, 0.0, 0.99 * ri.M * 1e5, 1e5) is None
+    status, reason = RATE_INDEPENDENT.limit_at(ri, 0.0, 1.01 * ri.M * 1e5, 1e5)
+    assert status == StageStatus.MODEL_LIMIT and "quasi-static capacity M p'" in reason
+    assert RATE_INDEPENDENT.stress_ratio_limit(ri) == ri.M
+
+
+def test_the_unified_laws_limits_name_their_cause(par):
+    p = 1e5
+    assert UNIFIED.limit_at(par, 1e-3, 0.5 * par.M * p, p) is None
+    status, reason = UNIFIED.limit_at(par, 1e-3, 1.001 * np.sqrt(3) * par.mu1 * p, p)
+    assert status == StageStatus.RUNAWAY and "mu1" in reason
+    # Unloading far below q^s makes the flow run backwards.
+    qs = float(UNIFIED.quasi_static_stress(par, 1e-2, p))
+    status, reason = UNIFIED.limit_at(par, 1e-2, 0.05 * qs, p)
+    assert status == StageStatus.RUNAWAY and "backward flow" in reason
+    assert UNIFIED.stress_ratio_limit(par) == pytest.approx(np.sqrt(3) * par.mu1)
+
+
+def test_a_protocol_runs_the_law_it_names():
+    head = "triaxlab: 1\nmaterial: toyoura\ninitial: {cell_pressure: 100 kPa}\n"
+    stages = "stages:\n  - strain_rate: {rate: 1 %/min, until: {axial_strain: 1 %}}\n"
+    for spelling, law in (("", UnifiedLaw), ("model: {law: rate_independent}\n", RateIndependentLaw), ("model: {viscous: false}\n", RateIndependentLaw)):
+        proto = protocol_from_text(head + spelling + stages)
+        assert isinstance(context(proto).law, law) and proto.law == law.name
+        r = triaxlab.run(proto)
+        assert r.attrs["law"] == law.name
+        if law is RateIndependentLaw:
+            assert np.all(r["viscous_stress"] == 0)
+        else:
+            assert r["viscous_stress"].max() > 0
