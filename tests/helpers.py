@@ -33,3 +33,37 @@ def rows(path) -> list[dict]:
     """The rows of a study's index (or journal) CSV."""
     with open(path, newline="") as fh:
         return list(csv.DictReader(fh))
+
+
+def start_on_terminal(cmd: list[str]):
+    """Start cmd with its stderr on a pseudo-terminal, where triaxlab shows its progress; returns (process, terminal)."""
+    import os
+    import pty
+    import subprocess
+
+    terminal, child = pty.openpty()
+    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=child)
+    os.close(child)
+    return proc, terminal
+
+
+def read_terminal(terminal: int, until: str | None = None, timeout: float = 60.0) -> str:
+    """What the process wrote to the terminal: up to the first `until`, or everything once it closes."""
+    import os
+    import select
+    import time
+
+    seen = b""
+    deadline = time.monotonic() + timeout
+    while until is None or until.encode() not in seen:
+        ready, _, _ = select.select([terminal], [], [], max(0.0, deadline - time.monotonic()))
+        if not ready:
+            raise TimeoutError(f"nothing like {until!r} within {timeout} s; got {seen[-500:]!r}")
+        try:
+            chunk = os.read(terminal, 65536)
+        except OSError:  # the process closed its end
+            break
+        if not chunk:
+            break
+        seen += chunk
+    return seen.decode("utf-8", errors="replace")

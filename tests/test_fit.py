@@ -1,12 +1,11 @@
 """Calibration: lab data in, the fit file's errors, recovery of known parameters, the output folder, the Dobrany example."""
 
 import json
+import os
 import re
 import shutil
 import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +17,7 @@ import triaxlab
 from triaxlab.calibration import fit, load_fit
 from triaxlab.calibration.synthetic import add_noise, logger_readings, write_gdslab_csv
 from triaxlab.cli import app
+from helpers import read_terminal, start_on_terminal
 from triaxlab.errors import InputError
 from triaxlab.labdata import parse_columns, read_lab_data, split_header
 from triaxlab.protocol import load_protocol
@@ -216,11 +216,12 @@ def test_existing_folder_refused_then_replaced(tmp_path):
 def test_sigint_leaves_no_output(tmp_path):
     fit_file = _problem(tmp_path, 3)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "triaxlab.cli", "fit", str(fit_file), "-o", str(out), "--starts", "4096"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(1.5)
+    proc, terminal = start_on_terminal([sys.executable, "-m", "triaxlab.cli", "fit", str(fit_file), "-o", str(out), "--starts", "4096"])
+    read_terminal(terminal, until="refining start")  # the fit's progress: the starts are screened
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    err = read_terminal(terminal)
+    proc.communicate(timeout=60)
+    os.close(terminal)
     assert proc.returncode == 130, err
     assert "was not written" in err and "Traceback" not in err
     assert not out.exists()

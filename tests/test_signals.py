@@ -1,11 +1,13 @@
 """SIGINT and SIGTERM in the middle of a long run: no partial file at the destination, and the right exit code."""
 
+import os
 import signal
 import subprocess
 import sys
 import time
 
 import pytest
+from helpers import read_terminal, start_on_terminal
 
 LONG = """\
 triaxlab: 1
@@ -25,16 +27,13 @@ def test_signal_mid_run_leaves_nothing(tmp_path, sig, code, word):
     protocol = tmp_path / "long.yaml"
     protocol.write_text(LONG)
     out = tmp_path / "long.h5"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "triaxlab.cli", "run", str(protocol), "-o", str(out)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    time.sleep(2.5)  # loading is done; the stages are running
-    assert proc.poll() is None, proc.communicate()
+    proc, terminal = start_on_terminal([sys.executable, "-m", "triaxlab.cli", "run", str(protocol), "-o", str(out)])
+    # The progress bar shows once loading is done and the stages are running.
+    read_terminal(terminal, until="stage ")
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    err = read_terminal(terminal)
+    proc.communicate(timeout=60)
+    os.close(terminal)
     assert proc.returncode == code, err
     assert word in err and "was not written" in err
     assert "Traceback" not in err
@@ -43,11 +42,6 @@ def test_signal_mid_run_leaves_nothing(tmp_path, sig, code, word):
 
 
 def test_sigint_after_the_result_is_written_says_so_and_never_exits_0(tmp_path):
-    import signal
-    import subprocess
-    import sys
-    import time
-
     # Many pictures' worth of samples: the plot takes long enough for the signal to land after the write.
     text = (
         "triaxlab: 1\nmaterial: miho\ninitial: {cell_pressure: 50 kPa}\noutput: {max_interval: 0.05 s}\nstages:\n"
@@ -63,8 +57,6 @@ def test_sigint_after_the_result_is_written_says_so_and_never_exits_0(tmp_path):
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     if proc.returncode == 0:
-        import pytest
-
         pytest.skip("the run finished before the signal landed")
     assert proc.returncode == 130, err
     assert f"interrupted after writing {out}" in err and "Traceback" not in err
