@@ -217,7 +217,7 @@ def test_sigint_leaves_no_output(tmp_path):
     fit_file = _problem(tmp_path, 3)
     out = tmp_path / "out"
     proc, terminal = start_on_terminal([sys.executable, "-m", "triaxlab.cli", "fit", str(fit_file), "-o", str(out), "--starts", "4096"])
-    read_terminal(terminal, until="refining start")  # the fit's progress: the starts are screened
+    read_terminal(terminal, until="screening starts")  # the fit's progress: it is screening its starts
     proc.send_signal(signal.SIGINT)
     err = read_terminal(terminal)
     proc.communicate(timeout=60)

@@ -58,6 +58,10 @@ def candidates(spec: FitSpec) -> np.ndarray:
     return points
 
 
+#: starts screened together: large enough to amortise each stage's evaluation, small enough for steady progress
+SCREEN_BATCH = 256
+
+
 def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objective | None = None, workers: int = 1) -> Optimum:
     """Screen the candidates, refine the best `polish` of them, keep the best optimum.
 
@@ -72,9 +76,12 @@ def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objecti
     used = [obj] if obj is final else [obj, final]  # every objective that ran, for the counts
     say = progress or (lambda message: None)
     pts = candidates(spec)
-    say(f"screening {len(pts)} starts")
-    # The starts run as one batch: every stage one model evaluation for all of them.
-    starts = [Start(z0, obj.cost_of(r)) for z0, r in zip(pts, obj.residuals_many(list(pts)))]
+    # The starts run as batches (every stage one model evaluation for a batch), with progress between them.
+    starts = []
+    for k in range(0, len(pts), SCREEN_BATCH):
+        say(f"screening starts: {k}/{len(pts)} done")
+        batch = list(pts[k : k + SCREEN_BATCH])
+        starts.extend(Start(z0, obj.cost_of(r)) for z0, r in zip(batch, obj.residuals_many(batch)))
     starts.sort(key=lambda s: (not math.isfinite(s.screen_cost), s.screen_cost))
     if final is not obj and _same_residuals(final.residuals(starts[0].z0), obj.residuals(starts[0].z0)):
         # The looser preset changes nothing the fit can see (creep by quadrature and strain control are
