@@ -361,53 +361,17 @@ def materials(ctx: typer.Context) -> None:
 def materials_show(name: str = typer.Argument(..., help="A shipped material name or a material file."), debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors.")) -> None:
     """Print a material's parameters with units, and its derived values."""
     from .errors import InputError
-    from .materials import FIELDS, resolve_material
+    from .materials import resolve_material, summary_lines
     from .yamlsource import Document
 
     try:
         m = resolve_material(name, Document({}, "<command line>"), (), Path.cwd())
     except InputError as exc:
         _fail(exc, debug)
-    show_units = {"d50": ("mm", 1e3), "particle_density": ("kg/m^3", 1.0), "p_ref": ("kPa", 1e-3)}
-    percent = {"relative_density", "gamma_r1", "gamma_r2"}
-    typer.echo(f"{m.name}: {m.description}")
-    for key, (_, _, desc) in FIELDS.items():
-        value = m.void_ratio_given if key == "void_ratio" else getattr(m, key)
-        if value is None:
-            continue
-        if key in show_units:
-            unit, k = show_units[key]
-            text = f"{value * k:.6g} {unit}"
-        elif key in percent:
-            text = f"{value * 100:.4g} %"
-        else:
-            text = f"{value}" if isinstance(value, str) else f"{value:.6g}"
-        if key == "gamma_r2" and m.gamma_r2_derived:
-            text += "  (derived by Eq. 12)"
-        typer.echo(f"  {key:<18} {text:<22} {desc}")
-    typer.echo("derived:")
-    d = m.derived()
-    typer.echo(f"  {'void ratio e':<24} {d['void_ratio'][0]:.4f}")
-    typer.echo(f"  {'gamma_r2 by Eq. (12)':<24} {d['gamma_r2_eq12'][0] * 100:.4g} %")
-    typer.echo(f"  {'implied q^s/p limit':<24} {d['implied_critical_ratio'][0]:.4f}  (M = {m.M:g})")
-    typer.echo(f"  {'mu_s = M/sqrt(3)':<24} {d['mu_s'][0]:.4f}  (mu1 = {m.mu1:g})")
-    typer.echo(f"  {'I0 in SI':<24} {d['I0_si'][0]:.4g}  (printed {m.I0:g}, fitted with p' in {m.I0_pressure_unit})")
-    typer.echo(f"  {'G0 at 100 kPa':<24} {d['G0_at_100kPa'][0] / 1e6:.2f} MPa")
+    for line in summary_lines(m):
+        typer.echo(line)
     for w in m.warnings:
         typer.echo(f"warning: {w}", err=True)
-
-
-def _floats(text: str | None, option: str, unit_dim, default):
-    """A comma-separated list of values with units, e.g. '0.1 kPa, 1 kPa, 50 kPa'."""
-    from . import units
-    from .errors import InputError
-
-    if text is None:
-        return default
-    try:
-        return [units.to_si(v.strip(), unit_dim) for v in text.split(",") if v.strip()]
-    except units.UnitError as exc:
-        raise InputError(str(exc), file=option) from None
 
 
 @app.command("map")
@@ -422,49 +386,24 @@ def rate_map_command(
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
     """q^v / q^s_c over strain rate and p', and against I (the paper's Fig. 4)."""
-    import numpy as np
-
-    from . import units
     from .errors import InputError
     from .materials import resolve_material
-    from .rate_map import DEFAULT_PRESSURES, plot_map, rate_map, write_map
+    from .rate_map import plot_map, pressures_from_text, rate_map, rates_from_text, summary_lines, write_map
     from .yamlsource import Document
 
     try:
         mat = resolve_material(material, Document({}, "<command line>"), (), Path.cwd())
-        p_list = _floats(pressures, "--pressures", units.PRESSURE, list(DEFAULT_PRESSURES))
-        if rates is None:
-            grid = np.logspace(-8, 0, 200)
-        else:
-            parts = [x.strip() for x in rates.split(",")]
-            if len(parts) != 3:
-                raise InputError("expected 'LOW, HIGH, N', for example '1e-8 1/s, 1 1/s, 200'", file="--rates")
-            try:
-                lo, hi = (units.to_si(x, units.RATE) for x in parts[:2])
-                n = int(parts[2])
-            except units.UnitError as exc:
-                raise InputError(str(exc), file="--rates") from None
-            except ValueError:
-                raise InputError(f"N must be a whole number, got {parts[2]!r}", file="--rates") from None
-            if not (0 < lo < hi) or not 2 <= n <= 100_000:
-                raise InputError("expected 0 < LOW < HIGH and 2 <= N <= 100000", file="--rates")
-            grid = np.logspace(np.log10(lo), np.log10(hi), n)
-        if any(p <= 0 for p in p_list):
-            raise InputError("pressures must be positive", file="--pressures")
+        p_list = pressures_from_text(pressures)
+        grid = rates_from_text(rates)
         if not 0 <= mobilized < mat.mu1:
             raise InputError(f"expected 0 <= mu_m < mu1 = {mat.mu1:g}, got {mobilized:g}", file="--mobilized")
         result = rate_map(mat.model(), p_list, grid, mobilized)
         if output is not None:
             write_map(result, output, mat.name, overwrite)
-    except (InputError, units.UnitError, ValueError) as exc:
+    except (InputError, ValueError) as exc:
         _fail(exc, debug)
-    thresholds = result.threshold_rate(0.01)
-    typer.echo(f"{mat.name}: q^v/q^s_c (q^s_c = M p'), mu_m = {mobilized:g}")
-    typer.echo(f"{'p_prime':>12}  {'1 % reached at':>16}  {'ratio at 1e-5 1/s':>18}  {'ratio at 1e-3 1/s':>18}")
-    for i, p in enumerate(result.pressures):
-        at = [float(np.interp(np.log10(x), np.log10(result.rates), result.ratio[i])) for x in (1e-5, 1e-3)]
-        th = f"{thresholds[i]:.3g} 1/s" if np.isfinite(thresholds[i]) else "not reached"
-        typer.echo(f"{p / 1e3:>8.4g} kPa  {th:>16}  {at[0] * 100:>16.3g} %  {at[1] * 100:>16.3g} %")
+    for line in summary_lines(result, mat.name):
+        typer.echo(line)
     if plot:
         stem = output.with_suffix("") if output is not None else Path.cwd() / "map"
         for path in plot_map(result, stem, mat.name, overwrite=overwrite):

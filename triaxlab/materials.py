@@ -372,3 +372,38 @@ def _raw_of(material: Material) -> dict:
     if material.source is not None:
         raw["source"] = material.source
     return raw
+
+
+#: how `materials show` writes each field: (unit, factor from SI); fractions shown as percentages
+SHOW_UNITS = {"d50": ("mm", 1e3), "particle_density": ("kg/m^3", 1.0), "p_ref": ("kPa", 1e-3)}
+SHOW_PERCENT = {"relative_density", "gamma_r1", "gamma_r2"}
+
+
+def summary_lines(m: Material) -> list[str]:
+    """A material's parameters with their units and meaning, then its derived values (`triaxlab materials show`)."""
+    lines = [f"{m.name}: {m.description}"]
+    for key, (_, _, desc) in FIELDS.items():
+        value = m.void_ratio_given if key == "void_ratio" else getattr(m, key)
+        if value is None:
+            continue
+        if key in SHOW_UNITS:
+            unit, k = SHOW_UNITS[key]
+            text = f"{value * k:.6g} {unit}"
+        elif key in SHOW_PERCENT:
+            text = f"{value * 100:.4g} %"
+        else:
+            text = f"{value}" if isinstance(value, str) else f"{value:.6g}"
+        if key == "gamma_r2" and m.gamma_r2_derived:
+            text += "  (derived by Eq. 12)"
+        lines.append(f"  {key:<18} {text:<22} {desc}")
+    d = m.derived()
+    lines += [
+        "derived:",
+        f"  {'void ratio e':<24} {d['void_ratio'][0]:.4f}",
+        f"  {'gamma_r2 by Eq. (12)':<24} {d['gamma_r2_eq12'][0] * 100:.4g} %",
+        f"  {'implied q^s/p limit':<24} {d['implied_critical_ratio'][0]:.4f}  (M = {m.M:g})",
+        f"  {'mu_s = M/sqrt(3)':<24} {d['mu_s'][0]:.4f}  (mu1 = {m.mu1:g})",
+        f"  {'I0 in SI':<24} {d['I0_si'][0]:.4g}  (printed {m.I0:g}, fitted with p' in {m.I0_pressure_unit})",
+        f"  {'G0 at 100 kPa':<24} {d['G0_at_100kPa'][0] / 1e6:.2f} MPa",
+    ]
+    return lines

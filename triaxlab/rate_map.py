@@ -117,3 +117,67 @@ def plot_map(result: RateMap, stem, material_name: str, pdf: bool = False, overw
     ax_b.set_title("(b) against the inertial number")
     ax_a.legend(fontsize=8)
     return save(fig, stem, pdf, overwrite=overwrite)
+
+
+#: the rates the summary table reports the ratio at, 1/s
+SUMMARY_RATES = (1e-5, 1e-3)
+#: the level the summary table reports the threshold rate of
+SUMMARY_LEVEL = 0.01
+
+
+def pressures_from_text(text: str | None, option: str = "--pressures") -> list[float]:
+    """p' values from a comma-separated list with units ('0.1 kPa, 50 kPa, 1 MPa'); the defaults for None."""
+    from . import units
+    from .errors import InputError
+
+    if text is None:
+        return list(DEFAULT_PRESSURES)
+    try:
+        values = [units.to_si(v.strip(), units.PRESSURE) for v in text.split(",") if v.strip()]
+    except units.UnitError as exc:
+        raise InputError(str(exc), file=option) from None
+    if not values or any(p <= 0 for p in values):
+        raise InputError("pressures must be positive, e.g. '0.1 kPa, 50 kPa, 1 MPa'", file=option)
+    return values
+
+
+def rates_from_text(text: str | None, option: str = "--rates") -> np.ndarray:
+    """A log range of shear strain rates from 'LOW, HIGH, N' ('1e-8 1/s, 1 1/s, 200'); 1e-8 to 1 1/s for None."""
+    from . import units
+    from .errors import InputError
+
+    if text is None:
+        return np.logspace(-8, 0, 200)
+    parts = [x.strip() for x in text.split(",")]
+    if len(parts) != 3:
+        raise InputError("expected 'LOW, HIGH, N', for example '1e-8 1/s, 1 1/s, 200'", file=option)
+    try:
+        lo, hi = (units.to_si(x, units.RATE) for x in parts[:2])
+        n = int(parts[2])
+    except units.UnitError as exc:
+        raise InputError(str(exc), file=option) from None
+    except ValueError:
+        raise InputError(f"N must be a whole number, got {parts[2]!r}", file=option) from None
+    if not (0 < lo < hi) or not 2 <= n <= 100_000:
+        raise InputError("expected 0 < LOW < HIGH and 2 <= N <= 100000", file=option)
+    return np.logspace(np.log10(lo), np.log10(hi), n)
+
+
+def summary_lines(result: RateMap, name: str) -> list[str]:
+    """The map as a table: per p', the rate at which q^v/q^s_c reaches 1 %, and the ratio at two rates."""
+    thresholds = result.threshold_rate(SUMMARY_LEVEL)
+    lines = [
+        f"{name}: q^v/q^s_c (q^s_c = M p'), mu_m = {result.mobilized:g}",
+        f"{'p_prime':>12}  {'1 % reached at':>16}  " + "  ".join(f"{'ratio at ' + _rate_text(x):>18}" for x in SUMMARY_RATES),
+    ]
+    log_rates = np.log10(result.rates)
+    for i, p in enumerate(result.pressures):
+        at = [float(np.interp(np.log10(x), log_rates, result.ratio[i])) for x in SUMMARY_RATES]
+        th = f"{thresholds[i]:.3g} 1/s" if np.isfinite(thresholds[i]) else "not reached"
+        lines.append(f"{p / 1e3:>8.4g} kPa  {th:>16}  " + "  ".join(f"{a * 100:>16.3g} %" for a in at))
+    return lines
+
+
+def _rate_text(rate: float) -> str:
+    mantissa, exponent = f"{rate:.0e}".split("e")
+    return f"{mantissa}e{int(exponent)} 1/s"
