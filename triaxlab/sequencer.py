@@ -11,7 +11,7 @@ from .errors import InputError
 from .model import StressPath
 from .protocol import Protocol
 from .sampling import SampleLimit
-from .solve.common import Cases, Context, StageOutput, StageStatus, State, each, stage_error
+from .solve.common import Cases, Context, StageOutput, StageStatus, State, stage_error
 
 Progress = Callable[[int, int, str], None]
 
@@ -76,11 +76,7 @@ def _advance(protocols: list[Protocol], progress: Progress | None) -> list:
             cases = Cases([ctxs[k] for k in active])
         stages = [protocols[k].stages[i] for k in active]
         here = [states[k] for k in active]
-        solve = kind.solver()
-        if kind.batched:
-            outputs = solve(cases, stages, here)
-        else:
-            outputs = [each(solve, ctxs[k], stage, state) for k, stage, state in zip(active, stages, here)]
+        outputs = kind.solve(cases, stages, here)
         still = []
         for k, stage, state, out in zip(active, stages, here, outputs):
             if isinstance(out, SampleLimit):

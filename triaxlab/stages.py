@@ -156,6 +156,20 @@ class StageKind:
         raise NotImplementedError
 
     @classmethod
+    def solve(cls, cases, stages: list[Stage], states: list) -> list:
+        """This stage for many cases (solve.common.Cases), each from its state: one output or error per case.
+
+        A batched kind's solver takes them all at once; any other is called case by case,
+        each case's error its own result.
+        """
+        solve = cls.solver()
+        if cls.batched:
+            return solve(cases, stages, states)
+        from .solve.common import each
+
+        return [each(solve, ctx, stage, state) for ctx, stage, state in zip(cases.ctxs, stages, states)]
+
+    @classmethod
     def count(cls, body: Any) -> int:
         """Stages this entry expands to, before anything is validated."""
         return 1
