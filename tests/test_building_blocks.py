@@ -11,7 +11,7 @@ from hypothesis import given, settings, strategies as st
 from triaxlab import model
 from triaxlab.overrides import with_values
 from triaxlab.sampling import SampleClock, SampleLimit
-from triaxlab.sequencer import StageRun, join_parts, stitch, stitch_parts
+from triaxlab.sequencer import StageRun, stitch, stitch_many
 from triaxlab.solve.common import StageOutput, ragged, spread
 from triaxlab.solve.gauss_creep import _segment_cumsum
 from triaxlab.solve.roots import illinois, illinois_many
@@ -150,10 +150,14 @@ def test_stitch_keeps_a_stage_start_only_where_something_jumps():
     assert list(raw["stage"]) == [0, 0, 0, 0, 1, 2, 2, 3] and raw["stage"].dtype == np.int32
     assert list(raw["cycle"]) == [0, 0, 0, 0, 0, 2, 2, 0]
     assert list(raw["confining"]) == [5e4] * 7 + [8e4]
-    # The pieces joined in one go (as a batch joins many runs) give the same arrays.
-    parts = stitch_parts(runs, 5e4, 5e4)
+    # Many runs stitched in one go (as a batch does) give each run's arrays, end to end.
+    other = runs[:1] + [_run(1, 2.0, [0, 1], [2.5e-3, 3e-3], [6e3, 6e3], [1e-4, 1e-5])]
+    alone = stitch(other, 4e4, 4e4)
+    together, sizes = stitch_many([(runs, 5e4, 5e4), ([], 1e4, 1e4), (other, 4e4, 4e4)])
+    assert list(sizes) == [8, 1, 6]
     for name, values in raw.items():
-        assert np.array_equal(join_parts(parts[name], name), values)
+        assert together[name].dtype == values.dtype
+        assert np.array_equal(together[name], np.concatenate([values, [1e4 if name == "confining" else 0], alone[name]]))
 
 
 def test_with_values_copies_only_what_it_changes():

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +22,7 @@ from .model import GAMMA_PER_AXIAL, StressPath, parameters_at, stack_parameters
 from .overrides import parse_path, with_values
 from .protocol import Protocol, protocol_from_document
 from .result import SPECIMEN_DATASETS, Result
-from .sequencer import RAW_FIELDS, join_parts, run_stages_many, stitch_parts
+from .sequencer import RAW_FIELDS, run_stages_many, stitch_many
 from .solve.common import chunks
 from .yamlsource import Document
 
@@ -45,7 +46,7 @@ class BatchResult:
     status: np.ndarray
     message: list[str]
     offsets: np.ndarray
-    data: dict[str, np.ndarray]
+    data: "BatchData"  # a read-only mapping of dataset name to every case's samples, end to end
     stage_table: dict[str, np.ndarray]  # STAGE_TABLE field -> (cases, stages), NaN where a stage did not run
     _cases: list[Any] = field(default_factory=list, repr=False)  # per case: (protocol, runs, ctx) or None
 
@@ -68,10 +69,7 @@ class BatchResult:
 
     def final(self, name: str) -> np.ndarray:
         """Each case's last sample of dataset `name` (NaN for a failed case)."""
-        out = np.full(len(self), np.nan)
-        has = np.diff(self.offsets) > 0
-        out[has] = self.data[name][self.offsets[1:][has] - 1]
-        return out
+        return self.data.last(name)
 
     def __getitem__(self, i: int) -> Result:
         """Case i's Result, with its stage table and provenance (built on demand)."""
@@ -87,7 +85,7 @@ class BatchResult:
         if self._cases[i] is None:
             raise InputError(self.message[i], file=f"case {i}")
         protocol, runs, ctx = self._cases[i]
-        data = {name: self.samples(name, i) for name in self.data}
+        data = self.data.case(i)
         if protocol.specimen is None:
             data = {k: v for k, v in data.items() if k not in _SPECIMEN}
         return result_of(protocol, runs, ctx, data, provenance=provenance)
@@ -138,7 +136,8 @@ def solve_protocols(protocols: list[Protocol | Exception], columns: dict[str, np
             message[i] = str(outcome) if isinstance(outcome, InputError) else f"{type(outcome).__name__}: {outcome}"
         else:
             cases[i] = (protocols[i],) + tuple(outcome)
-    data, offsets = _datasets(cases)
+    data = BatchData(cases)
+    offsets = data.offsets
     status = np.array(["failed"] * n, dtype=object)
     n_stages = max((len(c[0].stages) for c in cases if c is not None), default=0)
     stage_table = {name: np.full((n, n_stages), np.nan) for name in STAGE_TABLE}
@@ -160,51 +159,116 @@ def solve_protocols(protocols: list[Protocol | Exception], columns: dict[str, np
     return BatchResult(dict(columns or {}), status.astype(str), message, offsets, data, stage_table, cases)
 
 
-def _datasets(cases: list) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """Every case's datasets, end to end, derived for all cases of one model at once."""
-    from .api import derive_fields, specimen_fields
+class BatchData(Mapping):
+    """Every case's datasets end to end (case i's at offsets[i]:offsets[i + 1]), as a read-only mapping.
 
-    raws = [stitch_parts(c[1], c[0].initial_pressure, c[0].confining) if c is not None else None for c in cases]
-    sizes = np.array([sum(p.size for p in r["time"]) if r is not None else 0 for r in raws], dtype=np.int64)
-    offsets = np.concatenate([[0], np.cumsum(sizes)])
-    data: dict[str, np.ndarray] = {}
-    # Cases of one model (switches and path) are derived in one evaluation.
-    groups: dict[tuple, list[int]] = {}
-    for i, c in enumerate(cases):
-        if c is not None:
-            ctx = c[2]
-            groups.setdefault((ctx.path.kind, ctx.par.viscous, ctx.par.cap_quasi_static), []).append(i)
-    total = int(offsets[-1])
-    for (kind, _, _), members in groups.items():
-        raw = {key: join_parts([part for i in members for part in raws[i][key]], key) for key in RAW_FIELDS}
-        owner = np.repeat(np.arange(len(members)), sizes[members])
-        stacked = stack_parameters([cases[i][2].par for i in members])
-        fields: dict[str, np.ndarray] = {}
-        for sl in chunks(owner.size):
-            part = derive_fields(parameters_at(stacked, owner[sl]), StressPath(kind, 0.0), {k: v[sl] for k, v in raw.items()})
+    The raw solution (time, strains, q, rates, stages) is joined when the batch is
+    solved; the datasets derived from it (p', q^s, q^v, I, ...) are evaluated when
+    first read, for all cases of one model in one vectorised pass, or for one case's
+    rows only (`case`, `last`), so a batch read for its final values or one case at a
+    time never evaluates all of them.
+    """
+
+    def __init__(self, cases: list):
+        valid = [i for i, c in enumerate(cases) if c is not None]
+        raw, sizes_valid = stitch_many([(cases[i][1], cases[i][0].initial_pressure, cases[i][0].confining) for i in valid])
+        sizes = np.zeros(len(cases), dtype=np.int64)
+        sizes[valid] = sizes_valid
+        self.offsets = np.concatenate([[0], np.cumsum(sizes)])
+        self._cases = cases
+        self._cache: dict[str, np.ndarray] = {}
+        # Cases of one model (switches and path) are derived together: (kind, members, stacked parameters).
+        groups: dict[tuple, list[int]] = {}
+        for i, c in enumerate(cases):
+            if c is not None:
+                groups.setdefault((c[2].path.kind, c[2].par.viscous, c[2].par.cap_quasi_static), []).append(i)
+        self._groups = [(key[0], members, stack_parameters([cases[i][2].par for i in members])) for key, members in groups.items()]
+        self._group_of = np.full(len(cases), -1, dtype=np.int64)
+        self._index_in_group = np.zeros(len(cases), dtype=np.int64)
+        for g, (_, members, _) in enumerate(self._groups):
+            self._group_of[members] = g
+            self._index_in_group[members] = np.arange(len(members))
+        self._cache.update(raw)
+        self._specimen = [i for i, c in enumerate(cases) if c is not None and c[0].specimen is not None]
+        probe = self._derive(np.zeros(0, dtype=np.int64)) if self._groups else {}
+        self._names = tuple(dict.fromkeys(list(probe) + (list(_SPECIMEN) if self._specimen else [])))
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._cache:
+            if name not in self._names:
+                raise KeyError(name)
+            self._cache.update(self._derive_all())
+        return self._cache[name]
+
+    def __iter__(self):
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def case(self, i: int) -> dict[str, np.ndarray]:
+        """Case i's datasets (only its own rows evaluated, unless everything was already)."""
+        sl = slice(int(self.offsets[i]), int(self.offsets[i + 1]))
+        if all(name in self._cache for name in self._names):
+            return {name: self._cache[name][sl] for name in self._names}
+        return self._derive(np.arange(sl.start, sl.stop))
+
+    def last(self, name: str) -> np.ndarray:
+        """Each case's last sample of `name`, NaN for a case without samples."""
+        out = np.full(len(self._cases), np.nan)
+        has = np.diff(self.offsets) > 0
+        if name in self._cache:
+            out[has] = self._cache[name][self.offsets[1:][has] - 1]
+        elif name in self._names:
+            out[has] = self._derive(self.offsets[1:][has] - 1)[name]
+        else:
+            raise KeyError(name)
+        return out
+
+    def _case_of(self, rows: np.ndarray) -> np.ndarray:
+        return np.searchsorted(self.offsets, rows, side="right") - 1
+
+    def _derive(self, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """Every dataset at the given rows (samples of any cases), in one evaluation per model."""
+        from .api import derive_fields, specimen_fields
+
+        rows = np.asarray(rows, dtype=np.int64)
+        case = self._case_of(rows)
+        out: dict[str, np.ndarray] = {}
+        groups = self._group_of[case] if rows.size else np.zeros(0, dtype=np.int64)
+        for g, (kind, _, stacked) in enumerate(self._groups):
+            mine = np.nonzero(groups == g)[0] if len(self._groups) > 1 else slice(None)
+            sel = rows[mine]
+            owner = self._index_in_group[case[mine]]
+            raw = {k: v[sel] for k, v in ((k, self._cache[k]) for k in RAW_FIELDS)}
+            part = derive_fields(parameters_at(stacked, owner), StressPath(kind, 0.0), raw)
             for name, values in part.items():
-                if name not in fields:
-                    # The raw datasets are kept as they are; the derived ones are filled in piece by piece.
-                    fields[name] = raw[name] if name in raw else np.empty(owner.size, dtype=values.dtype)
-                if name not in raw:
-                    fields[name][sl] = values
-        if len(groups) == 1:
-            data = fields  # every case with samples is in this one group, in order
-            break
-        where = np.concatenate([np.arange(offsets[i], offsets[i + 1]) for i in members])
-        for name, values in fields.items():
-            if name not in data:
-                data[name] = np.full(total, np.nan) if values.dtype.kind == "f" else np.zeros(total, dtype=values.dtype)
-            data[name][where] = values
-    specimen = [i for i, c in enumerate(cases) if c is not None and c[0].specimen is not None]
-    if specimen:
-        for name in _SPECIMEN:
-            data[name] = np.full(total, np.nan)
-        for i in specimen:
-            sl = slice(offsets[i], offsets[i + 1])
-            for name, values in specimen_fields(cases[i][0].specimen, {k: v[sl] for k, v in data.items()}).items():
-                data[name][sl] = values
-    return data, offsets
+                if name not in out:
+                    out[name] = np.full(rows.size, np.nan) if values.dtype.kind == "f" else np.zeros(rows.size, dtype=values.dtype)
+                out[name][mine] = values
+        if self._specimen:
+            for name in _SPECIMEN:
+                out[name] = np.full(rows.size, np.nan)
+            for i in self._specimen:
+                mine = np.nonzero(case == i)[0]
+                if mine.size:
+                    for name, values in specimen_fields(self._cases[i][0].specimen, {k: v[mine] for k, v in out.items()}).items():
+                        out[name][mine] = values
+        return out
+
+    def _derive_all(self) -> dict[str, np.ndarray]:
+        """Every dataset for every sample, a piece at a time (large temporaries cost more than the arithmetic)."""
+        total = int(self.offsets[-1])
+        out: dict[str, np.ndarray] = {}
+        for sl in chunks(total):
+            part = self._derive(np.arange(sl.start, sl.stop))
+            for name, values in part.items():
+                if name in RAW_FIELDS:
+                    continue
+                if name not in out:
+                    out[name] = np.empty(total, dtype=values.dtype)
+                out[name][sl] = values
+        return out
 
 
 def _columns(table: Mapping[str, Sequence[Any]]) -> tuple[dict[str, np.ndarray], int]:

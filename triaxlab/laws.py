@@ -13,6 +13,8 @@ import math
 from enum import StrEnum
 from typing import ClassVar
 
+import numpy as np
+
 from . import model
 from .model import SQRT3, ModelParameters, ScalarRateLaw, StressPath
 
@@ -84,6 +86,10 @@ class ConstitutiveLaw:
         """The largest q/p' the law carries at all (beyond it, no state exists)."""
         raise NotImplementedError
 
+    def limited(self, par: ModelParameters, gamma: np.ndarray, q: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Where limit_at may find a limit, for many states at once (limit_at then says which, and why)."""
+        raise NotImplementedError
+
     def failure_at(self, par: ModelParameters, gamma: float, q: float, p: float) -> tuple[StageStatus, str] | None:
         """Why an integration that stopped here failed, where the law knows (its limits near this state)."""
         return None
@@ -122,6 +128,11 @@ class UnifiedLaw(ConstitutiveLaw):
 
     def stress_ratio_limit(self, par):
         return SQRT3 * par.mu1  # mu = mu1: the collisional limit
+
+    def limited(self, par, gamma, q, p):
+        r, qs = model.stress_fraction(par, gamma, q, p)
+        # A margin of rounding either way: limit_at decides each flagged state alone.
+        return ((SQRT3 * par.mu1 * p <= np.abs(qs) * (1 + 1e-12)) & (q != qs)) | (np.abs(r) >= RUNAWAY_R * (1 - 1e-12))
 
     def failure_at(self, par, gamma, q, p):
         # Steps fail where trial stages leave the law's domain: next to mu1 that is the runaway,
@@ -167,6 +178,9 @@ class RateIndependentLaw(ConstitutiveLaw):
 
     def stress_ratio_limit(self, par):
         return par.M if par.cap_quasi_static else math.inf
+
+    def limited(self, par, gamma, q, p):
+        return (np.abs(q) > par.M * p * (1 - 1e-12)) if par.cap_quasi_static else np.zeros(np.shape(q), dtype=bool)
 
     def _no_rate(self):
         raise TypeError("the rate-independent law reaches each state at once: it has no strain rate at a stress")

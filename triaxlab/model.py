@@ -346,61 +346,98 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
     q_floor = -3.0 * sigma3 * (1.0 - 1e-12)
     q = np.maximum(q, 0.5 * q_floor)
     scale = np.maximum(sigma3, 1e-300)
-    finished = np.zeros(q.shape, dtype=bool)
+    # Each sample stops by its own test (a stopped one is held, or, in large arrays, leaves the
+    # iteration): a sample's q never depends on the others, so one case solved alone or among
+    # thousands gives the same bits.
+    out = active = None
+    frozen: np.ndarray | bool = False
+    step_before: np.ndarray | float = np.inf
+    small, fast = NEWTON_FAST
     for _ in range(100):
         h, dh = law(q)
         dh = np.where(dh > 1e-3, dh, 1e-3)
         q_new = q - h / dh
         # Keep p' positive: halve the way to the floor instead of crossing it.
         q_new = np.where(q_new <= q_floor, 0.5 * (q + q_floor), q_new)
-        # Each sample stops at its own convergence: its q does not depend on the others in the array
-        # (one case solved alone or among thousands gives the same bits).
-        q_new = np.where(finished, q, q_new)
-        finished = finished | (np.abs(q_new - q) <= 1e-14 * (np.abs(q_new) + scale))
-        q = q_new
-        if bool(np.all(finished)):
+        q_new = np.where(frozen, q, q_new)
+        step = np.abs(q_new - q) / (np.abs(q_new) + scale)
+        done = frozen | (step <= NEWTON_RTOL) | ((step <= small) & (step <= fast * step_before))
+        q, step_before = q_new, step
+        if bool(np.all(done)):
             break
-    return q
+        if q.ndim == 1 and q.size >= NEWTON_COMPACT and 4 * np.count_nonzero(done) >= q.size:
+            if out is None:
+                out, active = q.copy(), np.arange(q.size)
+                q_floor, scale = (np.broadcast_to(x, q.shape) for x in (q_floor, scale))
+            out[active] = q
+            keep = np.nonzero(~done)[0]
+            law, q, step_before, q_floor, scale, active = law.take(keep), q[keep], step_before[keep], q_floor[keep], scale[keep], active[keep]
+            frozen = False
+        else:
+            frozen = done
+    if out is None:
+        return q
+    out[active] = q
+    return out
+
+
+#: Newton's iteration stops where its step is at rounding, or where the step is small and shrank
+#: a millionfold from the one before (so the next would be at rounding, as fast convergence goes)
+NEWTON_RTOL = 1e-14
+NEWTON_FAST = (1e-8, 1e-6)
+#: samples from which dropping the stopped ones pays for the copying (below it they are held)
+NEWTON_COMPACT = 4096
 
 
 class _DrainedResidual:
     """h(q) = q - q^s - q^v on a drained path (p' = sigma3 + q/3) and dh/dq, for Newton's method.
 
     The same equations as `deviatoric_stress`, with everything that depends on the
-    strain alone computed once (the agreement of the two is a test).
+    strain alone computed once (the agreement of the two is a test). `take` keeps
+    the samples still iterating (of a flat array of samples).
     """
+
+    _PER_SAMPLE = ("sign_g", "qs_factor", "m", "sign_r", "I_factor", "sigma3", "p_ref", "M", "I0", "k_mu1")
 
     def __init__(self, par: ModelParameters, gamma: np.ndarray, rate: np.ndarray, sigma3):
         g = np.abs(gamma)
-        self.par, self.sigma3 = par, sigma3
+        self.cap, self.viscous = par.cap_quasi_static, par.viscous
         self.sign_g = np.sign(gamma)
         # |q^s| before the cap = sqrt(3) A(g) (p_a/(1+e)^3) g (p'/p_ref)^m(g)
         self.qs_factor = SQRT3 * par.A0 / (1.0 + g / par.gamma_r2) * par.stiffness_scale * g
         self.m = exponent_m(par, gamma)
-        self.viscous = par.viscous
-        if self.viscous:
-            self.sign_r = np.sign(rate)
-            self.I_factor = np.abs(rate) * par.d50 * par.particle_density**0.5  # I = I_factor / sqrt(p')
+        self.sign_r = np.sign(rate)
+        self.I_factor = np.abs(rate) * par.d50 * par.particle_density**0.5  # I = I_factor / sqrt(p')
+        self.sigma3, self.p_ref, self.M, self.I0, self.k_mu1 = sigma3, par.p_ref, par.M, par.I0, SQRT3 * par.mu1
+        self.shape = np.shape(gamma)
+
+    def take(self, keep: np.ndarray) -> "_DrainedResidual":
+        """The residual of the samples `keep` alone."""
+        out = object.__new__(_DrainedResidual)
+        out.cap, out.viscous, out.shape = self.cap, self.viscous, keep.shape
+        for name in self._PER_SAMPLE:
+            value = getattr(self, name)
+            setattr(out, name, np.broadcast_to(value, self.shape)[keep] if np.ndim(value) else value)
+        return out
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        par = self.par
         p = self.sigma3 + q / 3.0
-        qs_free = self.qs_factor * np.exp(self.m * np.log(p / par.p_ref))
+        qs_free = self.qs_factor * np.exp(self.m * np.log(p / self.p_ref))
         d_aqs = qs_free * self.m / p  # d|q^s|/dp' below the cap
-        if par.cap_quasi_static:
-            limit = par.M * p
+        if self.cap:
+            limit = self.M * p
             capped = qs_free >= limit
             aqs = np.where(capped, limit, qs_free)
-            d_aqs = np.where(capped, par.M, d_aqs)
+            d_aqs = np.where(capped, self.M, d_aqs)
         else:
             aqs = qs_free
         h = q - self.sign_g * aqs
         dh_dp = self.sign_g * d_aqs
         if self.viscous:
             I = self.I_factor / np.sqrt(p)
-            r = I / (par.I0 + I)
-            capacity = SQRT3 * par.mu1 * p - aqs
+            r = I / (self.I0 + I)
+            capacity = self.k_mu1 * p - aqs
             h = h - capacity * r * self.sign_r
-            dr_dp = -par.I0 / (par.I0 + I) ** 2 * I / (2.0 * p)
-            dh_dp = dh_dp + self.sign_r * ((SQRT3 * par.mu1 - d_aqs) * r + capacity * dr_dp)
+            dr_dp = -self.I0 / (self.I0 + I) ** 2 * I / (2.0 * p)
+            dh_dp = dh_dp + self.sign_r * ((self.k_mu1 - d_aqs) * r + capacity * dr_dp)
         return h, 1.0 - dh_dp / 3.0

@@ -76,6 +76,26 @@ class SampleClock:
 _SEQUENCES: dict[SampleClock, tuple[float, np.ndarray]] = {}
 
 
+#: 10^(k/n) for k = 0, 1, ..., by per_decade n, each as Python computes it (numpy's power differs
+#: from it in the last bit now and then, and sample times must not depend on how they were made)
+_POWERS: dict[int, np.ndarray] = {}
+
+
+def _powers(n: int, count: int) -> np.ndarray:
+    table = _POWERS.get(n)
+    if table is None or table.size < count:
+        size = max(count, 2 * table.size if table is not None else 64)
+        table = _POWERS[n] = np.array([_power(k / n) for k in range(size)])
+    return table[:count]
+
+
+def _power(x: float) -> float:
+    try:
+        return 10.0**x
+    except OverflowError:
+        return math.inf
+
+
 def _sequence(clock: SampleClock, tb: float) -> np.ndarray:
     """Every sample time of the clock up to at least tb (the logarithmic part, then the uniform one)."""
     known = _SEQUENCES.get(clock)
@@ -86,15 +106,14 @@ def _sequence(clock: SampleClock, tb: float) -> np.ndarray:
         horizon = tb
     k_switch, t_switch = clock._switch
     n = clock.per_decade
-    log_part = []
-    k = 0
-    while k <= k_switch:
-        t = clock.first * 10.0 ** (k / n)
-        if t > horizon:
-            break
-        log_part.append(t)
-        k += 1
-    full = np.array(log_part)
+    # The logarithmic part, first * 10^(k/n) for k = 0, 1, ... up to k_switch and the horizon.
+    k_end = k_switch if math.isfinite(k_switch) else math.inf
+    if horizon < clock.first:
+        k_end = 0
+    elif math.isfinite(horizon):
+        k_end = min(k_end, math.ceil(n * math.log10(horizon / clock.first)) + 1)
+    full = clock.first * _powers(n, int(k_end) + 1)
+    full = full[: np.searchsorted(full, horizon, side="right")]
     if horizon > t_switch and math.isfinite(t_switch):
         count = int(math.floor((horizon - t_switch) / clock.max_dt)) + 1
         uniform = t_switch + np.arange(1, count + 1, dtype=float) * clock.max_dt

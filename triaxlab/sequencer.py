@@ -105,7 +105,7 @@ def _advance(protocols: list[Protocol], progress: Progress | None) -> list:
     return [errors[k] if errors[k] is not None else (runs[k], ctxs[k]) for k in range(len(protocols))]
 
 
-#: the raw datasets of a run, in the order stitch_parts gives them
+#: the raw datasets of a run, in the order stitch gives them
 RAW_FIELDS = ("time", "shear_strain", "deviatoric_stress", "shear_strain_rate", "stage", "cycle", "confining")
 
 
@@ -118,55 +118,69 @@ def stitch(runs: list[StageRun], initial_pressure: float, confining: float) -> d
     in their last bits. Each sample carries its confining pressure:
     the path's, except in consolidate stages.
     """
-    return {name: join_parts(parts, name) for name, parts in stitch_parts(runs, initial_pressure, confining).items()}
+    data, _ = stitch_many([(runs, initial_pressure, confining)])
+    return data
 
 
-#: the integer raw datasets
-_INTEGER = ("stage", "cycle")
+def stitch_many(cases: list[tuple[list[StageRun], float, float]]) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """stitch for many runs at once, end to end: (every raw dataset, each run's sample count).
 
-
-def stitch_parts(runs: list[StageRun], initial_pressure: float, confining: float) -> dict[str, list]:
-    """stitch's pieces before they are joined (join_parts): arrays, or (value, count) for a value held over
-    a stage's samples. A batch joins every case's pieces at once."""
-    parts: dict[str, list] = {
-        "time": [np.zeros(1)],
-        "shear_strain": [np.zeros(1)],
-        "deviatoric_stress": [np.zeros(1)],
-        "shear_strain_rate": [np.zeros(1)],
-        "stage": [(0, 1)],
-        "cycle": [(0, 1)],
-        "confining": [(initial_pressure, 1)],
-    }
-    last = (0.0, 0.0, 0.0, initial_pressure)
-    for run in runs:
-        out = run.output
-        if not out.t.size:
+    `cases` holds (runs, initial pressure, confining) per run. The samples of every
+    stage of every run are joined in one pass, and the repeated first samples found
+    for all of them together.
+    """
+    if not cases:
+        return {name: np.zeros(0, dtype=np.int32 if name in ("stage", "cycle") else float) for name in RAW_FIELDS}, np.zeros(0, dtype=np.int64)
+    # Segments: each run's isotropic start, then each of its stages with samples.
+    outs: list = []
+    header, owner, t_start, stage_of, cycle_of, held = [], [], [], [], [], []
+    for k, (runs, initial_pressure, confining) in enumerate(cases):
+        outs.append(None)
+        header.append(True)
+        owner.append(k)
+        t_start.append(0.0)
+        stage_of.append(0)
+        cycle_of.append(0)
+        held.append(float(initial_pressure))
+        for run in runs:
+            if run.output.t.size:
+                outs.append(run.output)
+                header.append(False)
+                owner.append(k)
+                t_start.append(run.t_start)
+                stage_of.append(run.index)
+                cycle_of.append(run.cycle)
+                held.append(float(confining))  # unless the stage gives its own per sample
+    # Each segment's first and last state; a stage's first sample is dropped where it equals the
+    # last one of the segment before to rounding (compared for all segments at once).
+    firsts, lasts = [], []
+    for out, c_held in zip(outs, held):
+        if out is None:
+            firsts.append((0.0, 0.0, 0.0, c_held))
+            lasts.append((0.0, 0.0, 0.0, c_held))
             continue
-        c_first = out.confining[0] if out.confining is not None else confining
-        first = (out.gamma[0], out.q[0], out.rate[0], c_first)
-        sl = slice(1 if _same_state(first, last) else 0, None)
-        n = out.t[sl].size
-        parts["time"].append(run.t_start + out.t[sl])
-        parts["shear_strain"].append(out.gamma[sl])
-        parts["deviatoric_stress"].append(out.q[sl])
-        parts["shear_strain_rate"].append(out.rate[sl])
-        parts["confining"].append(out.confining[sl] if out.confining is not None else (confining, n))
-        parts["stage"].append((run.index, n))
-        parts["cycle"].append((run.cycle, n))
-        c_last = out.confining[-1] if out.confining is not None else confining
-        last = (float(out.gamma[-1]), float(out.q[-1]), float(out.rate[-1]), float(c_last))
-    return parts
+        c = out.confining
+        firsts.append((out.gamma[0], out.q[0], out.rate[0], c[0] if c is not None else c_held))
+        lasts.append((out.gamma[-1], out.q[-1], out.rate[-1], c[-1] if c is not None else c_held))
+    x, y = np.array(firsts[1:]).reshape(-1, 4), np.array(lasts[:-1]).reshape(-1, 4)
+    close = np.abs(x - y) <= 1e-12 * np.maximum(np.abs(x), np.abs(y))
+    same = close[:, 0] & close[:, 1] & close[:, 2] & close[:, 3] & ~np.asarray(header[1:], dtype=bool)
+    skip = np.concatenate([[False], same])
+    counts = np.array([1 if out is None else out.t.size for out in outs], dtype=np.int64) - skip
+    time = np.concatenate([_ZERO if out is None else out.t[int(d):] + t for out, d, t in zip(outs, skip, t_start)])
+    data = {"time": time}
+    for name, field in (("shear_strain", "gamma"), ("deviatoric_stress", "q"), ("shear_strain_rate", "rate")):
+        data[name] = np.concatenate([_ZERO if out is None else getattr(out, field)[int(d):] for out, d in zip(outs, skip)])
+    data["stage"] = np.repeat(np.asarray(stage_of, dtype=np.int32), counts)
+    data["cycle"] = np.repeat(np.asarray(cycle_of, dtype=np.int32), counts)
+    confining = np.repeat(np.asarray(held, dtype=float), counts)
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    for j, (out, d) in enumerate(zip(outs, skip)):
+        if out is not None and out.confining is not None:
+            confining[offsets[j] : offsets[j + 1]] = out.confining[int(d):]
+    data["confining"] = confining
+    sizes = np.bincount(np.asarray(owner, dtype=np.int64), weights=counts, minlength=len(cases)).astype(np.int64)
+    return data, sizes
 
 
-def join_parts(parts: list, name: str) -> np.ndarray:
-    """One array from stitch_parts' pieces of dataset `name` (of one run, or of many end to end)."""
-    dtype = np.int32 if name in _INTEGER else float
-    if all(isinstance(p, tuple) for p in parts):
-        values, counts = zip(*parts) if parts else ((), ())
-        return np.repeat(np.array(values, dtype=dtype), np.array(counts, dtype=np.int64))
-    return np.concatenate([np.full(p[1], p[0], dtype=dtype) if isinstance(p, tuple) else np.asarray(p, dtype=dtype) for p in parts])
-
-
-def _same_state(a: tuple, b: tuple) -> bool:
-    """Two states equal to rounding (1e-12 relative in each quantity)."""
-    return all(abs(x - y) <= 1e-12 * max(abs(x), abs(y)) for x, y in zip(a, b))
+_ZERO = np.zeros(1)

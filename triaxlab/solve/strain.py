@@ -64,6 +64,9 @@ class _Plan:
     times: np.ndarray | None = None
     hit: bool = False
     notes: list[str] = field(default_factory=list)
+    #: q at the first samples of `times`, where the march to a stress target evaluated it already
+    #: (the same evaluation as the stage's own: same strains, no starting guess)
+    q_known: np.ndarray | None = None
 
 
 def _behind(ctx: Context, stage: Stage, eps0: float) -> InputError:
@@ -190,12 +193,28 @@ def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State
     gamma_parts = [states[pl.k].gamma + pl.rate * pl.times for pl in plans]
     gamma, owner, offsets = ragged(gamma_parts, owners)
     rate = spread([pl.rate for pl in plans], np.diff(offsets))
-    q = cases.q_at(owner, gamma, rate)
+    q = _stress_at_samples(cases, plans, offsets, owner, gamma, rate)
     above_mu1 = _above_mu1(cases, owner, gamma, q)
     for i, pl in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
         results[pl.k] = _output(cases.ctxs[pl.k], states[pl.k], pl, gamma[sl], q[sl], rate[sl], above_mu1[sl])
     return results
+
+
+def _stress_at_samples(cases: Cases, plans: list[_Plan], offsets: np.ndarray, owner: np.ndarray, gamma: np.ndarray, rate: np.ndarray) -> np.ndarray:
+    """q at every plan's samples, evaluated where the march to a stress target has not already."""
+    known = [(offsets[i], pl.q_known) for i, pl in enumerate(plans) if pl.q_known is not None and pl.q_known.size]
+    if not known:
+        return cases.q_at(owner, gamma, rate)
+    q = np.empty(gamma.size)
+    todo = np.ones(gamma.size, dtype=bool)
+    for start, values in known:
+        q[start : start + values.size] = values
+        todo[start : start + values.size] = False
+    rows = np.nonzero(todo)[0]
+    if rows.size:
+        q[rows] = cases.q_at(owner[rows], gamma[rows], rate[rows])
+    return q
 
 
 def _above_mu1(cases: Cases, owner: np.ndarray, gamma: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -237,7 +256,9 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
     """
     live = []
     for pl, qs0 in marching:
-        live.append({"pl": pl, "side": math.copysign(1.0, qs0 - pl.target[0]), "chunks": [np.array([0.0])], "t_a": 0.0, "q_a": qs0, "span": max(pl.clock.first * 100, 1e-300)})
+        live.append(
+            {"pl": pl, "side": math.copysign(1.0, qs0 - pl.target[0]), "chunks": [np.array([0.0])], "q_chunks": [np.array([qs0])], "t_a": 0.0, "q_a": qs0, "span": max(pl.clock.first * 100, 1e-300)}
+        )
     brackets = []
     while live:
         parts = []
@@ -262,15 +283,18 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
                 j = int(crossed[0])
                 lo, q_lo = (float(t[j - 1]), float(q[j - 1])) if j > 0 else (m["t_a"], m["q_a"])
                 m["chunks"].append(t[:j])
+                m["q_chunks"].append(q[:j])
                 brackets.append((m, lo, float(t[j]), q_lo, float(q[j])))
                 continue
             m["chunks"].append(t)
+            m["q_chunks"].append(q)
             m["t_a"], m["q_a"] = float(t[-1]), float(q[-1])
             m["span"] *= 4.0
             if m["t_a"] < m["pl"].horizon:
                 still.append(m)
             else:
                 m["pl"].times = np.concatenate(m["chunks"])
+                m["pl"].q_known = np.concatenate(m["q_chunks"])
         live = still
     if not brackets:
         return
@@ -294,6 +318,7 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
     t_hit = illinois_many(residual, lo, hi, f_lo, f_hi, xtol=1e-15)
     for (m, *_), th in zip(brackets, t_hit):
         m["pl"].times = np.append(np.concatenate(m["chunks"]), th)
+        m["pl"].q_known = np.concatenate(m["q_chunks"])  # all but the crossing's own sample
         m["pl"].hit = True
 
 

@@ -94,13 +94,23 @@ def solve_creep_many(cases: Cases, stages: list[Stage], states: list[State]) -> 
             if not ctx.law.rate_dependent:
                 results[k] = _creep_quasi_static(ctx, stage, state, q, p, t_cap)
                 continue
-            invalid = ctx.law.limit_at(ctx.par, state.gamma, q, p)
-            if invalid:
-                results[k] = _empty(invalid[1], invalid[0])
-                continue
             pending.append((k, q, p, t_cap))
         except Exception as exc:  # this case's own error; the others go on
             results[k] = exc
+    if not pending:
+        return results
+    # The law's limits, for all cases at once; the reason only where one is reached.
+    ks = np.array([k for k, *_ in pending])
+    near = cases.law.limited(parameters_at(cases.par, ks), np.array([states[k].gamma for k in ks]), np.array([x[1] for x in pending]), np.array([x[2] for x in pending]))
+    still = []
+    for item, flagged in zip(pending, near):
+        k, q, p, _ = item
+        invalid = cases.ctxs[k].law.limit_at(cases.ctxs[k].par, states[k].gamma, q, p) if flagged else None
+        if invalid:
+            results[k] = _empty(invalid[1], invalid[0])
+        else:
+            still.append(item)
+    pending = still
     if not pending:
         return results
     ks = np.array([k for k, *_ in pending])
@@ -112,9 +122,12 @@ def solve_creep_many(cases: Cases, stages: list[Stage], states: list[State]) -> 
         ctx, stage, state = cases.ctxs[k], stages[k], states[k]
         gamma_eq = None if math.isnan(geq) else float(geq)
         try:
-            rate0 = float(ctx.law.rate_at_stress(ctx.par, state.gamma, q, p))
+            # The starting rate matters to a condition on the rate alone (or to a stage met at once).
+            watches_rate = any(c.termination.watches == "strain_rate" for c in stage.until)
+            rate0 = float(ctx.law.rate_at_stress(ctx.par, state.gamma, q, p)) if watches_rate else math.nan
             started = _met_at_start(stage, state.gamma, rate0)
             if started:
+                rate0 = rate0 if watches_rate else float(ctx.law.rate_at_stress(ctx.par, state.gamma, q, p))
                 results[k] = _single_sample(state.gamma, q, rate0, started)
                 continue
             _check_reachable(ctx, stage, state, gamma_eq, rate0, t_cap)
@@ -188,7 +201,8 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
         clock = SampleClock(first=first, per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or math.inf, max_samples=ctx.output.max_samples)
         try:
             clock.check(0.0, t_end)
-            times = np.array([0.0] + [t for t in clock.between(0.0, t_end) if t < t_end] + [t_end])
+            inner = clock.times(0.0, t_end)
+            times = np.concatenate([[0.0], inner[: np.searchsorted(inner, t_end)], [t_end]])
         except Exception as exc:
             outputs[j] = exc
             continue
