@@ -4,7 +4,8 @@
     python benchmarks/batch.py --cases 2000 --curve 1,10,100,1000
 
 - Fig. 6a: the rate-jump protocol with M, A0, gamma_r1 and I0 drawn at random for
-  each case (one core). The batch's time per case against `triaxlab.run` in a loop
+  each case (one core). The batch's time per case (then the time to read every
+  derived dataset of every case, which a batch evaluates when first read) against `triaxlab.run` in a loop
   over the first --single cases, and the largest difference between the two on
   those cases (relative to each dataset's largest value).
 - cost curve: time per case of a batch against its size, for Fig. 6a and for the
@@ -80,11 +81,17 @@ def main() -> None:
 
     table = fig6a_table(args.cases)
     t_batch, batch = batch_seconds(FIG6A, table)
+    # The derived datasets are evaluated when first read: reading all of them, for every case.
+    t0 = time.perf_counter()
+    for name in batch.data:
+        batch.data[name]
+    t_read = time.perf_counter() - t0
     t_single, singles = single_seconds(FIG6A, table, args.single)
     out = {
         "fig6a": {
             "cases": args.cases,
             "batch_ms_per_case": t_batch / args.cases * 1e3,
+            "reading_every_dataset_ms_per_case": t_read / args.cases * 1e3,
             "single_ms_per_case": t_single / args.single * 1e3,
             "speedup": (t_single / args.single) / (t_batch / args.cases),
             "statuses": {s: int(np.sum(batch.status == s)) for s in sorted(set(batch.status))},

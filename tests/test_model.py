@@ -134,6 +134,25 @@ def test_drained_strain_control_solves_equation(par):
         assert np.max(np.abs(residual) / np.maximum(np.abs(q), 1.0)) < 1e-10
 
 
+def test_drained_newton_reaches_rounding_and_each_sample_is_its_own(par):
+    """Every sample converges to the root at rounding; a sample's q is the same bits alone, in a small
+    array and in a large one (where stopped samples leave the iteration)."""
+    rng = np.random.default_rng(3)
+    n = 3 * model.NEWTON_COMPACT
+    gamma = np.concatenate([rng.choice([-1, 1], n) * 10 ** rng.uniform(-8, -0.5, n), [0.0]])
+    rate = rng.choice([-1, 1], gamma.size) * 10 ** rng.uniform(-9, -1, gamma.size)
+    sigma3 = 10 ** rng.uniform(2, 6.5, gamma.size)
+    path = StressPath("drained", sigma3)
+    q = model.stress_at_rate(par, path, gamma, rate)
+    p = sigma3 + q / 3
+    residual = q - model.deviatoric_stress(par, gamma, rate, p)
+    assert np.max(np.abs(residual) / (np.abs(q) + sigma3)) < 1e-13
+    for i in rng.choice(gamma.size, 40, replace=False):
+        alone = model.stress_at_rate(par, StressPath("drained", sigma3[i]), gamma[i : i + 1], rate[i])
+        few = model.stress_at_rate(par, StressPath("drained", sigma3[i : i + 3]), gamma[i : i + 3], rate[i : i + 3])
+        assert alone[0] == q[i] and (i + 3 > q.size or np.array_equal(few, q[i : i + 3]))
+
+
 def test_viscous_false_gives_zero_viscous_stress():
     par = material("miho").model(viscous=False)
     assert model.viscous_stress(par, 1e-3, 1.0, 1e4) == 0.0

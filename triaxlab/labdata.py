@@ -131,7 +131,14 @@ def parse_columns(raw: Any, where: str) -> dict[str, Column]:
 
 
 def read_lab_data(path: str | Path, columns: dict[str, Column] | None = None, *, required: tuple[str, ...] = ("axial_strain", "q")) -> LabData:
-    """Read a lab CSV into SI arrays; InputError names the file, the line and the column of any problem."""
+    """Read a lab CSV into SI arrays; InputError names the file, the line and the column of any problem.
+
+    Parameters
+    ----------
+    path: the CSV file: metadata lines (optional), one header row naming each column with its unit, numeric rows.
+    columns: which column is which quantity, where the header alone does not say (e.g. {"axial_strain": Column("Ax. strain [%]")}).
+    required: the quantities the file must have.
+    """
     path = Path(path)
     shown = str(path)
     text = _read_text(path, shown)

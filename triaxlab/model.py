@@ -351,8 +351,6 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
     # thousands gives the same bits.
     out = active = None
     frozen: np.ndarray | bool = False
-    step_before: np.ndarray | float = np.inf
-    small, fast = NEWTON_FAST
     for _ in range(100):
         h, dh = law(q)
         dh = np.where(dh > 1e-3, dh, 1e-3)
@@ -360,9 +358,8 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
         # Keep p' positive: halve the way to the floor instead of crossing it.
         q_new = np.where(q_new <= q_floor, 0.5 * (q + q_floor), q_new)
         q_new = np.where(frozen, q, q_new)
-        step = np.abs(q_new - q) / (np.abs(q_new) + scale)
-        done = frozen | (step <= NEWTON_RTOL) | ((step <= small) & (step <= fast * step_before))
-        q, step_before = q_new, step
+        done = frozen | (np.abs(q_new - q) <= NEWTON_RTOL * (np.abs(q_new) + scale))
+        q = q_new
         if bool(np.all(done)):
             break
         if q.ndim == 1 and q.size >= NEWTON_COMPACT and 4 * np.count_nonzero(done) >= q.size:
@@ -371,7 +368,7 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
                 q_floor, scale = (np.broadcast_to(x, q.shape) for x in (q_floor, scale))
             out[active] = q
             keep = np.nonzero(~done)[0]
-            law, q, step_before, q_floor, scale, active = law.take(keep), q[keep], step_before[keep], q_floor[keep], scale[keep], active[keep]
+            law, q, q_floor, scale, active = law.take(keep), q[keep], q_floor[keep], scale[keep], active[keep]
             frozen = False
         else:
             frozen = done
@@ -381,10 +378,8 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
     return out
 
 
-#: Newton's iteration stops where its step is at rounding, or where the step is small and shrank
-#: a millionfold from the one before (so the next would be at rounding, as fast convergence goes)
+#: Newton's iteration stops a sample where its step is at rounding
 NEWTON_RTOL = 1e-14
-NEWTON_FAST = (1e-8, 1e-6)
 #: samples from which dropping the stopped ones pays for the copying (below it they are held)
 NEWTON_COMPACT = 4096
 

@@ -140,7 +140,16 @@ TOP_KEYS = ("triaxlab", "name", "description", "material", "path", "initial", "s
 
 
 def load_protocol(source: str | Path, overrides: list[str] | None = None, accuracy: str | None = None) -> Protocol:
-    """Load, merge overrides into and validate a protocol file."""
+    """Load, merge overrides into and validate a protocol file.
+
+    Parameters
+    ----------
+    source: the protocol file (YAML); materials and data it names are found relative to it.
+    overrides: `--set`-style assignments, e.g. ["initial.cell_pressure=80 kPa"], applied before validation.
+    accuracy: a solver preset (fast, default, high, reference), overriding the protocol's.
+
+    Raises InputError naming the file, the line and the field of the first problem.
+    """
     doc = load_file(source)
     return protocol_from_document(doc, overrides, accuracy, base_dir=Path(source).resolve().parent)
 

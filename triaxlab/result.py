@@ -72,6 +72,14 @@ class StageRecord:
 
 @dataclass
 class Result:
+    """One run's datasets, its stages and its provenance.
+
+    `result["deviatoric_stress"]` is a dataset (SI, one value a sample; the names are
+    in docs/protocol.md), `result.stages` the per-stage records (status, reason, end
+    values), `result.attrs` the provenance written with the file (protocol, material,
+    versions, the law that ran). `result.stage_samples(i)` gives stage i's samples.
+    """
+
     data: dict[str, np.ndarray]
     stages: list[StageRecord]
     attrs: dict[str, Any] = field(default_factory=dict)
@@ -297,6 +305,12 @@ class Result:
 
     @classmethod
     def read_hdf5(cls, path: str | Path) -> "Result":
+        """A Result back from a file written by write_hdf5 (or by `triaxlab run`).
+
+        Parameters
+        ----------
+        path: the result file. `read_result(path)` checks first that it is one, with a clear error.
+        """
         import h5py
 
         with h5py.File(path, "r") as f:

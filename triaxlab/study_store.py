@@ -286,7 +286,12 @@ def remove_shards(folder: Path, keep: set[str] = frozenset()) -> None:
 
 def open_study(folder: str | Path):
     """A study's results as one xarray dataset: the varied inputs and scalar outputs along `case`,
-    every sample along `sample` (`row_size[case]` of them per case, end to end). Read lazily."""
+    every sample along `sample` (`row_size[case]` of them per case, end to end). Read lazily.
+
+    Parameters
+    ----------
+    folder: the study's output folder (`triaxlab sweep -o DIR`); its `shards/` must be beside `study.h5`.
+    """
     try:
         import xarray as xr
     except ImportError:

@@ -111,7 +111,13 @@ class FitSpec:
 
 
 def load_fit(path: str | Path, *, starts: int | None = None) -> FitSpec:
-    """Load and check a fit file, its protocols and its data files."""
+    """Load and check a fit file, its protocols and its data files.
+
+    Parameters
+    ----------
+    path: the fit file (YAML); its protocols and data files are found relative to it.
+    starts: the number of multistart candidates, overriding `options.starts`.
+    """
     doc = load_file(path)
     base_dir = Path(path).resolve().parent
     spec = fit_from_document(doc, base_dir)

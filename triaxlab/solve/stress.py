@@ -42,7 +42,6 @@ from .rosenbrock import Event, Rosenbrock4
 from .roots import illinois
 
 
-
 def _state_conditions(stage: Stage) -> list:
     """The stage's conditions on its solved state (strain, strain rate): q, p and time follow the
     prescribed path and are met in closed form."""
