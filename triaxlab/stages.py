@@ -10,6 +10,7 @@ ordinary stages. A new kind is one class registered here, plus its solver.
 from __future__ import annotations
 
 import difflib
+import importlib
 from dataclasses import dataclass
 from typing import Any, Callable, ClassVar, Iterator
 
@@ -150,10 +151,16 @@ class StageKind:
     batched: ClassVar[bool] = False
     example: ClassVar[str] = ""  # a label's example, for the error message
 
+    #: the function that solves it, as "module:function" inside triaxlab (imported when first needed)
+    solves_with: ClassVar[str] = ""
+
     @classmethod
     def solver(cls) -> Callable:
-        """The function that solves this kind (imported when first needed)."""
-        raise NotImplementedError
+        """The function that solves this kind."""
+        if not cls.solves_with:
+            raise TypeError(f"{cls.name} expands to other stages and is never solved itself")
+        module, _, function = cls.solves_with.partition(":")
+        return getattr(importlib.import_module(f"{__package__}.{module}"), function)
 
     @classmethod
     def solve(cls, cases, stages: list[Stage], states: list) -> list:
@@ -250,11 +257,7 @@ class Consolidate(StageKind):
     prescribes = "pressure"
     needs_end = False
 
-    @classmethod
-    def solver(cls):
-        from .solve.consolidation import solve_consolidation
-
-        return solve_consolidation
+    solves_with = "solve.consolidation:solve_consolidation"
 
     @classmethod
     def fields(cls, check, body, where):
@@ -277,11 +280,7 @@ class StrainRate(StageKind):
     strain_controlled = True
     batched = True
 
-    @classmethod
-    def solver(cls):
-        from .solve.strain import solve_strain_rate_many
-
-        return solve_strain_rate_many
+    solves_with = "solve.strain:solve_strain_rate_many"
 
     @classmethod
     def fields(cls, check, body, where):
@@ -315,11 +314,7 @@ class Creep(StageKind):
     batched = True
     example = "creep at 80 %"
 
-    @classmethod
-    def solver(cls):
-        from .solve.stress import solve_creep_many
-
-        return solve_creep_many
+    solves_with = "solve.stress:solve_creep_many"
 
     @classmethod
     def fields(cls, check, body, where):
@@ -353,11 +348,7 @@ class StressRate(StageKind):
     prescribes = "stress path"
     stress_controlled = True
 
-    @classmethod
-    def solver(cls):
-        from .solve.stress import solve_stress_rate
-
-        return solve_stress_rate
+    solves_with = "solve.stress:solve_stress_rate"
 
     @classmethod
     def fields(cls, check, body, where):
@@ -376,19 +367,11 @@ class Relaxation(StageKind):
     strain_controlled = True
     batched = True
 
-    @classmethod
-    def solver(cls):
-        from .solve.strain import solve_relaxation_many
-
-        return solve_relaxation_many
+    solves_with = "solve.strain:solve_relaxation_many"
 
 
 class Composition(StageKind):
     """An entry that expands to ordinary stages (it has no solver of its own)."""
-
-    @classmethod
-    def solver(cls):
-        raise TypeError(f"{cls.name} expands to other stages and is never solved itself")
 
 
 @stage_kind
