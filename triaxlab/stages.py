@@ -256,7 +256,6 @@ class Consolidate(StageKind):
     keys = ("to", "duration")
     prescribes = "pressure"
     needs_end = False
-
     solves_with = "solve.consolidation:solve_consolidation"
 
     @classmethod
@@ -279,7 +278,6 @@ class StrainRate(StageKind):
     prescribes = "strain path"
     strain_controlled = True
     batched = True
-
     solves_with = "solve.strain:solve_strain_rate_many"
 
     @classmethod
@@ -313,7 +311,6 @@ class Creep(StageKind):
     stress_controlled = True
     batched = True
     example = "creep at 80 %"
-
     solves_with = "solve.stress:solve_creep_many"
 
     @classmethod
@@ -347,7 +344,6 @@ class StressRate(StageKind):
     conditions = ("axial_strain", "q", "p", "time", "strain_rate_below", "strain_rate_above")
     prescribes = "stress path"
     stress_controlled = True
-
     solves_with = "solve.stress:solve_stress_rate"
 
     @classmethod
@@ -366,7 +362,6 @@ class Relaxation(StageKind):
     prescribes = "strain path"
     strain_controlled = True
     batched = True
-
     solves_with = "solve.strain:solve_relaxation_many"
 
 
