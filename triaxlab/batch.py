@@ -191,7 +191,10 @@ class BatchData(Mapping):
         self._cache.update(raw)
         self._specimen = [i for i, c in enumerate(cases) if c is not None and c[0].specimen is not None]
         probe = self._derive(np.zeros(0, dtype=np.int64)) if self._groups else {}
-        self._names = tuple(dict.fromkeys(list(probe) + (list(_SPECIMEN) if self._specimen else [])))
+        # The cycle dataset exists for protocols with cycles, as in a single run's result.
+        cyclic = any(c is not None and c[0].cyclic for c in cases)
+        names = [name for name in probe if cyclic or name != "cycle"]
+        self._names = tuple(dict.fromkeys(names + (list(_SPECIMEN) if self._specimen else [])))
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name not in self._cache:
