@@ -550,6 +550,15 @@ def plan(study: Study, checkpoint: Callable[[], None] | None = None) -> Plan:
     return Plan(total, invalid)
 
 
+#: the workers of a local Dask cluster: they keep up to 64 MiB of memory they free (Dask's default hands back
+#: every block over 64 KiB, and the large temporaries of a batch are then paged in afresh each time: tasks
+#: ran about 1.4x slower), and skip the statistical profiler that only the dashboard (off here) would show
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": 64 * 2**20,
+    "distributed.worker.profile.enabled": False,
+}
+
+
 def _executor(workers: int, scheduler: str | None):
     if scheduler:
         try:
@@ -557,7 +566,10 @@ def _executor(workers: int, scheduler: str | None):
         except ImportError:
             raise InputError("needs dask.distributed: pip install 'triaxlab[dask]'", file="--scheduler") from None
         if scheduler == "local":
-            cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1, processes=True, dashboard_address=None)
+            import dask
+
+            with dask.config.set(LOCAL_CLUSTER_CONFIG):
+                cluster = LocalCluster(n_workers=max(workers, 1), threads_per_worker=1, processes=True, dashboard_address=None)
             client = Client(cluster)
 
             def close(aborted: bool = False):
