@@ -46,17 +46,9 @@ class ConstitutiveLaw:
     #: the material parameters (ModelParameters fields) the law reads
     parameters: ClassVar[tuple[str, ...]]
 
-    def options(self) -> dict[str, bool]:
-        """The switches ModelParameters carries for this law."""
-        return {"viscous": self.rate_dependent}
-
     def quasi_static_stress(self, par: ModelParameters, gamma, p):
         """q^s: the rate-independent part of q at strain gamma and p'."""
         return model.quasi_static_stress(par, gamma, p)
-
-    def quasi_static_slope(self, par: ModelParameters, gamma, p):
-        """d q^s / d gamma."""
-        return model.quasi_static_slope(par, gamma, p)
 
     def viscous_stress(self, par: ModelParameters, gamma, rate, p, qs=None):
         """q^v: the part of q carried by the strain rate."""
@@ -130,7 +122,8 @@ class UnifiedLaw(ConstitutiveLaw):
         return SQRT3 * par.mu1  # mu = mu1: the collisional limit
 
     def limited(self, par, gamma, q, p):
-        r, qs = model.stress_fraction(par, gamma, q, p)
+        with np.errstate(divide="ignore", invalid="ignore"):  # no capacity left: r is inf, and flagged
+            r, qs = model.stress_fraction(par, gamma, q, p)
         # A margin of rounding either way: limit_at decides each flagged state alone.
         return ((SQRT3 * par.mu1 * p <= np.abs(qs) * (1 + 1e-12)) & (q != qs)) | (np.abs(r) >= RUNAWAY_R * (1 - 1e-12))
 
