@@ -17,6 +17,7 @@ import numpy as np
 
 from . import model
 from .model import SQRT3, ModelParameters, ScalarRateLaw, StressPath
+from .units import pressure_text
 
 #: the stress fraction |r| = I/(I0 + I) at which a stress-controlled state counts as running away
 RUNAWAY_R = model.RUNAWAY_R
@@ -31,10 +32,6 @@ class StageStatus(StrEnum):
     MODEL_LIMIT = "model_limit"  # the law has no state there (mu_m at mu1, q above M p', a solver failure)
     LIMIT = "limit"  # a bound of the run: the axial strain limit, or a horizon without the stage's condition
     UNREACHABLE = "unreachable"  # its condition cannot be met from where the earlier stages left it
-
-
-def _kpa(q: float) -> str:
-    return f"{q / 1e3:.4g} kPa"
 
 
 class ConstitutiveLaw:
@@ -138,7 +135,7 @@ class UnifiedLaw(ConstitutiveLaw):
             return (
                 StageStatus.MODEL_LIMIT,
                 f"model limit: mu_m = {mu_m:.4g} is at or above mu1 = {par.mu1:.4g} (below mu_s = {par.mu_s:.4g}) "
-                f"at q = {_kpa(q)}; the rate inverse has no physical solution under stress control",
+                f"at q = {pressure_text(q)}; the rate inverse has no physical solution under stress control",
             )
         return None
 
@@ -147,11 +144,11 @@ class UnifiedLaw(ConstitutiveLaw):
         if abs(q) < abs(qs) and (q - qs) * qs < 0:
             # Unloading: the viscous part would have to carry q^s - q backwards.
             return (
-                f"runaway: backward flow at q = {_kpa(q)}: q^s - q = {_kpa(qs - q)} reaches the viscous "
-                f"capacity sqrt(3) p' (mu1 - mu_m) = {_kpa(SQRT3 * par.mu1 * p - abs(qs))}"
+                f"runaway: backward flow at q = {pressure_text(q)}: q^s - q = {pressure_text(qs - q)} reaches the viscous "
+                f"capacity sqrt(3) p' (mu1 - mu_m) = {pressure_text(SQRT3 * par.mu1 * p - abs(qs))}"
             )
         mu = q / (SQRT3 * p)
-        return f"{RUNAWAY_REASON} at q = {_kpa(q)} (mu = {abs(mu):.4g}, mu1 = {par.mu1:.4g})"
+        return f"{RUNAWAY_REASON} at q = {pressure_text(q)} (mu = {abs(mu):.4g}, mu1 = {par.mu1:.4g})"
 
 
 class RateIndependentLaw(ConstitutiveLaw):
@@ -166,7 +163,7 @@ class RateIndependentLaw(ConstitutiveLaw):
 
     def limit_at(self, par, gamma, q, p):
         if par.cap_quasi_static and abs(q) > par.M * p:
-            return StageStatus.MODEL_LIMIT, f"model limit: q = {_kpa(q)} exceeds the quasi-static capacity M p' = {_kpa(par.M * p)}"
+            return StageStatus.MODEL_LIMIT, f"model limit: q = {pressure_text(q)} exceeds the quasi-static capacity M p' = {pressure_text(par.M * p)}"
         return None
 
     def stress_ratio_limit(self, par):

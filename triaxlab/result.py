@@ -112,6 +112,10 @@ class Result:
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[name]
 
+    def _described(self) -> dict[str, tuple[str, str]]:
+        """name -> (unit, description) of every dataset this result has."""
+        return DATASETS | {k: v for k, v in OPTIONAL_DATASETS.items() if k in self.data}
+
     def stage_samples(self, index: int, *, from_start: bool = False) -> np.ndarray:
         """The indices of stage `index`'s samples, in order.
 
@@ -140,7 +144,7 @@ class Result:
         if units not in ("si", "lab"):
             raise InputError(f"units is 'si' or 'lab', got {units!r}", file="units=")
         out = {}
-        present = DATASETS | {k: v for k, v in OPTIONAL_DATASETS.items() if k in self.data}
+        present = self._described()
         for name, (unit, _) in present.items():
             values = self.data[name]
             if units == "lab" and name in LAB_UNITS:
@@ -270,7 +274,7 @@ class Result:
         sample.make_scale("sample")
         sample.attrs["long_name"] = "sample number"
         packing = _packing(n_samples)
-        for name, (unit, long_name) in (DATASETS | {k: v for k, v in OPTIONAL_DATASETS.items() if k in self.data}).items():
+        for name, (unit, long_name) in self._described().items():
             ds = f.create_dataset(name, data=self.data[name], **packing)
             ds.attrs["units"] = unit
             ds.attrs["long_name"] = long_name

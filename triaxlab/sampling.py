@@ -68,7 +68,7 @@ class SampleClock:
             n = self.estimate(ta, tb)
             if n > self.max_samples:
                 raise SampleLimit(f"{n:.3g} samples")
-            full = _sequence(self, tb)
+            full = _sequence(self, tb, known)
         return full[np.searchsorted(full, ta, side="right") : np.searchsorted(full, tb, side="right")]
 
 
@@ -96,18 +96,16 @@ def _power(x: float) -> float:
         return math.inf
 
 
-def _sequence(clock: SampleClock, tb: float) -> np.ndarray:
-    """Every sample time of the clock up to at least tb (the logarithmic part, then the uniform one)."""
-    known = _SEQUENCES.get(clock)
-    if known is not None and known[0] >= tb:
-        return known[1]
+def _sequence(clock: SampleClock, tb: float, known: tuple[float, np.ndarray] | None) -> np.ndarray:
+    """Every sample time of the clock up to at least tb (the logarithmic part, then the uniform one),
+    beyond the horizon of what is `known` of it already."""
     horizon = max(tb, 2.0 * known[0]) if known is not None else tb
     if clock.estimate(0.0, horizon) > clock.max_samples:
         horizon = tb
     k_switch, t_switch = clock._switch
     n = clock.per_decade
     # The logarithmic part, first * 10^(k/n) for k = 0, 1, ... up to k_switch and the horizon.
-    k_end = k_switch if math.isfinite(k_switch) else math.inf
+    k_end = k_switch
     if horizon < clock.first:
         k_end = 0
     elif math.isfinite(horizon):

@@ -210,6 +210,11 @@ def with_si_unit(value: float, dimension: Dimension) -> object:
     return f"{value!r} {SI_UNIT[dimension]}"
 
 
+def pressure_text(pa: float) -> str:
+    """A pressure as messages give it: in kPa, to four significant digits."""
+    return f"{pa / 1e3:.4g} kPa"
+
+
 def describe(expected: Dimension) -> str:
     name, example = DIMENSION_NAMES.get(expected, ("a value", ""))
     return f"{name} (for example '{example}')"

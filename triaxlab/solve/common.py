@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..units import pressure_text
 from ..laws import ConstitutiveLaw, StageStatus, law_of
 from ..model import GAMMA_PER_AXIAL, ModelParameters, StressPath, parameters_at, stack_parameters
 from ..protocol import OutputSettings, SolverSettings
@@ -137,10 +138,9 @@ def stage_error(ctx: Context, stage: Stage, message: str, key: tuple = ()) -> In
 
 
 def condition(stage: Stage, kind: str) -> float | None:
-    for c in stage.until:
-        if c.kind == kind:
-            return c.value
-    return None
+    """The value of the stage's `kind` condition, or None."""
+    c = stage.condition(kind)
+    return None if c is None else c.value
 
 
 def time_limit(stage: Stage) -> float:
@@ -167,8 +167,7 @@ def fmt_strain(gamma: float) -> str:
     return f"{axial(gamma) * 100:.4g} %"
 
 
-def fmt_stress(q: float) -> str:
-    return f"{q / 1e3:.4g} kPa"
+fmt_stress = pressure_text
 
 
 def creep_ends(stage: Stage, t_cap: float, gamma0: float, gamma_eq: float, time_of_strain, time_rate_falls_to) -> list[tuple[float, str]]:

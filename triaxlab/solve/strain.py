@@ -221,7 +221,7 @@ def _above_mu1(cases: Cases, owner: np.ndarray, gamma: np.ndarray, q: np.ndarray
     """Where the mobilised friction exceeds mu1 (for a material with mu1 < mu_s, where the law turns over)."""
     par = cases.par
     out = np.zeros(gamma.shape, bool)
-    if not cases.law.rate_dependent or not np.any(np.asarray(par.mu1) < np.asarray(par.M) / math.sqrt(3.0)):
+    if not cases.law.rate_dependent or not np.any(np.asarray(par.mu1) < np.asarray(par.mu_s)):
         return out
     for sl in chunks(gamma.size):
         at = cases.par_at(owner[sl])

@@ -74,7 +74,7 @@ def _single_sample(state_gamma: float, q: float, rate: float, reason: str, statu
     return StageOutput(np.zeros(1), np.array([state_gamma]), np.array([q]), np.array([rate]), reason, status)
 
 
-def _empty(reason: str, status: str) -> StageOutput:
+def _empty(reason: str, status: StageStatus) -> StageOutput:
     z = np.zeros(0)
     return StageOutput(z, z, z, z, reason, status)
 
@@ -98,24 +98,22 @@ def solve_creep_many(cases: Cases, stages: list[Stage], states: list[State]) -> 
             results[k] = exc
     if not pending:
         return results
-    # The law's limits, for all cases at once; the reason only where one is reached.
     ks = np.array([k for k, *_ in pending])
-    near = cases.law.limited(parameters_at(cases.par, ks), np.array([states[k].gamma for k in ks]), np.array([x[1] for x in pending]), np.array([x[2] for x in pending]))
-    still = []
-    for item, flagged in zip(pending, near):
-        k, q, p, _ = item
+    g0 = np.array([states[k].gamma for k in ks])
+    qv, pv = np.array([x[1] for x in pending]), np.array([x[2] for x in pending])
+    # The law's limits, for all cases at once; the reason only where one is reached.
+    near = cases.law.limited(parameters_at(cases.par, ks), g0, qv, pv)
+    keep = []
+    for j, ((k, q, p, _), flagged) in enumerate(zip(pending, near)):
         invalid = cases.ctxs[k].law.limit_at(cases.ctxs[k].par, states[k].gamma, q, p) if flagged else None
         if invalid:
             results[k] = _empty(invalid[1], invalid[0])
         else:
-            still.append(item)
-    pending = still
-    if not pending:
+            keep.append(j)
+    if not keep:
         return results
-    ks = np.array([k for k, *_ in pending])
-    g_eq = equilibrium_strains(
-        parameters_at(cases.par, ks), np.array([states[k].gamma for k in ks]), np.array([x[1] for x in pending]), np.array([x[2] for x in pending])
-    )
+    pending = [pending[j] for j in keep]
+    g_eq = equilibrium_strains(parameters_at(cases.par, ks[keep]), g0[keep], qv[keep], pv[keep])
     by_quadrature = []
     for (k, q, p, t_cap), geq in zip(pending, g_eq):
         ctx, stage, state = cases.ctxs[k], stages[k], states[k]
@@ -126,7 +124,8 @@ def solve_creep_many(cases: Cases, stages: list[Stage], states: list[State]) -> 
             rate0 = float(ctx.law.rate_at_stress(ctx.par, state.gamma, q, p)) if watches_rate else math.nan
             started = _met_at_start(stage, state.gamma, rate0)
             if started:
-                rate0 = rate0 if watches_rate else float(ctx.law.rate_at_stress(ctx.par, state.gamma, q, p))
+                if not watches_rate:
+                    rate0 = float(ctx.law.rate_at_stress(ctx.par, state.gamma, q, p))
                 results[k] = _single_sample(state.gamma, q, rate0, started)
                 continue
             _check_reachable(ctx, stage, state, gamma_eq, rate0, t_cap)
