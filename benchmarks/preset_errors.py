@@ -19,6 +19,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 import warnings  # noqa: E402
 
+import numpy as np  # noqa: E402
+
 from test_creep_accuracy import CASES, creep_error, strain_error  # noqa: E402
 
 import triaxlab  # noqa: E402
@@ -34,9 +36,10 @@ def protocol_errors(name: str, preset: str, creep: str) -> float:
     for s in r.stages:
         if s.kind != "creep":
             continue
-        sel = (r["stage"] == s.index) & (r["time"] >= s.start_time)
+        # From the stage's start (its first state may be the previous stage's last sample), at the held q.
+        sel = r.stage_samples(s.index, from_start=True)
         q = r["deviatoric_stress"][sel]
-        keep = q == q[-1]
+        keep = np.abs(q - q[-1]) <= 1e-12 * abs(q[-1])
         t = r["time"][sel][keep] - s.start_time
         err = strain_error(par, float(q[-1]), float(r["mean_effective_stress"][sel][keep][0]), t, r["shear_strain"][sel][keep])
         worst = max(worst, float(err.max()))

@@ -67,6 +67,18 @@ class ConstitutiveLaw:
         """rate_at_stress and rate_jacobian for one float state, for the step-by-step integrator."""
         raise NotImplementedError
 
+    def rate_near_rest(self, par: ModelParameters, q, p, gamma0, gamma_eq, direction):
+        """Creep's rate at held q and p' against the distance d > 0 from rest, gamma = gamma_eq -
+        direction * d: a callable (d, owner) -> rate, per case (owner picks each d's case)."""
+        law = self
+
+        def rate(d, owner):
+            at = (lambda x: x) if np.size(q) == 1 else (lambda x: np.asarray(x)[owner])
+            par_at = par if np.size(q) == 1 else model.parameters_at(par, owner)
+            return law.rate_at_stress(par_at, at(gamma_eq) - at(direction) * d, at(q), at(p))
+
+        return rate
+
     def limit_at(self, par: ModelParameters, gamma: float, q: float, p: float) -> tuple[StageStatus, str] | None:
         """Why the law has no state (or no steady one) at this stress, as (status, reason); None where it has."""
         raise NotImplementedError
@@ -102,6 +114,9 @@ class UnifiedLaw(ConstitutiveLaw):
 
     def scalar(self, par):
         return ScalarRateLaw(par)
+
+    def rate_near_rest(self, par, q, p, gamma0, gamma_eq, direction):
+        return model.RestDistanceRate(par, q, p, gamma0, gamma_eq, direction)
 
     def limit_at(self, par, gamma, q, p):
         r, qs = model.stress_fraction(par, gamma, q, p)

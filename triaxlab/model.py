@@ -306,6 +306,68 @@ class ScalarRateLaw:
         return self.I0 / (1.0 - abs(r)) ** 2 * math.sqrt(p / self.rho) / self.d * dr
 
 
+class RestDistanceRate:
+    """The strain rate of creep at held q and p' as a function of the distance d > 0 from rest:
+    gamma = gamma_eq - direction * d, where gamma_eq is the quasi-static state (q^s = q).
+
+    Near gamma_eq, q - q^s is the difference of two nearly equal stresses; computed
+    as q^s(gamma) expm1(ln q^s(gamma_eq) - ln q^s(gamma)), each term of the log
+    difference exact in d, it keeps full precision at any distance. That holds
+    where the creep stays on one side of gamma = 0 and below the cap; elsewhere the
+    rate is `rate_from_stress` at gamma. Arguments are per case (arrays of one
+    size, or a stacked `par`); a call takes d and the case of each d (`owner`,
+    broadcast against d, or 0 for one case).
+    """
+
+    def __init__(self, par: ModelParameters, q, p, gamma0, gamma_eq, direction):
+        self.single = np.size(q) == 1
+        if self.single:  # one case: plain floats, no per-sample lookups
+            par = parameters_at(par, 0) if par.varying else par
+            q, p, gamma0, gamma_eq, direction = (float(np.ravel(x)[0]) for x in (q, p, gamma0, gamma_eq, direction))
+        self.par, self.q, self.p, self.gamma_eq, self.direction = par, q, p, gamma_eq, direction
+        G = abs(gamma_eq)
+        self.G, self.sigma = G, _sign(gamma_eq)
+        self.toward = self.sigma * direction  # +1 where |gamma| grows towards |gamma_eq|
+        self.lnp = _log(p / par.p_ref)
+        self.K = SQRT3 * par.A0 * par.stiffness_scale
+        self.m0, self.dm, self.gr1, self.gr2 = par.m0, par.m1 - par.m0, par.gamma_r1, par.gamma_r2
+        self.k_mu1p = SQRT3 * par.mu1 * p
+        self.scale = par.I0 * rate_scale(par, p)
+        far = np.maximum(abs(gamma0), G) if _is_array(gamma0, G) else max(abs(gamma0), G)
+        below_cap = (SQRT3 * shear_modulus(par, far, p) * far < par.M * p) if par.cap_quasi_static else True
+        self.exact = (gamma0 * gamma_eq >= 0) & (gamma_eq != 0) & below_cap
+
+    def _at(self, name: str, owner):
+        value = getattr(self, name)
+        return value if self.single or np.ndim(value) == 0 else value[owner]
+
+    def __call__(self, d: np.ndarray, owner) -> np.ndarray:
+        if self.single and not self.exact:
+            return self._general(d, owner)
+        G, gr1, gr2, lnp = self._at("G", owner), self._at("gr1", owner), self._at("gr2", owner), self._at("lnp", owner)
+        delta = self._at("toward", owner) * d  # |gamma_eq| - |gamma|
+        g = G - delta
+        log_ratio = (
+            -np.log1p(-delta / G)
+            + self._at("dm", owner) * gr1 * delta / ((G + gr1) * (g + gr1)) * lnp
+            - np.log1p(delta / (gr2 + g))
+        )
+        aqs = self._at("K", owner) * g / (1.0 + g / gr2) * np.exp((self._at("m0", owner) + self._at("dm", owner) * g / (g + gr1)) * lnp)
+        capacity = self._at("k_mu1p", owner) - aqs
+        r = self._at("sigma", owner) * aqs * np.expm1(log_ratio) / capacity
+        a = np.abs(r)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rate = np.where((a < 1.0) & (capacity > 0.0), np.sign(r) * self._at("scale", owner) * a / (1.0 - a), np.nan)
+        if self.single or np.all(self.exact):
+            return rate
+        return np.where(np.broadcast_to(self.exact, np.shape(self.G))[owner], rate, self._general(d, owner))
+
+    def _general(self, d: np.ndarray, owner) -> np.ndarray:
+        par = self.par if self.single else parameters_at(self.par, owner)
+        gamma = self._at("gamma_eq", owner) - self._at("direction", owner) * d
+        return rate_from_stress(par, gamma, self._at("q", owner), self._at("p", owner))
+
+
 # --- stress paths ----------------------------------------------------------------
 
 

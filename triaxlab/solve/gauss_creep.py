@@ -52,7 +52,7 @@ class GaussCreep:
         n = self.q.size
         self.sign = np.where(self.gamma_eq > self.gamma0, 1.0, -1.0)
         self.evaluations = 0
-        self.tol = np.maximum(np.broadcast_to(_arr(rtol), (n,)), 1e-14)
+        self.tol = np.clip(np.broadcast_to(_arr(rtol), (n,)), 1e-14, 1e-9)
         with np.errstate(divide="ignore"):
             self.u0 = np.log(np.abs(self.gamma_eq - self.gamma0))
         self.u_tail = np.log(np.maximum(TAIL * np.abs(self.gamma_eq), 1e-300))
@@ -61,6 +61,7 @@ class GaussCreep:
         else:
             self.k = np.abs(np.asarray(law.rate_jacobian(par, self.gamma_eq, self.q, self.p), dtype=float))
         self.ok = (self.u_tail < self.u0) & (self.k > 0) & np.isfinite(self.k)
+        self.rate = law.rate_near_rest(par, self.q, self.p, self.gamma0, self.gamma_eq, self.sign)
         # One case alone is looked up without per-element case indices (the same numbers, less work).
         self.single = n == 1
         self._panels()
@@ -70,18 +71,21 @@ class GaussCreep:
     def _h(self, w: np.ndarray, owner: np.ndarray) -> np.ndarray:
         """dt/d(-u) = e^u / |f(γ(u))| at each w, for the case owner (broadcast against w)."""
         self.evaluations += 1
-        gamma = self.gamma_eq[owner] - self.sign[owner] * np.exp(w)
-        f = np.abs(self.law.rate_at_stress(parameters_at(self.par, owner), gamma, self.q[owner], self.p[owner]))
-        return np.exp(w) / f
+        d = np.exp(w)
+        return d / np.abs(self.rate(d, owner))
 
-    def _sum(self, a: np.ndarray, b: np.ndarray, owner: np.ndarray, x: np.ndarray, w: np.ndarray) -> np.ndarray:
-        """∫_b^a h (a > b) on each panel, all panels in one evaluation (in cache-sized pieces)."""
-        out = np.empty(a.shape)
-        for sl in chunks(a.size, CHUNK // x.size):
+    def _panel_sums(self, a: np.ndarray, b: np.ndarray, owner) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """On each panel [b, a] (a > b): the 8-node and the 16-node sums of ∫ h, and h at the 16 nodes
+        (upper node first), all panels in one evaluation (in cache-sized pieces)."""
+        i8, i16, h16 = np.empty(a.shape), np.empty(a.shape), np.empty((a.size, _X16.size))
+        for sl in chunks(a.size, CHUNK // _X24.size):
             half = 0.5 * (a[sl] - b[sl])
-            nodes = (0.5 * (a[sl] + b[sl]))[:, None] + half[:, None] * x[None, :]
-            out[sl] = half * (self._h(nodes, owner if np.ndim(owner) == 0 else owner[sl, None]) @ w)
-        return out
+            nodes = (0.5 * (a[sl] + b[sl]))[:, None] + half[:, None] * _X24[None, :]
+            h = self._h(nodes, owner if np.ndim(owner) == 0 else owner[sl, None])
+            i8[sl] = half * (h[:, : _X8.size] @ _W8)
+            h16[sl] = h[:, _X8.size :]
+            i16[sl] = half * (h16[sl] @ _W16)
+        return i8, i16, h16
 
     def _panels(self) -> None:
         if self.single:
@@ -100,11 +104,11 @@ class GaussCreep:
         a = np.concatenate(a_parts) if a_parts else empty
         b = np.concatenate(b_parts) if b_parts else empty
         owner = np.concatenate(o_parts).astype(np.int64) if o_parts else np.zeros(0, np.int64)
-        finished_a, finished_b, finished_o, finished_i = [], [], [], []
+        finished: list[tuple[np.ndarray, ...]] = []
         for _ in range(MAX_LEVELS):
             if not a.size:
                 break
-            i8, i16 = self._sum(a, b, owner, _X8, _W8), self._sum(a, b, owner, _X16, _W16)
+            i8, i16, h16 = self._panel_sums(a, b, owner)
             broken = _per_case_any(~(np.isfinite(i16) & (i16 > 0)), owner, self.ok.size)
             self.ok[broken] = False
             total = _segment_cumsum(i16, owner)
@@ -112,10 +116,7 @@ class GaussCreep:
             bad = np.abs(i16 - i8) > 0.1 * self.tol[owner] * np.maximum(total, case_total[owner] * 1e-300)
             needs = _per_case_any(bad, owner, self.ok.size) & self.ok
             done = ~needs[owner] & self.ok[owner]
-            if done.all():
-                finished_a.append(a), finished_b.append(b), finished_o.append(owner), finished_i.append(i16)
-            else:
-                finished_a.append(a[done]), finished_b.append(b[done]), finished_o.append(owner[done]), finished_i.append(i16[done])
+            finished.append((a, b, owner, i16, h16) if done.all() else (a[done], b[done], owner[done], i16[done], h16[done]))
             if not needs.any():
                 break
             keep = needs[owner]
@@ -131,15 +132,15 @@ class GaussCreep:
             a, b, owner = new_a, new_b, np.repeat(owner, count)
         else:
             self.ok[np.unique(owner)] = False  # still not converged after the last level
-        A, B, O, I = (np.concatenate(x) if x else np.zeros(0) for x in (finished_a, finished_b, finished_o, finished_i))
-        if self.single and A.size:
-            self._one_case(A, B, I)
-            return
+        if finished:
+            A, B, O, I, H = (np.concatenate([f[j] for f in finished]) for j in range(5))
+        else:
+            A, B, O, I, H = empty, empty, np.zeros(0, np.int64), empty, np.zeros((0, _X16.size))
         O = O.astype(np.int64)
-        if len(finished_o) > 1:
+        if len(finished) > 1:
             order = np.argsort(O, kind="stable")
-            A, B, O, I = A[order], B[order], O[order], I[order]
-        # Per case: edges (its panels' upper edges, then its last lower edge), t at each edge, slopes there.
+            A, B, O, I, H = A[order], B[order], O[order], I[order], H[order]
+        # Per case: edges (its panels' upper edges, then its last lower edge) and t at each edge.
         counts = np.bincount(O, minlength=self.ok.size)
         panel_offsets = np.concatenate([[0], np.cumsum(counts)])
         self.edge_offsets = panel_offsets + np.arange(self.ok.size + 1)
@@ -157,10 +158,8 @@ class GaussCreep:
         cumulative[self.edge_offsets[:-1]] = 0.0
         self.edges, self.cumulative, self.edge_owner = edges, cumulative, edge_owner
         self.t_tail = np.where(has, cumulative[tail_pos], np.nan)
-        self.slopes = np.full(edges.size, np.nan)
+        self._interpolants(A, B, I, H)
         valid = np.isfinite(edges)
-        if np.any(valid):
-            self.slopes[valid] = self._h(edges[valid], edge_owner[valid])  # dt/d(-u) at each edge, for starting guesses
         # Monotone keys that put every case's edges in one sorted array: case k's lie in [k, k + 1) spans.
         self._span = float(np.max((self.u0 - self.u_tail)[has])) + 2.0 if np.any(has) else 2.0
         self._u_keys = edge_owner * self._span + np.where(valid, self.u0[edge_owner] - np.nan_to_num(edges, nan=0.0), 0.0)
@@ -168,50 +167,77 @@ class GaussCreep:
     def _panels_of_one(self) -> None:
         """_panels for one case: the same panels, halved by the same test, without per-panel case indices."""
         if not self.ok[0]:
-            self._one_case(np.zeros(0), np.zeros(0), np.zeros(0))
+            self._one_case(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, _X16.size)))
             return
         u0, u_tail, tol = float(self.u0[0]), float(self.u_tail[0]), float(self.tol[0])
         edges = np.linspace(u0, u_tail, max(4, int(math.ceil(u0 - u_tail))) + 1)
         for _ in range(MAX_LEVELS):
             a, b = edges[:-1], edges[1:]
-            i8, i16 = self._sum(a, b, 0, _X8, _W8), self._sum(a, b, 0, _X16, _W16)
+            i8, i16, h16 = self._panel_sums(a, b, 0)
             if not (np.all(np.isfinite(i16)) and np.all(i16 > 0)):
                 self.ok[0] = False
                 break
             total = np.cumsum(i16)
             bad = np.abs(i16 - i8) > 0.1 * tol * np.maximum(total, total[-1] * 1e-300)
             if not bad.any():
-                self._one_case(a, b, i16)
+                self._one_case(a, b, i16, h16)
                 return
             edges = np.sort(np.concatenate([edges, 0.5 * (a[bad] + b[bad])]))[::-1]
         self.ok[0] = False
-        self._one_case(np.zeros(0), np.zeros(0), np.zeros(0))
+        self._one_case(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, _X16.size)))
 
-    def _one_case(self, A: np.ndarray, B: np.ndarray, I: np.ndarray) -> None:
-        """The per-case tables of _panels for one case: its edges, t at each edge, slopes there."""
+    def _one_case(self, A: np.ndarray, B: np.ndarray, I: np.ndarray, H: np.ndarray) -> None:
+        """The per-case tables of _panels for one case: its edges and t at each edge."""
         if not A.size:  # the method does not apply: tables that say so
             self.edges, self.cumulative = np.full(1, np.nan), np.zeros(1)
             self.edge_owner, self.edge_offsets = np.zeros(1, np.int64), np.array([0, 1])
-            self.t_tail, self.slopes, self._span, self._u_keys = np.full(1, np.nan), np.full(1, np.nan), 2.0, np.zeros(1)
+            self.t_tail, self._span, self._u_keys = np.full(1, np.nan), 2.0, np.zeros(1)
+            self._interpolants(A, B, I, H)
             return
         self.edges = np.append(A, B[-1])
         self.cumulative = np.concatenate([[0.0], np.cumsum(I)])
         self.edge_owner = np.zeros(self.edges.size, np.int64)
         self.edge_offsets = np.array([0, self.edges.size])
         self.t_tail = self.cumulative[-1:]
-        self.slopes = self._h(self.edges, 0)
+        self._interpolants(A, B, I, H)
         self._span = float(self.u0[0] - self.u_tail[0]) + 2.0
         self._u_keys = self.u0[0] - self.edges
+
+    def _interpolants(self, A: np.ndarray, B: np.ndarray, I: np.ndarray, H: np.ndarray) -> None:
+        """Each panel's t(u) between its edges: the antiderivative of the polynomial through h at its
+        16 nodes (exact at the panel's end, where it is the panel's Gauss sum), as its values at the
+        upper edge, the nodes and the lower edge, in the order of time."""
+        self.mid, self.half = 0.5 * (A + B), 0.5 * (A - B)
+        self.node_h = H
+        t = np.empty((A.size, _XS.size))
+        t[:, 0] = 0.0
+        t[:, 1:-1] = self.half[:, None] * (H @ _S.T)
+        t[:, -1] = I
+        self.node_t = t
 
     # --- t(u) and its inverse --------------------------------------------------------
 
     def _panel_of_u(self, u: np.ndarray, owner: np.ndarray) -> np.ndarray:
         """Index (into edges) of the upper edge of the panel holding u, for each u of case owner."""
         if self.single:
-            return np.clip(np.searchsorted(-self.edges, -u, side="right") - 1, 0, self.edges.size - 2)
+            return _clamp(np.searchsorted(-self.edges, -u, side="right") - 1, 0, self.edges.size - 2)
         mine = owner * self._span + (self.u0[owner] - u)
         i = np.searchsorted(self._u_keys, mine, side="right") - 1
-        return np.clip(i, self.edge_offsets[owner], self.edge_offsets[owner + 1] - 2)
+        return _clamp(i, self.edge_offsets[owner], self.edge_offsets[owner + 1] - 2)
+
+    def _panel_of_t(self, t: np.ndarray, owner: np.ndarray) -> np.ndarray:
+        """Index (into edges) of the upper edge of the panel whose time span holds t, for each t of case owner."""
+        if self.single:
+            return _clamp(np.searchsorted(self.cumulative, t, side="right") - 1, 0, self.edges.size - 2)
+        total = np.nan_to_num(self.t_tail, nan=1.0)
+        total = np.where(total > 0, total, 1.0)
+        keys = self.edge_owner * 4.0 + self.cumulative / total[self.edge_owner]
+        i = np.searchsorted(keys, owner * 4.0 + t / total[owner], side="right") - 1
+        return _clamp(i, self.edge_offsets[owner], self.edge_offsets[owner + 1] - 2)
+
+    def _panel(self, edge: np.ndarray, owner) -> np.ndarray:
+        """The panel whose upper edge is edges[edge] (each case's edges hold one more entry than its panels)."""
+        return edge if self.single else edge - owner
 
     def _owner(self, owner, shape):
         return 0 if self.single else (np.zeros(shape, np.int64) if owner is None else np.asarray(owner))
@@ -227,7 +253,9 @@ class GaussCreep:
         if np.any(body):
             ob = _sub(owner, body)
             i = self._panel_of_u(u[body], ob)
-            out[body] = self.cumulative[i] + self._sum(self.edges[i], u[body], ob, _X16, _W16)
+            panel = self._panel(i, ob)
+            x = _clamp((u[body] - self.mid[panel]) / self.half[panel], -1.0, 1.0)
+            out[body] = self.cumulative[i] + _time(_distances(x), self.node_t[panel])
         return out
 
     def time(self, gamma: float, case: int = 0) -> float:
@@ -236,7 +264,7 @@ class GaussCreep:
         return float(self.time_at_u(np.array([u]), np.array([case]))[0])
 
     def strain_at(self, times, owner=None) -> np.ndarray:
-        """γ at each time (s since the stage start) of case owner, by Newton on t(u) = t."""
+        """γ at each time (s since the stage start) of case owner, by Newton's method on each panel's t(u)."""
         times = _arr(times)
         owner = self._owner(owner, times.shape)
         u = np.empty(times.shape)
@@ -244,59 +272,97 @@ class GaussCreep:
         ot = _sub(owner, tail)
         u[tail] = self.u_tail[ot] - self.k[ot] * (times[tail] - self.t_tail[ot])
         body = np.nonzero(~tail)[0]
-        if body.size:
-            tb, ob = times[body], _sub(owner, body)
-            ub = self._guess(tb, ob)
-            lo, hi = self.u_tail[ob], self.u0[ob]
-            scale = 1e-6 * np.maximum(np.abs(self.gamma_eq[ob]), 1e-300)
-            live = np.ones(body.size, bool)
-            for _ in range(30):
-                idx = np.nonzero(live)[0]
-                if not idx.size:
-                    break
-                step = np.empty(idx.size)
-                for sl in chunks(idx.size):
-                    part = idx[sl]
-                    step[sl] = (self.time_at_u(ub[part], _sub(ob, part)) - tb[part]) / self._h(ub[part], _sub(ob, part))
-                ub[idx] = np.clip(ub[idx] + step, _sub(lo, idx), _sub(hi, idx))
-                # A step in u moves the strain by e^u du. Newton converges quadratically, so once a step moves
-                # it by under 1e-6 of γ_eq the strain left to correct is of order 1e-12 (and near γ_eq the
-                # rate's own rounding limits u, not the strain). A case stops when all its samples have.
-                small = np.exp(ub[idx]) * np.abs(step) <= _sub(scale, idx)
-                if self.single:
-                    if small.all():
-                        break
-                    continue
-                unfinished = _per_case_any(~small, ob[idx], self.ok.size)
-                live[idx] = unfinished[ob[idx]]
-            u[body] = ub
+        for sl in chunks(body.size, CHUNK // _XS.size):
+            part = body[sl]
+            ob = _sub(owner, part)
+            i = self._panel_of_t(times[part], ob)
+            panel = self._panel(i, ob)
+            u[part] = self.mid[panel] + self.half[panel] * self._invert(times[part] - self.cumulative[i], panel)
         gamma = self.gamma_eq[owner] - self.sign[owner] * np.exp(u)
         start = times <= 0
         gamma[start] = self.gamma0[_sub(owner, start)]
         return gamma
 
-    def _guess(self, t: np.ndarray, owner: np.ndarray) -> np.ndarray:
-        """u at times t from the cubic Hermite of t(u) on each panel (edge values and slopes), no model calls."""
-        if self.single:
-            i = np.clip(np.searchsorted(self.cumulative, t, side="right") - 1, 0, self.edges.size - 2)
-        else:
-            total = np.nan_to_num(self.t_tail, nan=1.0)
-            total = np.where(total > 0, total, 1.0)
-            keys = self.edge_owner * 4.0 + self.cumulative / total[self.edge_owner]
-            i = np.searchsorted(keys, owner * 4.0 + t / total[owner], side="right") - 1
-            i = np.clip(i, self.edge_offsets[owner], self.edge_offsets[owner + 1] - 2)
-        a, b = self.edges[i], self.edges[i + 1]
-        ta, tb_ = self.cumulative[i], self.cumulative[i + 1]
-        w = a - b  # panel width in -u
-        # t(s) on s in [0, 1] from edge a (s = 0) to edge b (s = 1), slopes dt/ds = h * w
-        ma, mb = self.slopes[i] * w, self.slopes[i + 1] * w
-        s = np.clip((t - ta) / np.where(tb_ > ta, tb_ - ta, 1.0), 0.0, 1.0)
-        for _ in range(4):
-            h00, h10, h01, h11 = (1 + 2 * s) * (1 - s) ** 2, s * (1 - s) ** 2, s * s * (3 - 2 * s), s * s * (s - 1)
-            value = h00 * ta + h10 * ma + h01 * tb_ + h11 * mb
-            d = (6 * s * s - 6 * s) * ta + (3 * s * s - 4 * s + 1) * ma + (6 * s - 6 * s * s) * tb_ + (3 * s * s - 2 * s) * mb
-            s = np.clip(s - (value - t) / np.where(d > 0, d, 1.0), 0.0, 1.0)
-        return a - s * w
+    def _invert(self, tau: np.ndarray, panel: np.ndarray) -> np.ndarray:
+        """x in [-1, 1] where each panel's t reaches tau (from its upper edge), by Newton's method from the
+        straight line through its tabled values; each sample stops by its own test."""
+        table, nodes_h, half = self.node_t[panel], self.node_h[panel], self.half[panel]
+        # The tabled time just below tau, and the straight line from it to the next.
+        j = _clamp(np.count_nonzero(table <= tau[:, None], axis=1) - 1, 0, _XS.size - 2)
+        rows = np.arange(tau.size)
+        t_lo, t_hi = table[rows, j], table[rows, j + 1]
+        x_lo, x_hi = _XS[j], _XS[j + 1]
+        x = x_lo + (x_hi - x_lo) * _clamp((tau - t_lo) / np.where(t_hi > t_lo, t_hi - t_lo, 1.0), 0.0, 1.0)
+        live = None  # all samples
+        for _ in range(NEWTON_STEPS):
+            xl, rows_t, rows_h, rows_half, target = (x, table, nodes_h, half, tau) if live is None else (x[live], table[live], nodes_h[live], half[live], tau[live])
+            value, slope = _time_and_slope(xl, rows_t, rows_h)
+            step = (value - target) / (rows_half * slope)
+            step[~np.isfinite(step)] = 0.0
+            x_new = _clamp(xl + step, -1.0, 1.0)
+            # Quadratic convergence: after a step under 1e-6 the error left is of order 1e-12 of the panel.
+            going = np.abs(x_new - xl) > 1e-6
+            if live is None:
+                x, live = x_new, np.nonzero(going)[0]
+            else:
+                x[live] = x_new
+                live = live[going]
+            if not live.size:
+                break
+        return x
+
+
+def _barycentric_weights(nodes: np.ndarray) -> np.ndarray:
+    w = np.array([1.0 / np.prod(nodes[j] - np.delete(nodes, j)) for j in range(nodes.size)])
+    return w / np.max(np.abs(w))
+
+
+def _clamp(x, lo, hi):
+    """np.clip without its cost per call (it dominates on arrays of a few hundred)."""
+    return np.minimum(np.maximum(x, lo), hi)
+
+
+def _time_and_slope(x: np.ndarray, table: np.ndarray, nodes_h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """At each x (one panel a row): t from the panel's upper edge, and h = -dt/dx per unit half-width,
+    from the polynomials through the tabled times and through h at the nodes (barycentric formula)."""
+    d = _distances(x)
+    r = _BW_H / d[:, 1:]
+    return _time(d, table), np.einsum("ij,ij->i", r, nodes_h) / r.sum(axis=1)
+
+
+def _time(d: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """t from the upper edge at the points whose distances to the tabled points are d."""
+    r = _BW_T / d
+    return np.einsum("ij,ij->i", r, table[:, :-1]) / r.sum(axis=1)
+
+
+def _distances(x: np.ndarray) -> np.ndarray:
+    """x - (the upper edge and the 16 nodes), one row per x; exactly 0 becomes tiny, which gives that node's value."""
+    d = x[:, None] - _XS[None, :-1]
+    d[d == 0.0] = 1e-200
+    return d
+
+
+#: the 16 nodes from the upper edge (x = 1) down, with 8 more for the error estimate
+_X16_DOWN = _X16[::-1]
+_X24 = np.concatenate([_X8, _X16_DOWN])
+#: a panel's tabled times: at its upper edge, its 16 nodes and its lower edge, in the order of time
+_XS = np.concatenate([[1.0], _X16_DOWN, [-1.0]])
+_BW_T = _barycentric_weights(_XS[:-1])
+_BW_H = _barycentric_weights(_X16_DOWN)
+
+
+def _integration_matrix() -> np.ndarray:
+    """S[j, k] = ∫_{x_j}^{1} ℓ_k: the time from the upper edge to node j (per unit half-width) of
+    the polynomial through h at the 16 nodes (ℓ_k its Lagrange basis)."""
+    leg = np.polynomial.legendre
+    basis = np.linalg.inv(leg.legvander(_X16_DOWN, _X16.size - 1))  # column k: ℓ_k's Legendre coefficients
+    antiderivative = leg.legint(basis, axis=0)
+    return leg.legval(1.0, antiderivative)[None, :] - leg.legval(_X16_DOWN, antiderivative).T
+
+
+_S = _integration_matrix()
+NEWTON_STEPS = 30
 
 
 def _per_case_any(flags: np.ndarray, owner: np.ndarray, n: int) -> np.ndarray:
