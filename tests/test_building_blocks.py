@@ -187,3 +187,41 @@ def test_the_drained_newton_residual_is_the_law(cap, viscous):
     h_up, _ = model._DrainedResidual(par, gamma, rate, sigma3)(q + step)
     h_down, _ = model._DrainedResidual(par, gamma, rate, sigma3)(q - step)
     assert np.allclose(dh, (h_up - h_down) / (2 * step), rtol=1e-5, atol=1e-6)
+
+
+def test_a_creep_panels_tabled_times_integrate_polynomials_exactly():
+    from triaxlab.solve import gauss_creep as gc
+
+    # t from the upper edge (x = 1) to each node of the polynomial through h at the nodes: exact up to degree 15.
+    x = gc._X16_DOWN
+    for degree in (0, 3, 15):
+        h = x**degree
+        exact = (1.0 - x ** (degree + 1)) / (degree + 1)
+        assert np.allclose(gc._S @ h, exact, rtol=0, atol=1e-14)
+    # Between the tabled points, the barycentric form is the same polynomial.
+    h = 1.0 + x**7
+    table = np.concatenate([[0.0], gc._S @ h, [gc._W16 @ h]])[None, :].repeat(3, axis=0)
+    at = np.array([0.95, 0.123, -0.77])
+    time, slope = gc._time_and_slope(at, table, h[None, :].repeat(3, axis=0))
+    assert np.allclose(time, (1.0 - at) + (1.0 - at**8) / 8, rtol=0, atol=1e-14)
+    assert np.allclose(slope, 1.0 + at**7, rtol=0, atol=1e-13)
+
+
+def test_the_creep_quadratures_strain_and_time_are_each_others_inverse():
+    from scipy.optimize import brentq
+
+    from triaxlab.materials import load_material_file
+    from triaxlab.resources import shipped_dir
+    from triaxlab.solve.gauss_creep import GaussCreep
+
+    par = load_material_file(shipped_dir("materials") / "toyoura.yaml").model()
+    q, p, gamma0 = 150e3, 100e3, 2e-4
+    gamma_eq = brentq(lambda g: model.quasi_static_stress(par, g, p) - q, 1e-9, 0.5, xtol=1e-300, rtol=1e-15)
+    quad = GaussCreep(par, q, p, gamma0, gamma_eq, 1e-8)
+    assert quad.ok[0]
+    # Strains from next to the start to inside the closed-form tail.
+    gamma = gamma_eq - (gamma_eq - gamma0) * np.logspace(-0.001, -9, 40)
+    times = np.array([quad.time(g) for g in gamma])
+    assert np.all(np.diff(times) > 0)
+    back = quad.strain_at(times)
+    assert np.allclose(back, gamma, rtol=1e-13, atol=0)

@@ -94,3 +94,51 @@ def test_a_protocol_runs_the_law_it_names():
             assert np.all(r["viscous_stress"] == 0)
         else:
             assert r["viscous_stress"].max() > 0
+
+
+def _rest_state(par, q, p, gamma0):
+    from scipy.optimize import brentq
+
+    from triaxlab import model
+
+    gamma_eq = brentq(lambda g: model.quasi_static_stress(par, g, p) - q, 1e-12 * np.sign(q), 0.5 * np.sign(q), xtol=1e-300, rtol=1e-15)
+    return gamma_eq, np.sign(gamma_eq - gamma0)
+
+
+@pytest.mark.parametrize(
+    "q, gamma0",
+    [(150e3, 1e-4), (150e3, 2e-2), (-120e3, -1e-4), (20e3, -1e-3)],
+    ids=["loading creep", "unloading creep", "extension creep", "creep across gamma = 0"],
+)
+def test_the_rate_near_rest_is_the_rate_at_stress_and_exact_next_to_rest(par, q, gamma0):
+    from triaxlab import model
+
+    p = 100e3
+    gamma_eq, direction = _rest_state(par, q, p, gamma0)
+    rate = UNIFIED.rate_near_rest(par, q, p, gamma0, gamma_eq, direction)
+    # Away from rest the two forms are the same equations.
+    d = abs(gamma_eq - gamma0) * np.array([1.0 - 1e-9, 0.5, 0.1, 1e-2, 1e-3])
+    general = model.rate_from_stress(par, gamma_eq - direction * d, q, p)
+    assert np.allclose(rate(d, 0), general, rtol=1e-9, atol=0)
+    # Next to rest the rate is k d (k the slope at gamma_eq) to first order in d; the direct form
+    # loses it to rounding there, the rate near rest keeps it.
+    k = model.rate_jacobian(par, gamma_eq, q, p)
+    if gamma0 * gamma_eq > 0:  # the creep stays on one side of gamma = 0: the exact form applies
+        d = abs(gamma_eq) * np.array([1e-9, 1e-11, 1e-13])
+        assert np.allclose(rate(d, 0) / (-direction * d), k, rtol=1e-7, atol=0)
+
+
+def test_the_rate_near_rest_of_many_cases_is_each_cases_own(par):
+    from triaxlab.model import stack_parameters
+
+    pars = [par.with_options(M=par.M * f) for f in (1.0, 1.05, 0.97)]
+    q, p, gamma0 = np.array([150e3, -120e3, 20e3]), np.full(3, 100e3), np.array([1e-4, -1e-4, -1e-3])
+    states = [_rest_state(pk, qk, pk_p, g0) for pk, qk, pk_p, g0 in zip(pars, q, p, gamma0)]
+    gamma_eq, direction = np.array([s[0] for s in states]), np.array([s[1] for s in states])
+    many = UNIFIED.rate_near_rest(stack_parameters(pars), q, p, gamma0, gamma_eq, direction)
+    owner = np.repeat(np.arange(3), 4)
+    d = np.abs(gamma_eq - gamma0)[owner] * np.tile([0.9, 0.1, 1e-4, 1e-8], 3)
+    together = many(d, owner)
+    for k in range(3):
+        alone = UNIFIED.rate_near_rest(pars[k], q[k], p[k], gamma0[k], gamma_eq[k], direction[k])
+        assert np.array_equal(together[owner == k], alone(d[owner == k], 0))

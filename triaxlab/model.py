@@ -328,11 +328,11 @@ class RestDistanceRate:
         G = abs(gamma_eq)
         self.G, self.sigma = G, _sign(gamma_eq)
         self.toward = self.sigma * direction  # +1 where |gamma| grows towards |gamma_eq|
-        self.lnp = _log(p / par.p_ref)
+        self.lnp = np.log(p / par.p_ref)  # numpy's log for one case and many: the same bits
         self.K = SQRT3 * par.A0 * par.stiffness_scale
         self.m0, self.dm, self.gr1, self.gr2 = par.m0, par.m1 - par.m0, par.gamma_r1, par.gamma_r2
         self.k_mu1p = SQRT3 * par.mu1 * p
-        self.scale = par.I0 * rate_scale(par, p)
+        self.scale = par.I0 * np.sqrt(p / par.particle_density) / par.d50  # rate_scale, by one sqrt for one case and many
         far = np.maximum(abs(gamma0), G) if _is_array(gamma0, G) else max(abs(gamma0), G)
         below_cap = (SQRT3 * shear_modulus(par, far, p) * far < par.M * p) if par.cap_quasi_static else True
         self.exact = (gamma0 * gamma_eq >= 0) & (gamma_eq != 0) & below_cap
@@ -344,6 +344,12 @@ class RestDistanceRate:
     def __call__(self, d: np.ndarray, owner) -> np.ndarray:
         if self.single and not self.exact:
             return self._general(d, owner)
+        if not (self.single or np.all(self.exact)):
+            with np.errstate(invalid="ignore", divide="ignore"):  # the cases the exact form does not cover
+                return np.where(np.broadcast_to(self.exact, np.shape(self.G))[owner], self._exact(d, owner), self._general(d, owner))
+        return self._exact(d, owner)
+
+    def _exact(self, d: np.ndarray, owner) -> np.ndarray:
         G, gr1, gr2, lnp = self._at("G", owner), self._at("gr1", owner), self._at("gr2", owner), self._at("lnp", owner)
         delta = self._at("toward", owner) * d  # |gamma_eq| - |gamma|
         g = G - delta
@@ -357,15 +363,14 @@ class RestDistanceRate:
         r = self._at("sigma", owner) * aqs * np.expm1(log_ratio) / capacity
         a = np.abs(r)
         with np.errstate(divide="ignore", invalid="ignore"):
-            rate = np.where((a < 1.0) & (capacity > 0.0), np.sign(r) * self._at("scale", owner) * a / (1.0 - a), np.nan)
-        if self.single or np.all(self.exact):
-            return rate
-        return np.where(np.broadcast_to(self.exact, np.shape(self.G))[owner], rate, self._general(d, owner))
+            return np.where((a < 1.0) & (capacity > 0.0), np.sign(r) * self._at("scale", owner) * a / (1.0 - a), np.nan)
 
     def _general(self, d: np.ndarray, owner) -> np.ndarray:
         par = self.par if self.single else parameters_at(self.par, owner)
         gamma = self._at("gamma_eq", owner) - self._at("direction", owner) * d
-        return rate_from_stress(par, gamma, self._at("q", owner), self._at("p", owner))
+        # q and p' per sample for one case too, so that numpy computes them the same way alone or among many.
+        q, p = (np.broadcast_to(self._at(name, owner), gamma.shape) for name in ("q", "p"))
+        return rate_from_stress(par, gamma, q, p)
 
 
 # --- stress paths ----------------------------------------------------------------
