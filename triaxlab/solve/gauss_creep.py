@@ -3,11 +3,18 @@
 At constant q and p' the rate law depends on the strain alone, γ̇ = f(γ), so
 t(γ) = ∫ dγ / f. In u = ln|γ_eq − γ| the integrand e^u / |f| is smooth and bounded
 (it tends to 1/k, k = |df/dγ| at γ_eq), so Gauss–Legendre panels integrate it
-to the tolerance: each panel is computed with 8 and 16 nodes, and a panel whose two
-sums differ by more than the tolerance is halved. Within 1e-7 of γ_eq the rate is
-linear in the distance to rounding, and the tail t(u) is exact in closed form, so a
-creep of 1 s and one of 1e8 s cost the same. The output times are inverted to
-strains by Newton's method on t(u), with the exact quadrature of the part panel.
+to the tolerance: each panel is computed with 8 and 16 nodes (one evaluation), and a
+panel whose two sums differ by more than the tolerance (at most 1e-9) is halved. The
+law gives the rate against the distance from rest (`rate_near_rest`), free of the
+rounding of q - q^s next to γ_eq. Within 1e-7 of γ_eq the rate is linear in the
+distance to rounding, and the tail t(u) is exact in closed form, so a creep of 1 s
+and one of 1e8 s cost the same.
+
+The output times are inverted to strains without evaluating the model again: on
+each panel t(u) is the antiderivative of the polynomial through h at its 16 nodes
+(whose value at the panel's end is its 16-node sum), tabled at its nodes, and
+Newton's method solves t(u) = t on it. The tolerance cap keeps that polynomial as
+accurate inside a panel as the panel's sum is.
 
 Many creeps (one per case of a batch, each with its own parameters, q and p') are
 solved together: their panels are one flat list, each panel knowing its case, so
@@ -23,7 +30,7 @@ import math
 import numpy as np
 
 from ..laws import LAWS, ConstitutiveLaw
-from ..model import ModelParameters, parameters_at
+from ..model import ModelParameters
 from .common import CHUNK, chunks
 
 _X8, _W8 = np.polynomial.legendre.leggauss(8)
