@@ -38,6 +38,8 @@ _X16, _W16 = np.polynomial.legendre.leggauss(16)
 #: within this relative distance of γ_eq the rate is linear in the distance (the closed-form tail)
 TAIL = 1e-7
 MAX_LEVELS = 12
+#: the panels' tolerance at most: the polynomial inside a panel is then as accurate as the preset's tightest
+PANEL_RTOL = 1e-9
 
 
 def _arr(x) -> np.ndarray:
@@ -59,7 +61,7 @@ class GaussCreep:
         n = self.q.size
         self.sign = np.where(self.gamma_eq > self.gamma0, 1.0, -1.0)
         self.evaluations = 0
-        self.tol = np.clip(np.broadcast_to(_arr(rtol), (n,)), 1e-14, 1e-9)
+        self.tol = np.minimum(np.maximum(_arr(rtol), 1e-14), PANEL_RTOL) * np.ones(n)
         with np.errstate(divide="ignore"):
             self.u0 = np.log(np.abs(self.gamma_eq - self.gamma0))
         self.u_tail = np.log(np.maximum(TAIL * np.abs(self.gamma_eq), 1e-300))
@@ -102,8 +104,8 @@ class GaussCreep:
         # Edges from u0 down to the tail, about one unit of u a panel to start with.
         a_parts, b_parts, o_parts = [], [], []
         for c in cases:
-            n = max(4, int(math.ceil(self.u0[c] - self.u_tail[c])))
-            edges = np.linspace(self.u0[c], self.u_tail[c], n + 1)
+            edges = _initial_edges(float(self.u0[c]), float(self.u_tail[c]))
+            n = edges.size - 1
             a_parts.append(edges[:-1])
             b_parts.append(edges[1:])
             o_parts.append(np.full(n, c))
@@ -166,6 +168,14 @@ class GaussCreep:
         self.edges, self.cumulative, self.edge_owner = edges, cumulative, edge_owner
         self.t_tail = np.where(has, cumulative[tail_pos], np.nan)
         self._interpolants(A, B, I, H)
+        total = np.nan_to_num(self.t_tail, nan=1.0)
+        self._t_total = np.where(total > 0, total, 1.0)
+        self._t_keys = edge_owner * 4.0 + cumulative / self._t_total[edge_owner]
+        keys = (O * 4.0)[:, None] + (cumulative[panel_pos][:, None] + self.node_t[:, :-1]) / self._t_total[O][:, None]
+        u = self.mid[:, None] + self.half[:, None] * _XS[None, :-1]
+        ends = (_XS.size - 1) * panel_offsets[1:][has]  # after each case's panels: its last lower edge
+        self._guess_keys = np.insert(keys.ravel(), ends, np.nonzero(has)[0] * 4.0 + 1.0)
+        self._guess_u = np.insert(u.ravel(), ends, edges[tail_pos[has]])
         valid = np.isfinite(edges)
         # Monotone keys that put every case's edges in one sorted array: case k's lie in [k, k + 1) spans.
         self._span = float(np.max((self.u0 - self.u_tail)[has])) + 2.0 if np.any(has) else 2.0
@@ -177,7 +187,7 @@ class GaussCreep:
             self._one_case(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, _X16.size)))
             return
         u0, u_tail, tol = float(self.u0[0]), float(self.u_tail[0]), float(self.tol[0])
-        edges = np.linspace(u0, u_tail, max(4, int(math.ceil(u0 - u_tail))) + 1)
+        edges = _initial_edges(u0, u_tail)
         for _ in range(MAX_LEVELS):
             a, b = edges[:-1], edges[1:]
             i8, i16, h16 = self._panel_sums(a, b, 0)
@@ -199,14 +209,19 @@ class GaussCreep:
             self.edges, self.cumulative = np.full(1, np.nan), np.zeros(1)
             self.edge_owner, self.edge_offsets = np.zeros(1, np.int64), np.array([0, 1])
             self.t_tail, self._span, self._u_keys = np.full(1, np.nan), 2.0, np.zeros(1)
+            self._guess_keys, self._guess_u = np.zeros(1), np.full(1, np.nan)
             self._interpolants(A, B, I, H)
             return
-        self.edges = np.append(A, B[-1])
-        self.cumulative = np.concatenate([[0.0], np.cumsum(I)])
+        self.edges = np.empty(A.size + 1)
+        self.edges[:-1], self.edges[-1] = A, B[-1]
+        self.cumulative = np.zeros(A.size + 1)
+        np.cumsum(I, out=self.cumulative[1:])
         self.edge_owner = np.zeros(self.edges.size, np.int64)
         self.edge_offsets = np.array([0, self.edges.size])
         self.t_tail = self.cumulative[-1:]
         self._interpolants(A, B, I, H)
+        self._guess_keys = np.append((self.cumulative[:-1, None] + self.node_t[:, :-1]).ravel(), self.cumulative[-1])
+        self._guess_u = np.append((self.mid[:, None] + self.half[:, None] * _XS[None, :-1]).ravel(), self.edges[-1])
         self._span = float(self.u0[0] - self.u_tail[0]) + 2.0
         self._u_keys = self.u0[0] - self.edges
 
@@ -236,11 +251,12 @@ class GaussCreep:
         """Index (into edges) of the upper edge of the panel whose time span holds t, for each t of case owner."""
         if self.single:
             return _clamp(np.searchsorted(self.cumulative, t, side="right") - 1, 0, self.edges.size - 2)
-        total = np.nan_to_num(self.t_tail, nan=1.0)
-        total = np.where(total > 0, total, 1.0)
-        keys = self.edge_owner * 4.0 + self.cumulative / total[self.edge_owner]
-        i = np.searchsorted(keys, owner * 4.0 + t / total[owner], side="right") - 1
+        i = np.searchsorted(self._t_keys, self._time_key(t, owner), side="right") - 1
         return _clamp(i, self.edge_offsets[owner], self.edge_offsets[owner + 1] - 2)
+
+    def _time_key(self, t: np.ndarray, owner) -> np.ndarray:
+        """Monotone keys that put every case's times in one sorted array: case k's lie in [4k, 4k + 1]."""
+        return t if self.single else owner * 4.0 + t / self._t_total[owner]
 
     def _panel(self, edge: np.ndarray, owner) -> np.ndarray:
         """The panel whose upper edge is edges[edge] (each case's edges hold one more entry than its panels)."""
@@ -284,22 +300,19 @@ class GaussCreep:
             ob = _sub(owner, part)
             i = self._panel_of_t(times[part], ob)
             panel = self._panel(i, ob)
-            u[part] = self.mid[panel] + self.half[panel] * self._invert(times[part] - self.cumulative[i], panel)
+            # First guesses: the straight lines between all panels' tabled points, in one lookup.
+            guess = np.interp(self._time_key(times[part], ob), self._guess_keys, self._guess_u)
+            x = _clamp((guess - self.mid[panel]) / self.half[panel], -1.0, 1.0)
+            u[part] = self.mid[panel] + self.half[panel] * self._invert(times[part] - self.cumulative[i], panel, x)
         gamma = self.gamma_eq[owner] - self.sign[owner] * np.exp(u)
         start = times <= 0
         gamma[start] = self.gamma0[_sub(owner, start)]
         return gamma
 
-    def _invert(self, tau: np.ndarray, panel: np.ndarray) -> np.ndarray:
-        """x in [-1, 1] where each panel's t reaches tau (from its upper edge), by Newton's method from the
-        straight line through its tabled values; each sample stops by its own test."""
+    def _invert(self, tau: np.ndarray, panel: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """x in [-1, 1] where each panel's t reaches tau (from its upper edge), by Newton's method from
+        the guesses x; each sample stops by its own test."""
         table, nodes_h, half = self.node_t[panel], self.node_h[panel], self.half[panel]
-        # The tabled time just below tau, and the straight line from it to the next.
-        j = _clamp(np.count_nonzero(table <= tau[:, None], axis=1) - 1, 0, _XS.size - 2)
-        rows = np.arange(tau.size)
-        t_lo, t_hi = table[rows, j], table[rows, j + 1]
-        x_lo, x_hi = _XS[j], _XS[j + 1]
-        x = x_lo + (x_hi - x_lo) * _clamp((tau - t_lo) / np.where(t_hi > t_lo, t_hi - t_lo, 1.0), 0.0, 1.0)
         live = None  # all samples
         for _ in range(NEWTON_STEPS):
             xl, rows_t, rows_h, rows_half, target = (x, table, nodes_h, half, tau) if live is None else (x[live], table[live], nodes_h[live], half[live], tau[live])
@@ -322,6 +335,14 @@ class GaussCreep:
 def _barycentric_weights(nodes: np.ndarray) -> np.ndarray:
     w = np.array([1.0 / np.prod(nodes[j] - np.delete(nodes, j)) for j in range(nodes.size)])
     return w / np.max(np.abs(w))
+
+
+def _initial_edges(u0: float, u_tail: float) -> np.ndarray:
+    """Panel edges from u0 down to the tail, about one unit of u a panel to start with."""
+    n = max(4, int(math.ceil(u0 - u_tail)))
+    edges = u0 - (u0 - u_tail) / n * np.arange(n + 1.0)
+    edges[-1] = u_tail
+    return edges
 
 
 def _clamp(x, lo, hi):
