@@ -133,13 +133,14 @@ def test_arrays_indexed_by_case():
 
 
 def test_datasets_read_lazily_are_each_cases_whatever_is_read_first():
-    """Derived datasets are evaluated on first reading: by case, by last samples or for all cases at
-    once, the same values; here with two laws in one batch (two groups of cases derived apart)."""
+    """The solution is joined and the derived datasets evaluated on first reading: by case, by last
+    samples or for all cases at once, the same values; here with two laws in one batch (two groups
+    of cases derived apart)."""
     source = PROTOCOLS / "fig6a_miho_rate_jumps.yaml"
     table = {"model.viscous": [True, False, True, False], "material.M": [2.2, 2.3, 2.4, 2.25]}
     singles = [triaxlab.run(source, overrides=[f"model.viscous={str(v).lower()}", f"material.M={m!r}"]) for v, m in zip(*table.values())]
     first = triaxlab.run_batch(source, table)
-    finals = first.final("viscous_stress"), first.final("mean_effective_stress")
+    finals = first.final("viscous_stress"), first.final("mean_effective_stress"), first.final("time"), first.final("stage")
     by_case = [first[i] for i in range(4)]  # nothing evaluated for all cases yet
     everything = {name: first.data[name] for name in first.data}
     for i, single in enumerate(singles):
@@ -148,6 +149,7 @@ def test_datasets_read_lazily_are_each_cases_whatever_is_read_first():
             assert np.array_equal(by_case[i].data[name], expected), (i, name)
             assert np.array_equal(everything[name][first.offsets[i] : first.offsets[i + 1]], expected), (i, name)
         assert finals[0][i] == single["viscous_stress"][-1] and finals[1][i] == single["mean_effective_stress"][-1]
+        assert finals[2][i] == single["time"][-1] and finals[3][i] == single["stage"][-1]
         assert (single["viscous_stress"] == 0).all() == (not table["model.viscous"][i])
     assert set(first.data) == set(singles[0].data)
     with pytest.raises(KeyError):

@@ -22,7 +22,7 @@ from .model import GAMMA_PER_AXIAL, StressPath, parameters_at, stack_parameters
 from .overrides import parse_path, with_values
 from .protocol import Protocol, protocol_from_document
 from .result import SPECIMEN_DATASETS, Result
-from .sequencer import RAW_FIELDS, run_stages_many, stitch_many
+from .sequencer import RAW_FIELDS, StitchPlan, run_stages_many
 from .solve.common import chunks
 from .yamlsource import Document
 
@@ -171,9 +171,11 @@ class BatchData(Mapping):
 
     def __init__(self, cases: list):
         valid = [i for i, c in enumerate(cases) if c is not None]
-        raw, sizes_valid = stitch_many([(cases[i][1], cases[i][0].initial_pressure, cases[i][0].confining) for i in valid])
+        self._plan = StitchPlan([(cases[i][1], cases[i][0].initial_pressure, cases[i][0].confining) for i in valid])
+        self._run_of = np.full(len(cases), -1, dtype=np.int64)  # each case's place among the runs joined
+        self._run_of[valid] = np.arange(len(valid))
         sizes = np.zeros(len(cases), dtype=np.int64)
-        sizes[valid] = sizes_valid
+        sizes[valid] = self._plan.sizes
         self.offsets = np.concatenate([[0], np.cumsum(sizes)])
         self._cases = cases
         self._cache: dict[str, np.ndarray] = {}
@@ -188,9 +190,8 @@ class BatchData(Mapping):
         for g, (_, members, _) in enumerate(self._groups):
             self._group_of[members] = g
             self._index_in_group[members] = np.arange(len(members))
-        self._cache.update(raw)
         self._specimen = [i for i, c in enumerate(cases) if c is not None and c[0].specimen is not None]
-        probe = self._derive(np.zeros(0, dtype=np.int64)) if self._groups else {}
+        probe = self._derive(np.zeros(0, dtype=np.int64), self._plan.join([])) if self._groups else {}
         # The cycle dataset exists for protocols with cycles, as in a single run's result.
         cyclic = any(c is not None and c[0].cyclic for c in cases)
         names = [name for name in probe if cyclic or name != "cycle"]
@@ -200,8 +201,15 @@ class BatchData(Mapping):
         if name not in self._cache:
             if name not in self._names:
                 raise KeyError(name)
-            self._cache.update(self._derive_all())
+            self._join_all()
+            if name not in self._cache:
+                self._cache.update(self._derive_all())
         return self._cache[name]
+
+    def _join_all(self) -> None:
+        """The raw solution of every case, end to end (joined when first needed)."""
+        if "time" not in self._cache:
+            self._cache.update(self._plan.join())
 
     def __iter__(self):
         return iter(self._names)
@@ -214,7 +222,9 @@ class BatchData(Mapping):
         sl = slice(int(self.offsets[i]), int(self.offsets[i + 1]))
         if all(name in self._cache for name in self._names):
             return {name: self._cache[name][sl] for name in self._names}
-        return self._derive(np.arange(sl.start, sl.stop))
+        rows = np.arange(sl.start, sl.stop)
+        raw = {k: self._cache[k][sl] for k in RAW_FIELDS} if "time" in self._cache else self._plan.join([self._run_of[i]])
+        return self._derive(rows, raw)
 
     def last(self, name: str) -> np.ndarray:
         """Each case's last sample of `name`, NaN for a case without samples."""
@@ -223,7 +233,8 @@ class BatchData(Mapping):
         if name in self._cache:
             out[has] = self._cache[name][self.offsets[1:][has] - 1]
         elif name in self._names:
-            out[has] = self._derive(self.offsets[1:][has] - 1)[name]
+            raw = self._plan.last_samples(self._run_of[has])
+            out[has] = raw[name] if name in raw else self._derive(self.offsets[1:][has] - 1, raw)[name]
         else:
             raise KeyError(name)
         return out
@@ -231,20 +242,22 @@ class BatchData(Mapping):
     def _case_of(self, rows: np.ndarray) -> np.ndarray:
         return np.searchsorted(self.offsets, rows, side="right") - 1
 
-    def _derive(self, rows: np.ndarray) -> dict[str, np.ndarray]:
-        """Every dataset at the given rows (samples of any cases), in one evaluation per model."""
+    def _derive(self, rows: np.ndarray, raw: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+        """Every dataset at the given rows (samples of any cases), in one evaluation per model; `raw`,
+        where given, is the raw solution at those rows (else it is read from the joined solution)."""
         from .api import derive_fields, specimen_fields
 
         rows = np.asarray(rows, dtype=np.int64)
+        if raw is None:
+            self._join_all()
+            raw = {k: self._cache[k][rows] for k in RAW_FIELDS}
         case = self._case_of(rows)
         out: dict[str, np.ndarray] = {}
         groups = self._group_of[case] if rows.size else np.zeros(0, dtype=np.int64)
         for g, (kind, _, stacked) in enumerate(self._groups):
             mine = np.nonzero(groups == g)[0] if len(self._groups) > 1 else slice(None)
-            sel = rows[mine]
             owner = self._index_in_group[case[mine]]
-            raw = {k: v[sel] for k, v in ((k, self._cache[k]) for k in RAW_FIELDS)}
-            part = derive_fields(parameters_at(stacked, owner), StressPath(kind, 0.0), raw)
+            part = derive_fields(parameters_at(stacked, owner), StressPath(kind, 0.0), {k: v[mine] for k, v in raw.items()})
             for name, values in part.items():
                 if name not in out:
                     out[name] = np.full(rows.size, np.nan) if values.dtype.kind == "f" else np.zeros(rows.size, dtype=values.dtype)
@@ -264,7 +277,7 @@ class BatchData(Mapping):
         total = int(self.offsets[-1])
         out: dict[str, np.ndarray] = {}
         for sl in chunks(total):
-            part = self._derive(np.arange(sl.start, sl.stop))
+            part = self._derive(np.arange(sl.start, sl.stop), {k: self._cache[k][sl] for k in RAW_FIELDS})
             for name, values in part.items():
                 if name in RAW_FIELDS:
                     continue

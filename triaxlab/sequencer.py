@@ -129,58 +129,95 @@ def stitch_many(cases: list[tuple[list[StageRun], float, float]]) -> tuple[dict[
     stage of every run are joined in one pass, and the repeated first samples found
     for all of them together.
     """
-    if not cases:
-        return {name: np.zeros(0, dtype=np.int32 if name in ("stage", "cycle") else float) for name in RAW_FIELDS}, np.zeros(0, dtype=np.int64)
-    # Segments: each run's isotropic start, then each of its stages with samples.
-    outs: list = []
-    header, owner, t_start, stage_of, cycle_of, held = [], [], [], [], [], []
-    for k, (runs, initial_pressure, confining) in enumerate(cases):
-        outs.append(None)
-        header.append(True)
-        owner.append(k)
-        t_start.append(0.0)
-        stage_of.append(0)
-        cycle_of.append(0)
-        held.append(float(initial_pressure))
-        for run in runs:
-            if run.output.t.size:
-                outs.append(run.output)
-                header.append(False)
-                owner.append(k)
-                t_start.append(run.t_start)
-                stage_of.append(run.index)
-                cycle_of.append(run.cycle)
-                held.append(float(confining))  # unless the stage gives its own per sample
-    # Each segment's first and last state; a stage's first sample is dropped where it equals the
-    # last one of the segment before to rounding (compared for all segments at once).
-    firsts, lasts = [], []
-    for out, c_held in zip(outs, held):
-        if out is None:
-            firsts.append((0.0, 0.0, 0.0, c_held))
-            lasts.append((0.0, 0.0, 0.0, c_held))
-            continue
-        c = out.confining
-        firsts.append((out.gamma[0], out.q[0], out.rate[0], c[0] if c is not None else c_held))
-        lasts.append((out.gamma[-1], out.q[-1], out.rate[-1], c[-1] if c is not None else c_held))
-    x, y = np.array(firsts[1:]).reshape(-1, 4), np.array(lasts[:-1]).reshape(-1, 4)
-    close = np.abs(x - y) <= 1e-12 * np.maximum(np.abs(x), np.abs(y))
-    same = close[:, 0] & close[:, 1] & close[:, 2] & close[:, 3] & ~np.asarray(header[1:], dtype=bool)
-    skip = np.concatenate([[False], same])
-    counts = np.array([1 if out is None else out.t.size for out in outs], dtype=np.int64) - skip
-    time = np.concatenate([_ZERO if out is None else out.t[int(d):] + t for out, d, t in zip(outs, skip, t_start)])
-    data = {"time": time}
-    for name, field in (("shear_strain", "gamma"), ("deviatoric_stress", "q"), ("shear_strain_rate", "rate")):
-        data[name] = np.concatenate([_ZERO if out is None else getattr(out, field)[int(d):] for out, d in zip(outs, skip)])
-    data["stage"] = np.repeat(np.asarray(stage_of, dtype=np.int32), counts)
-    data["cycle"] = np.repeat(np.asarray(cycle_of, dtype=np.int32), counts)
-    confining = np.repeat(np.asarray(held, dtype=float), counts)
-    offsets = np.concatenate([[0], np.cumsum(counts)])
-    for j, (out, d) in enumerate(zip(outs, skip)):
-        if out is not None and out.confining is not None:
-            confining[offsets[j] : offsets[j + 1]] = out.confining[int(d):]
-    data["confining"] = confining
-    sizes = np.bincount(np.asarray(owner, dtype=np.int64), weights=counts, minlength=len(cases)).astype(np.int64)
-    return data, sizes
+    plan = StitchPlan(cases)
+    return plan.join(), plan.sizes
+
+
+class StitchPlan:
+    """How many runs join end to end (which first samples are repeats, each run's sample count),
+    found from the stages' end states alone; `join` then copies the samples, of all runs or of some."""
+
+    def __init__(self, cases: list[tuple[list[StageRun], float, float]]):
+        # Segments: each run's isotropic start, then each of its stages with samples.
+        outs: list = []
+        header, owner, t_start, stage_of, cycle_of, held = [], [], [], [], [], []
+        for k, (runs, initial_pressure, confining) in enumerate(cases):
+            outs.append(None)
+            header.append(True)
+            owner.append(k)
+            t_start.append(0.0)
+            stage_of.append(0)
+            cycle_of.append(0)
+            held.append(float(initial_pressure))
+            for run in runs:
+                if run.output.t.size:
+                    outs.append(run.output)
+                    header.append(False)
+                    owner.append(k)
+                    t_start.append(run.t_start)
+                    stage_of.append(run.index)
+                    cycle_of.append(run.cycle)
+                    held.append(float(confining))  # unless the stage gives its own per sample
+        # Each segment's first and last state; a stage's first sample is dropped where it equals the
+        # last one of the segment before to rounding (compared for all segments at once).
+        firsts, lasts = [], []
+        for out, c_held in zip(outs, held):
+            if out is None:
+                firsts.append((0.0, 0.0, 0.0, c_held))
+                lasts.append((0.0, 0.0, 0.0, c_held))
+                continue
+            c = out.confining
+            firsts.append((out.gamma[0], out.q[0], out.rate[0], c[0] if c is not None else c_held))
+            lasts.append((out.gamma[-1], out.q[-1], out.rate[-1], c[-1] if c is not None else c_held))
+        x, y = np.array(firsts[1:]).reshape(-1, 4), np.array(lasts[:-1]).reshape(-1, 4)
+        close = np.abs(x - y) <= 1e-12 * np.maximum(np.abs(x), np.abs(y))
+        same = close[:, 0] & close[:, 1] & close[:, 2] & close[:, 3] & ~np.asarray(header[1:], dtype=bool)
+        self.skip = np.concatenate([[False], same]).astype(np.int64)
+        self.outs, self.t_start, self.held = outs, t_start, held
+        self.stage_of, self.cycle_of = np.asarray(stage_of, dtype=np.int32), np.asarray(cycle_of, dtype=np.int32)
+        self.counts = np.array([1 if out is None else out.t.size for out in outs], dtype=np.int64) - self.skip
+        owner_arr = np.asarray(owner, dtype=np.int64)
+        #: each run's sample count, and where its segments start
+        self.sizes = np.bincount(owner_arr, weights=self.counts, minlength=len(cases)).astype(np.int64)
+        self.segment_offsets = np.searchsorted(owner_arr, np.arange(len(cases) + 1))
+
+    def last_samples(self, runs: np.ndarray) -> dict[str, np.ndarray]:
+        """Every raw dataset at the last sample of each of the given runs."""
+        out = {name: np.empty(len(runs), dtype=np.int32 if name in ("stage", "cycle") else float) for name in RAW_FIELDS}
+        for i, k in enumerate(runs):
+            j = int(self.segment_offsets[k + 1]) - 1
+            o = self.outs[j]
+            out["time"][i] = 0.0 if o is None else o.t[-1] + self.t_start[j]
+            out["shear_strain"][i] = 0.0 if o is None else o.gamma[-1]
+            out["deviatoric_stress"][i] = 0.0 if o is None else o.q[-1]
+            out["shear_strain_rate"][i] = 0.0 if o is None else o.rate[-1]
+            out["stage"][i], out["cycle"][i] = self.stage_of[j], self.cycle_of[j]
+            out["confining"][i] = o.confining[-1] if o is not None and o.confining is not None else self.held[j]
+        return out
+
+    def join(self, runs: "np.ndarray | None" = None) -> dict[str, np.ndarray]:
+        """Every raw dataset of the given runs (all by default), end to end."""
+        if runs is None:
+            segs = range(len(self.outs))
+        else:
+            segs = [j for k in runs for j in range(self.segment_offsets[k], self.segment_offsets[k + 1])]
+        outs, skip, t_start = self.outs, self.skip.tolist(), self.t_start
+        if not len(segs):
+            return {name: np.zeros(0, dtype=np.int32 if name in ("stage", "cycle") else float) for name in RAW_FIELDS}
+        counts = self.counts[np.asarray(segs, dtype=np.int64)]
+        data = {"time": np.concatenate([_ZERO if outs[j] is None else outs[j].t[skip[j] :] + t_start[j] for j in segs])}
+        for name, attr in (("shear_strain", "gamma"), ("deviatoric_stress", "q"), ("shear_strain_rate", "rate")):
+            data[name] = np.concatenate([_ZERO if outs[j] is None else getattr(outs[j], attr)[skip[j] :] for j in segs])
+        index = np.asarray(segs, dtype=np.int64)
+        data["stage"] = np.repeat(self.stage_of[index], counts)
+        data["cycle"] = np.repeat(self.cycle_of[index], counts)
+        confining = np.repeat(np.asarray(self.held, dtype=float)[index], counts)
+        offsets = np.concatenate([[0], np.cumsum(counts)])
+        for i, j in enumerate(segs):
+            if outs[j] is not None and outs[j].confining is not None:
+                confining[offsets[i] : offsets[i + 1]] = outs[j].confining[skip[j] :]
+        data["confining"] = confining
+        return data
 
 
 _ZERO = np.zeros(1)
