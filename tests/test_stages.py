@@ -315,3 +315,25 @@ def test_cyclic_held_steps_and_the_cycle_in_files(tmp_path):
 def test_bad_cyclic_stages_are_refused(cyclic, fragment):
     with pytest.raises(triaxlab.InputError, match=fragment):
         make_protocol(CYCLIC_HEAD + f"  - cyclic: {cyclic}\n")
+
+
+@pytest.mark.parametrize(
+    "stages, target",
+    [
+        ("  - strain_rate: {rate: 0.1 %/min, until: {q: 120 kPa}}\n", 120e3),
+        ("  - strain_rate: {rate: 1 %/min, until: {axial_strain: 2 %}}\n  - strain_rate: {rate: -0.1 %/min, until: {q: 40 kPa}}\n", 40e3),
+        ("  - strain_rate: {rate: 0.1 %/min, until: {p: 80 kPa}}\n", 90e3),
+    ],
+    ids=["loading to q", "unloading to q", "loading to p'"],
+)
+def test_a_stress_target_is_met_to_rounding_and_on_the_paths_own_q_alike(monkeypatch, stages, target):
+    from triaxlab.laws import UnifiedLaw
+
+    _, r = run(stages)
+    assert r["deviatoric_stress"][-1] == pytest.approx(target, rel=1e-12)
+    end = r.stages[-1].end_time
+    # Where the law's stress at the target's p' does not bracket the crossing (here: made NaN), the
+    # crossing is found on the path's own q instead, at the same place.
+    monkeypatch.setattr(UnifiedLaw, "viscous_stress", lambda self, *args: np.full(np.shape(args[1]), np.nan))
+    _, fallback = run(stages)
+    assert fallback.stages[-1].end_time == pytest.approx(end, rel=1e-12)

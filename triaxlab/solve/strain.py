@@ -311,11 +311,32 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
         guess[idx] = value
         return value - targets[idx]
 
+    # Where q meets its target, p' is the target's own (p'(q) on the path): there q is the law's stress
+    # at a known p', so the crossing is the root of q^s + q^v at that p', with no iteration for p' inside.
+    # That stress rises with the strain where the law hardens, and the bracket's ends then straddle the
+    # root; elsewhere the crossing is found on the path's own q.
+    p_target = cases.path_at(owners).p(targets)
+
+    def at_target_pressure(tt, idx):
+        gamma, p = g0[idx] + rates[idx] * tt, p_target[idx]
+        par = cases.par_at(owners[idx])
+        qs = cases.law.quasi_static_stress(par, gamma, p)
+        return qs + cases.law.viscous_stress(par, gamma, rates[idx], p, qs) - targets[idx]
+
     lo = np.array([b[1] for b in brackets])
     hi = np.array([b[2] for b in brackets])
-    f_lo = np.array([b[3] for b in brackets]) - targets
-    f_hi = np.array([b[4] for b in brackets]) - targets
-    t_hit = illinois_many(residual, lo, hi, f_lo, f_hi, xtol=1e-15)
+    everyone = np.arange(len(brackets))
+    f_lo, f_hi = at_target_pressure(lo, everyone), at_target_pressure(hi, everyone)
+    straddle = np.sign(f_lo) * np.sign(f_hi) <= 0
+    t_hit = np.empty(len(brackets))
+    if straddle.any():
+        t_hit[straddle] = illinois_many(
+            lambda tt, idx: at_target_pressure(tt, np.nonzero(straddle)[0][idx]), lo[straddle], hi[straddle], f_lo[straddle], f_hi[straddle], xtol=1e-15
+        )
+    if not straddle.all():
+        rest = np.nonzero(~straddle)[0]
+        q_lo, q_hi = np.array([b[3] for b in brackets])[rest], np.array([b[4] for b in brackets])[rest]
+        t_hit[rest] = illinois_many(lambda tt, idx: residual(tt, rest[idx]), lo[rest], hi[rest], q_lo - targets[rest], q_hi - targets[rest], xtol=1e-15)
     for (m, *_), th in zip(brackets, t_hit):
         m["pl"].times = np.append(np.concatenate(m["chunks"]), th)
         m["pl"].q_known = np.concatenate(m["q_chunks"])  # all but the crossing's own sample
