@@ -162,11 +162,11 @@ def solve_protocols(protocols: list[Protocol | Exception], columns: dict[str, np
 class BatchData(Mapping):
     """Every case's datasets end to end (case i's at offsets[i]:offsets[i + 1]), as a read-only mapping.
 
-    The raw solution (time, strains, q, rates, stages) is joined when the batch is
-    solved; the datasets derived from it (p', q^s, q^v, I, ...) are evaluated when
-    first read, for all cases of one model in one vectorised pass, or for one case's
-    rows only (`case`, `last`), so a batch read for its final values or one case at a
-    time never evaluates all of them.
+    The raw solution (time, strains, q, rates, stages) is joined end to end when
+    first read, and the datasets derived from it (p', q^s, q^v, I, ...) are evaluated
+    when first read, for all cases of one model in one vectorised pass; a batch read
+    for its final values (`last`) or one case at a time (`case`) copies and
+    evaluates only those rows.
     """
 
     def __init__(self, cases: list):

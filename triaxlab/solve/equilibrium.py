@@ -77,18 +77,26 @@ def _equilibrium_strain_alone(par: ModelParameters, gamma0: float, q: float, p: 
 
 
 def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Quasi-static equilibrium strain for each q (rate-independent model), by vectorised bisection."""
+    """Quasi-static equilibrium strain for each q (rate-independent model): the root of
+    q^s(|gamma|) = |q| between 0 and beyond the strain limit, by the vectorised Illinois method
+    (the largest strain where q^s never reaches |q|)."""
     par, quasi_static_stress = ctx.par, ctx.law.quasi_static_stress
     q = np.asarray(q, dtype=float)
+    p = np.broadcast_to(np.asarray(p, dtype=float), q.shape)
     sign = np.where(q < 0, -1.0, 1.0)
-    target = np.abs(q)
-    lo = np.zeros_like(q)
-    hi = np.full_like(q, GAMMA_LIMIT * 1.5)
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        above = quasi_static_stress(par, mid, p) >= target
-        hi = np.where(above, mid, hi)
-        lo = np.where(above, lo, mid)
-        if np.all(hi - lo <= 1e-15 * np.maximum(hi, 1e-300)):
-            break
-    return sign * hi
+    target = np.abs(q).ravel()
+    p_flat = p.ravel()
+    hi = np.full(target.shape, GAMMA_LIMIT * 1.5)
+    f_lo = np.asarray(quasi_static_stress(par, np.zeros(target.shape), p_flat), dtype=float) - target
+    f_hi = np.asarray(quasi_static_stress(par, hi, p_flat), dtype=float) - target
+    gamma = hi.copy()
+    roots = np.nonzero(f_hi >= 0)[0]
+    if roots.size:
+
+        def residual(x, idx):
+            if np.ndim(idx) == 0:  # one root, by the scalar method in floats
+                return float(quasi_static_stress(par, float(x), float(p_flat[roots[idx]]))) - float(target[roots[idx]])
+            return quasi_static_stress(par, x, p_flat[roots[idx]]) - target[roots[idx]]
+
+        gamma[roots] = illinois_many(residual, np.zeros(roots.size), hi[roots], f_lo[roots], f_hi[roots], xtol=1e-15)
+    return sign * gamma.reshape(q.shape)
