@@ -160,3 +160,23 @@ def test_fixed_step_rosenbrock_is_fourth_order_on_creep():
         errors.append(abs(y - ref))
     orders = [math.log2(a / b) for a, b in zip(errors, errors[1:])]
     assert all(3.5 <= o <= 4.6 for o in orders), orders
+
+
+def test_the_creep_rate_is_exact_through_the_approach_to_rest():
+    # Next to rest, q - q^s at the stored strain is rounding: the rate comes from the distance to rest the
+    # solver holds, so it decays as k |gamma_eq - gamma| (exactly exponential in time) far below rounding.
+    text = "triaxlab: 1\nmaterial: toyoura\ninitial: {cell_pressure: 100 kPa}\nstages:\n  - creep: {q: 150 kPa, duration: 1e5 s}\n"
+    proto = make_protocol(text)
+    r = triaxlab.run(proto)
+    idx = r.stage_samples(0, from_start=True)
+    t, rate = r["time"][idx][1:], r["shear_strain_rate"][idx][1:]
+    par, p = proto.material.model(), float(r["mean_effective_stress"][idx][-1])
+    gamma_eq = brentq(lambda g: model.quasi_static_stress(par, g, p) - 150e3, 1e-9, 0.5, xtol=1e-300, rtol=1e-15)
+    k = abs(model.rate_jacobian(par, gamma_eq, 150e3, p))
+    assert np.all(np.diff(rate) <= 0) and np.all(rate >= 0)
+    assert rate[rate > 0].min() < 1e-100  # not stopped at rounding (the strain itself reached gamma_eq long before)
+    tail = np.nonzero((rate < 1e-8 * k * gamma_eq) & (rate > 1e-280))[0]
+    assert tail.size > 10
+    ratio = rate[tail[1:]] / rate[tail[:-1]]
+    expected = np.exp(-k * (t[tail[1:]] - t[tail[:-1]]))
+    assert np.allclose(ratio, expected, rtol=1e-7, atol=0)  # the tail is linear in the distance to 1e-7

@@ -83,8 +83,17 @@ def check_invariants(proto, r):
         assert np.all(d >= 0) or np.all(d <= 0), "a held q must give a monotone strain"
         if proto.viscous:
             rate = r["shear_strain_rate"][sel][1:]
-            expect = model.rate_from_stress(par, r["shear_strain"][sel][1:], q[sel][1:], r["mean_effective_stress"][sel][1:])
-            assert np.allclose(rate, expect, rtol=1e-12, atol=0), "the creep rate must be the model's inverse"
+            gamma, q_s, p_s = r["shear_strain"][sel][1:], q[sel][1:], r["mean_effective_stress"][sel][1:]
+            expect = model.rate_from_stress(par, gamma, q_s, p_s)
+            # The stored strain and q are rounded to floats: the rate at them is known only to its slopes in
+            # strain and in q times a few units in their last place (next to rest, and next to mu1, where
+            # the inverse 1 / (1 - |r|) amplifies them).
+            r_s, qs_s = model.stress_fraction(par, gamma, q_s, p_s)
+            capacity = np.sqrt(3) * par.mu1 * p_s - np.abs(qs_s)
+            d_rate_dq = par.I0 * model.rate_scale(par, p_s) / (1 - np.abs(r_s)) ** 2 / capacity
+            slopes = np.abs(gamma * model.rate_jacobian(par, gamma, q_s, p_s)) + np.abs(q_s * d_rate_dq)
+            rounding = 8 * np.finfo(float).eps * slopes
+            assert np.all(np.abs(rate - expect) <= 1e-12 * np.abs(expect) + rounding), "the creep rate must be the model's inverse"
     if r.complete:
         assert r.exit_code == 0
     else:

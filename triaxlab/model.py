@@ -312,9 +312,10 @@ class RestDistanceRate:
 
     Near gamma_eq, q - q^s is the difference of two nearly equal stresses; computed
     as q^s(gamma) expm1(ln q^s(gamma_eq) - ln q^s(gamma)), each term of the log
-    difference exact in d, it keeps full precision at any distance. That holds
-    where the creep stays on one side of gamma = 0 and below the cap; elsewhere the
-    rate is `rate_from_stress` at gamma. Arguments are per case (arrays of one
+    difference exact in d, it keeps full precision however close to rest. That form
+    is used where q - q^s is under 1e-3 of q^s, for creeps that stay on one side of
+    gamma = 0 and below the cap; elsewhere the rate is `rate_from_stress` at gamma,
+    which loses at most three digits there. Arguments are per case (arrays of one
     size, or a stacked `par`); a call takes d and the case of each d (`owner`,
     broadcast against d, or 0 for one case).
     """
@@ -350,6 +351,10 @@ class RestDistanceRate:
         return self._exact(d, owner)
 
     def _exact(self, d: np.ndarray, owner) -> np.ndarray:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self._exact_where_defined(d, owner)
+
+    def _exact_where_defined(self, d: np.ndarray, owner) -> np.ndarray:
         G, gr1, gr2, lnp = self._at("G", owner), self._at("gr1", owner), self._at("gr2", owner), self._at("lnp", owner)
         delta = self._at("toward", owner) * d  # |gamma_eq| - |gamma|
         g = G - delta
@@ -360,10 +365,17 @@ class RestDistanceRate:
         )
         aqs = self._at("K", owner) * g / (1.0 + g / gr2) * np.exp((self._at("m0", owner) + self._at("dm", owner) * g / (g + gr1)) * lnp)
         capacity = self._at("k_mu1p", owner) - aqs
-        r = self._at("sigma", owner) * aqs * np.expm1(log_ratio) / capacity
+        relative = np.expm1(log_ratio)  # (q - q^s) / q^s
+        r = self._at("sigma", owner) * aqs * relative / capacity
         a = np.abs(r)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where((a < 1.0) & (capacity > 0.0), np.sign(r) * self._at("scale", owner) * a / (1.0 - a), np.nan)
+        rate = np.where((a < 1.0) & (capacity > 0.0), np.sign(r) * self._at("scale", owner) * a / (1.0 - a), np.nan)
+        # Where q - q^s is more than 1e-3 of q^s the direct difference loses at most three digits, and it is the
+        # form the rest of the model uses; the log difference is for the approach to rest (and is infinite at a
+        # creep's start from gamma = 0).
+        direct = ~(np.abs(relative) < 1e-3)
+        if np.any(direct):
+            rate = np.where(direct, self._general(d, owner), rate)
+        return rate
 
     def _general(self, d: np.ndarray, owner) -> np.ndarray:
         par = self.par if self.single else parameters_at(self.par, owner)

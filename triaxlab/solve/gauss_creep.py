@@ -171,11 +171,6 @@ class GaussCreep:
         total = np.nan_to_num(self.t_tail, nan=1.0)
         self._t_total = np.where(total > 0, total, 1.0)
         self._t_keys = edge_owner * 4.0 + cumulative / self._t_total[edge_owner]
-        keys = (O * 4.0)[:, None] + (cumulative[panel_pos][:, None] + self.node_t[:, :-1]) / self._t_total[O][:, None]
-        u = self.mid[:, None] + self.half[:, None] * _XS[None, :-1]
-        ends = (_XS.size - 1) * panel_offsets[1:][has]  # after each case's panels: its last lower edge
-        self._guess_keys = np.insert(keys.ravel(), ends, np.nonzero(has)[0] * 4.0 + 1.0)
-        self._guess_u = np.insert(u.ravel(), ends, edges[tail_pos[has]])
         valid = np.isfinite(edges)
         # Monotone keys that put every case's edges in one sorted array: case k's lie in [k, k + 1) spans.
         self._span = float(np.max((self.u0 - self.u_tail)[has])) + 2.0 if np.any(has) else 2.0
@@ -209,7 +204,6 @@ class GaussCreep:
             self.edges, self.cumulative = np.full(1, np.nan), np.zeros(1)
             self.edge_owner, self.edge_offsets = np.zeros(1, np.int64), np.array([0, 1])
             self.t_tail, self._span, self._u_keys = np.full(1, np.nan), 2.0, np.zeros(1)
-            self._guess_keys, self._guess_u = np.zeros(1), np.full(1, np.nan)
             self._interpolants(A, B, I, H)
             return
         self.edges = np.empty(A.size + 1)
@@ -220,8 +214,6 @@ class GaussCreep:
         self.edge_offsets = np.array([0, self.edges.size])
         self.t_tail = self.cumulative[-1:]
         self._interpolants(A, B, I, H)
-        self._guess_keys = np.append((self.cumulative[:-1, None] + self.node_t[:, :-1]).ravel(), self.cumulative[-1])
-        self._guess_u = np.append((self.mid[:, None] + self.half[:, None] * _XS[None, :-1]).ravel(), self.edges[-1])
         self._span = float(self.u0[0] - self.u_tail[0]) + 2.0
         self._u_keys = self.u0[0] - self.edges
 
@@ -288,6 +280,11 @@ class GaussCreep:
 
     def strain_at(self, times, owner=None) -> np.ndarray:
         """γ at each time (s since the stage start) of case owner, by Newton's method on each panel's t(u)."""
+        return self.strain_and_distance_at(times, owner)[0]
+
+    def strain_and_distance_at(self, times, owner=None) -> tuple[np.ndarray, np.ndarray]:
+        """γ at each time, and its distance from rest |γ_eq − γ| as the inversion found it (exact where
+        γ itself rounds to γ_eq): the rate there is `rate(distance, owner)`."""
         times = _arr(times)
         owner = self._owner(owner, times.shape)
         u = np.empty(times.shape)
@@ -300,19 +297,22 @@ class GaussCreep:
             ob = _sub(owner, part)
             i = self._panel_of_t(times[part], ob)
             panel = self._panel(i, ob)
-            # First guesses: the straight lines between all panels' tabled points, in one lookup.
-            guess = np.interp(self._time_key(times[part], ob), self._guess_keys, self._guess_u)
-            x = _clamp((guess - self.mid[panel]) / self.half[panel], -1.0, 1.0)
-            u[part] = self.mid[panel] + self.half[panel] * self._invert(times[part] - self.cumulative[i], panel, x)
-        gamma = self.gamma_eq[owner] - self.sign[owner] * np.exp(u)
+            u[part] = self.mid[panel] + self.half[panel] * self._invert(times[part] - self.cumulative[i], panel)
+        distance = np.exp(u)
+        gamma = self.gamma_eq[owner] - self.sign[owner] * distance
         start = times <= 0
         gamma[start] = self.gamma0[_sub(owner, start)]
-        return gamma
+        distance[start] = np.abs(self.gamma_eq[owner] - self.gamma0[owner])[start] if np.ndim(owner) else abs(float(self.gamma_eq[0] - self.gamma0[0]))
+        return gamma, distance
 
-    def _invert(self, tau: np.ndarray, panel: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """x in [-1, 1] where each panel's t reaches tau (from its upper edge), by Newton's method from
-        the guesses x; each sample stops by its own test."""
+    def _invert(self, tau: np.ndarray, panel: np.ndarray) -> np.ndarray:
+        """x in [-1, 1] where each panel's t reaches tau (from its upper edge), by Newton's method from the
+        straight line through its tabled times; each sample's steps are its own (the same alone or among many)."""
         table, nodes_h, half = self.node_t[panel], self.node_h[panel], self.half[panel]
+        j = _clamp(np.count_nonzero(table <= tau[:, None], axis=1) - 1, 0, _XS.size - 2)
+        rows = np.arange(tau.size)
+        t_lo, t_hi = table[rows, j], table[rows, j + 1]
+        x = _XS[j] + (_XS[j + 1] - _XS[j]) * _clamp((tau - t_lo) / np.where(t_hi > t_lo, t_hi - t_lo, 1.0), 0.0, 1.0)
         live = None  # all samples
         for _ in range(NEWTON_STEPS):
             xl, rows_t, rows_h, rows_half, target = (x, table, nodes_h, half, tau) if live is None else (x[live], table[live], nodes_h[live], half[live], tau[live])

@@ -208,16 +208,17 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
     if not plans:
         return outputs
     times, owner, offsets = ragged([t for _, t, _ in plans], [j for j, _, _ in plans])
-    gamma = quad.strain_at(times, owner)
+    gamma, distance = quad.strain_and_distance_at(times, owner)
     for i, (j, _, _) in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
         # A held q gives a monotone strain; rounding next to the quasi-static state must not reverse it.
         direction = 1.0 if g_eq[j] >= g0[j] else -1.0
         gamma[sl] = direction * np.maximum.accumulate(direction * gamma[sl])
+        distance[sl] = np.minimum.accumulate(distance[sl])
+    # The rate from the distance to rest: exact to the last sample, where q - q^s at the rounded strain is noise.
     rate = np.empty(gamma.size)
     for sl in chunks(gamma.size):
-        o = owner[sl]
-        rate[sl] = cases.law.rate_at_stress(parameters_at(par, o), gamma[sl], q[o], p[o])
+        rate[sl] = quad.rate(distance[sl], owner[sl] if len(items) > 1 else 0)
     for i, (j, t, reason) in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
         rj = rate[sl]
@@ -234,12 +235,8 @@ def _time_rate_falls_to(quad, case: int, threshold: float) -> float:
     u_cross = math.log(threshold / k)
     if u_cross <= u_tail:
         return float(quad.time_at_u(np.array([u_cross]), owner)[0])
-    par = parameters_at(quad.par, case)
-    g_eq, sign, q, p = float(quad.gamma_eq[case]), float(quad.sign[case]), float(quad.q[case]), float(quad.p[case])
-
     def excess(u: float) -> float:
-        gamma = g_eq - sign * math.exp(u)
-        return abs(float(quad.law.rate_at_stress(par, gamma, q, p))) - threshold
+        return abs(float(quad.rate(np.array([math.exp(u)]), case if len(quad.q) > 1 else 0)[0])) - threshold
 
     u = illinois(excess, u_tail, u0, excess(u_tail), excess(u0), xtol=1e-15)
     return float(quad.time_at_u(np.array([u]), owner)[0])
