@@ -160,6 +160,21 @@ def test_stitch_keeps_a_stage_start_only_where_something_jumps():
         assert np.array_equal(together[name], np.concatenate([values, [1e4 if name == "confining" else 0], alone[name]]))
 
 
+def test_stitch_joins_a_creep_that_ended_at_rest_to_a_stage_that_starts_at_rest():
+    # The creep's rate fell from 1e-4 to 1e-57 (at rest, far below the rounding of its start); a
+    # relaxation starting there at rate 0 makes no jump, so its first sample is not repeated.
+    runs = [
+        _run(0, 0.0, [0, 1, 2], [1e-3, 2e-3, 2e-3], [6e3, 6e3, 6e3], [1e-4, 1e-30, 1e-57]),
+        _run(1, 2.0, [0, 1], [2e-3, 2e-3], [6e3, 6e3], [0.0, 0.0]),
+        # a real jump of the rate, from 1e-4 to 0, keeps its sample
+        _run(2, 3.0, [0, 1], [2e-3, 3e-3], [6e3, 7e3], [1e-4, 1e-4]),
+        _run(3, 4.0, [0, 1], [3e-3, 3e-3], [7e3, 7e3], [0.0, 0.0]),
+    ]
+    raw = stitch(runs, 5e4, 5e4)
+    assert list(raw["time"]) == [0, 0, 1, 2, 3, 3, 4, 4, 5]
+    assert list(raw["stage"]) == [0, 0, 0, 0, 1, 2, 2, 3, 3]
+
+
 def test_with_values_copies_only_what_it_changes():
     doc = Document({"material": "miho", "initial": {"cell_pressure": "50 kPa"}, "stages": [{"creep": {"dq": "1 kPa"}}]}, "p.yaml")
     changed = with_values(doc, [(("material", "M"), 1.3, "table M[0]"), (("stages", 0, "creep", "dq"), "2 kPa", "table dq[0]")])

@@ -170,7 +170,11 @@ class StitchPlan:
             firsts.append((out.gamma[0], out.q[0], out.rate[0], c[0] if c is not None else c_held))
             lasts.append((out.gamma[-1], out.q[-1], out.rate[-1], c[-1] if c is not None else c_held))
         x, y = np.array(firsts[1:]).reshape(-1, 4), np.array(lasts[:-1]).reshape(-1, 4)
-        close = np.abs(x - y) <= 1e-12 * np.maximum(np.abs(x), np.abs(y))
+        scale = np.maximum(np.abs(x), np.abs(y))
+        # A rate is compared with the rates the earlier segment ran at: a creep that ends at rest (its rate
+        # far below rounding of where it started) meets a stage that starts at rest without a jump.
+        scale[:, 2] = np.maximum(scale[:, 2], np.abs(np.array(firsts[:-1]).reshape(-1, 4)[:, 2]))
+        close = np.abs(x - y) <= 1e-12 * scale
         same = close[:, 0] & close[:, 1] & close[:, 2] & close[:, 3] & ~np.asarray(header[1:], dtype=bool)
         self.skip = np.concatenate([[False], same]).astype(np.int64)
         self.outs, self.t_start, self.held = outs, t_start, held
