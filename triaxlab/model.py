@@ -313,9 +313,9 @@ class RestDistanceRate:
     Near gamma_eq, q - q^s is the difference of two nearly equal stresses; computed
     as q^s(gamma) expm1(ln q^s(gamma_eq) - ln q^s(gamma)), each term of the log
     difference exact in d, it keeps full precision however close to rest. That form
-    is used where q - q^s is under 1e-3 of q^s, for creeps that stay on one side of
-    gamma = 0 and below the cap; elsewhere the rate is `rate_from_stress` at gamma,
-    which loses at most three digits there. Arguments are per case (arrays of one
+    is used within |gamma_eq| / 2 of rest, and the direct difference farther away,
+    for creeps that stay on one side of gamma = 0 and below the cap; for the others
+    the rate is `rate_from_stress` at gamma. Arguments are per case (arrays of one
     size, or a stacked `par`); a call takes d and the case of each d (`owner`,
     broadcast against d, or 0 for one case).
     """
@@ -365,17 +365,16 @@ class RestDistanceRate:
         )
         aqs = self._at("K", owner) * g / (1.0 + g / gr2) * np.exp((self._at("m0", owner) + self._at("dm", owner) * g / (g + gr1)) * lnp)
         capacity = self._at("k_mu1p", owner) - aqs
-        relative = np.expm1(log_ratio)  # (q - q^s) / q^s
-        r = self._at("sigma", owner) * aqs * relative / capacity
+        sigma = self._at("sigma", owner)
+        excess = sigma * aqs * np.expm1(log_ratio)  # q - q^s
+        # Farther than |gamma_eq| / 2 from rest, 1 - d / |gamma_eq| would lose the digits the log difference
+        # needs (it is infinite at a creep's start from gamma = 0), and the direct difference is the precise one.
+        far = ~(np.abs(delta) <= 0.5 * G)
+        if np.any(far):
+            excess = np.where(far, self._at("q", owner) - sigma * aqs, excess)
+        r = excess / capacity
         a = np.abs(r)
-        rate = np.where((a < 1.0) & (capacity > 0.0), np.sign(r) * self._at("scale", owner) * a / (1.0 - a), np.nan)
-        # Where q - q^s is more than 1e-3 of q^s the direct difference loses at most three digits, and it is the
-        # form the rest of the model uses; the log difference is for the approach to rest (and is infinite at a
-        # creep's start from gamma = 0).
-        direct = ~(np.abs(relative) < 1e-3)
-        if np.any(direct):
-            rate = np.where(direct, self._general(d, owner), rate)
-        return rate
+        return np.where((a < 1.0) & (capacity > 0.0), np.sign(r) * self._at("scale", owner) * a / (1.0 - a), np.nan)
 
     def _general(self, d: np.ndarray, owner) -> np.ndarray:
         par = self.par if self.single else parameters_at(self.par, owner)
