@@ -240,3 +240,26 @@ def test_the_creep_quadratures_strain_and_time_are_each_others_inverse():
     assert np.all(np.diff(times) > 0)
     back = quad.strain_at(times)
     assert np.allclose(back, gamma, rtol=1e-13, atol=0)
+
+
+@pytest.mark.parametrize("p", [1e2, 1e3])
+def test_the_quasi_static_strain_at_a_stress_up_to_the_cap(p):
+    from types import SimpleNamespace
+
+    from scipy.optimize import brentq
+
+    from triaxlab.laws import LAWS
+    from triaxlab.materials import load_material_file
+    from triaxlab.resources import shipped_dir
+    from triaxlab.solve.equilibrium import strain_at_stress
+
+    par = load_material_file(shipped_dir("materials") / "miho.yaml").model(viscous=False)
+    ctx = SimpleNamespace(par=par, law=LAWS["rate_independent"])
+    uncapped = par.with_options(cap_quasi_static=False)
+    q = np.array([0.3, 0.9, 0.999, 1.0]) * par.M * p
+    found = strain_at_stress(ctx, np.concatenate([q, -q]), np.full(2 * q.size, p))
+    # Each is the first strain where q^s reaches |q|: below the cap the root of q^s, at it the plateau's start.
+    expected = [brentq(lambda g: model.quasi_static_stress(uncapped, g, p) - qk, 1e-12, 1.0, xtol=1e-300, rtol=1e-15) for qk in q]
+    # (to 1e-12: next to the cap q^s is flat, and the root is only as sharp as q^s's rounding over its slope)
+    assert np.allclose(found[: q.size], expected, rtol=1e-12, atol=0)
+    assert np.array_equal(found[q.size :], -found[: q.size])

@@ -90,7 +90,12 @@ def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray) -> np.ndarray:
     f_lo = np.asarray(quasi_static_stress(par, np.zeros(target.shape), p_flat), dtype=float) - target
     f_hi = np.asarray(quasi_static_stress(par, hi, p_flat), dtype=float) - target
     gamma = hi.copy()
-    roots = np.nonzero(f_hi >= 0)[0]
+    # |q| at the cap exactly: q^s reaches it at the plateau's start and keeps it, so the first strain
+    # where q^s >= |q| is found by bisection (a root finder may stop anywhere on the plateau).
+    plateau = np.nonzero(f_hi == 0)[0]
+    if plateau.size:
+        gamma[plateau] = _first_reach(lambda x: quasi_static_stress(par, x, p_flat[plateau]), target[plateau], hi[plateau])
+    roots = np.nonzero(f_hi > 0)[0]
     if roots.size:
 
         def residual(x, idx):
@@ -100,3 +105,17 @@ def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray) -> np.ndarray:
 
         gamma[roots] = illinois_many(residual, np.zeros(roots.size), hi[roots], f_lo[roots], f_hi[roots], xtol=1e-15)
     return sign * gamma.reshape(q.shape)
+
+
+def _first_reach(stress, target: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The smallest strain in [0, hi] where stress(strain) >= target, by vectorised bisection."""
+    lo = np.zeros_like(target)
+    hi = hi.copy()
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        above = stress(mid) >= target
+        hi = np.where(above, mid, hi)
+        lo = np.where(above, lo, mid)
+        if np.all(hi - lo <= 1e-15 * np.maximum(hi, 1e-300)):
+            break
+    return hi
