@@ -174,3 +174,15 @@ def test_bad_tables_are_refused(table, message):
 def test_a_base_protocol_that_is_invalid_is_one_error():
     with pytest.raises(InputError, match="stages"):
         triaxlab.run_batch(MIXED.replace("stages:", "stagez:"), {"material.M": [1.2, 1.3]})
+
+
+def test_a_creep_from_rest_refined_at_its_start_is_each_cases_own():
+    # A creep from the isotropic state starts far from rest: its first panel is cut towards the start,
+    # alone and in a batch the same.
+    text = "triaxlab: 1\nmaterial: {base: toyoura, I0: 1e-12}\ninitial: {cell_pressure: 10 MPa}\nstages:\n  - creep: {q: 30 MPa, duration: 1 d}\n"
+    values = [1e-12, 3e-12, 1e-11]
+    batch = triaxlab.run_batch(text, {"material.I0": values})
+    for i, value in enumerate(values):
+        alone = triaxlab.run(text, overrides=[f"material.I0={value!r}"])
+        for name, expected in alone.data.items():
+            assert np.array_equal(batch[i][name], expected), (i, name)

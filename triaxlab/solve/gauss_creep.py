@@ -130,15 +130,8 @@ class GaussCreep:
                 break
             keep = needs[owner]
             a, b, owner, bad = a[keep], b[keep], owner[keep], bad[keep]
-            # Halve the bad panels in place: each becomes (a, mid) and (mid, b), the order kept.
-            mids = 0.5 * (a + b)
-            count = 1 + bad.astype(np.int64)
-            first = np.cumsum(count) - count
-            new_a = np.repeat(a, count)
-            new_b = np.repeat(b, count)
-            new_b[first[bad]] = mids[bad]
-            new_a[first[bad] + 1] = mids[bad]
-            a, b, owner = new_a, new_b, np.repeat(owner, count)
+            a, b, count = _refine(a, b, bad, a == self.u0[owner])
+            owner = np.repeat(owner, count)
         else:
             self.ok[np.unique(owner)] = False  # still not converged after the last level
         if finished:
@@ -194,7 +187,10 @@ class GaussCreep:
             if not bad.any():
                 self._one_case(a, b, i16, h16)
                 return
-            edges = np.sort(np.concatenate([edges, 0.5 * (a[bad] + b[bad])]))[::-1]
+            at_start = np.zeros(a.size, bool)
+            at_start[0] = True
+            new_a, new_b, _ = _refine(a, b, bad, at_start)
+            edges = np.append(new_a, new_b[-1])
         self.ok[0] = False
         self._one_case(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, _X16.size)))
 
@@ -343,6 +339,31 @@ def _initial_edges(u0: float, u_tail: float) -> np.ndarray:
     edges = u0 - (u0 - u_tail) / n * np.arange(n + 1.0)
     edges[-1] = u_tail
     return edges
+
+
+#: where a bad panel at a creep's start is cut, as fractions of its width from u0 (pieces 1:3:9:27): when
+#: the creep starts far from rest, the integrand's nearest singularity lies just beyond u0, at about
+#: the law's strain scale over |γ_eq| (q^s depends on γ/(γ + γ_r)), so halving alone closes in slowly
+_START_CUTS = np.array([1.0, 4.0, 13.0]) / 40.0
+
+
+def _refine(a: np.ndarray, b: np.ndarray, bad: np.ndarray, at_start: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The panels [b, a] with each bad one cut (halved, or geometrically towards u0 where it starts the
+    creep), the order kept: (new a, new b, how many pieces each old panel became)."""
+    geometric = bad & at_start
+    count = 1 + np.where(geometric, _START_CUTS.size, bad.astype(np.int64))
+    first = np.cumsum(count) - count
+    new_a, new_b = np.repeat(a, count), np.repeat(b, count)
+    halved = bad & ~at_start
+    mids = 0.5 * (a[halved] + b[halved])
+    new_b[first[halved]] = mids
+    new_a[first[halved] + 1] = mids
+    g = np.nonzero(geometric)[0]
+    for k, fraction in enumerate(_START_CUTS):
+        cut = a[g] - (a[g] - b[g]) * fraction
+        new_b[first[g] + k] = cut
+        new_a[first[g] + k + 1] = cut
+    return new_a, new_b, count
 
 
 def _clamp(x, lo, hi):
