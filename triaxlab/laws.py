@@ -70,14 +70,10 @@ class ConstitutiveLaw:
     def rate_near_rest(self, par: ModelParameters, q, p, gamma0, gamma_eq, direction):
         """Creep's rate at held q and p' against the distance d > 0 from rest, gamma = gamma_eq -
         direction * d: a callable (d, owner) -> rate, per case (owner picks each d's case)."""
-        law = self
-
-        def rate(d, owner):
-            at = (lambda x: x) if np.size(q) == 1 else (lambda x: np.asarray(x)[owner])
-            par_at = par if np.size(q) == 1 else model.parameters_at(par, owner)
-            return law.rate_at_stress(par_at, at(gamma_eq) - at(direction) * d, at(q), at(p))
-
-        return rate
+        if np.size(q) == 1:
+            return lambda d, owner: self.rate_at_stress(par, gamma_eq - direction * d, q, p)
+        gamma_eq, direction, q, p = (np.asarray(x) for x in (gamma_eq, direction, q, p))
+        return lambda d, owner: self.rate_at_stress(model.parameters_at(par, owner), gamma_eq[owner] - direction[owner] * d, q[owner], p[owner])
 
     def limit_at(self, par: ModelParameters, gamma: float, q: float, p: float) -> tuple[StageStatus, str] | None:
         """Why the law has no state (or no steady one) at this stress, as (status, reason); None where it has."""

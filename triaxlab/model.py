@@ -343,18 +343,14 @@ class RestDistanceRate:
         return value if self.single or np.ndim(value) == 0 else value[owner]
 
     def __call__(self, d: np.ndarray, owner) -> np.ndarray:
-        if self.single and not self.exact:
-            return self._general(d, owner)
-        if not (self.single or np.all(self.exact)):
-            with np.errstate(invalid="ignore", divide="ignore"):  # the cases the exact form does not cover
-                return np.where(np.broadcast_to(self.exact, np.shape(self.G))[owner], self._exact(d, owner), self._general(d, owner))
-        return self._exact(d, owner)
+        if self.single:
+            return self._exact(d, owner) if self.exact else self._general(d, owner)
+        if np.all(self.exact):
+            return self._exact(d, owner)
+        return np.where(self.exact[owner], self._exact(d, owner), self._general(d, owner))
 
+    @np.errstate(divide="ignore", invalid="ignore")  # where the form does not apply (a case it does not cover, gamma = 0)
     def _exact(self, d: np.ndarray, owner) -> np.ndarray:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return self._exact_where_defined(d, owner)
-
-    def _exact_where_defined(self, d: np.ndarray, owner) -> np.ndarray:
         G, gr1, gr2, lnp = self._at("G", owner), self._at("gr1", owner), self._at("gr2", owner), self._at("lnp", owner)
         delta = self._at("toward", owner) * d  # |gamma_eq| - |gamma|
         g = G - delta

@@ -169,17 +169,20 @@ class StitchPlan:
             c = out.confining
             firsts.append((out.gamma[0], out.q[0], out.rate[0], c[0] if c is not None else c_held))
             lasts.append((out.gamma[-1], out.q[-1], out.rate[-1], c[-1] if c is not None else c_held))
-        x, y = np.array(firsts[1:]).reshape(-1, 4), np.array(lasts[:-1]).reshape(-1, 4)
+        first, last = np.array(firsts).reshape(-1, 4), np.array(lasts).reshape(-1, 4)
+        x, y = first[1:], last[:-1]
         scale = np.maximum(np.abs(x), np.abs(y))
         # A rate is compared with the rates the earlier segment ran at: a creep that ends at rest (its rate
         # far below rounding of where it started) meets a stage that starts at rest without a jump.
-        scale[:, 2] = np.maximum(scale[:, 2], np.abs(np.array(firsts[:-1]).reshape(-1, 4)[:, 2]))
+        scale[:, 2] = np.maximum(scale[:, 2], np.abs(first[:-1, 2]))
         close = np.abs(x - y) <= 1e-12 * scale
         same = close[:, 0] & close[:, 1] & close[:, 2] & close[:, 3] & ~np.asarray(header[1:], dtype=bool)
-        self.skip = np.concatenate([[False], same]).astype(np.int64)
-        self.outs, self.t_start, self.held = outs, t_start, held
+        skip = np.concatenate([[False], same]).astype(np.int64)
+        # Per segment, as join reads them one at a time (a list) or all at once (arrays).
+        self.outs, self.t_start, self.skip = outs, t_start, skip.tolist()
+        self.held = np.asarray(held, dtype=float)
         self.stage_of, self.cycle_of = np.asarray(stage_of, dtype=np.int32), np.asarray(cycle_of, dtype=np.int32)
-        self.counts = np.array([1 if out is None else out.t.size for out in outs], dtype=np.int64) - self.skip
+        self.counts = np.array([1 if out is None else out.t.size for out in outs], dtype=np.int64) - skip
         owner_arr = np.asarray(owner, dtype=np.int64)
         #: each run's sample count, and where its segments start
         self.sizes = np.bincount(owner_arr, weights=self.counts, minlength=len(cases)).astype(np.int64)
@@ -205,7 +208,7 @@ class StitchPlan:
             segs = range(len(self.outs))
         else:
             segs = [j for k in runs for j in range(self.segment_offsets[k], self.segment_offsets[k + 1])]
-        outs, skip, t_start = self.outs, self.skip.tolist(), self.t_start
+        outs, skip, t_start = self.outs, self.skip, self.t_start
         if not len(segs):
             return {name: np.zeros(0, dtype=np.int32 if name in ("stage", "cycle") else float) for name in RAW_FIELDS}
         counts = self.counts[np.asarray(segs, dtype=np.int64)]
@@ -215,7 +218,7 @@ class StitchPlan:
         index = np.asarray(segs, dtype=np.int64)
         data["stage"] = np.repeat(self.stage_of[index], counts)
         data["cycle"] = np.repeat(self.cycle_of[index], counts)
-        confining = np.repeat(np.asarray(self.held, dtype=float)[index], counts)
+        confining = np.repeat(self.held[index], counts)
         offsets = np.concatenate([[0], np.cumsum(counts)])
         for i, j in enumerate(segs):
             if outs[j] is not None and outs[j].confining is not None:

@@ -239,12 +239,9 @@ class GaussCreep:
         """Index (into edges) of the upper edge of the panel whose time span holds t, for each t of case owner."""
         if self.single:
             return _clamp(np.searchsorted(self.cumulative, t, side="right") - 1, 0, self.edges.size - 2)
-        i = np.searchsorted(self._t_keys, self._time_key(t, owner), side="right") - 1
+        # Monotone keys that put every case's times in one sorted array: case k's lie in [4k, 4k + 1].
+        i = np.searchsorted(self._t_keys, owner * 4.0 + t / self._t_total[owner], side="right") - 1
         return _clamp(i, self.edge_offsets[owner], self.edge_offsets[owner + 1] - 2)
-
-    def _time_key(self, t: np.ndarray, owner) -> np.ndarray:
-        """Monotone keys that put every case's times in one sorted array: case k's lie in [4k, 4k + 1]."""
-        return t if self.single else owner * 4.0 + t / self._t_total[owner]
 
     def _panel(self, edge: np.ndarray, owner) -> np.ndarray:
         """The panel whose upper edge is edges[edge] (each case's edges hold one more entry than its panels)."""
@@ -280,7 +277,7 @@ class GaussCreep:
 
     def strain_and_distance_at(self, times, owner=None) -> tuple[np.ndarray, np.ndarray]:
         """γ at each time, and its distance from rest |γ_eq − γ| as the inversion found it (exact where
-        γ itself rounds to γ_eq): the rate there is `rate(distance, owner)`."""
+        γ itself rounds to γ_eq): the rate there is `rate_at(distance, owner)`."""
         times = _arr(times)
         owner = self._owner(owner, times.shape)
         u = np.empty(times.shape)
@@ -298,8 +295,12 @@ class GaussCreep:
         gamma = self.gamma_eq[owner] - self.sign[owner] * distance
         start = times <= 0
         gamma[start] = self.gamma0[_sub(owner, start)]
-        distance[start] = np.abs(self.gamma_eq[owner] - self.gamma0[owner])[start] if np.ndim(owner) else abs(float(self.gamma_eq[0] - self.gamma0[0]))
+        distance[start] = np.abs(self.gamma_eq - self.gamma0)[_sub(owner, start)]
         return gamma, distance
+
+    def rate_at(self, distance: np.ndarray, owner=None) -> np.ndarray:
+        """The rate at each distance from rest (as `strain_and_distance_at` gives it) of case owner."""
+        return self.rate(distance, self._owner(owner, np.shape(distance)))
 
     def _invert(self, tau: np.ndarray, panel: np.ndarray) -> np.ndarray:
         """x in [-1, 1] where each panel's t reaches tau (from its upper edge), by Newton's method from the

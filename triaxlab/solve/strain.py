@@ -330,9 +330,8 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
     straddle = np.sign(f_lo) * np.sign(f_hi) <= 0
     t_hit = np.empty(len(brackets))
     if straddle.any():
-        t_hit[straddle] = illinois_many(
-            lambda tt, idx: at_target_pressure(tt, np.nonzero(straddle)[0][idx]), lo[straddle], hi[straddle], f_lo[straddle], f_hi[straddle], xtol=1e-15
-        )
+        on = np.nonzero(straddle)[0]
+        t_hit[on] = illinois_many(lambda tt, idx: at_target_pressure(tt, on[idx]), lo[on], hi[on], f_lo[on], f_hi[on], xtol=1e-15)
     if not straddle.all():
         rest = np.nonzero(~straddle)[0]
         q_lo, q_hi = np.array([b[3] for b in brackets])[rest], np.array([b[4] for b in brackets])[rest]

@@ -218,7 +218,7 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
     # The rate from the distance to rest: exact to the last sample, where q - q^s at the rounded strain is noise.
     rate = np.empty(gamma.size)
     for sl in chunks(gamma.size):
-        rate[sl] = quad.rate(distance[sl], owner[sl] if len(items) > 1 else 0)
+        rate[sl] = quad.rate_at(distance[sl], owner[sl])
     for i, (j, t, reason) in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
         rj = rate[sl]
@@ -235,8 +235,9 @@ def _time_rate_falls_to(quad, case: int, threshold: float) -> float:
     u_cross = math.log(threshold / k)
     if u_cross <= u_tail:
         return float(quad.time_at_u(np.array([u_cross]), owner)[0])
+
     def excess(u: float) -> float:
-        return abs(float(quad.rate(np.array([math.exp(u)]), case if len(quad.q) > 1 else 0)[0])) - threshold
+        return abs(float(quad.rate_at(np.array([math.exp(u)]), owner)[0])) - threshold
 
     u = illinois(excess, u_tail, u0, excess(u_tail), excess(u0), xtol=1e-15)
     return float(quad.time_at_u(np.array([u]), owner)[0])
