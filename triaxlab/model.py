@@ -20,7 +20,11 @@ RUNAWAY_R = 1.0 - 1e-6
 
 
 def _is_array(*values) -> bool:
-    return any(isinstance(v, np.ndarray) for v in values)
+    # A loop, not any() over a generator: this runs on every scalar call of the model.
+    for v in values:
+        if isinstance(v, np.ndarray):
+            return True
+    return False
 
 
 def _minimum(a, b):
@@ -366,7 +370,7 @@ class RestDistanceRate:
         # Farther than |gamma_eq| / 2 from rest, 1 - d / |gamma_eq| would lose the digits the log difference
         # needs (it is infinite at a creep's start from gamma = 0), and the direct difference is the precise one.
         far = ~(np.abs(delta) <= 0.5 * G)
-        if np.any(far):
+        if far.any():
             excess = np.where(far, self._at("q", owner) - sigma * aqs, excess)
         r = excess / capacity
         a = np.abs(r)
@@ -434,7 +438,7 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
         q_new = np.where(frozen, q, q_new)
         done = frozen | (np.abs(q_new - q) <= NEWTON_RTOL * (np.abs(q_new) + scale))
         q = q_new
-        if bool(np.all(done)):
+        if bool(done.all()):
             break
         if q.ndim == 1 and q.size >= NEWTON_COMPACT and 4 * np.count_nonzero(done) >= q.size:
             if out is None:

@@ -224,6 +224,8 @@ class GaussCreep:
         t[:, 1:-1] = self.half[:, None] * (H @ _S.T)
         t[:, -1] = I
         self.node_t = t
+        self.scaled_t = t / np.where(I > 0, I, 1.0)[:, None]
+        self.inverse_weights = _barycentric_weights_of_rows(self.scaled_t)
 
     # --- t(u) and its inverse --------------------------------------------------------
 
@@ -304,12 +306,10 @@ class GaussCreep:
 
     def _invert(self, tau: np.ndarray, panel: np.ndarray) -> np.ndarray:
         """x in [-1, 1] where each panel's t reaches tau (from its upper edge), by Newton's method from the
-        straight line through its tabled times; each sample's steps are its own (the same alone or among many)."""
+        inverse interpolant x(t) through the tabled times; each sample's steps are its own (the same alone
+        or among many)."""
         table, nodes_h, half = self.node_t[panel], self.node_h[panel], self.half[panel]
-        j = _clamp(np.count_nonzero(table <= tau[:, None], axis=1) - 1, 0, _XS.size - 2)
-        rows = np.arange(tau.size)
-        t_lo, t_hi = table[rows, j], table[rows, j + 1]
-        x = _XS[j] + (_XS[j + 1] - _XS[j]) * _clamp((tau - t_lo) / np.where(t_hi > t_lo, t_hi - t_lo, 1.0), 0.0, 1.0)
+        x = _inverse_guess(tau / table[:, -1], self.scaled_t[panel], self.inverse_weights[panel])
         live = None  # all samples
         for _ in range(NEWTON_STEPS):
             xl, rows_t, rows_h, rows_half, target = (x, table, nodes_h, half, tau) if live is None else (x[live], table[live], nodes_h[live], half[live], tau[live])
@@ -332,6 +332,25 @@ class GaussCreep:
 def _barycentric_weights(nodes: np.ndarray) -> np.ndarray:
     w = np.array([1.0 / np.prod(nodes[j] - np.delete(nodes, j)) for j in range(nodes.size)])
     return w / np.max(np.abs(w))
+
+
+def _barycentric_weights_of_rows(nodes: np.ndarray) -> np.ndarray:
+    """The barycentric weights of each row's nodes (0 where two nodes coincide). The nodes lie in
+    [0, 1], 18 of them spread like Gauss's, so the weights are far from overflow unscaled."""
+    product = (nodes[:, :, None] - nodes[:, None, :] + _EYE_XS).prod(axis=2)
+    return np.divide(1.0, product, out=np.zeros(product.shape), where=product != 0.0)
+
+
+def _inverse_guess(s: np.ndarray, nodes: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """x at each scaled time s (a panel's t over its span; one panel a row, with its scaled tabled times
+    and their weights), from the polynomial through (t_j, x_j) at the tabled points: t(x) is smooth
+    with h > 0 on an accepted panel, so its inverse is too, and the guess is close."""
+    d = s[:, None] - nodes
+    d[d == 0.0] = 1e-200
+    r = weights / d
+    sums = r @ _XS_AND_ONE
+    x = np.divide(sums[:, 0], sums[:, 1], out=np.zeros(s.shape), where=sums[:, 1] != 0.0)
+    return _clamp(np.where(np.isfinite(x), x, 0.0), -1.0, 1.0)
 
 
 def _initial_edges(u0: float, u_tail: float) -> np.ndarray:
@@ -399,6 +418,8 @@ _X24 = np.concatenate([_X8, _X16_DOWN])
 #: a panel's tabled times: at its upper edge, its 16 nodes and its lower edge, in the order of time
 _XS = np.concatenate([[1.0], _X16_DOWN, [-1.0]])
 _BW_T = _barycentric_weights(_XS[:-1])
+_EYE_XS = np.eye(_XS.size)
+_XS_AND_ONE = np.stack([_XS, np.ones(_XS.size)], axis=1)
 _BW_H = _barycentric_weights(_X16_DOWN)
 
 
