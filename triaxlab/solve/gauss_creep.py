@@ -337,8 +337,11 @@ def _barycentric_weights(nodes: np.ndarray) -> np.ndarray:
 def _barycentric_weights_of_rows(nodes: np.ndarray) -> np.ndarray:
     """The barycentric weights of each row's nodes (0 where two nodes coincide). The nodes lie in
     [0, 1], 18 of them spread like Gauss's, so the weights are far from overflow unscaled."""
-    product = (nodes[:, :, None] - nodes[:, None, :] + _EYE_XS).prod(axis=2)
-    return np.divide(1.0, product, out=np.zeros(product.shape), where=product != 0.0)
+    out = np.zeros(nodes.shape)
+    for sl in chunks(nodes.shape[0], CHUNK // (4 * nodes.shape[1] ** 2)):  # the n x n differences of each row, in cache
+        product = (nodes[sl, :, None] - nodes[sl, None, :] + _EYE_XS).prod(axis=2)
+        np.divide(1.0, product, out=out[sl], where=product != 0.0)
+    return out
 
 
 def _inverse_guess(s: np.ndarray, nodes: np.ndarray, weights: np.ndarray) -> np.ndarray:
