@@ -328,7 +328,7 @@ class RestDistanceRate:
         self.single = np.size(q) == 1
         if self.single:  # one case: plain floats, no per-sample lookups
             par = parameters_at(par, 0) if par.varying else par
-            q, p, gamma0, gamma_eq, direction = (float(np.ravel(x)[0]) for x in (q, p, gamma0, gamma_eq, direction))
+            q, p, gamma0, gamma_eq, direction = (float(x[0]) if isinstance(x, np.ndarray) else float(x) for x in (q, p, gamma0, gamma_eq, direction))
         self.par, self.q, self.p, self.gamma_eq, self.direction = par, q, p, gamma_eq, direction
         G = abs(gamma_eq)
         self.G, self.sigma = G, _sign(gamma_eq)
@@ -374,7 +374,8 @@ class RestDistanceRate:
             excess = np.where(far, self._at("q", owner) - sigma * aqs, excess)
         r = excess / capacity
         a = np.abs(r)
-        return np.where((a < 1.0) & (capacity > 0.0), np.sign(r) * self._at("scale", owner) * a / (1.0 - a), np.nan)
+        # scale r / (1 - |r|): the inverse of Eq. (15), as rate_from_fraction gives it (sign(r) scale |r|, the same bits)
+        return np.where((a < 1.0) & (capacity > 0.0), self._at("scale", owner) * r / (1.0 - a), np.nan)
 
     def _general(self, d: np.ndarray, owner) -> np.ndarray:
         par = self.par if self.single else parameters_at(self.par, owner)

@@ -61,7 +61,7 @@ class GaussCreep:
         n = self.q.size
         self.sign = np.where(self.gamma_eq > self.gamma0, 1.0, -1.0)
         self.evaluations = 0
-        self.tol = np.minimum(np.maximum(_arr(rtol), 1e-14), PANEL_RTOL) * np.ones(n)
+        self.tol = np.minimum(np.maximum(_arr(rtol), 1e-14), PANEL_RTOL) * (1.0 if n == 1 else np.ones(n))
         with np.errstate(divide="ignore"):
             self.u0 = np.log(np.abs(self.gamma_eq - self.gamma0))
         self.u_tail = np.log(np.maximum(TAIL * np.abs(self.gamma_eq), 1e-300))
@@ -179,10 +179,10 @@ class GaussCreep:
         for _ in range(MAX_LEVELS):
             a, b = edges[:-1], edges[1:]
             i8, i16, h16 = self._panel_sums(a, b, 0)
-            if not (np.all(np.isfinite(i16)) and np.all(i16 > 0)):
+            total = np.cumsum(i16)
+            if not ((i16 > 0).all() and math.isfinite(total[-1])):  # a NaN fails the first, an infinity the second
                 self.ok[0] = False
                 break
-            total = np.cumsum(i16)
             bad = np.abs(i16 - i8) > 0.1 * tol * np.maximum(total, total[-1] * 1e-300)
             if not bad.any():
                 self._one_case(a, b, i16, h16)
@@ -224,8 +224,7 @@ class GaussCreep:
         t[:, 1:-1] = self.half[:, None] * (H @ _S.T)
         t[:, -1] = I
         self.node_t = t
-        self.scaled_t = t / np.where(I > 0, I, 1.0)[:, None]
-        self.inverse_weights = _barycentric_weights_of_rows(self.scaled_t)
+        self.scaled_t = t / np.where(I > 0, I, 1.0)[:, None]  # the inverse interpolant's nodes
 
     # --- t(u) and its inverse --------------------------------------------------------
 
@@ -309,7 +308,7 @@ class GaussCreep:
         inverse interpolant x(t) through the tabled times; each sample's steps are its own (the same alone
         or among many)."""
         table, nodes_h, half = self.node_t[panel], self.node_h[panel], self.half[panel]
-        x = _inverse_guess(tau / table[:, -1], self.scaled_t[panel], self.inverse_weights[panel])
+        x = _inverse_guess(tau / table[:, -1], self.scaled_t[panel], _BW_XS)
         live = None  # all samples
         for _ in range(NEWTON_STEPS):
             xl, rows_t, rows_h, rows_half, target = (x, table, nodes_h, half, tau) if live is None else (x[live], table[live], nodes_h[live], half[live], tau[live])
@@ -334,20 +333,10 @@ def _barycentric_weights(nodes: np.ndarray) -> np.ndarray:
     return w / np.max(np.abs(w))
 
 
-def _barycentric_weights_of_rows(nodes: np.ndarray) -> np.ndarray:
-    """The barycentric weights of each row's nodes (0 where two nodes coincide). The nodes lie in
-    [0, 1], 18 of them spread like Gauss's, so the weights are far from overflow unscaled."""
-    out = np.zeros(nodes.shape)
-    for sl in chunks(nodes.shape[0], CHUNK // (4 * nodes.shape[1] ** 2)):  # the n x n differences of each row, in cache
-        product = (nodes[sl, :, None] - nodes[sl, None, :] + _EYE_XS).prod(axis=2)
-        np.divide(1.0, product, out=out[sl], where=product != 0.0)
-    return out
-
-
 def _inverse_guess(s: np.ndarray, nodes: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """x at each scaled time s (a panel's t over its span; one panel a row, with its scaled tabled times
-    and their weights), from the polynomial through (t_j, x_j) at the tabled points: t(x) is smooth
-    with h > 0 on an accepted panel, so its inverse is too, and the guess is close."""
+    """x at each scaled time s (a panel's t over its span; one panel a row, with its scaled tabled times),
+    from the barycentric interpolant through (t_j, x_j) at the tabled points with the given weights:
+    t(x) is smooth with h > 0 on an accepted panel, so its inverse is too, and the guess is close."""
     d = s[:, None] - nodes
     d[d == 0.0] = 1e-200
     r = weights / d
@@ -421,7 +410,9 @@ _X24 = np.concatenate([_X8, _X16_DOWN])
 #: a panel's tabled times: at its upper edge, its 16 nodes and its lower edge, in the order of time
 _XS = np.concatenate([[1.0], _X16_DOWN, [-1.0]])
 _BW_T = _barycentric_weights(_XS[:-1])
-_EYE_XS = np.eye(_XS.size)
+#: the weights of the inverse interpolant: those of the reference points (1 - x_j) / 2, which the scaled
+#: times of a panel lie close to (the interpolant then passes through the panel's own (t_j, x_j), and is close)
+_BW_XS = _barycentric_weights(_XS)
 _XS_AND_ONE = np.stack([_XS, np.ones(_XS.size)], axis=1)
 _BW_H = _barycentric_weights(_X16_DOWN)
 

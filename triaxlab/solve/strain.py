@@ -169,13 +169,12 @@ def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State
         return results
     plans.sort(key=lambda pl: pl.k)
     owners = np.array([pl.k for pl in plans])
-    g0 = np.array([states[pl.k].gamma for pl in plans])
-    q_start = cases.q_at(owners, g0, np.array([pl.rate for pl in plans]))
+    # q at the start of the plans with a stress target (the others evaluate it as their first sample).
+    aiming = [pl for pl in plans if pl.target is not None]
+    q_start = cases.q_at(np.array([pl.k for pl in aiming]), np.array([states[pl.k].gamma for pl in aiming]), np.array([pl.rate for pl in aiming])) if aiming else []
     marching = []
-    for pl, qs0 in zip(plans, q_start):
+    for pl, qs0 in zip(aiming, q_start):
         state = states[pl.k]
-        if pl.target is None:
-            continue
         q_target, target_reason = pl.target
         if (state.q - q_target) * (qs0 - q_target) <= 0 and state.q != q_target:
             # The change of rate itself carried q to or past the target: met at the stage's start.
