@@ -113,3 +113,22 @@ def test_overrides_and_versions_are_recorded(tmp_path):
         versions = json.loads(f.attrs["versions"])
         assert set(versions) == {"triaxlab", "python", "numpy", "scipy", "h5py"}
         assert json.loads(f.attrs["protocol_resolved"])["initial"]["cell_pressure"] == 80e3
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in shipped_dir("protocols").glob("*.yaml")))
+def test_the_resolved_protocol_is_the_dataclasses_own_form(name):
+    """The resolved protocol of the provenance (and of a study's identity) is what dataclasses.asdict
+    gives, field for field, for every stage, condition and setting."""
+    import json
+    from dataclasses import asdict
+
+    from triaxlab.protocol import load_protocol
+
+    proto = load_protocol(shipped_dir("protocols") / name)
+    expected = proto.resolved()
+    expected["solver"], expected["output"] = asdict(proto.solver), asdict(proto.output)
+    expected["stages"] = [
+        {k: v for k, v in asdict(s).items() if v not in (None, ()) and not (k == "cycle" and v == 0)} | {"until": [asdict(c) for c in s.until]}
+        for s in proto.stages
+    ]
+    assert proto.resolved_json() == json.dumps(expected, sort_keys=True, default=str)

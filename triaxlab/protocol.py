@@ -5,7 +5,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import json
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -115,12 +115,12 @@ class Protocol:
             "material": self.material.as_si_dict(),
             "path": self.path,
             "initial": {"cell_pressure" if self.path == "drained" else "p": self.initial_pressure},
-            "solver": asdict(self.solver),
+            "solver": _plain(self.solver),
             "model": {"viscous": self.viscous, "cap_quasi_static": self.cap_quasi_static},
-            "output": asdict(self.output),
+            "output": _plain(self.output),
             "stages": [
                 # (cycle 0, outside cycles, is left out: a protocol's identity does not change with the feature)
-                {k: v for k, v in asdict(s).items() if v not in (None, ()) and not (k == "cycle" and v == 0)} | {"until": [asdict(c) for c in s.until]}
+                {k: v for k, v in _plain(s).items() if v not in (None, ()) and not (k == "cycle" and v == 0)} | {"until": [_plain(c) for c in s.until]}
                 for s in self.stages
             ],
         }
@@ -132,6 +132,20 @@ class Protocol:
         from dataclasses import replace
 
         return replace(self, solver=solver)
+
+
+def _plain(value: Any) -> Any:
+    """dataclasses.asdict for JSON: dataclasses as dicts of their fields, lists and tuples kept as such,
+    without asdict's deep copy of every value (which made a run's provenance cost more than some runs)."""
+    if value is None or isinstance(value, (str, int, float)):  # most values: first, and cheap
+        return value
+    if is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in fields(value)}
+    if isinstance(value, (list, tuple)):
+        return type(value)(_plain(v) for v in value)
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
 
 
 # --- the schema --------------------------------------------------------------------

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import json
 import os
 from dataclasses import dataclass, field
@@ -400,7 +401,7 @@ def provenance(protocol, extra: dict[str, Any] | None = None) -> dict[str, Any]:
         "law": protocol.law,
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "overrides": json.dumps(list(protocol.overrides)),
-        "versions": json.dumps(_versions()),
+        "versions": _versions_json(),
     }
     attrs.update(extra or {})
     return attrs
@@ -468,6 +469,12 @@ LAB_UNITS: dict[str, tuple[str, float]] = {
     "axial_force": ("kN", 1e-3),
     "deviator_force": ("kN", 1e-3),
 }
+
+
+@functools.lru_cache(maxsize=1)
+def _versions_json() -> str:
+    """The versions that made a result (as JSON; they do not change while the process runs)."""
+    return json.dumps(_versions())
 
 
 def _versions() -> dict[str, str]:
