@@ -346,10 +346,14 @@ def _inverse_guess(s: np.ndarray, nodes: np.ndarray, weights: np.ndarray) -> np.
 
 
 def _initial_edges(u0: float, u_tail: float) -> np.ndarray:
-    """Panel edges from u0 down to the tail, about one unit of u a panel to start with."""
+    """Panel edges from u0 down to the tail, about one unit of u a panel to start with, the first
+    cut geometrically towards u0 as a bad one would be (_START_CUTS): a few more nodes in the one
+    evaluation cost far less than a second level of panels, which a creep that starts far from
+    rest would otherwise take."""
     n = max(4, int(math.ceil(u0 - u_tail)))
-    edges = u0 - (u0 - u_tail) / n * np.arange(n + 1.0)
-    edges[-1] = u_tail
+    width = (u0 - u_tail) / n
+    edges = np.concatenate([u0 - width * _START_CUTS_AND_ONE, u0 - width * np.arange(2.0, n + 1.0)])
+    edges[0], edges[-1] = u0, u_tail
     return edges
 
 
@@ -357,6 +361,7 @@ def _initial_edges(u0: float, u_tail: float) -> np.ndarray:
 #: the creep starts far from rest, the integrand's nearest singularity lies just beyond u0, at about
 #: the law's strain scale over |γ_eq| (q^s depends on γ/(γ + γ_r)), so halving alone closes in slowly
 _START_CUTS = np.array([1.0, 4.0, 13.0]) / 40.0
+_START_CUTS_AND_ONE = np.concatenate([[0.0], _START_CUTS, [1.0]])
 
 
 def _refine(a: np.ndarray, b: np.ndarray, bad: np.ndarray, at_start: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
