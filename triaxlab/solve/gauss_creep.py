@@ -43,6 +43,8 @@ PANEL_RTOL = 1e-9
 
 
 def _arr(x) -> np.ndarray:
+    if isinstance(x, float):  # one case alone (a float, or numpy's float64): the same array, quicker
+        return np.array([x])
     return np.atleast_1d(np.asarray(x, dtype=float))
 
 
@@ -62,8 +64,8 @@ class GaussCreep:
         self.sign = np.where(self.gamma_eq > self.gamma0, 1.0, -1.0)
         self.evaluations = 0
         self.tol = np.minimum(np.maximum(_arr(rtol), 1e-14), PANEL_RTOL) * (1.0 if n == 1 else np.ones(n))
-        with np.errstate(divide="ignore"):
-            self.u0 = np.log(np.abs(self.gamma_eq - self.gamma0))
+        start_distance = np.abs(self.gamma_eq - self.gamma0)
+        self.u0 = np.log(start_distance, out=np.full(n, -np.inf), where=start_distance > 0)
         self.u_tail = np.log(np.maximum(TAIL * np.abs(self.gamma_eq), 1e-300))
         if n == 1:  # the scalar form: the same equations, without numpy's cost per call
             self.k = np.array([abs(float(law.rate_jacobian(par, float(self.gamma_eq[0]), float(self.q[0]), float(self.p[0]))))])
@@ -294,9 +296,10 @@ class GaussCreep:
             u[part] = self.mid[panel] + self.half[panel] * self._invert(times[part] - self.cumulative[i], panel)
         distance = np.exp(u)
         gamma = self.gamma_eq[owner] - self.sign[owner] * distance
-        start = times <= 0
-        gamma[start] = self.gamma0[_sub(owner, start)]
-        distance[start] = np.abs(self.gamma_eq - self.gamma0)[_sub(owner, start)]
+        start = np.nonzero(times <= 0)[0]
+        if start.size:
+            gamma[start] = self.gamma0[_sub(owner, start)]
+            distance[start] = np.abs(self.gamma_eq - self.gamma0)[_sub(owner, start)]
         return gamma, distance
 
     def rate_at(self, distance: np.ndarray, owner=None) -> np.ndarray:
