@@ -22,6 +22,7 @@ import numpy as np
 
 import triaxlab
 from triaxlab import model
+from triaxlab.laws import LAWS
 from triaxlab.protocol import ACCURACY_PRESETS, load_protocol, protocol_from_text
 from triaxlab.sampling import SampleClock
 from triaxlab.solve.quadrature import CreepQuadrature
@@ -69,7 +70,7 @@ def ivps_of(protocol) -> list[Ivp]:
         times = np.array(clock.between(0.0, T) + [T])
         times = np.unique(times)
 
-        gamma_eq = equilibrium_strain(SimpleNamespace(par=par), g0, q, p)
+        gamma_eq = equilibrium_strain(SimpleNamespace(par=par, law=LAWS["unified"]), g0, q, p)
         exact = CreepQuadrature(par, q, p, g0, gamma_eq).strain_at(times)
         out.append(Ivp(par, g0, q, p, times, exact))
     return out
@@ -98,7 +99,7 @@ def triaxlab_solve(ivp: Ivp, rtol: float, atol: float):
 
 def triaxlab_quadrature(ivp: Ivp, rtol: float):
     """The default route for creep that settles: vectorised Gauss-Legendre quadrature, inverted at the samples."""
-    gamma_eq = equilibrium_strain(SimpleNamespace(par=ivp.par), ivp.gamma0, ivp.q, ivp.p)
+    gamma_eq = equilibrium_strain(SimpleNamespace(par=ivp.par, law=LAWS["unified"]), ivp.gamma0, ivp.q, ivp.p)
     quad = GaussCreep(ivp.par, ivp.q, ivp.p, ivp.gamma0, gamma_eq, rtol)
     return quad.strain_at(ivp.times), quad.evaluations
 

@@ -142,3 +142,26 @@ def test_the_rate_near_rest_of_many_cases_is_each_cases_own(par):
     for k in range(3):
         alone = UNIFIED.rate_near_rest(pars[k], q[k], p[k], gamma0[k], gamma_eq[k], direction[k])
         assert np.array_equal(together[owner == k], alone(d[owner == k], 0))
+
+
+def test_the_creep_equilibrium_is_the_laws_own(par):
+    """Creep settles where the law's q^s carries q: a law with its own q^s gets its own rest strain,
+    alone and among many cases."""
+    from types import SimpleNamespace
+
+    from triaxlab.model import quasi_static_stress
+    from triaxlab.solve.equilibrium import equilibrium_strain, equilibrium_strains
+
+    class Stiffer(UnifiedLaw):
+        def quasi_static_stress(self, par, gamma, p):
+            return 1.25 * quasi_static_stress(par, gamma, p)
+
+    stiffer, p = Stiffer(), 1e5
+    gamma0 = np.array([1e-4, 2e-4])
+    q = np.array([60e3, 80e3])
+    alone = [equilibrium_strain(SimpleNamespace(par=par, law=stiffer), float(g), float(x), p) for g, x in zip(gamma0, q)]
+    many = equilibrium_strains(par, gamma0, q, np.full(2, p), stiffer)
+    own = equilibrium_strains(par, gamma0, q, np.full(2, p))
+    np.testing.assert_allclose(stiffer.quasi_static_stress(par, many, p), q, rtol=1e-12)
+    np.testing.assert_allclose(alone, many, rtol=1e-14)
+    assert np.all(many < own)  # a stiffer q^s carries the same q at a smaller strain

@@ -7,7 +7,8 @@ import math
 
 import numpy as np
 
-from ..model import ModelParameters, parameters_at, quasi_static_stress
+from ..laws import LAWS, ConstitutiveLaw
+from ..model import ModelParameters, parameters_at
 from .common import AXIAL_STRAIN_LIMIT, CHUNK, Context, chunks, gamma_of_axial
 from .roots import illinois, illinois_many
 
@@ -16,8 +17,8 @@ GAMMA_LIMIT = gamma_of_axial(AXIAL_STRAIN_LIMIT)
 
 
 def equilibrium_strain(ctx: Context, gamma0: float, q: float, p: float) -> float | None:
-    """First strain from gamma0, in the direction of creep, where q^s = q; None if there is none."""
-    found = _equilibrium_strain_alone(ctx.par, float(gamma0), float(q), float(p))
+    """First strain from gamma0, in the direction of creep, where the law's q^s = q; None if there is none."""
+    found = _equilibrium_strain_alone(ctx.law.quasi_static_stress, ctx.par, float(gamma0), float(q), float(p))
     return None if math.isnan(found) else found
 
 
@@ -25,11 +26,12 @@ def equilibrium_strain(ctx: Context, gamma0: float, q: float, p: float) -> float
 _EQUILIBRIUM_STEPS = np.concatenate([[0.0], np.logspace(-12, math.log10(GAMMA_LIMIT * 1.5), 1200)])
 
 
-def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray, p: np.ndarray) -> np.ndarray:
+def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray, p: np.ndarray, law: ConstitutiveLaw = LAWS["unified"]) -> np.ndarray:
     """equilibrium_strain of many cases at once (stacked parameters); NaN where there is none."""
+    quasi_static_stress = law.quasi_static_stress
     n = gamma0.size
     if n == 1 and not par.varying:
-        return np.array([_equilibrium_strain_alone(par, float(gamma0[0]), float(q[0]), float(p[0]))])
+        return np.array([_equilibrium_strain_alone(quasi_static_stress, par, float(gamma0[0]), float(q[0]), float(p[0]))])
     owner = np.arange(n)
     cases = parameters_at(par, owner)
     qs0 = np.asarray(quasi_static_stress(cases, gamma0, p), dtype=float)
@@ -62,7 +64,7 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
     return out
 
 
-def _equilibrium_strain_alone(par: ModelParameters, gamma0: float, q: float, p: float) -> float:
+def _equilibrium_strain_alone(quasi_static_stress, par: ModelParameters, gamma0: float, q: float, p: float) -> float:
     """equilibrium_strains for one case, in floats: the same grid and the same root, without per-case arrays."""
     qs0 = float(quasi_static_stress(par, gamma0, p))
     if qs0 == q:

@@ -113,7 +113,7 @@ def solve_creep_many(cases: Cases, stages: list[Stage], states: list[State]) -> 
     if not keep:
         return results
     pending = [pending[j] for j in keep]
-    g_eq = equilibrium_strains(parameters_at(cases.par, ks[keep]), g0[keep], qv[keep], pv[keep])
+    g_eq = equilibrium_strains(parameters_at(cases.par, ks[keep]), g0[keep], qv[keep], pv[keep], cases.law)
     by_quadrature = []
     for (k, q, p, t_cap), geq in zip(pending, g_eq):
         ctx, stage, state = cases.ctxs[k], stages[k], states[k]
