@@ -15,6 +15,7 @@ from triaxlab.sequencer import StageRun, stitch, stitch_many
 from triaxlab.solve.common import StageOutput, ragged, spread
 from triaxlab.solve.gauss_creep import _segment_cumsum
 from triaxlab.solve.roots import illinois, illinois_many
+from triaxlab.solve.rosenbrock import Rosenbrock4
 from triaxlab.yamlsource import Document
 
 
@@ -64,6 +65,34 @@ def test_sample_clock_gives_the_times_of_its_definition(first, per_decade, max_d
     assert clock.between(ta, tb) == reference_between(clock, ta, tb)  # the same floats, bit for bit
     # Any window is a slice of the one sequence.
     assert clock.between(ta, tb) == [t for t in clock.between(0.0, tb) if t > ta]
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    first=st.floats(1e-6, 100.0),
+    per_decade=st.sampled_from([1, 5, 20, 40]),
+    max_dt=st.one_of(st.just(math.inf), st.floats(1e-2, 1e3)),
+    t=st.one_of(st.just(0.0), st.floats(1e-7, 1e4)),
+    on_a_sample=st.booleans(),
+)
+def test_sample_clock_names_the_next_sample(first, per_decade, max_dt, t, on_a_sample):
+    clock = SampleClock(first=first, per_decade=per_decade, max_dt=max_dt)
+    if clock.estimate(0.0, 10.0 * t + 10.0 * first) > 2e5:
+        return
+    if on_a_sample:  # exactly at a sample, the next one is the one after it
+        t = reference_between(clock, 0.0, t + first)[-1]
+    ahead = reference_between(clock, t, 10.0 * t + 10.0 * first + (0.0 if math.isinf(max_dt) else 2 * max_dt))
+    assert clock.next_after(t) == ahead[0]
+
+
+def test_the_integrator_samples_the_same_with_the_next_sample_known():
+    """Steps that end before the next sample skip asking for samples: the samples are those of asking at every step."""
+    clock = SampleClock(first=1e-3, per_decade=20, max_dt=0.5)
+    solver = lambda: Rosenbrock4(lambda t, y: -(y - math.sin(t)), lambda t, y: -1.0, rtol=1e-10, atol=1e-14, autonomous=False)  # noqa: E731
+    asked = solver().solve(0.0, 1.0, 20.0, clock.between)
+    cursor = solver().solve(0.0, 1.0, 20.0, clock.between, next_sample=clock.next_after)
+    assert asked.nsteps > 10 * len(asked.t)  # most steps end before the next sample
+    assert cursor.t == asked.t and cursor.y == asked.y and cursor.y_end == asked.y_end
 
 
 def test_sample_clock_refuses_too_many_samples():

@@ -133,8 +133,13 @@ class Rosenbrock4:
         events: list[Event] = (),
         h0: float | None = None,
         max_steps: int = 1_000_000,
+        next_sample: Callable[[float], float] | None = None,
     ) -> Solution:
-        """Integrate from t0 to t_max (or the first event), sampling at sample_times(ta, tb] on the way."""
+        """Integrate from t0 to t_max (or the first event), sampling at sample_times(ta, tb] on the way.
+
+        next_sample(t), where given, is the first sample time after t: steps that end before it
+        skip asking for their samples (most steps have none).
+        """
         sol = Solution()
         t, y = t0, y0
         try:
@@ -145,6 +150,7 @@ class Rosenbrock4:
             return sol
         g_prev = [ev.g(t, y, f) for ev in events]
         h = h0 if h0 else self._initial_step(t, y, f, t_max)
+        upcoming = next_sample(t) if next_sample is not None else -math.inf
         steps = 0
         while t < t_max:
             if steps >= max_steps:
@@ -186,7 +192,10 @@ class Rosenbrock4:
                 sol.status, sol.event = "event", events[k].name
                 self._finish(sol, steps)
                 return sol
-            self._emit(sol, sample_times(t, t_new), t, y, f, t_new, y_new, f_new, exclude_end=t_new >= t_max)
+            if t_new >= upcoming:
+                self._emit(sol, sample_times(t, t_new), t, y, f, t_new, y_new, f_new, exclude_end=t_new >= t_max)
+                if next_sample is not None:
+                    upcoming = next_sample(t_new)
             t, y, f = t_new, y_new, f_new
             h *= min(GROW_MAX, max(SHRINK_MIN, SAFETY * _pow(ratio)))
         sol.t_end, sol.y_end, sol.ydot_end = t, y, f

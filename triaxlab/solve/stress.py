@@ -350,7 +350,7 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
     events = _events(ctx, stage, q_of_t, p_of_t)
     horizon = t_cap if math.isfinite(t_cap) else 1e15
     clock.check(0.0, t_cap)
-    sol = solver.solve(0.0, state.gamma, horizon, clock.between, events)
+    sol = solver.solve(0.0, state.gamma, horizon, clock.between, events, next_sample=clock.next_after)
     t = np.array([0.0] + sol.t + [sol.t_end])
     gamma = np.array([state.gamma] + sol.y + [sol.y_end])
     if t.size >= 2 and t[-1] == t[-2]:
