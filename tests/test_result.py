@@ -98,6 +98,44 @@ def test_two_runs_write_identical_files(tmp_path):
             assert a.attrs[key] == b.attrs[key], key
 
 
+def test_provenance_built_when_read_is_the_runs_own(tmp_path, monkeypatch):
+    """A run's provenance is built when first read (or written), stamped with the time of the run."""
+    import datetime
+
+    from triaxlab import result as result_module
+
+    class Clock(datetime.datetime):
+        now_is = datetime.datetime(2030, 1, 2, 3, 4, 5, tzinfo=datetime.timezone.utc)
+
+        @classmethod
+        def now(cls, tz=None):
+            return cls.now_is
+
+    monkeypatch.setattr(result_module._dt, "datetime", Clock)
+    result = triaxlab.run(QUICKSTART)
+    Clock.now_is = datetime.datetime(2031, 1, 1, tzinfo=datetime.timezone.utc)  # read a year later
+    path = result.write_hdf5(tmp_path / "r.h5")
+    assert result.attrs["created"] == "2030-01-02T03:04:05+00:00"
+    with h5py.File(path) as f:
+        assert f.attrs["created"] == "2030-01-02T03:04:05+00:00"
+        for key, value in result.attrs.items():
+            assert f.attrs[key] == value, key
+    result.attrs = {"name": "renamed"}  # attrs are still set as a plain dict
+    assert result.attrs == {"name": "renamed"}
+
+
+def test_a_run_kept_in_memory_builds_no_provenance(monkeypatch):
+    from triaxlab.protocol import Protocol
+
+    built = []
+    monkeypatch.setattr(Protocol, "resolved_json", lambda self: built.append(self.name) or "{}")
+    result = triaxlab.run(QUICKSTART)
+    assert result["deviatoric_stress"].size and not built
+    assert result.attrs["protocol_resolved"] == "{}" and len(built) == 1
+    result.attrs
+    assert len(built) == 1  # built once
+
+
 def test_overrides_and_versions_are_recorded(tmp_path):
     import json
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -12,7 +13,7 @@ from .errors import InputError
 from .laws import law_of
 from .protocol import Protocol, protocol_from_document
 from .yamlsource import Document, load_file, parse_text
-from .result import Result, StageRecord, provenance as provenance_of
+from .result import Result, StageRecord, run_time, provenance as provenance_of
 from .sequencer import Progress, StageRun, run_stages, stitch
 from .solve.common import Context
 from .stages import KINDS
@@ -60,7 +61,8 @@ def result_of(protocol: Protocol, runs: list[StageRun], ctx: Context, data: dict
     if not protocol.cyclic:
         data = {k: v for k, v in data.items() if k != "cycle"}
     stages = [_record(run, data, ctx.par.I0) for run in runs]
-    attrs = provenance_of(protocol) if provenance else {}
+    # Built when first read (writing the file reads it), stamped with the time of the run.
+    attrs = functools.partial(provenance_of, protocol, created=run_time()) if provenance else {}
     return Result(data, stages, attrs, warnings=list(protocol.warnings))
 
 

@@ -8,7 +8,7 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -79,11 +79,13 @@ class Result:
     in docs/protocol.md), `result.stages` the per-stage records (status, reason, end
     values), `result.attrs` the provenance written with the file (protocol, material,
     versions, the law that ran). `result.stage_samples(i)` gives stage i's samples.
+    `attrs` may be given as a function of no arguments that returns them: it is
+    called when they are first read (a run kept in memory never pays for its JSON).
     """
 
     data: dict[str, np.ndarray]
     stages: list[StageRecord]
-    attrs: dict[str, Any] = field(default_factory=dict)
+    attrs: dict[str, Any] = field(default_factory=dict)  # a property below: built when first read
     warnings: list[str] = field(default_factory=list)
     #: the error estimate of run(..., verify=True): a verify.Verification
     verification: Any = None
@@ -382,7 +384,27 @@ def check_destination(dest: Path, overwrite: bool) -> None:
         raise InputError("the output folder is not writable; choose another -o", file=str(dest))
 
 
-def provenance(protocol, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+def _read_attrs(result: Result) -> dict[str, Any]:
+    attrs = result.__dict__["_attrs"]
+    if callable(attrs):
+        attrs = result.__dict__["_attrs"] = attrs()
+    return attrs
+
+
+def _write_attrs(result: Result, attrs: "dict[str, Any] | Callable[[], dict[str, Any]]") -> None:
+    result.__dict__["_attrs"] = attrs
+
+
+Result.attrs = property(_read_attrs, _write_attrs, doc="The provenance written with the file (built when first read).")
+
+
+def run_time() -> str:
+    """The time a run is made, as its provenance records it."""
+    return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+
+
+def provenance(protocol, extra: dict[str, Any] | None = None, *, created: str | None = None) -> dict[str, Any]:
+    """A run's provenance; `created` is the time of the run (now, where not given)."""
     attrs = {
         "triaxlab_version": __version__,
         "name": protocol.name,
@@ -399,7 +421,7 @@ def provenance(protocol, extra: dict[str, Any] | None = None) -> dict[str, Any]:
         "solver": json.dumps({"accuracy": protocol.solver.accuracy, "rtol": protocol.solver.rtol, "atol": protocol.solver.atol, "method": "Rosenbrock 4(3), scalar", "creep": protocol.solver.creep}),
         "model": json.dumps({"law": protocol.law, "viscous": protocol.viscous, "cap_quasi_static": protocol.cap_quasi_static}),
         "law": protocol.law,
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "created": created or run_time(),
         "overrides": json.dumps(list(protocol.overrides)),
         "versions": _versions_json(),
     }
