@@ -251,57 +251,75 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
     """Each case's samples up to its first crossing of q = q_target (located exactly), or to its horizon.
 
     The cases march together through chunks of growing length, so that a target met early
-    costs little even when the horizon (the strain limit) is far.
+    costs little even when the horizon (the strain limit) is far. Cases that share a clock
+    and have marched as far share each chunk's times (one slice of the clock for all of them),
+    and their crossings are found in one array.
     """
-    live = []
-    for pl, qs0 in marching:
-        live.append(
-            {"pl": pl, "side": math.copysign(1.0, qs0 - pl.target[0]), "chunks": [np.array([0.0])], "q_chunks": [np.array([qs0])], "t_a": 0.0, "q_a": qs0, "span": max(pl.clock.first * 100, 1e-300)}
-        )
-    brackets = []
+    plans = [pl for pl, _ in marching]
+    n = len(plans)
+    if not n:
+        return
+    target = np.array([pl.target[0] for pl in plans])
+    q0 = np.array([qs0 for _, qs0 in marching])
+    side = np.where(q0 - target >= 0, 1.0, -1.0)  # math.copysign(1, q0 - target); q0 never equals the target here
+    horizon = np.array([pl.horizon for pl in plans])
+    g0 = np.array([states[pl.k].gamma for pl in plans])
+    rate = np.array([pl.rate for pl in plans])
+    t_a, q_a = np.zeros(n), q0.copy()
+    span = np.array([max(pl.clock.first * 100, 1e-300) for pl in plans])
+    t_parts: list[list[np.ndarray]] = [[_ZERO] for _ in range(n)]
+    q_parts: list[list[np.ndarray]] = [[q0[i : i + 1]] for i in range(n)]
+    brackets: list[tuple[int, float, float, float, float]] = []  # case, t and q on both sides of its crossing
+    live = list(range(n))
     while live:
-        parts = []
-        for m in live:
-            pl = m["pl"]
-            t_b = min(pl.horizon, m["t_a"] + m["span"])
-            t = pl.clock.times(m["t_a"], t_b)
-            if not t.size or t[-1] < t_b:
-                t = np.append(t, t_b)
-            parts.append(t)
-        plans = [m["pl"] for m in live]
-        t_flat, owners, offsets = ragged(parts, [pl.k for pl in plans])
-        g0 = spread([states[pl.k].gamma for pl in plans], np.diff(offsets))
-        rates = spread([pl.rate for pl in plans], np.diff(offsets))
-        q_flat = cases.q_at(owners, g0 + rates * t_flat, rates)
+        # The chunk (t_a, t_a + span] of each case, cut at its horizon: one slice for each clock and start.
+        shared: dict[tuple, list[int]] = {}
+        for i in live:
+            shared.setdefault((id(plans[i].clock), t_a[i], span[i]), []).append(i)
+        groups = []  # (cases, their chunk's times)
+        for members in shared.values():
+            clock, ta, t_b = plans[members[0]].clock, t_a[members[0]], t_a[members[0]] + span[members[0]]
+            full = [i for i in members if horizon[i] >= t_b]
+            if full:
+                groups.append((full, _chunk(clock, ta, t_b)))
+            groups.extend(([i], _chunk(clock, ta, horizon[i])) for i in members if horizon[i] < t_b)
+        sizes = np.array([len(members) * t.size for members, t in groups])
+        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        who = np.concatenate([np.repeat(members, t.size) for members, t in groups])
+        t_flat = np.concatenate([np.tile(t, len(members)) for members, t in groups])
+        owners = np.array([plans[i].k for i in range(n)])[who]
+        q_flat = cases.q_at(owners, g0[who] + rate[who] * t_flat, rate[who])
         still = []
-        for i, m in enumerate(live):
-            t, q = parts[i], q_flat[offsets[i] : offsets[i + 1]]
-            q_target = m["pl"].target[0]
-            crossed = np.nonzero(np.sign(q - q_target) != m["side"])[0]
-            if crossed.size:
-                j = int(crossed[0])
-                lo, q_lo = (float(t[j - 1]), float(q[j - 1])) if j > 0 else (m["t_a"], m["q_a"])
-                m["chunks"].append(t[:j])
-                m["q_chunks"].append(q[:j])
-                brackets.append((m, lo, float(t[j]), q_lo, float(q[j])))
-                continue
-            m["chunks"].append(t)
-            m["q_chunks"].append(q)
-            m["t_a"], m["q_a"] = float(t[-1]), float(q[-1])
-            m["span"] *= 4.0
-            if m["t_a"] < m["pl"].horizon:
-                still.append(m)
-            else:
-                m["pl"].times = np.concatenate(m["chunks"])
-                m["pl"].q_known = np.concatenate(m["q_chunks"])
+        for (members, t), at in zip(groups, offsets[:-1]):
+            m = len(members)
+            q = q_flat[at : at + m * t.size].reshape(m, t.size)
+            rows = np.array(members)
+            crossed = np.sign(q - target[rows, None]) != side[rows, None]
+            first = np.argmax(crossed, axis=1)
+            hit = crossed[np.arange(m), first]
+            for r, i in enumerate(members):
+                if hit[r]:
+                    j = int(first[r])
+                    lo, q_lo = (float(t[j - 1]), float(q[r, j - 1])) if j > 0 else (float(t_a[i]), float(q_a[i]))
+                    t_parts[i].append(t[:j])
+                    q_parts[i].append(q[r, :j])
+                    brackets.append((i, lo, float(t[j]), q_lo, float(q[r, j])))
+                    continue
+                t_parts[i].append(t)
+                q_parts[i].append(q[r])
+                t_a[i], q_a[i] = t[-1], q[r, -1]
+                span[i] *= 4.0
+                if t_a[i] < horizon[i]:
+                    still.append(i)
+                else:
+                    plans[i].times = np.concatenate(t_parts[i])
+                    plans[i].q_known = np.concatenate(q_parts[i])
         live = still
     if not brackets:
         return
-    plans = [m["pl"] for m, *_ in brackets]
-    owners = np.array([pl.k for pl in plans])
-    g0 = np.array([states[pl.k].gamma for pl in plans])
-    rates = np.array([pl.rate for pl in plans])
-    targets = np.array([pl.target[0] for pl in plans])
+    which = np.array([b[0] for b in brackets])
+    owners = np.array([plans[i].k for i in which])
+    g0, rates, targets = g0[which], rate[which], target[which]
     guess = np.array([b[4] for b in brackets])
 
     def residual(tt: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -335,10 +353,19 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
         rest = np.nonzero(~straddle)[0]
         q_lo, q_hi = np.array([b[3] for b in brackets])[rest], np.array([b[4] for b in brackets])[rest]
         t_hit[rest] = illinois_many(lambda tt, idx: residual(tt, rest[idx]), lo[rest], hi[rest], q_lo - targets[rest], q_hi - targets[rest], xtol=1e-15)
-    for (m, *_), th in zip(brackets, t_hit):
-        m["pl"].times = np.append(np.concatenate(m["chunks"]), th)
-        m["pl"].q_known = np.concatenate(m["q_chunks"])  # all but the crossing's own sample
-        m["pl"].hit = True
+    for i, th in zip(which, t_hit):
+        plans[i].times = np.append(np.concatenate(t_parts[i]), th)
+        plans[i].q_known = np.concatenate(q_parts[i])  # all but the crossing's own sample
+        plans[i].hit = True
+
+
+_ZERO = np.zeros(1)
+
+
+def _chunk(clock: SampleClock, t_a: float, t_b: float) -> np.ndarray:
+    """The clock's samples in (t_a, t_b], ending on t_b."""
+    t = clock.times(t_a, t_b)
+    return t if t.size and t[-1] >= t_b else np.append(t, t_b)
 
 
 def solve_relaxation_many(cases: Cases, stages: list[Stage], states: list[State]) -> list[StageOutput | Exception]:
