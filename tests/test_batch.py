@@ -186,3 +186,37 @@ def test_a_creep_from_rest_refined_at_its_start_is_each_cases_own():
         alone = triaxlab.run(text, overrides=[f"material.I0={value!r}"])
         for name, expected in alone.data.items():
             assert np.array_equal(batch[i][name], expected), (i, name)
+
+
+def test_the_garbage_collector_is_paused_for_a_batch_and_restored(monkeypatch):
+    """A batch runs without the collector's pauses, and leaves it as it found it: on, off, after an error,
+    and when batches nest."""
+    import gc
+
+    from triaxlab import sequencer
+    from triaxlab.gcpause import collector_paused
+
+    seen = []
+    advance = sequencer._advance
+    monkeypatch.setattr(sequencer, "_advance", lambda protocols, progress: seen.append(gc.isenabled()) or advance(protocols, progress))
+    table = {"material.M": [2.2, 2.3]}
+    was = gc.isenabled()
+    try:
+        gc.enable()
+        triaxlab.run_batch(PROTOCOLS / "fig7a_miho_50kPa.yaml", table)
+        assert seen == [False] and gc.isenabled()
+        gc.disable()  # a user who turned it off keeps it off
+        triaxlab.run_batch(PROTOCOLS / "fig7a_miho_50kPa.yaml", table)
+        assert not gc.isenabled()
+        gc.enable()
+        with pytest.raises(ZeroDivisionError):
+            with collector_paused():
+                1 / 0
+        assert gc.isenabled()
+        with collector_paused():
+            with collector_paused():
+                pass
+            assert not gc.isenabled()  # the inner block leaves it to the outer
+        assert gc.isenabled()
+    finally:
+        (gc.enable if was else gc.disable)()

@@ -18,6 +18,7 @@ import numpy as np
 
 from . import units
 from .errors import InputError
+from .gcpause import collector_paused
 from .model import GAMMA_PER_AXIAL, StressPath, parameters_at, stack_parameters
 from .overrides import parse_path, with_values
 from .protocol import Protocol, protocol_from_document
@@ -117,11 +118,12 @@ def run_batch(
 
     columns, n = _columns(table)
     doc, base_dir = document_from_any(protocol)
-    protocols = _protocols(doc, base_dir, columns, n, accuracy)
-    if isinstance(protocol, Protocol) and accuracy is None:
-        # A Protocol's solver may differ from its document's (an accuracy given when it was loaded).
-        protocols = [replace(p, solver=protocol.solver) if isinstance(p, Protocol) else p for p in protocols]
-    return solve_protocols(protocols, columns)
+    with collector_paused():
+        protocols = _protocols(doc, base_dir, columns, n, accuracy)
+        if isinstance(protocol, Protocol) and accuracy is None:
+            # A Protocol's solver may differ from its document's (an accuracy given when it was loaded).
+            protocols = [replace(p, solver=protocol.solver) if isinstance(p, Protocol) else p for p in protocols]
+        return solve_protocols(protocols, columns)
 
 
 def solve_protocols(protocols: list[Protocol | Exception], columns: dict[str, np.ndarray] | None = None) -> BatchResult:

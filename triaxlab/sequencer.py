@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from .errors import InputError
+from .gcpause import collector_paused
 from .model import StressPath
 from .protocol import Protocol
 from .sampling import SampleLimit
@@ -52,9 +54,10 @@ def run_stages_many(protocols: list[Protocol], progress: Progress | None = None)
     for i, protocol in enumerate(protocols):
         key = (protocol.path, protocol.viscous, protocol.cap_quasi_static, tuple(s.kind for s in protocol.stages))
         groups.setdefault(key, []).append(i)
-    for members in groups.values():
-        for i, outcome in zip(members, _advance([protocols[i] for i in members], progress)):
-            outcomes[i] = outcome
+    with collector_paused() if len(protocols) > 1 else nullcontext():
+        for members in groups.values():
+            for i, outcome in zip(members, _advance([protocols[i] for i in members], progress)):
+                outcomes[i] = outcome
     return outcomes
 
 
