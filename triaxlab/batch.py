@@ -329,20 +329,21 @@ def _protocols(doc: Document, base_dir: Path, columns: dict[str, np.ndarray], n:
     # The base protocol must be valid by itself: a broken base is one error, not n.
     base = protocol_from_document(doc, None, accuracy, base_dir=base_dir)
     material_only = all(p[0] == "material" and len(p) > 1 for p in paths.values())
+    from .materials import resolve_material
+
+    loaded: dict = {}  # the named materials (a base most cases share), each found once
     out: list[Protocol | Exception] = []
     for i in range(n):
         values = [(paths[key], _cell(col[i]), f"table {key}[{i}]") for key, col in columns.items()]
         case_doc = with_values(doc, values)
+        overrides = tuple(f"{key}={columns[key][i]}" for key in columns)
         try:
             if material_only:
                 # Only the material differs from the base: the rest of the protocol is validated once.
-                from .materials import resolve_material
-
-                material = resolve_material(case_doc.data["material"], case_doc, ("material",), base_dir)
-                protocol = replace(base, material=material, document=case_doc.data)
+                material = resolve_material(case_doc.data["material"], case_doc, ("material",), base_dir, loaded)
+                out.append(replace(base, material=material, document=case_doc.data, overrides=overrides))
             else:
-                protocol = protocol_from_document(case_doc, None, accuracy, base_dir=base_dir)
-            out.append(replace(protocol, overrides=tuple(f"{key}={columns[key][i]}" for key in columns)))
+                out.append(replace(protocol_from_document(case_doc, None, accuracy, base_dir=base_dir), overrides=overrides))
         except InputError as exc:
             out.append(exc)
     return out

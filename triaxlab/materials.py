@@ -301,13 +301,15 @@ def _looks_like_path(text: str) -> bool:
     return text.endswith((".yaml", ".yml")) or "/" in text or "\\" in text
 
 
-def resolve_material(spec: Any, doc: Document, path: tuple, base_dir: Path | None = None) -> Material:
-    """A material given as a shipped name, a file path, an inline mapping or {base: ..., overrides}."""
+def resolve_material(spec: Any, doc: Document, path: tuple, base_dir: Path | None = None, loaded: dict | None = None) -> Material:
+    """A material given as a shipped name, a file path, an inline mapping or {base: ..., overrides}.
+
+    `loaded`, where given, keeps the named materials found so far (many cases naming one base)."""
     if isinstance(spec, str):
-        return _load_named(spec, doc, path, base_dir)
+        return _load_named(spec, doc, path, base_dir, loaded)
     if isinstance(spec, dict):
         if "base" in spec:
-            base = _load_named(str(spec["base"]), doc, path + ("base",), base_dir)
+            base = _load_named(str(spec["base"]), doc, path + ("base",), base_dir, loaded)
             own = {k: v for k, v in spec.items() if k != "base"}
             derived = derive_material(base, own, doc, path)
             return _with_user_warnings(derived) if {"mu1", "M"} & set(own) else derived
@@ -341,7 +343,11 @@ def _shipped_path(name: str, base_dir: Path | None) -> Path | None:
     return candidate if candidate.exists() else None
 
 
-def _load_named(name: str, doc: Document, path: tuple, base_dir: Path | None) -> Material:
+def _load_named(name: str, doc: Document, path: tuple, base_dir: Path | None, loaded: dict | None = None) -> Material:
+    if loaded is not None:
+        if name not in loaded:
+            loaded[name] = _load_named(name, doc, path, base_dir)
+        return loaded[name]
     file = _shipped_path(name, base_dir)
     if file is None:
         hint = difflib.get_close_matches(name, shipped_names(), n=1)
