@@ -220,3 +220,25 @@ def test_the_garbage_collector_is_paused_for_a_batch_and_restored(monkeypatch):
         assert gc.isenabled()
     finally:
         (gc.enable if was else gc.disable)()
+
+
+def test_a_march_to_a_stress_samples_the_clock_alone_or_among_many():
+    """A strain-rate stage aimed at a stress evaluates its chunks in more or fewer rounds with the
+    number of cases marching; its samples are the clock's (and the crossing) either way."""
+    from triaxlab.protocol import load_protocol
+    from triaxlab.sampling import SampleClock
+
+    source = PROTOCOLS / "creep_24h.yaml"
+    table = {"material.M": np.linspace(1.9, 2.1, 100)}
+    batch = triaxlab.run_batch(source, table)
+    for i in (0, 57, 99):
+        single = triaxlab.run(source, overrides=[f"material.M={float(table['material.M'][i])!r}"])
+        assert np.array_equal(batch[i]["time"], single["time"]) and np.array_equal(batch[i]["deviatoric_stress"], single["deviatoric_stress"])
+    proto = load_protocol(source)
+    shear = single.stages[1]
+    assert shear.reason == "until: q"
+    times = single["time"][single.stage_samples(1, from_start=True)] - shear.start_time
+    rate = proto.stages[1].rate  # the axial strain rate of 0.1 mm/min on the specimen's height
+    clock = SampleClock(first=1e-6 / rate, per_decade=proto.output.points_per_decade, max_dt=proto.output.max_strain_interval / rate)
+    # The crossing is the last sample; before it, the clock's (from the run's start time, to its rounding).
+    np.testing.assert_allclose(times[1:-1], clock.times(0.0, times[-1] * (1 - 1e-12)), rtol=1e-12, atol=4 * np.spacing(shear.end_time))

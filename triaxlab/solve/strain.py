@@ -272,17 +272,30 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
     brackets: list[tuple[int, float, float, float, float]] = []  # case, t and q on both sides of its crossing
     live = list(range(n))
     while live:
-        # The chunk (t_a, t_a + span] of each case, cut at its horizon: one slice for each clock and start.
+        # The chunk (t_a, t_a + span] of each case, cut at its horizon: one slice for each clock, start and
+        # end. Few cases marching take at least MARCH_AT_ONCE samples a round between them: evaluating
+        # those costs less than the rounds it saves. (A case's samples and crossing are the same either way.)
+        at_least = MARCH_AT_ONCE // len(live)
         shared: dict[tuple, list[int]] = {}
         for i in live:
-            shared.setdefault((id(plans[i].clock), t_a[i], span[i]), []).append(i)
-        groups = []  # (cases, their chunk's times)
-        for members in shared.values():
-            clock, ta, t_b = plans[members[0]].clock, t_a[members[0]], t_a[members[0]] + span[members[0]]
-            full = [i for i in members if horizon[i] >= t_b]
-            if full:
-                groups.append((full, _chunk(clock, ta, t_b)))
-            groups.extend(([i], _chunk(clock, ta, horizon[i])) for i in members if horizon[i] < t_b)
+            t_b = min(horizon[i], t_a[i] + span[i])
+            if at_least >= 16 and t_b < horizon[i]:
+                ahead = plans[i].clock.times(t_a[i], horizon[i])
+                t_b = horizon[i] if ahead.size <= at_least else max(t_b, ahead[at_least - 1])
+            shared.setdefault((id(plans[i].clock), t_a[i], t_b, t_b >= horizon[i]), []).append(i)
+        groups = []  # (cases, their chunk's times): the clock's samples only, and the horizon where it ends the chunk
+        for (_, ta, t_b, at_horizon), members in shared.items():
+            clock = plans[members[0]].clock
+            t = clock.times(ta, t_b)
+            if at_horizon:
+                groups.append((members, t if t.size and t[-1] >= t_b else np.append(t, t_b)))
+            elif t.size:
+                groups.append((members, t))
+            else:  # no sample within the span: each case's next one (or the rest, to its horizon)
+                upcoming = clock.next_after(ta)
+                for i in members:
+                    rest = clock.times(ta, horizon[i])
+                    groups.append(([i], np.array([upcoming]) if ta < upcoming < horizon[i] else np.append(rest, horizon[i])))
         sizes = np.array([len(members) * t.size for members, t in groups])
         offsets = np.concatenate([[0], np.cumsum(sizes)])
         who = np.concatenate([np.repeat(members, t.size) for members, t in groups])
@@ -360,12 +373,9 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
 
 
 _ZERO = np.zeros(1)
+#: samples (over all the cases marching) that cost about as much to evaluate as a round of the march costs in itself
+MARCH_AT_ONCE = 1000
 
-
-def _chunk(clock: SampleClock, t_a: float, t_b: float) -> np.ndarray:
-    """The clock's samples in (t_a, t_b], ending on t_b."""
-    t = clock.times(t_a, t_b)
-    return t if t.size and t[-1] >= t_b else np.append(t, t_b)
 
 
 def solve_relaxation_many(cases: Cases, stages: list[Stage], states: list[State]) -> list[StageOutput | Exception]:
