@@ -432,11 +432,14 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
     frozen: np.ndarray | bool = False
     for _ in range(100):
         h, dh = law(q)
-        dh = np.where(dh > 1e-3, dh, 1e-3)
+        dh = np.fmax(dh, 1e-3)  # dh where above 1e-3, else 1e-3 (NaN included)
         q_new = q - h / dh
         # Keep p' positive: halve the way to the floor instead of crossing it.
-        q_new = np.where(q_new <= q_floor, 0.5 * (q + q_floor), q_new)
-        q_new = np.where(frozen, q, q_new)
+        below = q_new <= q_floor
+        if below.any():
+            q_new = np.where(below, 0.5 * (q + q_floor), q_new)
+        if frozen is not False:
+            q_new = np.where(frozen, q, q_new)
         done = frozen | (np.abs(q_new - q) <= NEWTON_RTOL * (np.abs(q_new) + scale))
         q = q_new
         if bool(done.all()):
@@ -498,20 +501,21 @@ class _DrainedResidual:
         p = self.sigma3 + q / 3.0
         qs_free = self.qs_factor * np.exp(self.m * np.log(p / self.p_ref))
         d_aqs = qs_free * self.m / p  # d|q^s|/dp' below the cap
+        aqs = qs_free
         if self.cap:
             limit = self.M * p
             capped = qs_free >= limit
-            aqs = np.where(capped, limit, qs_free)
-            d_aqs = np.where(capped, self.M, d_aqs)
-        else:
-            aqs = qs_free
+            if capped.any():
+                aqs = np.where(capped, limit, qs_free)
+                d_aqs = np.where(capped, self.M, d_aqs)
         h = q - self.sign_g * aqs
         dh_dp = self.sign_g * d_aqs
         if self.viscous:
             I = self.I_factor / np.sqrt(p)
-            r = I / (self.I0 + I)
+            I0_plus_I = self.I0 + I
+            r = I / I0_plus_I
             capacity = self.k_mu1 * p - aqs
             h = h - capacity * r * self.sign_r
-            dr_dp = -self.I0 / (self.I0 + I) ** 2 * I / (2.0 * p)
+            dr_dp = -self.I0 / I0_plus_I**2 * I / (2.0 * p)
             dh_dp = dh_dp + self.sign_r * ((self.k_mu1 - d_aqs) * r + capacity * dr_dp)
         return h, 1.0 - dh_dp / 3.0
