@@ -292,3 +292,10 @@ def test_the_quasi_static_strain_at_a_stress_up_to_the_cap(p):
     # (to 1e-12: next to the cap q^s is flat, and the root is only as sharp as q^s's rounding over its slope)
     assert np.allclose(found[: q.size], expected, rtol=1e-12, atol=0)
     assert np.array_equal(found[q.size :], -found[: q.size])
+    # Sought next to a nearby strain: the same roots, whether the hint holds (within 0.1 %), is far off or is
+    # zero (to 1e-12 again, as sharp as the roots are next to the cap).
+    q_all, p_all = np.concatenate([q, -q]), np.full(2 * q.size, p)
+    for hint in (found * (1 + 3e-4), found * 1.5, np.zeros_like(found)):
+        again = strain_at_stress(ctx, q_all, p_all, near=hint)
+        np.testing.assert_allclose(again, found, rtol=1e-12, atol=0)
+        assert np.array_equal(again[q.size :], -again[: q.size])

@@ -78,23 +78,39 @@ def _equilibrium_strain_alone(quasi_static_stress, par: ModelParameters, gamma0:
     return illinois(lambda x: float(quasi_static_stress(par, x, p)) - q, float(grid[k - 1]), float(grid[k]), float(g[k - 1]), float(g[k]), xtol=1e-15)
 
 
-def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray) -> np.ndarray:
+def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray, near: np.ndarray | None = None) -> np.ndarray:
     """Quasi-static equilibrium strain for each q (rate-independent model): the root of
     q^s(|gamma|) = |q| between 0 and beyond the strain limit, by the vectorised Illinois method
-    (the largest strain where q^s never reaches |q|)."""
+    (the largest strain where q^s never reaches |q|).
+
+    `near`, where given, is a strain close to each root (the root at a nearby q): the root is
+    then sought within 0.1 % of it first, which takes a few steps where the whole range takes
+    about twenty, and over the whole range where that bracket does not hold it."""
     par, quasi_static_stress = ctx.par, ctx.law.quasi_static_stress
     q = np.asarray(q, dtype=float)
     p = np.broadcast_to(np.asarray(p, dtype=float), q.shape)
     sign = np.where(q < 0, -1.0, 1.0)
     target = np.abs(q).ravel()
     p_flat = p.ravel()
-    hi = np.full(target.shape, GAMMA_LIMIT * 1.5)
-    f_lo = np.asarray(quasi_static_stress(par, np.zeros(target.shape), p_flat), dtype=float) - target
-    f_hi = np.asarray(quasi_static_stress(par, hi, p_flat), dtype=float) - target
-    gamma = hi.copy()
+    gamma = np.full(target.shape, GAMMA_LIMIT * 1.5)
+    lo, hi = np.zeros(target.shape), gamma.copy()
+    rest = np.arange(target.size)  # the elements searched over the whole range
+    if near is not None:
+        g = np.abs(np.broadcast_to(np.asarray(near, dtype=float), q.shape)).ravel()
+        lo_n, hi_n = g * (1.0 - 1e-3), np.minimum(g * (1.0 + 1e-3), hi)
+        f_lo_n = np.asarray(quasi_static_stress(par, lo_n, p_flat), dtype=float) - target
+        f_hi_n = np.asarray(quasi_static_stress(par, hi_n, p_flat), dtype=float) - target
+        held = (f_lo_n < 0) & (f_hi_n > 0)
+        lo[held], hi[held] = lo_n[held], hi_n[held]
+        rest = np.nonzero(~held)[0]
+    f_lo, f_hi = np.empty(target.shape), np.empty(target.shape)
+    if near is not None:
+        f_lo[held], f_hi[held] = f_lo_n[held], f_hi_n[held]
+    f_lo[rest] = np.asarray(quasi_static_stress(par, lo[rest], p_flat[rest]), dtype=float) - target[rest]
+    f_hi[rest] = np.asarray(quasi_static_stress(par, hi[rest], p_flat[rest]), dtype=float) - target[rest]
     # |q| at the cap exactly: q^s reaches it at the plateau's start and keeps it, so the first strain
     # where q^s >= |q| is found by bisection (a root finder may stop anywhere on the plateau).
-    plateau = np.nonzero(f_hi == 0)[0]
+    plateau = rest[f_hi[rest] == 0]
     if plateau.size:
         gamma[plateau] = _first_reach(lambda x: quasi_static_stress(par, x, p_flat[plateau]), target[plateau], hi[plateau])
     roots = np.nonzero(f_hi > 0)[0]
@@ -105,7 +121,7 @@ def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray) -> np.ndarray:
                 return float(quasi_static_stress(par, float(x), float(p_flat[roots[idx]]))) - float(target[roots[idx]])
             return quasi_static_stress(par, x, p_flat[roots[idx]]) - target[roots[idx]]
 
-        gamma[roots] = illinois_many(residual, np.zeros(roots.size), hi[roots], f_lo[roots], f_hi[roots], xtol=1e-15)
+        gamma[roots] = illinois_many(residual, lo[roots], hi[roots], f_lo[roots], f_hi[roots], xtol=1e-15)
     return sign * gamma.reshape(q.shape)
 
 

@@ -425,17 +425,29 @@ def _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason) -> Stag
             horizon = t_full * (1.0 - 1e-12)
             status, reason = StageStatus.MODEL_LIMIT, f"model limit: q reaches the quasi-static capacity M p' at t = {t_full:.4g} s"
 
+    grid = np.linspace(0.0, horizon, 401)
+    grid_gamma = None
+
     def gamma_at(t):
+        # On the grid where the conditions are looked for, solved once; elsewhere next to the grid's strains.
+        if t is grid and grid_gamma is not None:
+            return grid_gamma
         t = np.atleast_1d(np.asarray(t, dtype=float))
         q = q0 + rate_q * t
-        return strain_at_stress(ctx, q, ctx.path.p(q))
+        near = None if grid_gamma is None else np.interp(t, grid, grid_gamma)
+        return strain_at_stress(ctx, q, ctx.path.p(q), near=near)
 
-    def rate_at(t):
-        # d gamma / dt = dq/dt * d gamma / dq along the path, by a central difference in q
+    grid_gamma = gamma_at(grid)
+
+    def rate_at(t, gamma=None):
+        # d gamma / dt = dq/dt * d gamma / dq along the path, by a central difference in q (its two
+        # roots sought next to gamma, the root at q, where it is known)
         t = np.atleast_1d(np.asarray(t, dtype=float))
         q = q0 + rate_q * t
         dq = 1e-6 * np.maximum(np.abs(q), ctx.path.confining)
-        up, down = strain_at_stress(ctx, q + dq, ctx.path.p(q + dq)), strain_at_stress(ctx, q - dq, ctx.path.p(q - dq))
+        near = gamma_at(t) if gamma is None else gamma
+        up = strain_at_stress(ctx, q + dq, ctx.path.p(q + dq), near=near)
+        down = strain_at_stress(ctx, q - dq, ctx.path.p(q - dq), near=near)
         return rate_q * (up - down) / (2.0 * dq)
 
     # Each condition as g(t) >= 0 once it is met, by the same event functions as under the other methods.
@@ -451,7 +463,6 @@ def _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason) -> Stag
     conditions.append(
         (f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %", StageStatus.LIMIT, lambda t: np.abs(axial(gamma_at(t))) - AXIAL_STRAIN_LIMIT)
     )
-    grid = np.linspace(0.0, horizon, 401)
     t_end, end_reason = horizon, reason or "end of ramp"
     for name, ends_as, fn in conditions:
         values = fn(grid)
@@ -465,7 +476,7 @@ def _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason) -> Stag
     t = np.unique(np.concatenate([np.linspace(0.0, t_end, 201), [t_end]]))
     q = q0 + rate_q * t
     gamma = gamma_at(t)
-    return StageOutput(t, gamma, q, rate_at(t), end_reason, status)
+    return StageOutput(t, gamma, q, rate_at(t, gamma), end_reason, status)
 
 
 def _capacity_time(ctx, q0: float, rate_q: float) -> float:
