@@ -49,14 +49,16 @@ def reference_between(clock: SampleClock, ta: float, tb: float) -> list[float]:
     return out
 
 
-@settings(max_examples=300, deadline=None)
-@given(
+#: sample clocks of every kind: a first sample, a density, with and without a largest spacing
+CLOCKS = dict(
     first=st.floats(1e-6, 100.0),
     per_decade=st.sampled_from([1, 5, 20, 40]),
     max_dt=st.one_of(st.just(math.inf), st.floats(1e-2, 1e3)),
-    ta=st.one_of(st.just(0.0), st.floats(1e-7, 1e4)),
-    span=st.floats(1e-6, 1e5),
 )
+
+
+@settings(max_examples=300, deadline=None)
+@given(**CLOCKS, ta=st.one_of(st.just(0.0), st.floats(1e-7, 1e4)), span=st.floats(1e-6, 1e5))
 def test_sample_clock_gives_the_times_of_its_definition(first, per_decade, max_dt, ta, span):
     clock = SampleClock(first=first, per_decade=per_decade, max_dt=max_dt)
     tb = ta + span
@@ -68,13 +70,7 @@ def test_sample_clock_gives_the_times_of_its_definition(first, per_decade, max_d
 
 
 @settings(max_examples=300, deadline=None)
-@given(
-    first=st.floats(1e-6, 100.0),
-    per_decade=st.sampled_from([1, 5, 20, 40]),
-    max_dt=st.one_of(st.just(math.inf), st.floats(1e-2, 1e3)),
-    t=st.one_of(st.just(0.0), st.floats(1e-7, 1e4)),
-    on_a_sample=st.booleans(),
-)
+@given(**CLOCKS, t=st.one_of(st.just(0.0), st.floats(1e-7, 1e4)), on_a_sample=st.booleans())
 def test_sample_clock_names_the_next_sample(first, per_decade, max_dt, t, on_a_sample):
     clock = SampleClock(first=first, per_decade=per_decade, max_dt=max_dt)
     if clock.estimate(0.0, 10.0 * t + 10.0 * first) > 2e5:
