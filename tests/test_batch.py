@@ -242,3 +242,32 @@ def test_a_march_to_a_stress_samples_the_clock_alone_or_among_many():
     clock = SampleClock(first=1e-6 / rate, per_decade=proto.output.points_per_decade, max_dt=proto.output.max_strain_interval / rate)
     # The crossing is the last sample; before it, the clock's (from the run's start time, to its rounding).
     np.testing.assert_allclose(times[1:-1], clock.times(0.0, times[-1] * (1 - 1e-12)), rtol=1e-12, atol=4 * np.spacing(shear.end_time))
+
+
+def test_a_march_whose_rounds_fall_between_samples(monkeypatch):
+    """One sample a decade and no largest spacing: a round of the march may hold no sample of the clock,
+    and takes the next one. The samples are still the clock's, alone or among 100 cases."""
+    from triaxlab.sampling import SampleClock
+
+    text = textwrap.dedent(
+        """
+        triaxlab: 1
+        material: toyoura
+        path: drained
+        initial: {cell_pressure: 100 kPa}
+        output: {points_per_decade: 1, max_strain_interval: 50 %}
+        stages:
+          - strain_rate: {rate: 0.1 %/min, until: {q: 200 kPa}}
+          - strain_rate: {rate: -0.1 %/min, until: {q: 20 kPa}}
+        """
+    )
+    asked = []
+    next_after = SampleClock.next_after
+    monkeypatch.setattr(SampleClock, "next_after", lambda self, t: asked.append(t) or next_after(self, t))
+    table = {"material.M": np.linspace(2.5, 2.7, 100)}
+    batch = triaxlab.run_batch(text, table)
+    assert asked  # some round fell between two samples
+    for i in (0, 99):
+        single = triaxlab.run(text, overrides=[f"material.M={float(table['material.M'][i])!r}"])
+        assert [s.reason for s in single.stages] == ["until: q", "until: q"]
+        assert np.array_equal(batch[i]["time"], single["time"]) and np.array_equal(batch[i]["deviatoric_stress"], single["deviatoric_stress"])

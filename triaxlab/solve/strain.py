@@ -288,14 +288,14 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
             clock = plans[members[0]].clock
             t = clock.times(ta, t_b)
             if at_horizon:
-                groups.append((members, t if t.size and t[-1] >= t_b else np.append(t, t_b)))
+                groups.append((members, _ending_on(t, t_b)))
             elif t.size:
                 groups.append((members, t))
             else:  # no sample within the span: each case's next one (or the rest, to its horizon)
                 upcoming = clock.next_after(ta)
                 for i in members:
-                    rest = clock.times(ta, horizon[i])
-                    groups.append(([i], np.array([upcoming]) if ta < upcoming < horizon[i] else np.append(rest, horizon[i])))
+                    ahead = np.array([upcoming]) if ta < upcoming < horizon[i] else _ending_on(clock.times(ta, horizon[i]), horizon[i])
+                    groups.append(([i], ahead))
         sizes = np.array([len(members) * t.size for members, t in groups])
         offsets = np.concatenate([[0], np.cumsum(sizes)])
         who = np.concatenate([np.repeat(members, t.size) for members, t in groups])
@@ -376,6 +376,10 @@ _ZERO = np.zeros(1)
 #: samples (over all the cases marching) that cost about as much to evaluate as a round of the march costs in itself
 MARCH_AT_ONCE = 1000
 
+
+def _ending_on(t: np.ndarray, end: float) -> np.ndarray:
+    """Sample times that end on `end` (the stage's horizon): appended unless it is the last already."""
+    return t if t.size and t[-1] >= end else np.append(t, end)
 
 
 def solve_relaxation_many(cases: Cases, stages: list[Stage], states: list[State]) -> list[StageOutput | Exception]:
