@@ -174,7 +174,7 @@ class GaussCreep:
     def _panels_of_one(self) -> None:
         """_panels for one case: the same panels, halved by the same test, without per-panel case indices."""
         if not self.ok[0]:
-            self._one_case(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, _X16.size)))
+            self._one_case(np.zeros(1), np.zeros(0), np.zeros(0), np.zeros((0, _X16.size)))
             return
         u0, u_tail, tol = float(self.u0[0]), float(self.u_tail[0]), float(self.tol[0])
         edges = _initial_edges(u0, u_tail)
@@ -187,33 +187,26 @@ class GaussCreep:
                 break
             bad = np.abs(i16 - i8) > 0.1 * tol * np.maximum(total, total[-1] * 1e-300)
             if not bad.any():
-                self._one_case(a, b, i16, h16)
+                self._one_case(edges, total, i16, h16)
                 return
             at_start = np.zeros(a.size, bool)
             at_start[0] = True
             new_a, new_b, _ = _refine(a, b, bad, at_start)
             edges = np.append(new_a, new_b[-1])
         self.ok[0] = False
-        self._one_case(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros((0, _X16.size)))
+        self._one_case(np.zeros(1), np.zeros(0), np.zeros(0), np.zeros((0, _X16.size)))
 
-    def _one_case(self, A: np.ndarray, B: np.ndarray, I: np.ndarray, H: np.ndarray) -> None:
-        """The per-case tables of _panels for one case: its edges and t at each edge."""
-        if not A.size:  # the method does not apply: tables that say so
-            self.edges, self.cumulative = np.full(1, np.nan), np.zeros(1)
-            self.edge_owner, self.edge_offsets = np.zeros(1, np.int64), np.array([0, 1])
-            self.t_tail, self._span, self._u_keys = np.full(1, np.nan), 2.0, np.zeros(1)
-            self._interpolants(A, B, I, H)
+    def _one_case(self, edges: np.ndarray, total: np.ndarray, I: np.ndarray, H: np.ndarray) -> None:
+        """The tables of _panels for one case: its panels' edges, their running total of t (the panels'
+        sums I) and h at their nodes H. (One case looks its panels up by its edges alone.)"""
+        if not I.size:  # the method does not apply: tables that say so
+            self.edges, self.cumulative, self.t_tail = np.full(1, np.nan), np.zeros(1), np.full(1, np.nan)
+            self._interpolants(np.zeros(0), np.zeros(0), I, H)
             return
-        self.edges = np.empty(A.size + 1)
-        self.edges[:-1], self.edges[-1] = A, B[-1]
-        self.cumulative = np.zeros(A.size + 1)
-        np.cumsum(I, out=self.cumulative[1:])
-        self.edge_owner = np.zeros(self.edges.size, np.int64)
-        self.edge_offsets = np.array([0, self.edges.size])
-        self.t_tail = self.cumulative[-1:]
-        self._interpolants(A, B, I, H)
-        self._span = float(self.u0[0] - self.u_tail[0]) + 2.0
-        self._u_keys = self.u0[0] - self.edges
+        self.edges = edges
+        self.cumulative = np.concatenate((_ZERO, total))
+        self.t_tail = total[-1:]
+        self._interpolants(edges[:-1], edges[1:], I, H)
 
     def _interpolants(self, A: np.ndarray, B: np.ndarray, I: np.ndarray, H: np.ndarray) -> None:
         """Each panel's t(u) between its edges: the antiderivative of the polynomial through h at its
@@ -226,7 +219,6 @@ class GaussCreep:
         t[:, 1:-1] = self.half[:, None] * (H @ _S.T)
         t[:, -1] = I
         self.node_t = t
-        self.scaled_t = t / np.where(I > 0, I, 1.0)[:, None]  # the inverse interpolant's nodes
 
     # --- t(u) and its inverse --------------------------------------------------------
 
@@ -311,7 +303,7 @@ class GaussCreep:
         inverse interpolant x(t) through the tabled times; each sample's steps are its own (the same alone
         or among many)."""
         table, nodes_h, half = self.node_t[panel], self.node_h[panel], self.half[panel]
-        x = _inverse_guess(tau / table[:, -1], self.scaled_t[panel], _BW_XS)
+        x = _inverse_guess(tau, table, _BW_XS)
         live = None  # all samples
         for _ in range(NEWTON_STEPS):
             xl, rows_t, rows_h, rows_half, target = (x, table, nodes_h, half, tau) if live is None else (x[live], table[live], nodes_h[live], half[live], tau[live])
@@ -337,9 +329,9 @@ def _barycentric_weights(nodes: np.ndarray) -> np.ndarray:
 
 
 def _inverse_guess(s: np.ndarray, nodes: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """x at each scaled time s (a panel's t over its span; one panel a row, with its scaled tabled times),
-    from the barycentric interpolant through (t_j, x_j) at the tabled points with the given weights:
-    t(x) is smooth with h > 0 on an accepted panel, so its inverse is too, and the guess is close."""
+    """x at each time s (one panel a row, with its tabled times t_j), from the barycentric interpolant
+    through (t_j, x_j) with the given weights (the formula is the same whatever the scale of t): t(x)
+    is smooth with h > 0 on an accepted panel, so its inverse is too, and the guess is close."""
     d = s[:, None] - nodes
     d[d == 0.0] = 1e-200
     r = weights / d
@@ -354,8 +346,8 @@ def _initial_edges(u0: float, u_tail: float) -> np.ndarray:
     evaluation cost far less than a second level of panels, which a creep that starts far from
     rest would otherwise take."""
     n = max(4, int(math.ceil(u0 - u_tail)))
-    width = (u0 - u_tail) / n
-    edges = np.concatenate([u0 - width * _START_CUTS_AND_ONE, u0 - width * np.arange(2.0, n + 1.0)])
+    template = _EDGE_TEMPLATE if n < _EDGE_TEMPLATE.size - 3 else np.concatenate([_START_CUTS_AND_ONE, np.arange(2.0, n + 1.0)])
+    edges = u0 - (u0 - u_tail) / n * template[: n + 4]
     edges[0], edges[-1] = u0, u_tail
     return edges
 
@@ -365,6 +357,8 @@ def _initial_edges(u0: float, u_tail: float) -> np.ndarray:
 #: the law's strain scale over |γ_eq| (q^s depends on γ/(γ + γ_r)), so halving alone closes in slowly
 _START_CUTS = np.array([1.0, 4.0, 13.0]) / 40.0
 _START_CUTS_AND_ONE = np.concatenate([[0.0], _START_CUTS, [1.0]])
+#: the edges of the first panels in units of their width: the first cut towards u0, then whole ones
+_EDGE_TEMPLATE = np.concatenate([_START_CUTS_AND_ONE, np.arange(2.0, 65.0)])
 
 
 def _refine(a: np.ndarray, b: np.ndarray, bad: np.ndarray, at_start: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -418,8 +412,8 @@ _X24 = np.concatenate([_X8, _X16_DOWN])
 #: a panel's tabled times: at its upper edge, its 16 nodes and its lower edge, in the order of time
 _XS = np.concatenate([[1.0], _X16_DOWN, [-1.0]])
 _BW_T = _barycentric_weights(_XS[:-1])
-#: the weights of the inverse interpolant: those of the reference points (1 - x_j) / 2, which the scaled
-#: times of a panel lie close to (the interpolant then passes through the panel's own (t_j, x_j), and is close)
+#: the weights of the inverse interpolant: those of the reference points (1 - x_j) / 2, which a panel's
+#: times over its span lie close to (the interpolant then passes through the panel's own (t_j, x_j), and is close)
 _BW_XS = _barycentric_weights(_XS)
 _XS_AND_ONE = np.stack([_XS, np.ones(_XS.size)], axis=1)
 _BW_H = _barycentric_weights(_X16_DOWN)
@@ -435,6 +429,7 @@ def _integration_matrix() -> np.ndarray:
 
 
 _S = _integration_matrix()
+_ZERO = np.zeros(1)
 NEWTON_STEPS = 30
 
 
