@@ -81,6 +81,17 @@ def test_sample_clock_names_the_next_sample(first, per_decade, max_dt, t, on_a_s
     assert clock.next_after(t) == ahead[0]
 
 
+@settings(max_examples=300, deadline=None)
+@given(**CLOCKS, t=st.one_of(st.just(0.0), st.floats(1e-7, 1e4)), k=st.integers(1, 3000))
+def test_sample_clock_reaches_k_samples(first, per_decade, max_dt, t, k):
+    """reach(t, k) bounds the k-th sample after t, so a window up to it holds k samples."""
+    clock = SampleClock(first=first, per_decade=per_decade, max_dt=max_dt)
+    end = clock.reach(t, k)
+    if not math.isfinite(end) or clock.estimate(t, end) > 2e5:
+        return
+    assert len(reference_between(clock, t, end)) >= k
+
+
 def test_the_integrator_samples_the_same_with_the_next_sample_known():
     """Steps that end before the next sample skip asking for samples: the samples are those of asking at every step."""
     clock = SampleClock(first=1e-3, per_decade=20, max_dt=0.5)

@@ -63,6 +63,15 @@ class SampleClock:
         upcoming = self.times(t, reach)
         return float(upcoming[0]) if upcoming.size else t
 
+    def reach(self, t: float, k: int) -> float:
+        """A time by which at least k samples follow t: each sample is at most a factor of the
+        logarithmic ratio after the one before, and past the switch at most max_dt."""
+        ratio = 10.0 ** (1.0 / self.per_decade)
+        decades = k / self.per_decade
+        log_bound = max(t, self.first) * 10.0**decades if decades < 300 else math.inf
+        uniform_bound = max(self._switch[1], t) + k * self.max_dt if math.isfinite(self.max_dt) else math.inf
+        return min(log_bound * ratio, uniform_bound + self.max_dt)
+
     def between(self, ta: float, tb: float) -> list[float]:
         """Sample times in (ta, tb], measured from the stage start."""
         return self.times(ta, tb).tolist()

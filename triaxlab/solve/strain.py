@@ -280,8 +280,10 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
         for i in live:
             t_b = min(horizon[i], t_a[i] + span[i])
             if at_least >= 16 and t_b < horizon[i]:
-                ahead = plans[i].clock.times(t_a[i], horizon[i])
-                t_b = horizon[i] if ahead.size <= at_least else max(t_b, ahead[at_least - 1])
+                clock = plans[i].clock
+                # Only the samples up to the at_least-th are made, however far the horizon.
+                ahead = clock.times(t_a[i], min(horizon[i], clock.reach(t_a[i], at_least)))
+                t_b = max(t_b, ahead[at_least - 1]) if ahead.size >= at_least else horizon[i]
             shared.setdefault((id(plans[i].clock), t_a[i], t_b, t_b >= horizon[i]), []).append(i)
         groups = []  # (cases, their chunk's times): the clock's samples only, and the horizon where it ends the chunk
         for (_, ta, t_b, at_horizon), members in shared.items():
