@@ -38,13 +38,13 @@ def scenarios(mat: str, s3: float):
         "  - strain_rate: {rate: -1e-3 1/s, until: {q: 0 Pa}}\n"
     )
     for level in (0.3, 0.9, 0.999, 1.001):
-        yield f"creep at {level:g} of the mu1 limit, 1e8 s", f"  - creep: {{q: {level * lim!r}, duration: 1e8 s}}\n"
-    yield "creep at 0.5 of the limit for 1 s, unload to q = 0", f"  - creep: {{q: {0.5 * lim!r}, duration: 1 s}}\n  - creep: {{q: 0, duration: 100 s}}\n"
+        yield f"creep at {level:g} of the mu1 limit, 1e8 s", f"  - creep: {{q: {level * lim!r} Pa, duration: 1e8 s}}\n"
+    yield "creep at 0.5 of the limit for 1 s, unload to q = 0", f"  - creep: {{q: {0.5 * lim!r} Pa, duration: 1 s}}\n  - creep: {{q: 0 Pa, duration: 100 s}}\n"
     yield "ramp to failure at 1 kPa/s", "  - stress_rate: {rate: 1 kPa/s, until: {axial_strain: 20 %}}\n"
 
 
 def run_case(mat: str, s3: float, stages: str, extra: str = "") -> tuple[str, float, int, bool]:
-    text = f"triaxlab: 1\nmaterial: {mat}\ninitial: {{cell_pressure: {s3!r}}}\n{extra}stages:\n{stages}"
+    text = f"triaxlab: 1\nmaterial: {mat}\ninitial: {{cell_pressure: {s3!r} Pa}}\n{extra}stages:\n{stages}"
     t0 = time.perf_counter()
     try:
         r = triaxlab.run(protocol_from_text(text))
