@@ -306,3 +306,16 @@ def test_the_quasi_static_strain_at_a_stress_up_to_the_cap(p):
         again = strain_at_stress(ctx, q_all, p_all, near=hint)
         np.testing.assert_allclose(again, found, rtol=1e-12, atol=0)
         assert np.array_equal(again[q.size :], -again[: q.size])
+
+
+def test_the_integrator_is_of_order_four_with_the_time_slope_given():
+    """A problem that is not autonomous, y' = lam (y - sin t) + cos t (y = sin t + y0 e^(lam t)), with df/dt
+    given exactly: the error at T falls as h^4."""
+    lam, y0, T = -2.0, 1.0, 2.0
+    f = lambda t, y: lam * (y - math.sin(t)) + math.cos(t)  # noqa: E731
+    jac = lambda t, y: lam  # noqa: E731
+    slopes = lambda t, y: (lam, -lam * math.cos(t) - math.sin(t))  # noqa: E731
+    exact = math.sin(T) + y0 * math.exp(lam * T)
+    errors = [abs(Rosenbrock4(f, jac, rtol=1, atol=1, autonomous=False, jac_and_time_slope=slopes).fixed_steps(0.0, y0, T, n) - exact) for n in (20, 40, 80, 160)]
+    orders = [math.log2(a / b) for a, b in zip(errors, errors[1:])]
+    assert all(3.7 <= o <= 4.4 for o in orders), orders

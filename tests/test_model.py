@@ -182,6 +182,36 @@ def test_scalar_rate_law_agrees_with_vectorised_model(par):
     assert checked > 100
 
 
+def test_the_rates_change_along_a_ramp_is_its_derivative(par):
+    """jacobian_and_time_slope: d rate / d gamma is the jacobian, and d rate / dt at fixed gamma, with q and
+    p' ramping (drained: p' moves by a third of q), is the central difference of the rate in time,
+    below the cap and on it, in compression and extension."""
+    law = model.ScalarRateLaw(par)
+    rng = np.random.default_rng(11)
+    checked = capped = 0
+    # Random states, then states on the cap (at 100 Pa, q^s reaches M p' by gamma = 1e-3 in every shipped sand).
+    states = [(math.copysign(10 ** rng.uniform(-6, -0.5), rng.uniform(-1, 1)), 10 ** rng.uniform(1, 7)) for _ in range(300)]
+    states += [(g, 100.0) for g in (1e-2, -1e-2, 0.1, -0.1)] * 5
+    for gamma, p in states:
+        qs = model.quasi_static_stress(par, gamma, p)
+        capacity = SQRT3 * par.mu1 * p - abs(qs)
+        q = qs + rng.uniform(-0.9, 0.9) * capacity
+        dq_dt = rng.uniform(-1, 1) * 1e-3 * p
+        dp_dt = dq_dt * rng.choice([0.0, 1.0 / 3.0])
+        if math.isnan(law.rate(gamma, q, p)):
+            continue
+        jacobian, slope = law.jacobian_and_time_slope(gamma, q, p, dq_dt, dp_dt)
+        assert jacobian == pytest.approx(law.jacobian(gamma, q, p), rel=1e-12, abs=1e-300)
+        h = 1e-4  # s: q and p' move by 1e-7 of p'
+        difference = (law.rate(gamma, q + dq_dt * h, p + dp_dt * h) - law.rate(gamma, q - dq_dt * h, p - dp_dt * h)) / (2 * h)
+        r = abs(law.fraction(gamma, q, p))
+        assert slope == pytest.approx(difference, rel=1e-6 / (1.0 - r), abs=1e-12 * abs(law.rate(gamma, q, p)) / h)
+        checked += 1
+        capped += abs(qs) >= par.M * p
+    # (With mu1 below mu_s, as Miho's, the law has no rate on the cap: nothing to check there.)
+    assert checked > 150 and (capped > 10 or par.mu1 < par.mu_s)
+
+
 def test_scalar_fraction_agrees_with_vectorised_model(par):
     law = model.ScalarRateLaw(par)
     for gamma in (1e-6, 1e-3, -2e-3, 0.05):

@@ -298,6 +298,26 @@ class ScalarRateLaw:
         rate = self.I0 * a / (1.0 - a) * math.sqrt(p / self.rho) / self.d
         return rate if r >= 0 else -rate
 
+    def jacobian_and_time_slope(self, gamma: float, q: float, p: float, dq_dt: float, dp_dt: float) -> tuple[float, float]:
+        """d gamma_dot / d gamma at fixed q and p', and d gamma_dot / dt at fixed gamma while q and p'
+        change at dq_dt and dp_dt (a stress ramp): the derivatives the step-by-step integrator needs."""
+        lnp = math.log(p / self.p_ref)
+        aqs, slope = self._qs(gamma, lnp, p)
+        sign = 1.0 if gamma >= 0 else -1.0
+        qs = sign * aqs
+        capacity = self.k_mu1 * p - aqs
+        r = (q - qs) / capacity
+        a = abs(r)
+        scale = self.I0 * math.sqrt(p / self.rho) / self.d
+        gain = scale / (1.0 - a) ** 2  # d gamma_dot / d r
+        jacobian = gain * slope * (-capacity + sign * (q - qs)) / capacity**2
+        g = abs(gamma)
+        capped = self.cap and aqs >= self.M * p
+        d_aqs_dp = self.M if capped else (self.m0 + self.dm * g / (g + self.gr1)) * aqs / p  # d|q^s|/dp' at fixed gamma
+        dr_dp = (-sign * d_aqs_dp - r * (self.k_mu1 - d_aqs_dp)) / capacity
+        rate = math.copysign(scale * a / (1.0 - a), r)
+        return jacobian, gain * (dq_dt / capacity + dr_dp * dp_dt) + rate * dp_dt / (2.0 * p)
+
     def jacobian(self, gamma: float, q: float, p: float) -> float:
         """d gamma_dot / d gamma at fixed q and p'."""
         lnp = math.log(p / self.p_ref)

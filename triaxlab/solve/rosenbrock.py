@@ -74,12 +74,15 @@ class Rosenbrock4:
         rtol: float,
         atol: float,
         autonomous: bool = True,
+        jac_and_time_slope: Callable[[float, float], tuple[float, float]] | None = None,
     ) -> None:
         self.fun = fun
         self.jac = jac
         self.rtol = rtol
         self.atol = atol
         self.autonomous = autonomous
+        #: (df/dy, df/dt) at once, for a problem that is not autonomous; without it df/dt is a forward difference
+        self.jac_and_time_slope = jac_and_time_slope
         self.nfev = 0
         self.njev = 0
 
@@ -93,10 +96,12 @@ class Rosenbrock4:
     def step(self, t: float, y: float, f0: float, h: float) -> tuple[float, float]:
         """One step of size h from (t, y) with slope f0: returns (y_new, error estimate)."""
         self.njev += 1
-        J = self.jac(t, y)
         if self.autonomous:
-            dfdt = 0.0
+            J, dfdt = self.jac(t, y), 0.0
+        elif self.jac_and_time_slope is not None:
+            J, dfdt = self.jac_and_time_slope(t, y)
         else:
+            J = self.jac(t, y)
             dt = 1e-7 * (abs(t) + abs(h)) + 1e-300
             dfdt = (self._f(t + dt, y) - f0) / dt
         a = 1.0 / (GAM * h) - J

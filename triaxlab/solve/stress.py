@@ -315,7 +315,11 @@ def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
     law = ctx.law.scalar(ctx.par)
     fun = lambda t, y: law.rate(y, q_of_t(t), p_of_t(t))  # noqa: E731
     jac = lambda t, y: law.jacobian(y, q_of_t(t), p_of_t(t))  # noqa: E731
-    return _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, autonomous=False, cap_reason=reason_cap or "end of ramp")
+    # The rate's change with time as q and p' ramp, where the law gives it (else a forward difference).
+    slopes = getattr(law, "jacobian_and_time_slope", None)
+    dp_dt = ctx.path.dp_dq * rate_q
+    jac_t = None if slopes is None else (lambda t, y: slopes(y, q_of_t(t), p_of_t(t), rate_q, dp_dt))  # noqa: E731
+    return _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, autonomous=False, cap_reason=reason_cap or "end of ramp", jac_and_time_slope=jac_t)
 
 
 def _ramp_horizon(ctx: Context, q0: float, rate_q: float) -> float:
@@ -334,13 +338,13 @@ def _ramp_horizon(ctx: Context, q0: float, rate_q: float) -> float:
     return abs((end - q0) / rate_q) * 1.0000001 if math.isfinite(end) else 1e15
 
 
-def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous: bool, q_fixed: float | None = None, cap_reason: str | None = None) -> StageOutput:
+def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous: bool, q_fixed: float | None = None, cap_reason: str | None = None, jac_and_time_slope=None) -> StageOutput:
     par = ctx.par
     if q_fixed is not None and ctx.solver.exact_creep:
         ref = creep_reference(ctx, stage, state, q_fixed, p_of_t(0.0), t_cap)
         if ref is not None:
             return ref
-    solver = Rosenbrock4(fun, jac, rtol=ctx.solver.rtol, atol=ctx.solver.atol, autonomous=autonomous)
+    solver = Rosenbrock4(fun, jac, rtol=ctx.solver.rtol, atol=ctx.solver.atol, autonomous=autonomous, jac_and_time_slope=jac_and_time_slope)
     J0 = abs(jac(0.0, state.gamma))
     tau = 1.0 / J0 if J0 > 0 else 1.0
     first = tau * 1e-2
