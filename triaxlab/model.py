@@ -301,32 +301,34 @@ class ScalarRateLaw:
     def jacobian_and_time_slope(self, gamma: float, q: float, p: float, dq_dt: float, dp_dt: float) -> tuple[float, float]:
         """d gamma_dot / d gamma at fixed q and p', and d gamma_dot / dt at fixed gamma while q and p'
         change at dq_dt and dp_dt (a stress ramp): the derivatives the step-by-step integrator needs."""
-        lnp = math.log(p / self.p_ref)
-        aqs, slope = self._qs(gamma, lnp, p)
-        sign = 1.0 if gamma >= 0 else -1.0
-        qs = sign * aqs
-        capacity = self.k_mu1 * p - aqs
-        r = (q - qs) / capacity
+        state = self._state(gamma, q, p)
+        aqs, _, sign, _, capacity, r = state
         a = abs(r)
         scale = self.I0 * math.sqrt(p / self.rho) / self.d
-        gain = scale / (1.0 - a) ** 2  # d gamma_dot / d r
-        jacobian = gain * slope * (-capacity + sign * (q - qs)) / capacity**2
         g = abs(gamma)
         capped = self.cap and aqs >= self.M * p
         d_aqs_dp = self.M if capped else (self.m0 + self.dm * g / (g + self.gr1)) * aqs / p  # d|q^s|/dp' at fixed gamma
         dr_dp = (-sign * d_aqs_dp - r * (self.k_mu1 - d_aqs_dp)) / capacity
         rate = math.copysign(scale * a / (1.0 - a), r)
-        return jacobian, gain * (dq_dt / capacity + dr_dp * dp_dt) + rate * dp_dt / (2.0 * p)
+        # d gamma_dot / d r = scale / (1 - |r|)^2, and the scale itself grows as sqrt(p')
+        slope_t = scale / (1.0 - a) ** 2 * (dq_dt / capacity + dr_dp * dp_dt) + rate * dp_dt / (2.0 * p)
+        return self._jacobian_of(state, p), slope_t
 
     def jacobian(self, gamma: float, q: float, p: float) -> float:
         """d gamma_dot / d gamma at fixed q and p'."""
-        lnp = math.log(p / self.p_ref)
-        aqs, slope = self._qs(gamma, lnp, p)
+        return self._jacobian_of(self._state(gamma, q, p), p)
+
+    def _state(self, gamma: float, q: float, p: float) -> tuple[float, float, float, float, float, float]:
+        """|q^s|, d|q^s|/d|gamma|, the sign of gamma, q - q^s, the viscous capacity and r at a state."""
+        aqs, slope = self._qs(gamma, math.log(p / self.p_ref), p)
         sign = 1.0 if gamma >= 0 else -1.0
-        qs = sign * aqs
+        excess = q - sign * aqs
         capacity = self.k_mu1 * p - aqs
-        r = (q - qs) / capacity
-        dr = slope * (-capacity + sign * (q - qs)) / capacity**2
+        return aqs, slope, sign, excess, capacity, excess / capacity
+
+    def _jacobian_of(self, state: tuple, p: float) -> float:
+        _, slope, sign, excess, capacity, r = state
+        dr = slope * (-capacity + sign * excess) / capacity**2
         return self.I0 / (1.0 - abs(r)) ** 2 * math.sqrt(p / self.rho) / self.d * dr
 
 
