@@ -55,12 +55,7 @@ class SampleClock:
 
     def next_after(self, t: float) -> float:
         """The first sample time after t (t itself where rounding hides it: the caller then asks again)."""
-        ratio = 10.0 ** (1.0 / self.per_decade)
-        # The next sample lies within one spacing: the logarithmic one (a factor ratio) or max_dt.
-        reach = max(self.first, t * ratio * (1.0 + 1e-12), t + self.max_dt if math.isfinite(self.max_dt) else 0.0)
-        if reach <= t:
-            return t
-        upcoming = self.times(t, reach)
+        upcoming = self.times(t, self.reach(t, 1))
         return float(upcoming[0]) if upcoming.size else t
 
     def reach(self, t: float, k: int) -> float:

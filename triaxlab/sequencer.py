@@ -214,11 +214,11 @@ class StitchPlan:
         outs, skip, t_start = self.outs, self.skip, self.t_start
         if not len(segs):
             return {name: np.zeros(0, dtype=np.int32 if name in ("stage", "cycle") else float) for name in RAW_FIELDS}
-        counts = self.counts[np.asarray(segs, dtype=np.int64)]
+        index = np.asarray(segs, dtype=np.int64)
+        counts = self.counts[index]
         data = {"time": np.concatenate([_ZERO if outs[j] is None else outs[j].t[skip[j] :] + t_start[j] for j in segs])}
         for name, attr in (("shear_strain", "gamma"), ("deviatoric_stress", "q"), ("shear_strain_rate", "rate")):
             data[name] = np.concatenate([_ZERO if outs[j] is None else getattr(outs[j], attr)[skip[j] :] for j in segs])
-        index = np.asarray(segs, dtype=np.int64)
         data["stage"] = np.repeat(self.stage_of[index], counts)
         data["cycle"] = np.repeat(self.cycle_of[index], counts)
         confining = np.repeat(self.held[index], counts)

@@ -265,6 +265,7 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
     horizon = np.array([pl.horizon for pl in plans])
     g0 = np.array([states[pl.k].gamma for pl in plans])
     rate = np.array([pl.rate for pl in plans])
+    case_of = np.array([pl.k for pl in plans])
     t_a, q_a = np.zeros(n), q0.copy()
     span = np.array([max(pl.clock.first * 100, 1e-300) for pl in plans])
     t_parts: list[list[np.ndarray]] = [[_ZERO] for _ in range(n)]
@@ -302,8 +303,7 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
         offsets = np.concatenate([[0], np.cumsum(sizes)])
         who = np.concatenate([np.repeat(members, t.size) for members, t in groups])
         t_flat = np.concatenate([np.tile(t, len(members)) for members, t in groups])
-        owners = np.array([plans[i].k for i in range(n)])[who]
-        q_flat = cases.q_at(owners, g0[who] + rate[who] * t_flat, rate[who])
+        q_flat = cases.q_at(case_of[who], g0[who] + rate[who] * t_flat, rate[who])
         still = []
         for (members, t), at in zip(groups, offsets[:-1]):
             m = len(members)
@@ -333,7 +333,7 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
     if not brackets:
         return
     which = np.array([b[0] for b in brackets])
-    owners = np.array([plans[i].k for i in which])
+    owners = case_of[which]
     g0, rates, targets = g0[which], rate[which], target[which]
     guess = np.array([b[4] for b in brackets])
 

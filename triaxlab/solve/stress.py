@@ -429,19 +429,17 @@ def _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason) -> Stag
             horizon = t_full * (1.0 - 1e-12)
             status, reason = StageStatus.MODEL_LIMIT, f"model limit: q reaches the quasi-static capacity M p' at t = {t_full:.4g} s"
 
+    # The strain on the grid where the conditions are looked for, solved once; elsewhere next to its strains.
     grid = np.linspace(0.0, horizon, 401)
-    grid_gamma = None
+    grid_q = q0 + rate_q * grid
+    grid_gamma = strain_at_stress(ctx, grid_q, ctx.path.p(grid_q))
 
     def gamma_at(t):
-        # On the grid where the conditions are looked for, solved once; elsewhere next to the grid's strains.
-        if t is grid and grid_gamma is not None:
+        if t is grid:
             return grid_gamma
         t = np.atleast_1d(np.asarray(t, dtype=float))
         q = q0 + rate_q * t
-        near = None if grid_gamma is None else np.interp(t, grid, grid_gamma)
-        return strain_at_stress(ctx, q, ctx.path.p(q), near=near)
-
-    grid_gamma = gamma_at(grid)
+        return strain_at_stress(ctx, q, ctx.path.p(q), near=np.interp(t, grid, grid_gamma))
 
     def rate_at(t, gamma=None):
         # d gamma / dt = dq/dt * d gamma / dq along the path, by a central difference in q (its two
