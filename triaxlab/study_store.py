@@ -91,6 +91,16 @@ def _plain(value: Any) -> Any:
     return str(value)
 
 
+@dataclass
+class StoredFile:
+    """What a complete stored file holds: case number -> (position, id), where each case's samples start
+    (`offsets[position]`, with the total last), and which sample datasets it has."""
+
+    cases: dict[int, tuple[int, str]]
+    offsets: np.ndarray
+    keys: frozenset[str]
+
+
 class Shelf:
     """The cases each stored file holds (read once per file), to verify rows and rebuild lost ones."""
 
@@ -99,17 +109,22 @@ class Shelf:
 
     def __init__(self, folder: Path):
         self.folder = Path(folder)
-        self._files: dict[str, dict[int, tuple[int, str]] | None] = {}
+        self._files: dict[str, StoredFile | None] = {}
 
-    def cases(self, name: str) -> dict[int, tuple[int, str]] | None:
-        """case number -> (position, id) in a stored file; None if it is missing, damaged or incomplete."""
+    def stored(self, name: str) -> StoredFile | None:
+        """What a stored file holds; None if it is missing, damaged or incomplete."""
         if name in self._files:
             self._files[name] = self._files.pop(name)  # the most recently used last
         else:
             while len(self._files) >= self.KEEP:
                 del self._files[next(iter(self._files))]
-            self._files[name] = _read_cases(self.folder / name)
+            self._files[name] = _read_stored(self.folder / name)
         return self._files[name]
+
+    def cases(self, name: str) -> dict[int, tuple[int, str]] | None:
+        """case number -> (position, id) in a stored file; None if it is missing, damaged or incomplete."""
+        found = self.stored(name)
+        return found.cases if found is not None else None
 
     def holds(self, name: str, number: int, identity: str) -> bool:
         found = (self.cases(name) or {}).get(number)
@@ -133,7 +148,7 @@ class Shelf:
         return found
 
 
-def _read_cases(path: Path) -> dict[int, tuple[int, str]] | None:
+def _read_stored(path: Path) -> StoredFile | None:
     if not path.is_file() or path.stat().st_size == 0:
         return None
     try:
@@ -144,64 +159,86 @@ def _read_cases(path: Path) -> dict[int, tuple[int, str]] | None:
                 return None
             numbers = f["case"][()]
             ids = f["case_id" if "case_id" in f else "id"].asstr()[()]
-            if int(f["row_size"][()].sum()) != f["time"].shape[0]:
+            offsets = np.concatenate([[0], np.cumsum(f["row_size"][()])])
+            if int(offsets[-1]) != f["time"].shape[0]:
                 return None
-            return {int(n): (i, str(cid)) for i, (n, cid) in enumerate(zip(numbers, ids))}
+            cases = dict(zip(numbers.tolist(), zip(range(numbers.size), map(str, ids.tolist()))))
+            return StoredFile(cases, offsets, frozenset(key for key in SAMPLE_FIELDS if key in f))
     except (OSError, KeyError, ValueError):
         return None
 
 
 class ColumnWriter:
     """Per-case columns appended a block of rows at a time (numbers as float, the rest as text), so that
-    writing the index of 100,000 cases holds one block, not the study."""
+    writing the index of 100,000 cases holds one block, not the study.
+
+    `also` lists further (file, columns) to receive the same columns (each a subset of
+    `columns`): each block's values are converted once, whatever the files.
+    """
 
     BLOCK = 4096
 
-    def __init__(self, f, columns: list[str], numeric: set[str], case_scale=None):
+    def __init__(self, f, columns: list[str], numeric: set[str], also: tuple = ()):
         import h5py
 
-        self.f, self.columns, self.numeric = f, columns, numeric
-        self.text = h5py.string_dtype("utf-8")
-        self.block: dict[str, list] = {c: [] for c in columns}
+        self.columns, self.numeric = columns, numeric
+        text = h5py.string_dtype("utf-8")
+        self.rows: list[dict[str, Any]] = []
         self.n = 0
-        self.datasets = {}
-        for c in columns:
-            kind = dict(dtype="f8") if c in numeric else dict(dtype=self.text)
-            self.datasets[c] = f.create_dataset(c, shape=(0,), maxshape=(None,), chunks=(self.BLOCK,), **kind)
+        self.files: list[dict[str, Any]] = []  # per file: column -> dataset
+        for target, names in ((f, columns), *also):
+            self.files.append(
+                {
+                    c: target.create_dataset(c, shape=(0,), maxshape=(None,), chunks=(self.BLOCK,), dtype="f8" if c in numeric else text)
+                    for c in names
+                }
+            )
 
     def add(self, row: dict[str, Any]) -> None:
-        for c in self.columns:
-            self.block[c].append(row.get(c, ""))
-        if len(self.block[self.columns[0]]) >= self.BLOCK:
+        # Rows are kept whole and split into columns a block at a time: one pass a column, not one a cell.
+        self.rows.append(row)
+        if len(self.rows) >= self.BLOCK:
             self.flush()
 
     def flush(self) -> None:
-        m = len(self.block[self.columns[0]])
+        m = len(self.rows)
         if not m:
             return
-        for c, ds in self.datasets.items():
-            ds.resize((self.n + m,))
-            values = self.block[c]
-            ds[self.n : self.n + m] = _floats(values) if c in self.numeric else np.array([str(v) for v in values], dtype=object)
-            values.clear()
+        for c in self.columns:
+            values = [row.get(c, "") for row in self.rows]
+            block = _floats(values) if c in self.numeric else np.array([str(v) for v in values], dtype=object)
+            for datasets in self.files:
+                if c in datasets:
+                    datasets[c].resize((self.n + m,))
+                    datasets[c][self.n : self.n + m] = block
+        self.rows.clear()
         self.n += m
 
     def close(self, scale_name: str = "case"):
-        """Flush, make `scale_name` the dimension scale and attach every other column to it."""
+        """Flush, make `scale_name` each file's dimension scale and attach every other column to it;
+        returns the first file's scale."""
         self.flush()
-        scale = self.datasets[scale_name]
-        scale.make_scale(scale_name)
-        for c, ds in self.datasets.items():
-            if c != scale_name:
-                ds.dims[0].attach_scale(scale)
-        return scale
+        for datasets in self.files:
+            scale = datasets[scale_name]
+            scale.make_scale(scale_name)
+            for c, ds in datasets.items():
+                if c != scale_name:
+                    ds.dims[0].attach_scale(scale)
+        return self.files[0][scale_name]
 
 
 def link(
-    folder: Path, rows: Iterable[dict[str, Any]], columns: list[str], numeric: set[str], attrs: dict[str, Any], sink=None
+    folder: Path,
+    rows: Iterable[dict[str, Any]],
+    columns: list[str],
+    numeric: set[str],
+    attrs: dict[str, Any],
+    sink=None,
+    index=None,
 ) -> tuple[Path, set[str]]:
     """Write study.h5 from the rows in case order (each row's `file` names the shard that holds its case);
-    `sink`, if given, receives each row as written (its `file` empty where no shard holds the case).
+    `sink`, if given, receives each row as written (its `file` empty where no shard holds the case), and
+    `index`, an open HDF5 file, the same per-case columns as study.h5.
 
     The per-case columns are written a block at a time, and each sample dataset is a
     virtual dataset mapping runs of consecutive cases to their shards: memory and time
@@ -219,23 +256,21 @@ def link(
     n_samples = 0
     with atomic_output(dest, overwrite=True) as tmp:
         with h5py.File(tmp, "w", rdcc_nbytes=CHUNK_CACHE) as out:
-            table = ColumnWriter(out, ["case"] + [c for c in columns if c != "case"] + ["row_size"], numeric | {"case", "row_size"})
-            offsets: dict[str, np.ndarray] = {}
+            also = ((index, columns),) if index is not None else ()
+            table = ColumnWriter(out, ["case"] + [c for c in columns if c != "case"] + ["row_size"], numeric | {"case", "row_size"}, also)
             for row in rows:
                 name, number = row.get("file", ""), int(row["case"])
                 size = 0
                 if name and row.get("status") != "failed" and shelf.holds(name, number, row.get("id", "")):
-                    if name not in offsets:
-                        with h5py.File(folder / name, "r") as src:
-                            offsets[name] = np.concatenate([[0], np.cumsum(src["row_size"][()])])
-                            lengths[name] = int(offsets[name][-1])
-                            keys[name] = {key for key in SAMPLE_FIELDS if key in src}
-                            for key in keys[name]:
-                                fields.setdefault(key, src[key].dtype)
-                        if len(offsets) > Shelf.KEEP:
-                            offsets.pop(next(iter(offsets)))
-                    position = shelf.cases(name)[number][0]
-                    start, size = int(offsets[name][position]), int(offsets[name][position + 1] - offsets[name][position])
+                    shard = shelf.stored(name)
+                    if name not in lengths:
+                        lengths[name], keys[name] = int(shard.offsets[-1]), shard.keys
+                        if shard.keys - fields.keys():
+                            with h5py.File(folder / name, "r") as src:
+                                for key in shard.keys - fields.keys():
+                                    fields[key] = src[key].dtype
+                    position = shard.cases[number][0]
+                    start, size = int(shard.offsets[position]), int(shard.offsets[position + 1] - shard.offsets[position])
                     if runs and runs[-1][0] == name and runs[-1][1] + runs[-1][2] == start:
                         runs[-1][2] += size
                     elif size:
@@ -255,7 +290,9 @@ def link(
                 for name, start, count, at in runs:
                     if key not in keys[name]:
                         continue  # left at the fill value (a dataset only some cases have)
-                    layout[at : at + count] = h5py.VirtualSource(name, key, shape=(lengths[name],))[start : start + count]
+                    source = h5py.VirtualSource(name, key, shape=(lengths[name],))
+                    # Slicing a source copies it whole: done only where a run is part of its shard.
+                    layout[at : at + count] = source if count == lengths[name] else source[start : start + count]
                 integer = np.issubdtype(dtype, np.integer)
                 ds = out.create_virtual_dataset(key, layout, fillvalue=-1 if integer else np.nan)
                 unit, long_name = SAMPLE_FIELDS[key]
@@ -268,6 +305,10 @@ def link(
 
 def _floats(values: list) -> np.ndarray:
     """Numbers, with NaN for empty or non-numeric cells."""
+    try:
+        return np.array(values, dtype=float)  # every cell a number or its text: converted at once
+    except (TypeError, ValueError):
+        pass
     out = np.full(len(values), np.nan)
     for i, v in enumerate(values):
         try:

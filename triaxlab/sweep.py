@@ -443,8 +443,8 @@ def _finish(partial: Path, index_csv: Path, outdir: Path, columns: list[str], st
     index_h5 = outdir / "index.h5"
     try:
         # One pass over the journal: each row goes to the study file and to the index as it is read.
-        with _IndexWriter(index_csv, index_h5, columns, numeric, study) as index:
-            _, used = link(outdir, sorted_rows(partial, columns), columns, numeric, attrs, sink=index.add)
+        with _IndexWriter(index_csv, index_h5, columns, study) as index:
+            _, used = link(outdir, sorted_rows(partial, columns), columns, numeric, attrs, sink=index.add, index=index.f)
     except OSError as exc:
         from .errors import output_error
 
@@ -627,17 +627,20 @@ def _worker_init(parent: int) -> None:
 
 
 class _IndexWriter:
-    """index.h5 and index.csv from rows in case order, a block at a time; they appear when it closes."""
+    """index.csv from rows in case order, and index.h5 open to receive the same columns (`f`);
+    they appear when it closes."""
 
-    def __init__(self, index_csv: Path, index_h5: Path, columns: list[str], numeric: set[str], study: Study):
-        self.paths, self.columns, self.numeric, self.study = (index_csv, index_h5), columns, numeric, study
+    def __init__(self, index_csv: Path, index_h5: Path, columns: list[str], study: Study):
+        self.paths, self.columns, self.study = (index_csv, index_h5), columns, study
+        # The varied inputs as a person reads them (25000, not 24999.999999999993); index.h5 keeps them as generated.
+        self.shown = [c in study.parameters for c in columns]
 
     def __enter__(self) -> "_IndexWriter":
         import contextlib
 
         import h5py
 
-        from .study_store import CHUNK_CACHE, ColumnWriter
+        from .study_store import CHUNK_CACHE
 
         index_csv, index_h5 = self.paths
         self.stack = contextlib.ExitStack()
@@ -646,19 +649,15 @@ class _IndexWriter:
         tmp_h5 = self.stack.enter_context(atomic_output(index_h5, overwrite=True))
         self.f = self.stack.enter_context(h5py.File(tmp_h5, "w", rdcc_nbytes=CHUNK_CACHE))
         fh = self.stack.enter_context(open(tmp_csv, "w", newline=""))
-        self.table = ColumnWriter(self.f, self.columns, self.numeric)
-        self.writer = csv.DictWriter(fh, fieldnames=self.columns, extrasaction="ignore")
-        self.writer.writeheader()
+        self.writer = csv.writer(fh)
+        self.writer.writerow(self.columns)
         return self
 
     def add(self, row: dict) -> None:
-        self.table.add(row)
-        # The varied inputs as a person reads them (25000, not 24999.999999999993); index.h5 keeps them as generated.
-        self.writer.writerow({**row, **{p: _shown(row.get(p, "")) for p in self.study.parameters}})
+        self.writer.writerow([_shown(row.get(c, "")) if shown else row.get(c, "") for c, shown in zip(self.columns, self.shown)])
 
     def __exit__(self, *exc) -> None:
         if exc[0] is None:
-            self.table.close()
             self.f.attrs.update(study=self.study.name, protocol=str(self.study.protocol), parameters=list(self.study.parameters))
         self.stack.__exit__(*exc)
 
