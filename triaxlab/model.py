@@ -119,7 +119,9 @@ def shear_modulus(par: ModelParameters, gamma, p):
     """G(gamma, p') of Eq. (9) with A(gamma) of Eq. (10)."""
     g = abs(gamma)
     A = par.A0 / (1.0 + g / par.gamma_r2)
-    return A * par.stiffness_scale * (p / par.p_ref) ** exponent_m(par, gamma)
+    # np.power, not **: for one float and for arrays the same bits (Python's pow rounds differently),
+    # so that a case's strains are the same alone and in a batch.
+    return A * par.stiffness_scale * np.power(p / par.p_ref, exponent_m(par, gamma))
 
 
 def small_strain_modulus(par: ModelParameters, p):
@@ -148,6 +150,46 @@ def quasi_static_slope(par: ModelParameters, gamma, p):
     if _is_array(capped):
         return np.where(capped, 0.0, slope)
     return 0.0 if capped else slope
+
+
+def quasi_static_turns(par: ModelParameters, p) -> np.ndarray:
+    """Where |q^s| turns: the |gamma| > 0 at which d|q^s|/d|gamma| changes sign at p' (the cap
+    aside, which only flattens), up to two per state, ascending, NaN where there are fewer.
+
+    d ln|q^s| / dg = gr2 / (g (gr2 + g)) + c / (g + gr1)^2 with c = (m1 - m0) gr1 ln(p'/p_ref),
+    whose sign is that of the quadratic (gr2 + c) g^2 + gr2 (2 gr1 + c) g + gr2 gr1^2.
+    Between turns |q^s| is monotone: a crossing of any q there is one sign change.
+    For one float p' and parameters of one case, the turns are a tuple of floats (in plain floats,
+    which cost far less than numpy's calls on one value, with the same bits).
+    """
+    if isinstance(p, float) and not par.varying:
+        return _turns_of_one(par, p)
+    gr1, gr2 = np.asarray(par.gamma_r1, dtype=float), np.asarray(par.gamma_r2, dtype=float)
+    c = (par.m1 - par.m0) * gr1 * np.log(np.asarray(p, dtype=float) / par.p_ref)
+    a, b, cc = gr2 + c, gr2 * (2.0 * gr1 + c), gr2 * gr1**2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = b * b - 4.0 * a * cc
+        half = -0.5 * (b + np.copysign(np.sqrt(np.maximum(disc, 0.0)), b))  # the root without cancellation
+        roots = np.stack(np.broadcast_arrays(half / a, cc / half), axis=-1)
+        linear = -cc / b  # a = 0: one root
+    roots = np.where((a == 0)[..., None], np.stack(np.broadcast_arrays(linear, np.nan * linear), axis=-1), roots)
+    roots = np.where((disc < 0)[..., None] | ~(roots > 0) | ~np.isfinite(roots), np.nan, roots)
+    return np.sort(roots, axis=-1)  # NaN last
+
+
+def _turns_of_one(par: ModelParameters, p: float) -> tuple[float, ...]:
+    gr1, gr2 = par.gamma_r1, par.gamma_r2
+    c = (par.m1 - par.m0) * gr1 * float(np.log(p / par.p_ref))  # numpy's log, as for many: the same bits
+    a, b, cc = gr2 + c, gr2 * (2.0 * gr1 + c), gr2 * gr1**2
+    if a == 0.0:
+        roots = (-cc / b,) if b != 0.0 else ()
+    else:
+        disc = b * b - 4.0 * a * cc
+        if disc < 0.0:
+            return ()
+        half = -0.5 * (b + math.copysign(math.sqrt(disc), b))
+        roots = (half / a, cc / half) if half != 0.0 else ()
+    return tuple(sorted(r for r in roots if 0.0 < r < math.inf))
 
 
 def mobilized_friction(par: ModelParameters, gamma, p):

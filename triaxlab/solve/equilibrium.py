@@ -18,10 +18,12 @@ GAMMA_LIMIT = gamma_of_axial(AXIAL_STRAIN_LIMIT)
 
 def equilibrium_strain(ctx: Context, gamma0: float, q: float, p: float) -> float | None:
     """First strain from gamma0, in the direction of creep, where the law's q^s = q; None if there is none."""
-    found = _equilibrium_strain_alone(ctx.law.quasi_static_stress, ctx.par, float(gamma0), float(q), float(p))
+    found = _equilibrium_strain_alone(ctx.law, ctx.par, float(gamma0), float(q), float(p))
     return None if math.isnan(found) else found
 
 
+#: where a monotone piece holding a root is cut to narrow it, as fractions of its length from its start
+_PIECE_FRACTIONS = np.logspace(-12, 0, 49)
 #: distances from the creep's start at which the first sign change of q^s - q is looked for
 _EQUILIBRIUM_STEPS = np.concatenate([[0.0], np.logspace(-12, math.log10(GAMMA_LIMIT * 1.5), 1200)])
 
@@ -31,7 +33,7 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
     quasi_static_stress = law.quasi_static_stress
     n = gamma0.size
     if n == 1 and not par.varying:
-        return np.array([_equilibrium_strain_alone(quasi_static_stress, par, float(gamma0[0]), float(q[0]), float(p[0]))])
+        return np.array([_equilibrium_strain_alone(law, par, float(gamma0[0]), float(q[0]), float(p[0]))])
     owner = np.arange(n)
     cases = parameters_at(par, owner)
     qs0 = np.asarray(quasi_static_stress(cases, gamma0, p), dtype=float)
@@ -39,18 +41,27 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
     at_rest = qs0 == q
     out[at_rest] = gamma0[at_rest]
     direction = np.where(q > qs0, 1.0, -1.0)
+    # Per case: strain and q^s - q on both sides of the first sign change, and whether there is one.
+    lo, hi = np.zeros((n, 3)), np.zeros((n, 2))
+    turns = law.quasi_static_turns(cases, p)
+    on_grid = np.full(n, turns is None)
+    if par.cap_quasi_static:  # q on the cap's plateau: every strain past its start carries it, and the grid's first one there is taken
+        on_grid |= np.abs(q) >= par.M * p
+    pieces = np.nonzero(~on_grid & ~at_rest)[0]
+    if pieces.size:
+        lo[pieces], hi[pieces] = _first_crossing_pieces_many(law, par, gamma0[pieces], q[pieces], p[pieces], direction[pieces], qs0[pieces] - q[pieces], turns[pieces], pieces)
+    grid_rows = np.nonzero(on_grid & ~at_rest)[0]
     steps = _EQUILIBRIUM_STEPS
     # The first sign change on the grid, a few cases at a time (the grid is large).
-    lo = np.zeros((n, 3))  # per case: strain and q^s - q on both sides of the change, and whether there is one
-    hi = np.zeros((n, 2))
-    for sl in chunks(n, max(1, CHUNK // steps.size)):
-        grid = gamma0[sl, None] + direction[sl, None] * steps[None, :]
-        g = quasi_static_stress(parameters_at(par, owner[sl, None]), grid, p[sl, None] + 0.0 * grid) - q[sl, None]
-        crossed = (np.sign(g) != np.where(g[:, :1] >= 0, 1.0, -1.0)) & ~at_rest[sl, None]
+    for sl in chunks(grid_rows.size, max(1, CHUNK // steps.size)):
+        r = grid_rows[sl]
+        grid = gamma0[r, None] + direction[r, None] * steps[None, :]
+        g = quasi_static_stress(parameters_at(par, r[:, None]), grid, p[r, None] + 0.0 * grid) - q[r, None]
+        crossed = np.sign(g) != np.where(g[:, :1] >= 0, 1.0, -1.0)
         k = np.argmax(crossed, axis=1)
-        rows = np.arange(grid.shape[0])
-        lo[sl] = np.stack([grid[rows, k - 1], g[rows, k - 1], crossed.any(axis=1)], axis=1)
-        hi[sl] = np.stack([grid[rows, k], g[rows, k]], axis=1)
+        at = np.arange(grid.shape[0])
+        lo[r] = np.stack([grid[at, k - 1], g[at, k - 1], crossed.any(axis=1)], axis=1)
+        hi[r] = np.stack([grid[at, k], g[at, k]], axis=1)
     rows = np.nonzero(lo[:, 2] > 0)[0]
     if rows.size:
 
@@ -64,18 +75,85 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
     return out
 
 
-def _equilibrium_strain_alone(quasi_static_stress, par: ModelParameters, gamma0: float, q: float, p: float) -> float:
-    """equilibrium_strains for one case, in floats: the same grid and the same root, without per-case arrays."""
+def _first_crossing_pieces_many(law, par, gamma0, q, p, direction, excess0, turns, owner) -> tuple[np.ndarray, np.ndarray]:
+    """_first_crossing_on_pieces for many cases at once: each case's bracket of its first root, as
+    the rows (strain, excess, found) and (strain, excess) of equilibrium_strains."""
+    reach = float(_EQUILIBRIUM_STEPS[-1])
+    end = gamma0 + direction * reach
+    cuts = np.concatenate([np.zeros((gamma0.size, 1)), turns, -turns], axis=1)
+    distance = direction[:, None] * (cuts - gamma0[:, None])
+    inside = (distance > 0) & (distance < reach)  # NaN (no such turn) is not
+    order = np.argsort(np.where(inside, distance, reach), axis=1)
+    ends = np.where(inside, cuts, end[:, None])
+    points = np.concatenate([gamma0[:, None], np.take_along_axis(ends, order, axis=1), end[:, None]], axis=1)
+    excess = np.empty(points.shape)
+    excess[:, 0] = excess0
+    excess[:, 1:] = law.quasi_static_stress(parameters_at(par, owner[:, None]), points[:, 1:], p[:, None] + 0.0 * points[:, 1:]) - q[:, None]
+    start_sign = np.where(excess0 >= 0, 1.0, -1.0)
+    changed = ~(excess[:, 1:] * start_sign[:, None] > 0)  # the other sign, zero, or no number
+    k = np.argmax(changed, axis=1) + 1
+    at = np.arange(gamma0.size)
+    found = changed.any(axis=1)
+    a, fa, b, fb = points[at, k - 1], excess[at, k - 1], points[at, k], excess[at, k]
+    # Each piece narrowed on its grid, as for one case alone.
+    grid = a[:, None] + (b - a)[:, None] * _PIECE_FRACTIONS[None, :]
+    values = law.quasi_static_stress(parameters_at(par, owner[:, None]), grid, p[:, None] + 0.0 * grid) - q[:, None]
+    changed = ~(values * start_sign[:, None] > 0)
+    j = np.argmax(changed, axis=1)
+    narrowed = changed.any(axis=1)  # (not where the root is within rounding of b)
+    inner = narrowed & (j > 0)
+    a, fa = np.where(inner, grid[at, j - 1], a), np.where(inner, values[at, j - 1], fa)
+    b, fb = np.where(narrowed, grid[at, j], b), np.where(narrowed, values[at, j], fb)
+    return np.stack([a, fa, found], axis=1), np.stack([b, fb], axis=1)
+
+
+def _equilibrium_strain_alone(law: ConstitutiveLaw, par: ModelParameters, gamma0: float, q: float, p: float) -> float:
+    """equilibrium_strains for one case, in floats, without per-case arrays."""
+    quasi_static_stress = law.quasi_static_stress
     qs0 = float(quasi_static_stress(par, gamma0, p))
     if qs0 == q:
         return gamma0
-    grid = gamma0 + (1.0 if q > qs0 else -1.0) * _EQUILIBRIUM_STEPS
+    direction = 1.0 if q > qs0 else -1.0
+    turns = law.quasi_static_turns(par, p)
+    if turns is not None and not (par.cap_quasi_static and abs(q) >= par.M * p):
+        return _first_crossing_on_pieces(
+            lambda x: float(quasi_static_stress(par, x, p)) - q, lambda x: quasi_static_stress(par, x, p) - q, gamma0, direction, qs0 - q, turns
+        )
+    # Without the turns, or with q on the cap's plateau (carried by every strain past its start): the grid's first point.
+    grid = gamma0 + direction * _EQUILIBRIUM_STEPS
     g = quasi_static_stress(par, grid, p) - q
     crossed = np.nonzero(np.sign(g) != (1.0 if g[0] >= 0 else -1.0))[0]
     if not crossed.size:
         return math.nan
     k = int(crossed[0])
     return illinois(lambda x: float(quasi_static_stress(par, x, p)) - q, float(grid[k - 1]), float(grid[k]), float(g[k - 1]), float(g[k]), xtol=1e-15)
+
+
+def _first_crossing_on_pieces(excess, excess_on, gamma0: float, direction: float, excess0: float, turns) -> float:
+    """The first root of excess(gamma) = q^s - q from gamma0 in `direction`, up to the grid's reach,
+    where q^s is monotone between 0 and the turns of |q^s| (at +-turns): one sign change a piece at
+    most, so the first piece whose end changes sign holds the root. `excess_on` is excess on an array."""
+    end = gamma0 + direction * float(_EQUILIBRIUM_STEPS[-1])
+    lo, hi = min(gamma0, end), max(gamma0, end)
+    cuts = [0.0] + [sign * float(t) for t in (turns if isinstance(turns, tuple) else np.ravel(turns)) if t == t for sign in (1.0, -1.0)]
+    inside = sorted((c for c in cuts if lo < c < hi), key=lambda c: direction * (c - gamma0))
+    start_sign = 1.0 if excess0 >= 0 else -1.0
+    a, fa = gamma0, excess0
+    for b in inside + [end]:
+        fb = excess(b)
+        if not fb * start_sign > 0:  # the other sign, zero, or no number
+            # The piece may span decades: its first sign change on a grid narrows it for the root finder.
+            grid = a + (b - a) * _PIECE_FRACTIONS
+            values = excess_on(grid)
+            changed = ~(values * start_sign > 0)
+            if changed.any():  # (it may not, where the root is within rounding of b)
+                k = int(np.argmax(changed))
+                if k:
+                    a, fa = float(grid[k - 1]), float(values[k - 1])
+                b, fb = float(grid[k]), float(values[k])
+            return illinois(excess, a, b, fa, fb, xtol=1e-15)
+        a, fa = b, fb
+    return math.nan
 
 
 def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray, near: np.ndarray | None = None) -> np.ndarray:

@@ -38,6 +38,9 @@ _X16, _W16 = np.polynomial.legendre.leggauss(16)
 #: within this relative distance of γ_eq the rate is linear in the distance (the closed-form tail)
 TAIL = 1e-7
 MAX_LEVELS = 12
+#: the first panels' width in u: away from the creep's start the integrand varies on a scale of
+#: several units of u, where 16 nodes meet the panels' tolerance; the 8-node test halves any that do not
+PANEL_WIDTH = 2.0
 #: the panels' tolerance at most: the polynomial inside a panel is then as accurate as the preset's tightest
 PANEL_RTOL = 1e-9
 
@@ -89,13 +92,14 @@ class GaussCreep:
         """On each panel [b, a] (a > b): the 8-node and the 16-node sums of ∫ h, and h at the 16 nodes
         (upper node first), all panels in one evaluation (in cache-sized pieces)."""
         i8, i16, h16 = np.empty(a.shape), np.empty(a.shape), np.empty((a.size, _X16.size))
+        # The sums are einsum's, row by row (a BLAS product's rounding depends on how many rows it has).
         for sl in chunks(a.size, CHUNK // _X24.size):
             half = 0.5 * (a[sl] - b[sl])
             nodes = (0.5 * (a[sl] + b[sl]))[:, None] + half[:, None] * _X24[None, :]
             h = self._h(nodes, owner if np.ndim(owner) == 0 else owner[sl, None])
-            i8[sl] = half * (h[:, : _X8.size] @ _W8)
+            i8[sl] = half * np.einsum("ij,j->i", h[:, : _X8.size], _W8)
             h16[sl] = h[:, _X8.size :]
-            i16[sl] = half * (h16[sl] @ _W16)
+            i16[sl] = half * np.einsum("ij,j->i", h16[sl], _W16)
         return i8, i16, h16
 
     def _panels(self) -> None:
@@ -103,7 +107,7 @@ class GaussCreep:
             self._panels_of_one()
             return
         cases = np.nonzero(self.ok)[0]
-        # Edges from u0 down to the tail, about one unit of u a panel to start with.
+        # Edges from u0 down to the tail, about PANEL_WIDTH in u a panel to start with.
         a_parts, b_parts, o_parts = [], [], []
         for c in cases:
             edges = _initial_edges(float(self.u0[c]), float(self.u_tail[c]))
@@ -216,7 +220,7 @@ class GaussCreep:
         self.node_h = H
         t = np.empty((A.size, _XS.size))
         t[:, 0] = 0.0
-        t[:, 1:-1] = self.half[:, None] * (H @ _S.T)
+        t[:, 1:-1] = self.half[:, None] * np.einsum("ik,jk->ij", H, _S)
         t[:, -1] = I
         self.node_t = t
 
@@ -335,17 +339,19 @@ def _inverse_guess(s: np.ndarray, nodes: np.ndarray, weights: np.ndarray) -> np.
     d = s[:, None] - nodes
     d[d == 0.0] = 1e-200
     r = weights / d
-    sums = r @ _XS_AND_ONE
-    x = np.divide(sums[:, 0], sums[:, 1], out=np.zeros(s.shape), where=sums[:, 1] != 0.0)
+    # Row by row, in an order that does not depend on how many rows there are (a BLAS product's does):
+    # a case's result is then the same alone and in a batch.
+    top, bottom = np.einsum("ij,j->i", r, _XS), r.sum(axis=1)
+    x = np.divide(top, bottom, out=np.zeros(s.shape), where=bottom != 0.0)
     return _clamp(np.where(np.isfinite(x), x, 0.0), -1.0, 1.0)
 
 
 def _initial_edges(u0: float, u_tail: float) -> np.ndarray:
-    """Panel edges from u0 down to the tail, about one unit of u a panel to start with, the first
+    """Panel edges from u0 down to the tail, about PANEL_WIDTH in u a panel to start with, the first
     cut geometrically towards u0 as a bad one would be (_START_CUTS): a few more nodes in the one
     evaluation cost far less than a second level of panels, which a creep that starts far from
     rest would otherwise take."""
-    n = max(4, int(math.ceil(u0 - u_tail)))
+    n = max(4, int(math.ceil((u0 - u_tail) / PANEL_WIDTH)))
     template = _EDGE_TEMPLATE if n < _EDGE_TEMPLATE.size - 3 else np.concatenate([_START_CUTS_AND_ONE, np.arange(2.0, n + 1.0)])
     edges = u0 - (u0 - u_tail) / n * template[: n + 4]
     edges[0], edges[-1] = u0, u_tail
@@ -415,7 +421,6 @@ _BW_T = _barycentric_weights(_XS[:-1])
 #: the weights of the inverse interpolant: those of the reference points (1 - x_j) / 2, which a panel's
 #: times over its span lie close to (the interpolant then passes through the panel's own (t_j, x_j), and is close)
 _BW_XS = _barycentric_weights(_XS)
-_XS_AND_ONE = np.stack([_XS, np.ones(_XS.size)], axis=1)
 _BW_H = _barycentric_weights(_X16_DOWN)
 
 
