@@ -19,6 +19,11 @@ GAMMA_PER_AXIAL = SQRT3 / 2.0
 RUNAWAY_R = 1.0 - 1e-6
 
 
+# The functions below take floats and arrays alike, and give a float the bits it has in an array:
+# squares are products, square roots correctly rounded (math.sqrt or np.sqrt), every other function
+# numpy's (Python's ** and math round differently). A case is then the same alone and in a batch.
+
+
 def _is_array(*values) -> bool:
     # A loop, not any() over a generator: this runs on every scalar call of the model.
     for v in values:
@@ -32,7 +37,11 @@ def _minimum(a, b):
 
 
 def _log(x):
-    return np.log(x) if _is_array(x) else math.log(x)
+    return np.log(x)  # numpy's for one float too: math.log rounds differently
+
+
+def _sqrt(x):
+    return np.sqrt(x) if _is_array(x) else math.sqrt(x)  # both correctly rounded: the same bits
 
 
 def _sign(x):
@@ -63,7 +72,8 @@ class ModelParameters:
     @property
     def stiffness_scale(self) -> float:
         """p_a / (1+e)^3 of Eq. (9)."""
-        return self.p_ref / (1.0 + self.void_ratio) ** 3
+        c = 1.0 + self.void_ratio
+        return self.p_ref / (c * c * c)
 
     @property
     def mu_s(self) -> float:
@@ -142,7 +152,8 @@ def quasi_static_slope(par: ModelParameters, gamma, p):
     """d q^s / d gamma at fixed p' (zero on the plateau of the cap)."""
     g = abs(gamma)
     G = shear_modulus(par, gamma, p)
-    dm = (par.m1 - par.m0) * par.gamma_r1 / (g + par.gamma_r1) ** 2
+    g_r1 = g + par.gamma_r1
+    dm = (par.m1 - par.m0) * par.gamma_r1 / (g_r1 * g_r1)
     slope = SQRT3 * G * (par.gamma_r2 / (par.gamma_r2 + g) + g * dm * _log(p / par.p_ref))
     if not par.cap_quasi_static:
         return slope
@@ -166,7 +177,7 @@ def quasi_static_turns(par: ModelParameters, p) -> np.ndarray:
         return _turns_of_one(par, p)
     gr1, gr2 = np.asarray(par.gamma_r1, dtype=float), np.asarray(par.gamma_r2, dtype=float)
     c = (par.m1 - par.m0) * gr1 * np.log(np.asarray(p, dtype=float) / par.p_ref)
-    a, b, cc = gr2 + c, gr2 * (2.0 * gr1 + c), gr2 * gr1**2
+    a, b, cc = gr2 + c, gr2 * (2.0 * gr1 + c), gr2 * (gr1 * gr1)
     with np.errstate(divide="ignore", invalid="ignore"):
         disc = b * b - 4.0 * a * cc
         half = -0.5 * (b + np.copysign(np.sqrt(np.maximum(disc, 0.0)), b))  # the root without cancellation
@@ -180,7 +191,7 @@ def quasi_static_turns(par: ModelParameters, p) -> np.ndarray:
 def _turns_of_one(par: ModelParameters, p: float) -> tuple[float, ...]:
     gr1, gr2 = par.gamma_r1, par.gamma_r2
     c = (par.m1 - par.m0) * gr1 * float(np.log(p / par.p_ref))  # numpy's log, as for many: the same bits
-    a, b, cc = gr2 + c, gr2 * (2.0 * gr1 + c), gr2 * gr1**2
+    a, b, cc = gr2 + c, gr2 * (2.0 * gr1 + c), gr2 * (gr1 * gr1)
     if a == 0.0:
         roots = (-cc / b,) if b != 0.0 else ()
     else:
@@ -201,7 +212,7 @@ def mobilized_friction(par: ModelParameters, gamma, p):
 
 def inertial_number(par: ModelParameters, rate, p):
     """I = |gamma_dot| d sqrt(rho_s / p'), Eq. (4), in SI."""
-    return abs(rate) * par.d50 * (par.particle_density / p) ** 0.5
+    return abs(rate) * par.d50 * _sqrt(par.particle_density / p)
 
 
 def rate_fraction(par: ModelParameters, rate, p):
@@ -232,7 +243,7 @@ def deviatoric_stress(par: ModelParameters, gamma, rate, p):
 
 def rate_scale(par: ModelParameters, p):
     """sqrt(p'/rho_s)/d: the rate that makes I = 1."""
-    return (p / par.particle_density) ** 0.5 / par.d50
+    return _sqrt(p / par.particle_density) / par.d50
 
 
 def stress_fraction(par: ModelParameters, gamma, q, p):
@@ -277,8 +288,9 @@ def rate_jacobian(par: ModelParameters, gamma, q, p):
     capacity = SQRT3 * par.mu1 * p - abs(qs)
     r = (q - qs) / capacity
     slope = quasi_static_slope(par, gamma, p)
-    dr = slope * (-capacity + _sign(qs) * (q - qs)) / capacity**2
-    return par.I0 / (1.0 - abs(r)) ** 2 * rate_scale(par, p) * dr
+    dr = slope * (-capacity + _sign(qs) * (q - qs)) / (capacity * capacity)
+    free = 1.0 - abs(r)
+    return par.I0 / (free * free) * rate_scale(par, p) * dr
 
 
 class ScalarRateLaw:

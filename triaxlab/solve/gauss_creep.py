@@ -38,9 +38,10 @@ _X16, _W16 = np.polynomial.legendre.leggauss(16)
 #: within this relative distance of γ_eq the rate is linear in the distance (the closed-form tail)
 TAIL = 1e-7
 MAX_LEVELS = 12
-#: the first panels' width in u: away from the creep's start the integrand varies on a scale of
-#: several units of u, where 16 nodes meet the panels' tolerance; the 8-node test halves any that do not
-PANEL_WIDTH = 2.0
+#: the first panels' width in u: one unit, where 16 nodes meet the panels' tolerance at the first level
+#: even where the rate is the direct difference q - q^s (a creep through gamma = 0, or on the cap), whose
+#: rounding next to rest wider panels' 8-node test would take for an error and halve
+PANEL_WIDTH = 1.0
 #: the panels' tolerance at most: the polynomial inside a panel is then as accurate as the preset's tightest
 PANEL_RTOL = 1e-9
 
