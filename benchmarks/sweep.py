@@ -7,6 +7,8 @@
 - scaling: `--workers 2` against `--workers 1`;
 - overhead: `--scheduler local --workers 2` (a dask LocalCluster) against `--workers 2`;
 - memory: the coordinator's peak resident memory in `--dry-run` mode at two study sizes;
+- phases: one sweep in this process on 1 and on 2 workers, timed by phase (the tasks, the
+  coordinator's CPU time meanwhile, and the finish that writes study.h5 and the index);
 - scale (`--large N`, default 100000): a real sweep of N cases against one of --cases cases, serially:
   the coordinator's peak resident memory in both (its growth is the target), the most files the
   study folder held while it ran, and the files it holds at the end.
@@ -87,6 +89,35 @@ def sweep_scale(cmd: list[str], folder: Path, n: int) -> dict:
             "study_h5_mb": (out / "study.h5").stat().st_size / 1e6}
 
 
+def phases(study: Path, out: Path, workers: int) -> dict:
+    """One sweep in this process, timed by phase: the tasks (with the coordinator's own CPU time
+    meanwhile) and the finish (study.h5 and the index)."""
+    import resource
+
+    import triaxlab.sweep as sweeping
+    from triaxlab.study import load_study
+
+    marks: dict[str, float] = {}
+    finish = sweeping._finish
+
+    def timed_finish(*args, **kwargs):
+        marks["tasks_end"] = time.perf_counter()
+        marks["cpu"] = sum(resource.getrusage(resource.RUSAGE_SELF)[:2])
+        result = finish(*args, **kwargs)
+        marks["finish"] = time.perf_counter() - marks["tasks_end"]
+        return result
+
+    loaded = load_study(study)
+    sweeping._finish = timed_finish
+    try:
+        cpu0 = sum(resource.getrusage(resource.RUSAGE_SELF)[:2])
+        t0 = time.perf_counter()
+        sweeping.sweep(loaded, out, workers=workers, progress=False)
+    finally:
+        sweeping._finish = finish
+    return {"tasks_s": marks["tasks_end"] - t0, "finish_s": marks["finish"], "coordinator_cpu_during_tasks_s": marks["cpu"] - cpu0}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--cases", type=int, default=1000)
@@ -119,6 +150,7 @@ def main() -> None:
         for n in sizes:
             s = write_study(tmp, n)
             memory[n] = peak_rss_mb(cmd + ["sweep", str(s), "-o", str(tmp / f"dry_{n}"), "--dry-run", "--quiet"])
+        timed_phases = {w: phases(study, tmp / f"phases_{w}", w) for w in (1, 2)}
         scale = {}
         if args.large:
             small, large = sweep_scale(cmd, tmp, args.cases), sweep_scale(cmd, tmp, args.large)
@@ -133,6 +165,8 @@ def main() -> None:
         "scaling_ratio": t1 / t2,
         "dask_overhead_ratio": td / t2,
         "dry_run_peak_rss_mb": memory,
+        "phases_by_workers": timed_phases,
+        "task_phase_scaling": timed_phases[1]["tasks_s"] / timed_phases[2]["tasks_s"],
         "scale": scale,
     }
     print(json.dumps(result, indent=2))

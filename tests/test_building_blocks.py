@@ -278,6 +278,26 @@ def test_the_creep_quadratures_strain_and_time_are_each_others_inverse():
     assert np.allclose(back, gamma, rtol=1e-13, atol=0)
 
 
+def test_a_creep_from_rounding_either_side_of_zero_is_the_same_creep():
+    """A start at gamma = +-1e-17 (what a step from the isotropic state may leave) is a start at 0: the same
+    times, one evaluation of the law each, where the far side's direct difference would take several."""
+    from scipy.optimize import brentq
+
+    from triaxlab.materials import load_material_file
+    from triaxlab.resources import shipped_dir
+    from triaxlab.solve.gauss_creep import GaussCreep
+
+    par = load_material_file(shipped_dir("materials") / "toyoura.yaml").model().with_options(I0=1e-12)
+    q, p = 30e6, 20e6  # the drained state of a step to 30 MPa from 10 MPa
+    gamma_eq = brentq(lambda g: model.quasi_static_stress(par, g, p) - q, 1e-9, 0.5, xtol=1e-300, rtol=1e-15)
+    times = np.logspace(-3, 5, 50)
+    at_zero = GaussCreep(par, q, p, 0.0, gamma_eq, 1e-10)
+    for gamma0 in (-1e-17, 1e-17):
+        quad = GaussCreep(par, q, p, gamma0, gamma_eq, 1e-10)
+        assert quad.evaluations == at_zero.evaluations == 1
+        np.testing.assert_allclose(quad.strain_at(times), at_zero.strain_at(times), rtol=1e-13, atol=3e-17)  # the starts differ by 1e-17
+
+
 @pytest.mark.parametrize("p", [1e2, 1e3])
 def test_the_quasi_static_strain_at_a_stress_up_to_the_cap(p):
     from types import SimpleNamespace

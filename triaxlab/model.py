@@ -129,14 +129,12 @@ def shear_modulus(par: ModelParameters, gamma, p):
     """G(gamma, p') of Eq. (9) with A(gamma) of Eq. (10)."""
     g = abs(gamma)
     A = par.A0 / (1.0 + g / par.gamma_r2)
-    # np.power, not **: for one float and for arrays the same bits (Python's pow rounds differently),
-    # so that a case's strains are the same alone and in a batch.
     return A * par.stiffness_scale * np.power(p / par.p_ref, exponent_m(par, gamma))
 
 
 def small_strain_modulus(par: ModelParameters, p):
     """G0 = G(0, p')."""
-    return par.A0 * par.stiffness_scale * (p / par.p_ref) ** par.m0
+    return par.A0 * par.stiffness_scale * np.power(p / par.p_ref, par.m0)
 
 
 def quasi_static_stress(par: ModelParameters, gamma, p):
@@ -416,7 +414,10 @@ class RestDistanceRate:
         self.scale = par.I0 * np.sqrt(p / par.particle_density) / par.d50  # rate_scale, by one sqrt for one case and many
         far = np.maximum(abs(gamma0), G) if _is_array(gamma0, G) else max(abs(gamma0), G)
         below_cap = (SQRT3 * shear_modulus(par, far, p) * far < par.M * p) if par.cap_quasi_static else True
-        self.exact = (gamma0 * gamma_eq >= 0) & (gamma_eq != 0) & below_cap
+        # A start within rounding of gamma = 0 on the other side counts as on gamma_eq's: |q^s| there is
+        # rounding too, and the direct difference, used that far from rest, is the same either way.
+        same_side = (gamma0 * gamma_eq >= 0) | (abs(gamma0) <= 1e-12 * G)
+        self.exact = same_side & (gamma_eq != 0) & below_cap
 
     def _at(self, name: str, owner):
         value = getattr(self, name)
