@@ -139,11 +139,24 @@ def small_strain_modulus(par: ModelParameters, p):
 
 def quasi_static_stress(par: ModelParameters, gamma, p):
     """q^s = sqrt(3) G gamma, bounded by |q^s| <= M p' (Eq. 6) unless the cap is switched off."""
+    if isinstance(gamma, float) and isinstance(p, float) and not par.varying:
+        return _quasi_static_stress_of_one(par, gamma, p)
     qs = SQRT3 * shear_modulus(par, gamma, p) * gamma
     if not par.cap_quasi_static:
         return qs
     limit = par.M * p
     return _sign(gamma) * _minimum(abs(qs), limit)
+
+
+def _quasi_static_stress_of_one(par: ModelParameters, gamma: float, p: float) -> float:
+    """quasi_static_stress of one float state, inline: the same operations in the same order (the same
+    bits, tested), without the calls that cost more than the arithmetic (root finders call it often)."""
+    g = abs(gamma)
+    m = par.m0 + (par.m1 - par.m0) * g / (g + par.gamma_r1)
+    qs = SQRT3 * (par.A0 / (1.0 + g / par.gamma_r2) * par.stiffness_scale * float(np.power(p / par.p_ref, m))) * gamma
+    if not par.cap_quasi_static:
+        return qs
+    return (float(gamma > 0) - float(gamma < 0)) * min(abs(qs), par.M * p)
 
 
 def quasi_static_slope(par: ModelParameters, gamma, p):
