@@ -47,10 +47,10 @@ class ConstitutiveLaw:
         """q^s: the rate-independent part of q at strain gamma and p'."""
         return model.quasi_static_stress(par, gamma, p)
 
-    def quasi_static_turns(self, par: ModelParameters, p) -> np.ndarray | None:
+    def quasi_static_turns(self, par: ModelParameters, p) -> np.ndarray | tuple[float, ...] | None:
         """Where |q^s| turns at p': the |gamma| > 0 at which it changes from rising to falling or back,
-        (..., 2) ascending and NaN-padded; None where the law does not know (the first crossing
-        of a q is then looked for on a fine grid)."""
+        (..., 2) ascending and NaN-padded (a tuple of floats for one float p'); None where the law does
+        not know (the first crossing of a q is then looked for on a fine grid)."""
         if type(self).quasi_static_stress is ConstitutiveLaw.quasi_static_stress:  # the model's q^s
             return model.quasi_static_turns(par, p)
         return None

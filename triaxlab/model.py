@@ -20,8 +20,9 @@ RUNAWAY_R = 1.0 - 1e-6
 
 
 # The functions below take floats and arrays alike, and give a float the bits it has in an array:
-# squares are products, square roots correctly rounded (math.sqrt or np.sqrt), every other function
-# numpy's (Python's ** and math round differently). A case is then the same alone and in a batch.
+# squares are products, square roots correctly rounded (math.sqrt or np.sqrt), powers, logarithms and
+# exponentials numpy's (Python's ** and math round differently). A case is then the same alone and in a
+# batch. (ScalarRateLaw, the integrator's form for one state, is the same code alone and in a batch.)
 
 
 def _is_array(*values) -> bool:
@@ -174,7 +175,7 @@ def quasi_static_slope(par: ModelParameters, gamma, p):
     return 0.0 if capped else slope
 
 
-def quasi_static_turns(par: ModelParameters, p) -> np.ndarray:
+def quasi_static_turns(par: ModelParameters, p) -> np.ndarray | tuple[float, ...]:
     """Where |q^s| turns: the |gamma| > 0 at which d|q^s|/d|gamma| changes sign at p' (the cap
     aside, which only flattens), up to two per state, ascending, NaN where there are fewer.
 

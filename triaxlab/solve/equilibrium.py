@@ -45,11 +45,11 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
     lo, hi = np.zeros((n, 3)), np.zeros((n, 2))
     turns = law.quasi_static_turns(cases, p)
     on_grid = np.full(n, turns is None)
-    if par.cap_quasi_static:  # q on the cap's plateau: every strain past its start carries it, and the grid's first one there is taken
+    if par.cap_quasi_static:  # q on the cap's plateau, carried by every strain past its start: the grid's first point
         on_grid |= np.abs(q) >= par.M * p
-    pieces = np.nonzero(~on_grid & ~at_rest)[0]
-    if pieces.size:
-        lo[pieces], hi[pieces] = _first_crossing_pieces_many(law, par, gamma0[pieces], q[pieces], p[pieces], direction[pieces], qs0[pieces] - q[pieces], turns[pieces], pieces)
+    r = np.nonzero(~on_grid & ~at_rest)[0]
+    if r.size:
+        lo[r], hi[r] = _first_crossing_pieces_many(law, par, gamma0[r], q[r], p[r], direction[r], qs0[r] - q[r], turns[r], r)
     grid_rows = np.nonzero(on_grid & ~at_rest)[0]
     steps = _EQUILIBRIUM_STEPS
     # The first sign change on the grid, a few cases at a time (the grid is large).
