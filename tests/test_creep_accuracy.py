@@ -65,7 +65,7 @@ def strain_error(par, q, p, times, gamma):
     # Samples within 1e-9 of gamma_eq (or past it): the exact solution is there too.
     near = dist < 1e-9 * gamma_eq
     far = np.nonzero(~near)[0]
-    err = np.abs(dist) / np.abs(gamma)
+    err = np.abs(dist) / np.maximum(np.abs(gamma), 1e-300)  # (a creep from gamma = 0 starts at 0)
     u = np.log(dist[far])
     t_exact = np.zeros(far.size)
     for i in range(1, far.size):
