@@ -63,23 +63,38 @@ class GaussCreep:
 
     def __init__(self, par: ModelParameters, q, p, gamma0, gamma_eq, rtol, law: ConstitutiveLaw = LAWS["unified"]):
         self.par, self.law = par, law
+        self.evaluations = 0
+        if np.size(q) == 1 and np.size(rtol) == 1 and not par.varying:
+            self._state_of_one(float(np.ravel(q)[0]), float(np.ravel(p)[0]), float(np.ravel(gamma0)[0]), float(np.ravel(gamma_eq)[0]), float(np.ravel(rtol)[0]))
+            self.single = True
+            self._panels()
+            return
         self.q, self.p, self.gamma0, self.gamma_eq = _arr(q), _arr(p), _arr(gamma0), _arr(gamma_eq)
         n = self.q.size
         self.sign = np.where(self.gamma_eq > self.gamma0, 1.0, -1.0)
-        self.evaluations = 0
         self.tol = np.minimum(np.maximum(_arr(rtol), 1e-14), PANEL_RTOL) * (1.0 if n == 1 else np.ones(n))
         start_distance = np.abs(self.gamma_eq - self.gamma0)
         self.u0 = np.log(start_distance, out=np.full(n, -np.inf), where=start_distance > 0)
         self.u_tail = np.log(np.maximum(TAIL * np.abs(self.gamma_eq), 1e-300))
-        if n == 1:  # the scalar form: the same equations, without numpy's cost per call
-            self.k = np.array([abs(float(law.rate_jacobian(par, float(self.gamma_eq[0]), float(self.q[0]), float(self.p[0]))))])
-        else:
-            self.k = np.abs(np.asarray(law.rate_jacobian(par, self.gamma_eq, self.q, self.p), dtype=float))
+        self.k = np.abs(np.asarray(law.rate_jacobian(par, self.gamma_eq, self.q, self.p), dtype=float))
         self.ok = (self.u_tail < self.u0) & (self.k > 0) & np.isfinite(self.k)
         self.rate = law.rate_near_rest(par, self.q, self.p, self.gamma0, self.gamma_eq, self.sign)
-        # One case alone is looked up without per-element case indices (the same numbers, less work).
-        self.single = n == 1
+        self.single = False
         self._panels()
+
+    def _state_of_one(self, q: float, p: float, gamma0: float, gamma_eq: float, rtol: float) -> None:
+        """__init__'s state for one case, in floats (the same bits as for many: numpy's log, and arithmetic),
+        then as arrays of one, which the lookups index; one case alone is looked up without per-element
+        case indices."""
+        sign = 1.0 if gamma_eq > gamma0 else -1.0
+        distance = abs(gamma_eq - gamma0)
+        u0 = float(np.log(distance)) if distance > 0 else -math.inf
+        u_tail = float(np.log(max(TAIL * abs(gamma_eq), 1e-300)))
+        k = abs(float(self.law.rate_jacobian(self.par, gamma_eq, q, p)))
+        state = np.array([q, p, gamma0, gamma_eq, sign, min(max(rtol, 1e-14), PANEL_RTOL), u0, u_tail, k])
+        self.q, self.p, self.gamma0, self.gamma_eq, self.sign, self.tol, self.u0, self.u_tail, self.k = (state[i : i + 1] for i in range(9))
+        self.ok = np.array([u_tail < u0 and k > 0 and math.isfinite(k)])
+        self.rate = self.law.rate_near_rest(self.par, q, p, gamma0, gamma_eq, sign)
 
     # --- the integrand and its panels ------------------------------------------------
 
