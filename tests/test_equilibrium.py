@@ -112,11 +112,16 @@ def test_a_law_of_its_own_q_s_is_searched_on_the_grid():
     assert law.quasi_static_stress(par, root, 1e5) == pytest.approx(60e3, rel=1e-12)
 
 
-def test_at_the_caps_plateau_a_strain_just_past_its_start_is_found():
-    """q = M p' is carried by every strain past the plateau's start: the first grid point there is taken."""
+def test_at_the_caps_plateau_its_start_is_found_alone_and_among_many():
+    """q = M p' is carried by every strain past the plateau's start: the start is the first to carry it."""
     par = load_material_file(shipped_dir("materials") / "yurakucho.yaml").model()
     p = 1e5  # q^s reaches M p' at about 11 % shear strain, and keeps it
     q = par.M * p
     root = equilibrium.equilibrium_strain(type("Ctx", (), {"par": par, "law": UNIFIED})(), 1e-3, q, p)
     assert model.quasi_static_stress(par, root, p) == q
-    assert model.quasi_static_stress(par, (root - 1e-3) * (1 - 0.03) + 1e-3, p) < q  # within a grid step (2.3 %)
+    assert model.quasi_static_stress(par, root * (1 - 1e-12), p) < q
+    stiffer = [dataclasses.replace(par, A0=par.A0 * f) for f in (1.0, 1.1, 1.3)]
+    many = equilibrium_strains(model.stack_parameters(stiffer), np.full(3, 1e-3), np.full(3, q), np.full(3, p))
+    alone = [_equilibrium_strain_alone(UNIFIED, s, 1e-3, q, p) for s in stiffer]
+    assert many[0] == root and np.array_equal(many, alone)
+    assert np.all(np.diff(many) < 0)  # a stiffer sand reaches the plateau sooner

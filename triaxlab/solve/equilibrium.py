@@ -45,8 +45,8 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
     lo, hi = np.zeros((n, 3)), np.zeros((n, 2))
     turns = law.quasi_static_turns(cases, p)
     on_grid = np.full(n, turns is None)
-    if par.cap_quasi_static:  # q on the cap's plateau, carried by every strain past its start: the grid's first point
-        on_grid |= np.abs(q) >= par.M * p
+    # q on the cap's plateau is carried by every strain past the plateau's start: the start is found by halving.
+    plateau = ~on_grid & (np.abs(q) >= par.M * p) if par.cap_quasi_static else np.zeros(n, bool)
     r = np.nonzero(~on_grid & ~at_rest)[0]
     if r.size:
         lo[r], hi[r] = _first_crossing_pieces_many(law, par, gamma0[r], q[r], p[r], direction[r], qs0[r] - q[r], turns[r], r)
@@ -62,7 +62,15 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
         at = np.arange(grid.shape[0])
         lo[r] = np.stack([grid[at, k - 1], g[at, k - 1], crossed.any(axis=1)], axis=1)
         hi[r] = np.stack([grid[at, k], g[at, k]], axis=1)
-    rows = np.nonzero(lo[:, 2] > 0)[0]
+    halved = np.nonzero((lo[:, 2] > 0) & plateau)[0]
+    if halved.size:
+
+        def excess(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
+            r = halved[idx]
+            return quasi_static_stress(parameters_at(par, r), x, p[r]) - q[r]
+
+        out[halved] = _halve_to_first_change_many(excess, lo[halved, 0], hi[halved, 0], np.where(qs0[halved] - q[halved] >= 0, 1.0, -1.0))
+    rows = np.nonzero((lo[:, 2] > 0) & ~plateau)[0]
     if rows.size:
 
         def residual(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -115,11 +123,11 @@ def _equilibrium_strain_alone(law: ConstitutiveLaw, par: ModelParameters, gamma0
         return gamma0
     direction = 1.0 if q > qs0 else -1.0
     turns = law.quasi_static_turns(par, p)
-    if turns is not None and not (par.cap_quasi_static and abs(q) >= par.M * p):
-        return _first_crossing_on_pieces(
-            lambda x: float(quasi_static_stress(par, x, p)) - q, lambda x: quasi_static_stress(par, x, p) - q, gamma0, direction, qs0 - q, turns
-        )
-    # Without the turns, or with q on the cap's plateau (carried by every strain past its start): the grid's first point.
+    if turns is not None:
+        plateau = par.cap_quasi_static and abs(q) >= par.M * p
+        excess, excess_on = (lambda x: float(quasi_static_stress(par, x, p)) - q), (lambda x: quasi_static_stress(par, x, p) - q)
+        return _first_crossing_on_pieces(excess, excess_on, gamma0, direction, qs0 - q, turns, first_reach=plateau)
+    # Without the turns: the first sign change on a grid of distances from the start.
     grid = gamma0 + direction * _EQUILIBRIUM_STEPS
     g = quasi_static_stress(par, grid, p) - q
     crossed = np.nonzero(np.sign(g) != (1.0 if g[0] >= 0 else -1.0))[0]
@@ -129,10 +137,11 @@ def _equilibrium_strain_alone(law: ConstitutiveLaw, par: ModelParameters, gamma0
     return illinois(lambda x: float(quasi_static_stress(par, x, p)) - q, float(grid[k - 1]), float(grid[k]), float(g[k - 1]), float(g[k]), xtol=1e-15)
 
 
-def _first_crossing_on_pieces(excess, excess_on, gamma0: float, direction: float, excess0: float, turns) -> float:
+def _first_crossing_on_pieces(excess, excess_on, gamma0: float, direction: float, excess0: float, turns, first_reach: bool = False) -> float:
     """The first root of excess(gamma) = q^s - q from gamma0 in `direction`, up to the grid's reach,
     where q^s is monotone between 0 and the turns of |q^s| (at +-turns): one sign change a piece at
-    most, so the first piece whose end changes sign holds the root. `excess_on` is excess on an array."""
+    most, so the first piece whose end changes sign holds the root. `excess_on` is excess on an array.
+    With `first_reach` (q on the cap's plateau), the first strain where excess reaches 0."""
     end = gamma0 + direction * float(_EQUILIBRIUM_STEPS[-1])
     lo, hi = min(gamma0, end), max(gamma0, end)
     cuts = [0.0] + [sign * float(t) for t in (turns if isinstance(turns, tuple) else np.ravel(turns)) if t == t for sign in (1.0, -1.0)]
@@ -151,9 +160,45 @@ def _first_crossing_on_pieces(excess, excess_on, gamma0: float, direction: float
                 if k:
                     a, fa = float(grid[k - 1]), float(values[k - 1])
                 b, fb = float(grid[k]), float(values[k])
+            if first_reach:
+                return _halve_to_first_change(excess, a, b, start_sign)
             return illinois(excess, a, b, fa, fb, xtol=1e-15)
         a, fa = b, fb
     return math.nan
+
+
+#: halvings at most of a bracket to 1e-15 of its size (about 50 are needed)
+_HALVINGS = 200
+
+
+def _halve_to_first_change(excess, a: float, b: float, start_sign: float) -> float:
+    """The first strain from a towards b where excess is no longer on start_sign's side (b is, a is not),
+    by halving: a root finder would stop anywhere on a plateau where excess is 0."""
+    for _ in range(_HALVINGS):
+        if abs(b - a) <= 1e-15 * max(abs(a), abs(b)):
+            break
+        mid = 0.5 * (a + b)
+        if excess(mid) * start_sign > 0:
+            a = mid
+        else:
+            b = mid
+    return b
+
+
+def _halve_to_first_change_many(excess, a: np.ndarray, b: np.ndarray, start_sign: np.ndarray) -> np.ndarray:
+    """_halve_to_first_change for many brackets at once, each taking exactly the scalar steps;
+    excess(x, which) evaluates the brackets `which` (indices) at x."""
+    a, b = a.copy(), b.copy()
+    live = np.arange(a.size)
+    for _ in range(_HALVINGS):
+        live = live[~(np.abs(b[live] - a[live]) <= 1e-15 * np.maximum(np.abs(a[live]), np.abs(b[live])))]
+        if not live.size:
+            break
+        mid = 0.5 * (a[live] + b[live])
+        inside = excess(mid, live) * start_sign[live] > 0
+        a[live[inside]] = mid[inside]
+        b[live[~inside]] = mid[~inside]
+    return b
 
 
 def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray, near: np.ndarray | None = None) -> np.ndarray:
