@@ -214,9 +214,8 @@ class ColumnWriter:
         self.rows.clear()
         self.n += m
 
-    def close(self, scale_name: str = "case"):
-        """Flush, make `scale_name` each file's dimension scale and attach every other column to it;
-        returns the first file's scale."""
+    def close(self, scale_name: str = "case") -> None:
+        """Flush, make `scale_name` each file's dimension scale and attach every other column to it."""
         self.flush()
         for datasets in self.files:
             scale = datasets[scale_name]
@@ -224,7 +223,6 @@ class ColumnWriter:
             for c, ds in datasets.items():
                 if c != scale_name:
                     ds.dims[0].attach_scale(scale)
-        return self.files[0][scale_name]
 
 
 def link(

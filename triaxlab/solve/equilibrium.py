@@ -69,7 +69,7 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
             r = halved[idx]
             return quasi_static_stress(parameters_at(par, r), x, p[r]) - q[r]
 
-        out[halved] = _halve_to_first_change_many(excess, lo[halved, 0], hi[halved, 0], np.where(qs0[halved] - q[halved] >= 0, 1.0, -1.0))
+        out[halved] = _halve_to_first_change(excess, lo[halved, 0], hi[halved, 0], np.where(qs0[halved] - q[halved] >= 0, 1.0, -1.0))
     rows = np.nonzero((lo[:, 2] > 0) & ~plateau)[0]
     if rows.size:
 
@@ -125,8 +125,7 @@ def _equilibrium_strain_alone(law: ConstitutiveLaw, par: ModelParameters, gamma0
     turns = law.quasi_static_turns(par, p)
     if turns is not None:
         plateau = par.cap_quasi_static and abs(q) >= par.M * p
-        excess, excess_on = (lambda x: float(quasi_static_stress(par, x, p)) - q), (lambda x: quasi_static_stress(par, x, p) - q)
-        return _first_crossing_on_pieces(excess, excess_on, gamma0, direction, qs0 - q, turns, first_reach=plateau)
+        return _first_crossing_on_pieces(lambda x: quasi_static_stress(par, x, p) - q, gamma0, direction, qs0 - q, turns, first_reach=plateau)
     # Without the turns: the first sign change on a grid of distances from the start.
     grid = gamma0 + direction * _EQUILIBRIUM_STEPS
     g = quasi_static_stress(par, grid, p) - q
@@ -137,14 +136,14 @@ def _equilibrium_strain_alone(law: ConstitutiveLaw, par: ModelParameters, gamma0
     return illinois(lambda x: float(quasi_static_stress(par, x, p)) - q, float(grid[k - 1]), float(grid[k]), float(g[k - 1]), float(g[k]), xtol=1e-15)
 
 
-def _first_crossing_on_pieces(excess, excess_on, gamma0: float, direction: float, excess0: float, turns, first_reach: bool = False) -> float:
+def _first_crossing_on_pieces(excess, gamma0: float, direction: float, excess0: float, turns, first_reach: bool = False) -> float:
     """The first root of excess(gamma) = q^s - q from gamma0 in `direction`, up to the grid's reach,
     where q^s is monotone between 0 and the turns of |q^s| (at +-turns): one sign change a piece at
-    most, so the first piece whose end changes sign holds the root. `excess_on` is excess on an array.
+    most, so the first piece whose end changes sign holds the root. `excess` takes a float or an array.
     With `first_reach` (q on the cap's plateau), the first strain where excess reaches 0."""
     end = gamma0 + direction * float(_EQUILIBRIUM_STEPS[-1])
     lo, hi = min(gamma0, end), max(gamma0, end)
-    cuts = [0.0] + [sign * float(t) for t in (turns if isinstance(turns, tuple) else np.ravel(turns)) if t == t for sign in (1.0, -1.0)]
+    cuts = [0.0] + [sign * float(t) for t in np.ravel(turns) if t == t for sign in (1.0, -1.0)]
     inside = sorted((c for c in cuts if lo < c < hi), key=lambda c: direction * (c - gamma0))
     start_sign = 1.0 if excess0 >= 0 else -1.0
     a, fa = gamma0, excess0
@@ -153,7 +152,7 @@ def _first_crossing_on_pieces(excess, excess_on, gamma0: float, direction: float
         if not fb * start_sign > 0:  # the other sign, zero, or no number
             # The piece may span decades: its first sign change on a grid narrows it for the root finder.
             grid = a + (b - a) * _PIECE_FRACTIONS
-            values = excess_on(grid)
+            values = excess(grid)
             changed = ~(values * start_sign > 0)
             if changed.any():  # (it may not, where the root is within rounding of b)
                 k = int(np.argmax(changed))
@@ -161,7 +160,7 @@ def _first_crossing_on_pieces(excess, excess_on, gamma0: float, direction: float
                     a, fa = float(grid[k - 1]), float(values[k - 1])
                 b, fb = float(grid[k]), float(values[k])
             if first_reach:
-                return _halve_to_first_change(excess, a, b, start_sign)
+                return float(_halve_to_first_change(lambda x, _: excess(x), np.array([a]), np.array([b]), np.array([start_sign]))[0])
             return illinois(excess, a, b, fa, fb, xtol=1e-15)
         a, fa = b, fb
     return math.nan
@@ -171,23 +170,11 @@ def _first_crossing_on_pieces(excess, excess_on, gamma0: float, direction: float
 _HALVINGS = 200
 
 
-def _halve_to_first_change(excess, a: float, b: float, start_sign: float) -> float:
-    """The first strain from a towards b where excess is no longer on start_sign's side (b is, a is not),
-    by halving: a root finder would stop anywhere on a plateau where excess is 0."""
-    for _ in range(_HALVINGS):
-        if abs(b - a) <= 1e-15 * max(abs(a), abs(b)):
-            break
-        mid = 0.5 * (a + b)
-        if excess(mid) * start_sign > 0:
-            a = mid
-        else:
-            b = mid
-    return b
-
-
-def _halve_to_first_change_many(excess, a: np.ndarray, b: np.ndarray, start_sign: np.ndarray) -> np.ndarray:
-    """_halve_to_first_change for many brackets at once, each taking exactly the scalar steps;
-    excess(x, which) evaluates the brackets `which` (indices) at x."""
+def _halve_to_first_change(excess, a: np.ndarray, b: np.ndarray, start_sign: np.ndarray) -> np.ndarray:
+    """For each bracket, the first strain from a towards b where excess is no longer on start_sign's side
+    (b is, a is not), by halving to 1e-15 of the bracket, each bracket stopping by its own test: a root
+    finder would stop anywhere on a plateau where excess is 0. excess(x, which) evaluates the brackets
+    `which` (indices) at x."""
     a, b = a.copy(), b.copy()
     live = np.arange(a.size)
     for _ in range(_HALVINGS):
@@ -235,7 +222,12 @@ def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray, near: np.ndarra
     # where q^s >= |q| is found by bisection (a root finder may stop anywhere on the plateau).
     plateau = rest[f_hi[rest] == 0]
     if plateau.size:
-        gamma[plateau] = _first_reach(lambda x: quasi_static_stress(par, x, p_flat[plateau]), target[plateau], hi[plateau])
+        below = np.full(plateau.size, -1.0)  # q^s < |q| at 0
+
+        def excess(x, idx):
+            return quasi_static_stress(par, x, p_flat[plateau[idx]]) - target[plateau[idx]]
+
+        gamma[plateau] = _halve_to_first_change(excess, np.zeros(plateau.size), hi[plateau], below)
     roots = np.nonzero(f_hi > 0)[0]
     if roots.size:
 
@@ -246,17 +238,3 @@ def strain_at_stress(ctx: Context, q: np.ndarray, p: np.ndarray, near: np.ndarra
 
         gamma[roots] = illinois_many(residual, lo[roots], hi[roots], f_lo[roots], f_hi[roots], xtol=1e-15)
     return sign * gamma.reshape(q.shape)
-
-
-def _first_reach(stress, target: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """The smallest strain in [0, hi] where stress(strain) >= target, by vectorised bisection."""
-    lo = np.zeros_like(target)
-    hi = hi.copy()
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        above = stress(mid) >= target
-        hi = np.where(above, mid, hi)
-        lo = np.where(above, lo, mid)
-        if np.all(hi - lo <= 1e-15 * np.maximum(hi, 1e-300)):
-            break
-    return hi
