@@ -116,12 +116,21 @@ def scipy_solve(ivp: Ivp, method: str, rtol: float, atol: float):
     return y, sol.nfev + getattr(sol, "njev", 0)
 
 
-def measure(ivps: list[Ivp], solve, repeat: int = 3):
-    best = math.inf
+def measure(ivps: list[Ivp], solve, repeat: int = 3, min_time: float = 0.02):
+    """Best mean wall time of `repeat` rounds, each round as many solves of every IVP as fill
+    `min_time` (as timeit's autorange does: a single solve of a few hundred microseconds is at the
+    mercy of one interruption), with the error and evaluations of one solve."""
+    t0 = time.perf_counter()
+    results = [solve(ivp) for ivp in ivps]
+    once = time.perf_counter() - t0
+    loops = max(1, int(min_time / max(once, 1e-9)))
+    best = once
     for _ in range(repeat):
         t0 = time.perf_counter()
-        results = [solve(ivp) for ivp in ivps]
-        best = min(best, time.perf_counter() - t0)
+        for _ in range(loops):
+            for ivp in ivps:
+                solve(ivp)
+        best = min(best, (time.perf_counter() - t0) / loops)
     err = max(float(np.max(np.abs(y - ivp.exact) / np.abs(ivp.exact))) if np.all(np.isfinite(y)) else math.inf for (y, _), ivp in zip(results, ivps))
     return best, sum(n for _, n in results), err
 
@@ -145,7 +154,7 @@ def main() -> None:
             rows.append((case, "triaxlab rtol", rtol, w, n, e))
         for method in ("LSODA", "Radau", "BDF", "DOP853"):
             for rtol in (1e-4, 1e-6, 1e-8, 1e-10):
-                w, n, e = measure(ivps, lambda ivp: scipy_solve(ivp, method, rtol, rtol * 1e-6), repeat=1 if method == "DOP853" else 3)
+                w, n, e = measure(ivps, lambda ivp: scipy_solve(ivp, method, rtol, rtol * 1e-6), repeat=1 if method == "DOP853" else 3, min_time=0.0 if method == "DOP853" else 0.02)
                 rows.append((case, f"scipy {method}", rtol, w, n, e))
     lines = ["| case | method | rtol | wall time (ms) | RHS + Jacobian evaluations | max relative error in γ |", "|---|---|---|---|---|---|"]
     for case, method, rtol, w, n, e in rows:

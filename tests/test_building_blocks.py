@@ -251,9 +251,11 @@ def test_a_creep_panels_tabled_times_integrate_polynomials_exactly():
         assert np.allclose(gc._S @ h, exact, rtol=0, atol=1e-14)
     # Between the tabled points, the barycentric form is the same polynomial.
     h = 1.0 + x**7
-    table = np.concatenate([[0.0], gc._S @ h, [gc._W16 @ h]])[None, :].repeat(3, axis=0)
+    table = np.concatenate([[0.0], gc._S @ h, [gc._W16 @ h]])[:, None].repeat(3, axis=1)
     at = np.array([0.95, 0.123, -0.77])
-    time, slope = gc._time_and_slope(at, table, h[None, :].repeat(3, axis=0))
+    # h at the upper edge from the polynomial through the nodes, then at the nodes; one panel a column.
+    assert abs(gc._L1 @ h - 2.0) < 1e-13
+    time, slope = gc._time_and_slope(at, table, np.concatenate([[gc._L1 @ h], h])[:, None].repeat(3, axis=1))
     assert np.allclose(time, (1.0 - at) + (1.0 - at**8) / 8, rtol=0, atol=1e-14)
     assert np.allclose(slope, 1.0 + at**7, rtol=0, atol=1e-13)
 

@@ -449,18 +449,19 @@ class RestDistanceRate:
         G, gr1, gr2, lnp = self._at("G", owner), self._at("gr1", owner), self._at("gr2", owner), self._at("lnp", owner)
         delta = self._at("toward", owner) * d  # |gamma_eq| - |gamma|
         g = G - delta
+        g_gr1 = g + gr1
         log_ratio = (
             -np.log1p(-delta / G)
-            + self._at("dm", owner) * gr1 * delta / ((G + gr1) * (g + gr1)) * lnp
+            + self._at("dm", owner) * gr1 * delta / ((G + gr1) * g_gr1) * lnp
             - np.log1p(delta / (gr2 + g))
         )
-        aqs = self._at("K", owner) * g / (1.0 + g / gr2) * np.exp((self._at("m0", owner) + self._at("dm", owner) * g / (g + gr1)) * lnp)
+        aqs = self._at("K", owner) * g / (1.0 + g / gr2) * np.exp((self._at("m0", owner) + self._at("dm", owner) * g / g_gr1) * lnp)
         capacity = self._at("k_mu1p", owner) - aqs
         sigma = self._at("sigma", owner)
         excess = sigma * aqs * np.expm1(log_ratio)  # q - q^s
         # Farther than |gamma_eq| / 2 from rest, 1 - d / |gamma_eq| would lose the digits the log difference
         # needs (it is infinite at a creep's start from gamma = 0), and the direct difference is the precise one.
-        far = ~(np.abs(delta) <= 0.5 * G)
+        far = ~(d <= 0.5 * G)  # |delta| = d
         if far.any():
             excess = np.where(far, self._at("q", owner) - sigma * aqs, excess)
         r = excess / capacity

@@ -52,6 +52,17 @@ def _arr(x) -> np.ndarray:
     return np.atleast_1d(np.asarray(x, dtype=float))
 
 
+def _is_one(x) -> bool:
+    return isinstance(x, float) or np.size(x) == 1
+
+
+def _float(x) -> float:
+    """The value of a float or of an array of one (np.ravel costs more than the rest of a short creep's setup)."""
+    if isinstance(x, float):
+        return float(x)
+    return float(x.reshape(-1)[0]) if isinstance(x, np.ndarray) else float(x)
+
+
 def _sub(x, where):
     """x[where], where x is per element (an array) or the same for all (a scalar: one case alone)."""
     return x if np.ndim(x) == 0 else x[where]
@@ -64,8 +75,8 @@ class GaussCreep:
     def __init__(self, par: ModelParameters, q, p, gamma0, gamma_eq, rtol, law: ConstitutiveLaw = LAWS["unified"]):
         self.par, self.law = par, law
         self.evaluations = 0
-        if np.size(q) == 1 and np.size(rtol) == 1 and not par.varying:
-            self._state_of_one(float(np.ravel(q)[0]), float(np.ravel(p)[0]), float(np.ravel(gamma0)[0]), float(np.ravel(gamma_eq)[0]), float(np.ravel(rtol)[0]))
+        if _is_one(q) and _is_one(rtol) and not par.varying:
+            self._state_of_one(_float(q), _float(p), _float(gamma0), _float(gamma_eq), _float(rtol))
             self.single = True
             self._panels()
             return
@@ -107,8 +118,13 @@ class GaussCreep:
     def _panel_sums(self, a: np.ndarray, b: np.ndarray, owner) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """On each panel [b, a] (a > b): the 8-node and the 16-node sums of ∫ h, and h at the 16 nodes
         (upper node first), all panels in one evaluation (in cache-sized pieces)."""
-        i8, i16, h16 = np.empty(a.shape), np.empty(a.shape), np.empty((a.size, _X16.size))
         # The sums are einsum's, row by row (a BLAS product's rounding depends on how many rows it has).
+        if a.size <= CHUNK // _X24.size:  # in one piece: the same operations, without the copies
+            half = 0.5 * (a - b)
+            h = self._h((0.5 * (a + b))[:, None] + half[:, None] * _X24[None, :], owner if np.ndim(owner) == 0 else owner[:, None])
+            h16 = h[:, _X8.size :]
+            return half * np.einsum("ij,j->i", h[:, : _X8.size], _W8), half * np.einsum("ij,j->i", h16, _W16), h16
+        i8, i16, h16 = np.empty(a.shape), np.empty(a.shape), np.empty((a.size, _X16.size))
         for sl in chunks(a.size, CHUNK // _X24.size):
             half = 0.5 * (a[sl] - b[sl])
             nodes = (0.5 * (a[sl] + b[sl]))[:, None] + half[:, None] * _X24[None, :]
@@ -231,13 +247,18 @@ class GaussCreep:
     def _interpolants(self, A: np.ndarray, B: np.ndarray, I: np.ndarray, H: np.ndarray) -> None:
         """Each panel's t(u) between its edges: the antiderivative of the polynomial through h at its
         16 nodes (exact at the panel's end, where it is the panel's Gauss sum), as its values at the
-        upper edge, the nodes and the lower edge, in the order of time."""
+        upper edge, the nodes and the lower edge, in the order of time, and h at the upper edge and the
+        nodes (the polynomial's value at the edge), one column a panel: the inversion's operations then run
+        along long rows, many times quicker than along a panel's 17 values."""
         self.mid, self.half = 0.5 * (A + B), 0.5 * (A - B)
-        self.node_h = H
-        t = np.empty((A.size, _XS.size))
-        t[:, 0] = 0.0
-        t[:, 1:-1] = self.half[:, None] * np.einsum("ik,jk->ij", H, _S)
-        t[:, -1] = I
+        h = np.empty((_XS.size - 1, A.size))
+        h[0] = np.einsum("ik,k->i", H, _L1)
+        h[1:] = H.T
+        self.node_h = h
+        t = np.empty((_XS.size, A.size))
+        t[0] = 0.0
+        t[1:-1] = np.einsum("jk,ik->ji", _S, H) * self.half
+        t[-1] = I
         self.node_t = t
 
     # --- t(u) and its inverse --------------------------------------------------------
@@ -278,7 +299,7 @@ class GaussCreep:
             i = self._panel_of_u(u[body], ob)
             panel = self._panel(i, ob)
             x = _clamp((u[body] - self.mid[panel]) / self.half[panel], -1.0, 1.0)
-            out[body] = self.cumulative[i] + _time(_distances(x), self.node_t[panel])
+            out[body] = self.cumulative[i] + _time(_distances(x), self.node_t[:, panel])
         return out
 
     def time(self, gamma: float, case: int = 0) -> float:
@@ -294,6 +315,8 @@ class GaussCreep:
         """γ at each time, and its distance from rest |γ_eq − γ| as the inversion found it (exact where
         γ itself rounds to γ_eq): the rate there is `rate_at(distance, owner)`."""
         times = _arr(times)
+        if self.single:
+            return self._strain_and_distance_of_one(times)
         owner = self._owner(owner, times.shape)
         u = np.empty(times.shape)
         tail = times >= self.t_tail[owner]
@@ -314,6 +337,31 @@ class GaussCreep:
             distance[start] = np.abs(self.gamma_eq - self.gamma0)[_sub(owner, start)]
         return gamma, distance
 
+    def _strain_and_distance_of_one(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """strain_and_distance_at for one case: the same steps on the same values, without per-sample case
+        lookups (one short creep is dominated by numpy's cost per call)."""
+        t_tail = self.t_tail[0]
+        body = times < t_tail
+        n_body = int(np.count_nonzero(body))
+        # The tail's closed form everywhere, the body's samples then overwritten.
+        u = self.u_tail[0] - self.k[0] * (times - t_tail)
+        if n_body:
+            # Times in order put the body first: slices then stand for the body's indices.
+            rows = None if int(np.count_nonzero(body[:n_body])) == n_body else np.nonzero(body)[0]
+            for sl in chunks(n_body, CHUNK // _XS.size):
+                part = sl if rows is None else rows[sl]
+                tb = times[part]
+                # (A body time lies below the last edge's; before the first, it is the start's, t <= 0.)
+                i = np.maximum(np.searchsorted(self.cumulative, tb, side="right") - 1, 0)
+                u[part] = self.mid[i] + self.half[i] * self._invert(tb - self.cumulative[i], i)
+        distance = np.exp(u)
+        gamma = self.gamma_eq[0] - self.sign[0] * distance
+        if times.min() <= 0:
+            start = times <= 0
+            gamma[start] = self.gamma0[0]
+            distance[start] = abs(self.gamma_eq[0] - self.gamma0[0])
+        return gamma, distance
+
     def rate_at(self, distance: np.ndarray, owner=None) -> np.ndarray:
         """The rate at each distance from rest (as `strain_and_distance_at` gives it) of case owner."""
         return self.rate(distance, self._owner(owner, np.shape(distance)))
@@ -322,24 +370,26 @@ class GaussCreep:
         """x in [-1, 1] where each panel's t reaches tau (from its upper edge), by Newton's method from the
         inverse interpolant x(t) through the tabled times; each sample's steps are its own (the same alone
         or among many)."""
-        table, nodes_h, half = self.node_t[panel], self.node_h[panel], self.half[panel]
+        table, nodes_h, half = self.node_t[:, panel], self.node_h[:, panel], self.half[panel]
         x = _inverse_guess(tau, table, _BW_XS)
         live = None  # all samples
         for _ in range(NEWTON_STEPS):
-            xl, rows_t, rows_h, rows_half, target = (x, table, nodes_h, half, tau) if live is None else (x[live], table[live], nodes_h[live], half[live], tau[live])
+            xl, rows_t, rows_h, rows_half, target = (x, table, nodes_h, half, tau) if live is None else (x[live], table[:, live], nodes_h[:, live], half[live], tau[live])
             value, slope = _time_and_slope(xl, rows_t, rows_h)
-            step = (value - target) / (rows_half * slope)
-            step[~np.isfinite(step)] = 0.0
-            x_new = _clamp(xl + step, -1.0, 1.0)
+            # Kept in the panel; a step of no number (a slope of 0) sends x to the lower edge, whence it goes on.
+            x_new = np.fmin(np.fmax(xl + (value - target) / (rows_half * slope), -1.0), 1.0)
             # Quadratic convergence: after a step under 1e-6 the error left is of order 1e-12 of the panel.
             going = np.abs(x_new - xl) > 1e-6
             if live is None:
-                x, live = x_new, np.nonzero(going)[0]
+                x = x_new
+                if not going.any():
+                    break
+                live = np.nonzero(going)[0]
             else:
                 x[live] = x_new
                 live = live[going]
-            if not live.size:
-                break
+                if not live.size:
+                    break
         return x
 
 
@@ -349,17 +399,17 @@ def _barycentric_weights(nodes: np.ndarray) -> np.ndarray:
 
 
 def _inverse_guess(s: np.ndarray, nodes: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """x at each time s (one panel a row, with its tabled times t_j), from the barycentric interpolant
+    """x at each time s (one panel a column, with its tabled times t_j), from the barycentric interpolant
     through (t_j, x_j) with the given weights (the formula is the same whatever the scale of t): t(x)
     is smooth with h > 0 on an accepted panel, so its inverse is too, and the guess is close."""
-    d = s[:, None] - nodes
+    d = s - nodes
     d[d == 0.0] = 1e-200
-    r = weights / d
-    # Row by row, in an order that does not depend on how many rows there are (a BLAS product's does):
-    # a case's result is then the same alone and in a batch.
-    top, bottom = np.einsum("ij,j->i", r, _XS), r.sum(axis=1)
-    x = np.divide(top, bottom, out=np.zeros(s.shape), where=bottom != 0.0)
-    return _clamp(np.where(np.isfinite(x), x, 0.0), -1.0, 1.0)
+    r = weights[:, None] / d
+    # Column by column, in an order that does not depend on how many columns there are (a BLAS
+    # product's does): a case's result is then the same alone and in a batch.
+    top, bottom = np.einsum("ji,j->i", r, _XS), r.sum(axis=0)
+    # In the panel (fmax and fmin take a guess of no number to its lower edge: a start like any other).
+    return np.fmin(np.fmax(np.divide(top, bottom, out=np.zeros(s.shape), where=bottom != 0.0), -1.0), 1.0)
 
 
 def _initial_edges(u0: float, u_tail: float) -> np.ndarray:
@@ -408,22 +458,23 @@ def _clamp(x, lo, hi):
 
 
 def _time_and_slope(x: np.ndarray, table: np.ndarray, nodes_h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """At each x (one panel a row): t from the panel's upper edge, and h = -dt/dx per unit half-width,
-    from the polynomials through the tabled times and through h at the nodes (barycentric formula)."""
-    d = _distances(x)
-    r = _BW_H / d[:, 1:]
-    return _time(d, table), np.einsum("ij,ij->i", r, nodes_h) / r.sum(axis=1)
+    """At each x (one panel a column): t from the panel's upper edge, and h = -dt/dx per unit half-width,
+    from the polynomials through the tabled times and through h (both barycentric on the upper edge and
+    the 16 nodes, one set of weights for both)."""
+    r = _BW_T[:, None] / _distances(x)
+    bottom = r.sum(axis=0)
+    return np.einsum("ji,ji->i", r, table[:-1]) / bottom, np.einsum("ji,ji->i", r, nodes_h) / bottom
 
 
 def _time(d: np.ndarray, table: np.ndarray) -> np.ndarray:
     """t from the upper edge at the points whose distances to the tabled points are d."""
-    r = _BW_T / d
-    return np.einsum("ij,ij->i", r, table[:, :-1]) / r.sum(axis=1)
+    r = _BW_T[:, None] / d
+    return np.einsum("ji,ji->i", r, table[:-1]) / r.sum(axis=0)
 
 
 def _distances(x: np.ndarray) -> np.ndarray:
-    """x - (the upper edge and the 16 nodes), one row per x; exactly 0 becomes tiny, which gives that node's value."""
-    d = x[:, None] - _XS[None, :-1]
+    """x - (the upper edge and the 16 nodes), one column per x; exactly 0 becomes tiny, which gives that node's value."""
+    d = x - _XS[:-1, None]
     d[d == 0.0] = 1e-200
     return d
 
@@ -437,7 +488,6 @@ _BW_T = _barycentric_weights(_XS[:-1])
 #: the weights of the inverse interpolant: those of the reference points (1 - x_j) / 2, which a panel's
 #: times over its span lie close to (the interpolant then passes through the panel's own (t_j, x_j), and is close)
 _BW_XS = _barycentric_weights(_XS)
-_BW_H = _barycentric_weights(_X16_DOWN)
 
 
 def _integration_matrix() -> np.ndarray:
@@ -450,6 +500,9 @@ def _integration_matrix() -> np.ndarray:
 
 
 _S = _integration_matrix()
+#: l_k(1): h at a panel's upper edge from the polynomial through h at its 16 nodes
+_L1 = _barycentric_weights(_X16_DOWN) / (1.0 - _X16_DOWN)
+_L1 /= _L1.sum()
 _ZERO = np.zeros(1)
 NEWTON_STEPS = 30
 
