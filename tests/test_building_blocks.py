@@ -14,7 +14,7 @@ from triaxlab.sampling import SampleClock, SampleLimit
 from triaxlab.sequencer import StageRun, stitch, stitch_many
 from triaxlab.solve.common import StageOutput, ragged, spread
 from triaxlab.solve.gauss_creep import _segment_cumsum
-from triaxlab.solve.roots import illinois, illinois_many
+from triaxlab.solve.roots import illinois, illinois_many, newton_bracketed, newton_bracketed_many
 from triaxlab.solve.rosenbrock import Rosenbrock4
 from triaxlab.yamlsource import Document
 
@@ -132,6 +132,45 @@ def test_illinois_many_takes_the_scalar_methods_steps():
     assert max(calls) == 200 and min(calls) < 200  # converged brackets drop out
     # An end that is a root already is returned as it is.
     out = illinois_many(f_many, np.array([0.0, -1.0]), np.array([1.0, 0.0]), np.array([0.0, -1.0]), np.array([1.0, 0.0]))
+    assert list(out) == [0.0, 0.0]
+
+
+def test_bracketed_newton_converges_alone_and_among_many_with_the_same_steps():
+    """Roots of x^k = c (k odd) and of a function whose slope vanishes at the root (a step leaves the
+    bracket and is halved), from brackets spanning up to ten decades on one side of 0 or across it."""
+    rng = np.random.default_rng(7)
+    n = 300
+    roots = np.where(rng.random(n) < 0.5, 1.0, -1.0) * 10 ** rng.uniform(-6, 2, n)
+    powers = rng.choice([1, 3, 5], n)
+    flat = rng.random(n) < 0.2  # f = (x - r)^3: the slope vanishes at the root
+
+    def f(i, x):
+        if flat[i]:
+            return (x - roots[i]) ** 3, 3.0 * (x - roots[i]) ** 2
+        return x ** powers[i] - roots[i] ** powers[i], powers[i] * x ** (powers[i] - 1)
+
+    span = 10 ** rng.uniform(0.01, 10, n)
+    one_side = rng.random(n) < 0.5
+    a = np.where(one_side, roots / span, roots - np.abs(roots) * rng.uniform(0.5, 5, n))
+    b = np.where(one_side, roots * 10 ** rng.uniform(0.01, 2, n), roots + np.abs(roots) * rng.uniform(0.5, 5, n))
+    fa = np.array([f(i, a[i])[0] for i in range(n)])
+    fb = np.array([f(i, b[i])[0] for i in range(n)])
+    calls = []
+
+    def f_many(x, idx):
+        calls.append(np.size(idx))
+        values = [f(i, xi) for i, xi in zip(np.atleast_1d(idx), np.atleast_1d(x))]
+        return np.array([v[0] for v in values]), np.array([v[1] for v in values])
+
+    many = newton_bracketed_many(f_many, a, b, fa, fb, xtol=1e-15)
+    alone = np.array([newton_bracketed(lambda x, i=i: f(i, x), a[i], b[i], fa[i], fb[i], xtol=1e-15) for i in range(n)])
+    assert np.array_equal(many, alone)
+    assert max(calls) == n and min(calls) < n  # converged brackets drop out
+    # A triple root is found to about the cube root of rounding; the others to rounding.
+    err = np.abs(alone - roots) / np.abs(roots)
+    assert np.all(err[~flat] < 1e-14), err[~flat].max()
+    assert np.all(err[flat] < 1e-4), err[flat].max()
+    out = newton_bracketed_many(f_many, np.array([0.0, -1.0]), np.array([1.0, 0.0]), np.array([0.0, -1.0]), np.array([1.0, 0.0]))
     assert list(out) == [0.0, 0.0]
 
 

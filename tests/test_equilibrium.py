@@ -94,9 +94,16 @@ def test_one_case_alone_and_among_many_settle_at_the_same_bits():
 def test_q_s_of_one_float_has_the_bits_of_q_s_of_an_array():
     par = load_material_file(shipped_dir("materials") / "toyoura.yaml").model()
     gamma = np.concatenate([np.logspace(-9, 0, 3000), -np.logspace(-9, 0, 3000)])
+    slopes = []
     for p in (1.0, 5e3, 1.08e5, 3e7):
         one = np.array([float(model.quasi_static_stress(par, float(x), p)) for x in gamma])
         assert np.array_equal(one, model.quasi_static_stress(par, gamma, p))
+        # With its slope (for Newton's method), below the cap and on it.
+        both = np.array([model.quasi_static_stress_and_slope(par, float(x), p) for x in gamma])
+        assert np.array_equal(both[:, 0], one)
+        assert np.array_equal(both[:, 1], model.quasi_static_slope(par, gamma, p))
+        slopes.append(both[:, 1])
+    assert np.any(np.concatenate(slopes) == 0.0) and np.any(np.concatenate(slopes) > 0.0)
 
 
 def test_a_law_of_its_own_q_s_is_searched_on_the_grid():

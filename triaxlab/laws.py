@@ -55,6 +55,10 @@ class ConstitutiveLaw:
             return model.quasi_static_turns(par, p)
         return None
 
+    def quasi_static_stress_and_slope(self, par: ModelParameters, gamma, p):
+        """(q^s, d q^s / d gamma at fixed p'), wherever quasi_static_turns is known (the model's q^s)."""
+        return model.quasi_static_stress_and_slope(par, gamma, p)
+
     def viscous_stress(self, par: ModelParameters, gamma, rate, p, qs=None):
         """q^v: the part of q carried by the strain rate."""
         raise NotImplementedError

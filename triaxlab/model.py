@@ -175,6 +175,24 @@ def quasi_static_slope(par: ModelParameters, gamma, p):
     return 0.0 if capped else slope
 
 
+def quasi_static_stress_and_slope(par: ModelParameters, gamma, p):
+    """(q^s, d q^s / d gamma) at fixed p', for Newton's method on q^s = q; the bits of
+    quasi_static_stress and quasi_static_slope, computed inline for one float state."""
+    if not (isinstance(gamma, float) and isinstance(p, float) and not par.varying):
+        return quasi_static_stress(par, gamma, p), quasi_static_slope(par, gamma, p)
+    g = abs(gamma)
+    g_r1 = g + par.gamma_r1
+    m = par.m0 + (par.m1 - par.m0) * g / g_r1
+    G = par.A0 / (1.0 + g / par.gamma_r2) * par.stiffness_scale * float(np.power(p / par.p_ref, m))
+    dm = (par.m1 - par.m0) * par.gamma_r1 / (g_r1 * g_r1)
+    slope = SQRT3 * G * (par.gamma_r2 / (par.gamma_r2 + g) + g * dm * float(np.log(p / par.p_ref)))
+    qs = SQRT3 * G * gamma
+    if not par.cap_quasi_static:
+        return qs, slope
+    limit = par.M * p
+    return (float(gamma > 0) - float(gamma < 0)) * min(abs(qs), limit), (0.0 if SQRT3 * G * g >= limit else slope)
+
+
 def quasi_static_turns(par: ModelParameters, p) -> np.ndarray | tuple[float, ...]:
     """Where |q^s| turns: the |gamma| > 0 at which d|q^s|/d|gamma| changes sign at p' (the cap
     aside, which only flattens), up to two per state, ascending, NaN where there are fewer.

@@ -10,7 +10,7 @@ import numpy as np
 from ..laws import LAWS, ConstitutiveLaw
 from ..model import ModelParameters, parameters_at
 from .common import AXIAL_STRAIN_LIMIT, CHUNK, Context, chunks, gamma_of_axial
-from .roots import illinois, illinois_many
+from .roots import illinois, illinois_many, newton_bracketed, newton_bracketed_many
 
 #: the strain beyond which no stage goes
 GAMMA_LIMIT = gamma_of_axial(AXIAL_STRAIN_LIMIT)
@@ -49,7 +49,7 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
     plateau = ~on_grid & (np.abs(q) >= par.M * p) if par.cap_quasi_static else np.zeros(n, bool)
     r = np.nonzero(~on_grid & ~at_rest)[0]
     if r.size:
-        lo[r], hi[r] = _first_crossing_pieces_many(law, par, gamma0[r], q[r], p[r], direction[r], qs0[r] - q[r], turns[r], r)
+        lo[r], hi[r] = _first_crossing_pieces_many(law, par, gamma0[r], q[r], p[r], direction[r], qs0[r] - q[r], turns[r], r, plateau[r])
     grid_rows = np.nonzero(on_grid & ~at_rest)[0]
     steps = _EQUILIBRIUM_STEPS
     # The first sign change on the grid, a few cases at a time (the grid is large).
@@ -70,7 +70,19 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
             return quasi_static_stress(parameters_at(par, r), x, p[r]) - q[r]
 
         out[halved] = _halve_to_first_change(excess, lo[halved, 0], hi[halved, 0], np.where(qs0[halved] - q[halved] >= 0, 1.0, -1.0))
-    rows = np.nonzero((lo[:, 2] > 0) & ~plateau)[0]
+    rows = np.nonzero((lo[:, 2] > 0) & ~plateau & ~on_grid)[0]
+    if rows.size:
+
+        def residual_and_slope(x: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            r = rows[idx]
+            if np.ndim(r) == 0:  # one bracket, solved by the scalar method: plain floats are far cheaper than numpy's
+                qs, slope = law.quasi_static_stress_and_slope(parameters_at(par, r), float(x), float(p[r]))
+                return float(qs) - float(q[r]), float(slope)
+            qs, slope = law.quasi_static_stress_and_slope(parameters_at(par, r), x, p[r])
+            return qs - q[r], slope
+
+        out[rows] = newton_bracketed_many(residual_and_slope, lo[rows, 0], hi[rows, 0], lo[rows, 1], hi[rows, 1], xtol=1e-15)
+    rows = np.nonzero((lo[:, 2] > 0) & ~plateau & on_grid)[0]
     if rows.size:
 
         def residual(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -83,9 +95,10 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
     return out
 
 
-def _first_crossing_pieces_many(law, par, gamma0, q, p, direction, excess0, turns, owner) -> tuple[np.ndarray, np.ndarray]:
-    """_first_crossing_on_pieces for many cases at once: each case's bracket of its first root, as
-    the rows (strain, excess, found) and (strain, excess) of equilibrium_strains."""
+def _first_crossing_pieces_many(law, par, gamma0, q, p, direction, excess0, turns, owner, first_reach) -> tuple[np.ndarray, np.ndarray]:
+    """_first_crossing_on_pieces for many cases at once: each case's bracket of its first root (its
+    piece, narrowed on the piece's grid where first_reach), as the rows (strain, excess, found) and
+    (strain, excess) of equilibrium_strains."""
     reach = float(_EQUILIBRIUM_STEPS[-1])
     end = gamma0 + direction * reach
     cuts = np.concatenate([np.zeros((gamma0.size, 1)), turns, -turns], axis=1)
@@ -103,15 +116,18 @@ def _first_crossing_pieces_many(law, par, gamma0, q, p, direction, excess0, turn
     at = np.arange(gamma0.size)
     found = changed.any(axis=1)
     a, fa, b, fb = points[at, k - 1], excess[at, k - 1], points[at, k], excess[at, k]
-    # Each piece narrowed on its grid, as for one case alone.
-    grid = a[:, None] + (b - a)[:, None] * _PIECE_FRACTIONS[None, :]
-    values = law.quasi_static_stress(parameters_at(par, owner[:, None]), grid, p[:, None] + 0.0 * grid) - q[:, None]
-    changed = ~(values * start_sign[:, None] > 0)
-    j = np.argmax(changed, axis=1)
-    narrowed = changed.any(axis=1)  # (not where the root is within rounding of b)
-    inner = narrowed & (j > 0)
-    a, fa = np.where(inner, grid[at, j - 1], a), np.where(inner, values[at, j - 1], fa)
-    b, fb = np.where(narrowed, grid[at, j], b), np.where(narrowed, values[at, j], fb)
+    # Where the first strain that reaches q is wanted, each piece narrowed on its grid, as for one case alone.
+    n = np.nonzero(first_reach)[0]
+    if n.size:
+        grid = a[n, None] + (b[n] - a[n])[:, None] * _PIECE_FRACTIONS[None, :]
+        values = law.quasi_static_stress(parameters_at(par, owner[n, None]), grid, p[n, None] + 0.0 * grid) - q[n, None]
+        changed = ~(values * start_sign[n, None] > 0)
+        j = np.argmax(changed, axis=1)
+        narrowed = changed.any(axis=1)  # (not where the root is within rounding of b)
+        inner = narrowed & (j > 0)
+        at = np.arange(n.size)
+        a[n], fa[n] = np.where(inner, grid[at, j - 1], a[n]), np.where(inner, values[at, j - 1], fa[n])
+        b[n], fb[n] = np.where(narrowed, grid[at, j], b[n]), np.where(narrowed, values[at, j], fb[n])
     return np.stack([a, fa, found], axis=1), np.stack([b, fb], axis=1)
 
 
@@ -125,7 +141,14 @@ def _equilibrium_strain_alone(law: ConstitutiveLaw, par: ModelParameters, gamma0
     turns = law.quasi_static_turns(par, p)
     if turns is not None:
         plateau = par.cap_quasi_static and abs(q) >= par.M * p
-        return _first_crossing_on_pieces(lambda x: quasi_static_stress(par, x, p) - q, gamma0, direction, qs0 - q, turns, first_reach=plateau)
+        if plateau:
+            return _first_crossing_on_pieces(lambda x: quasi_static_stress(par, x, p) - q, gamma0, direction, qs0 - q, turns, first_reach=True)
+
+        def excess_and_slope(x: float) -> tuple[float, float]:
+            qs, slope = law.quasi_static_stress_and_slope(par, x, p)
+            return qs - q, slope
+
+        return _first_crossing_on_pieces(lambda x: quasi_static_stress(par, x, p) - q, gamma0, direction, qs0 - q, turns, excess_and_slope=excess_and_slope)
     # Without the turns: the first sign change on a grid of distances from the start.
     grid = gamma0 + direction * _EQUILIBRIUM_STEPS
     g = quasi_static_stress(par, grid, p) - q
@@ -136,32 +159,36 @@ def _equilibrium_strain_alone(law: ConstitutiveLaw, par: ModelParameters, gamma0
     return illinois(lambda x: float(quasi_static_stress(par, x, p)) - q, float(grid[k - 1]), float(grid[k]), float(g[k - 1]), float(g[k]), xtol=1e-15)
 
 
-def _first_crossing_on_pieces(excess, gamma0: float, direction: float, excess0: float, turns, first_reach: bool = False) -> float:
+def _first_crossing_on_pieces(excess, gamma0: float, direction: float, excess0: float, turns, first_reach: bool = False, excess_and_slope=None) -> float:
     """The first root of excess(gamma) = q^s - q from gamma0 in `direction`, up to the grid's reach,
     where q^s is monotone between 0 and the turns of |q^s| (at +-turns): one sign change a piece at
-    most, so the first piece whose end changes sign holds the root. `excess` takes a float or an array.
-    With `first_reach` (q on the cap's plateau), the first strain where excess reaches 0."""
+    most, so the first piece whose end changes sign holds the root, which Newton's method finds
+    (excess_and_slope gives excess and its slope). `excess` takes a float or an array. With
+    `first_reach` (q on the cap's plateau), the first strain where excess reaches 0."""
     end = gamma0 + direction * float(_EQUILIBRIUM_STEPS[-1])
     lo, hi = min(gamma0, end), max(gamma0, end)
-    cuts = [0.0] + [sign * float(t) for t in np.ravel(turns) if t == t for sign in (1.0, -1.0)]
+    cuts = [0.0]
+    for t in turns if isinstance(turns, tuple) else np.ravel(turns):
+        if t == t:
+            cuts += [float(t), -float(t)]
     inside = sorted((c for c in cuts if lo < c < hi), key=lambda c: direction * (c - gamma0))
     start_sign = 1.0 if excess0 >= 0 else -1.0
     a, fa = gamma0, excess0
     for b in inside + [end]:
         fb = excess(b)
         if not fb * start_sign > 0:  # the other sign, zero, or no number
-            # The piece may span decades: its first sign change on a grid narrows it for the root finder.
+            if not first_reach:
+                return newton_bracketed(excess_and_slope, a, b, fa, fb, xtol=1e-15)
+            # The piece may span decades: its first sign change on a grid narrows it for the halving.
             grid = a + (b - a) * _PIECE_FRACTIONS
             values = excess(grid)
             changed = ~(values * start_sign > 0)
             if changed.any():  # (it may not, where the root is within rounding of b)
                 k = int(np.argmax(changed))
                 if k:
-                    a, fa = float(grid[k - 1]), float(values[k - 1])
-                b, fb = float(grid[k]), float(values[k])
-            if first_reach:
-                return float(_halve_to_first_change(lambda x, _: excess(x), np.array([a]), np.array([b]), np.array([start_sign]))[0])
-            return illinois(excess, a, b, fa, fb, xtol=1e-15)
+                    a = float(grid[k - 1])
+                b = float(grid[k])
+            return float(_halve_to_first_change(lambda x, _: excess(x), np.array([a]), np.array([b]), np.array([start_sign]))[0])
         a, fa = b, fb
     return math.nan
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Callable
 
 import numpy as np
@@ -87,4 +88,101 @@ def illinois_many(
         side[idx[to_b]] = -1
         side[idx[to_a]] = 1
     root[active] = last[active]
+    return root
+
+
+def newton_bracketed(fn: Callable[[float], tuple[float, float]], a: float, b: float, fa: float, fb: float, *, xtol: float = 1e-15, maxiter: int = 200) -> float:
+    """Root of a smooth fn in [a, b] (fa = fn(a), fb = fn(b) of opposite signs, or one of them zero) by
+    Newton's method from a, fn(x) giving (value, slope). A step that would leave the bracket is replaced
+    by halving it (geometrically where it spans more than a factor of 4 on one side of 0, as a creep's
+    piece may span decades). Stops where a Newton step is below xtol·|x| (quadratic convergence leaves
+    far less than that) or the bracket is below xtol·|x|."""
+    if fa == 0.0:
+        return a
+    if fb == 0.0:
+        return b
+    lo, hi, f_lo = a, b, fa  # lo: the end on fa's side
+    x = a
+    fx, slope = fn(a)
+    for _ in range(maxiter):
+        newton = slope != 0.0 and slope == slope
+        x_new = x - fx / slope if newton else math.nan
+        if not min(lo, hi) < x_new < max(lo, hi):
+            newton = False
+            x_new = _halfway(lo, hi)
+        elif abs(x_new - x) <= xtol * abs(x_new):
+            return x_new
+        f_new, slope = fn(x_new)
+        if f_new == 0.0:
+            return x_new
+        if (f_new > 0.0) == (f_lo > 0.0):
+            lo, f_lo = x_new, f_new
+        else:
+            hi = x_new
+        if abs(hi - lo) <= xtol * max(abs(lo), abs(hi)):
+            return x_new
+        x, fx = x_new, f_new
+    return x
+
+
+def _halfway(lo: float, hi: float) -> float:
+    small, large = sorted((abs(lo), abs(hi)))
+    if lo * hi > 0.0 and large > 4.0 * small:
+        return math.copysign(math.sqrt(small * large), lo)
+    return 0.5 * (lo + hi)
+
+
+def newton_bracketed_many(
+    fn: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
+    a: np.ndarray,
+    b: np.ndarray,
+    fa: np.ndarray,
+    fb: np.ndarray,
+    *,
+    xtol: float = 1e-15,
+    maxiter: int = 200,
+) -> np.ndarray:
+    """`newton_bracketed` for many brackets at once, each element taking exactly the scalar method's steps
+    (fn(x, which) evaluates the brackets `which`, indices, at x). One bracket is solved by the scalar
+    method itself (fn(x, 0) with a float x), where numpy's overhead per step would dominate."""
+    if np.size(a) == 1:
+        one = lambda x: tuple(float(v) for v in fn(x, 0))  # noqa: E731
+        return np.array([newton_bracketed(one, float(np.ravel(a)[0]), float(np.ravel(b)[0]), float(np.ravel(fa)[0]), float(np.ravel(fb)[0]), xtol=xtol, maxiter=maxiter)])
+    a, b = np.array(a, dtype=float), np.array(b, dtype=float)
+    fa, fb = np.asarray(fa, dtype=float), np.asarray(fb, dtype=float)
+    root = np.where(fa == 0.0, a, b)
+    live = np.nonzero((fa != 0.0) & (fb != 0.0))[0]
+    lo, hi, f_lo = a.copy(), b.copy(), fa.copy()
+    x = a.copy()
+    fx, slope = np.zeros(a.shape), np.zeros(a.shape)
+    if live.size:
+        fx[live], slope[live] = fn(x[live], live)
+    for _ in range(maxiter):
+        if not live.size:
+            break
+        X, FX, S, LO, HI = x[live], fx[live], slope[live], lo[live], hi[live]
+        newton = (S != 0.0) & (S == S)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_new = np.where(newton, X - FX / np.where(newton, S, 1.0), np.nan)
+        inside = (np.minimum(LO, HI) < x_new) & (x_new < np.maximum(LO, HI))
+        small, large = np.minimum(np.abs(LO), np.abs(HI)), np.maximum(np.abs(LO), np.abs(HI))
+        geometric = (LO * HI > 0.0) & (large > 4.0 * small)
+        halfway = np.where(geometric, np.copysign(np.sqrt(small * large), LO), 0.5 * (LO + HI))
+        x_new = np.where(inside, x_new, halfway)
+        converged = inside & (np.abs(x_new - X) <= xtol * np.abs(x_new))
+        root[live[converged]] = x_new[converged]
+        go = ~converged
+        live, x_new, LO, HI, F_LO = live[go], x_new[go], LO[go], HI[go], f_lo[live[go]]
+        if not live.size:
+            break
+        f_new, s_new = (np.asarray(v, dtype=float) for v in fn(x_new, live))
+        same = (f_new > 0.0) == (F_LO > 0.0)
+        LO, F_LO = np.where(same, x_new, LO), np.where(same, f_new, F_LO)
+        HI = np.where(same, HI, x_new)
+        lo[live], hi[live], f_lo[live] = LO, HI, F_LO
+        stop = (f_new == 0.0) | (np.abs(HI - LO) <= xtol * np.maximum(np.abs(LO), np.abs(HI)))
+        root[live[stop]] = x_new[stop]
+        x[live], fx[live], slope[live] = x_new, f_new, s_new
+        live = live[~stop]
+    root[live] = x[live]
     return root
