@@ -60,7 +60,8 @@ def result_of(protocol: Protocol, runs: list[StageRun], ctx: Context, data: dict
             data.update(specimen_fields(protocol.specimen, data))
     if not protocol.cyclic:
         data = {k: v for k, v in data.items() if k != "cycle"}
-    stages = [_record(run, data, ctx.par.I0) for run in runs]
+    rows = _stage_rows(data["stage"], runs)
+    stages = [_record(run, data, ctx.par.I0, sel) for run, sel in zip(runs, rows)]
     # Built when first read (writing the file reads it), stamped with the time of the run.
     attrs = functools.partial(provenance_of, protocol, created=run_time()) if provenance else {}
     return Result(data, stages, attrs, warnings=list(protocol.warnings))
@@ -151,23 +152,38 @@ def viscous_share(data: dict[str, np.ndarray], sel: np.ndarray, strain_controlle
     first stage). Under strain control a jump of q at the stage's start is a change
     of the viscous part alone (a rate jump, a relaxation's drop to q^s), and counts.
     """
-    idx = np.nonzero(sel)[0]
-    if not idx.size:
-        return 0.0
+    if isinstance(sel, slice):  # consecutive samples
+        if sel.start >= sel.stop:
+            return 0.0
+        first, idx = sel.start, slice(max(sel.start - 1, 0), sel.stop)
+    else:
+        idx = np.nonzero(sel)[0]
+        if not idx.size:
+            return 0.0
+        first = int(idx[0])
+        if first > 0:
+            idx = np.concatenate([[first - 1], idx])
     jump = 0.0
-    if idx[0] > 0:
-        if strain_controlled:
-            jump = abs(float(data["deviatoric_stress"][idx[0]] - data["deviatoric_stress"][idx[0] - 1]))
-        idx = np.concatenate([[idx[0] - 1], idx])
+    if first > 0 and strain_controlled:
+        jump = abs(float(data["deviatoric_stress"][first] - data["deviatoric_stress"][first - 1]))
     top = float(np.max(np.abs(data["deviatoric_stress"][idx])))
     if top == 0.0:
         return 0.0
     return max(float(np.max(np.abs(data["viscous_stress"][idx]))), jump) / top
 
 
-def _record(run, data: dict[str, np.ndarray], I0: float) -> StageRecord:
+def _stage_rows(stage: np.ndarray, runs) -> list:
+    """Each run's samples: a slice where the stages follow in order (as a run's do), else a mask."""
+    indices = [run.index for run in runs]
+    if stage.size < 2 or bool(np.all(stage[1:] >= stage[:-1])):
+        starts = np.searchsorted(stage, indices, side="left").tolist()
+        stops = np.searchsorted(stage, indices, side="right").tolist()
+        return [slice(a, b) for a, b in zip(starts, stops)]
+    return [stage == i for i in indices]
+
+
+def _record(run, data: dict[str, np.ndarray], I0: float, sel) -> StageRecord:
     out = run.output
-    sel = data["stage"] == run.index
     I = data["inertial_number"][sel]
     if out.t.size:
         t_end, gamma, q, _ = out.end

@@ -102,7 +102,10 @@ def solve_creep_many(cases: Cases, stages: list[Stage], states: list[State]) -> 
     g0 = np.array([states[k].gamma for k in ks])
     qv, pv = np.array([x[1] for x in pending]), np.array([x[2] for x in pending])
     # The law's limits, for all cases at once; the reason only where one is reached.
-    near = cases.law.limited(parameters_at(cases.par, ks), g0, qv, pv)
+    if len(pending) == 1 and not cases.par.varying:  # one state in floats: numpy's cost per call is most of it
+        near = [bool(cases.law.limited(cases.par, float(g0[0]), float(qv[0]), float(pv[0])))]
+    else:
+        near = cases.law.limited(parameters_at(cases.par, ks), g0, qv, pv)
     keep = []
     for j, ((k, q, p, _), flagged) in enumerate(zip(pending, near)):
         invalid = cases.ctxs[k].law.limit_at(cases.ctxs[k].par, states[k].gamma, q, p) if flagged else None
@@ -207,7 +210,10 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
         plans.append((j, times, reason))
     if not plans:
         return outputs
-    times, owner, offsets = ragged([t for _, t, _ in plans], [j for j, _, _ in plans])
+    if quad.single:  # one case looks up no owners
+        times, owner, offsets = plans[0][1], None, np.array([0, plans[0][1].size])
+    else:
+        times, owner, offsets = ragged([t for _, t, _ in plans], [j for j, _, _ in plans])
     gamma, distance = quad.strain_and_distance_at(times, owner)
     for i, (j, _, _) in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
@@ -218,7 +224,7 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
     # The rate from the distance to rest: exact to the last sample, where q - q^s at the rounded strain is noise.
     rate = np.empty(gamma.size)
     for sl in chunks(gamma.size):
-        rate[sl] = quad.rate_at(distance[sl], owner[sl])
+        rate[sl] = quad.rate_at(distance[sl], None if owner is None else owner[sl])
     for i, (j, t, reason) in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
         rj = rate[sl]
