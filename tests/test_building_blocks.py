@@ -279,6 +279,28 @@ def test_the_drained_newton_residual_is_the_law(cap, viscous):
     assert np.allclose(dh, (h_up - h_down) / (2 * step), rtol=1e-5, atol=1e-6)
 
 
+@pytest.mark.parametrize("cap", [True, False])
+@pytest.mark.parametrize("viscous", [True, False])
+def test_one_drained_sample_in_floats_has_the_bits_of_one_among_many(cap, viscous):
+    """stress_at_rate for one sample (a float iteration) against the same sample in an array, from
+    strains on both sides of 0 to the cap's plateau, rates of either sign, and with a starting guess."""
+    rng = np.random.default_rng(11)
+    par = model.ModelParameters(0.7, 1.6e-4, 2650.0, 1.3, 1000.0, 2e-3, 5e-3, 0.5, 1.0, 101325.0, 1.2, 1e-7, viscous=viscous, cap_quasi_static=cap)
+    n = 400
+    gamma = rng.choice([-1.0, 1.0], n) * 10 ** rng.uniform(-8, -0.5, n)
+    gamma[:3] = 0.0
+    rate = rng.choice([-1.0, 1.0], n) * 10 ** rng.uniform(-9, 0, n)
+    sigma3 = 10 ** rng.uniform(1, 7, n)
+    guess = (rng.random(n) < 0.3) * rng.uniform(-1, 2, n) * sigma3
+    for i in range(n):
+        path = model.StressPath("drained", float(sigma3[i]))
+        q_guess = np.array([guess[i]]) if guess[i] else None
+        one = model.stress_at_rate(par, path, np.array([gamma[i]]), float(rate[i]), q_guess=q_guess)
+        pair = model.stress_at_rate(par, path, np.array([gamma[i], gamma[i]]), float(rate[i]), q_guess=None if q_guess is None else np.repeat(q_guess, 2))
+        assert one.shape == (1,)
+        assert np.array_equal(one, pair[:1], equal_nan=True), (gamma[i], rate[i], sigma3[i], guess[i])
+
+
 def test_a_creep_panels_tabled_times_integrate_polynomials_exactly():
     from triaxlab.solve import gauss_creep as gc
 

@@ -525,6 +525,11 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
     each sample stopping by its own test.
     """
     gamma = np.asarray(gamma, dtype=float)
+    if gamma.size == 1 and path.kind == "drained" and not par.varying and np.size(path.confining) == 1 and np.size(rate) == 1:
+        # One sample: the same iteration in floats (numpy's cost per call on one value is most of it).
+        guess = None if q_guess is None else float(np.ravel(q_guess)[0])
+        value = _drained_stress_of_one(par, float(np.ravel(path.confining)[0]), float(gamma.reshape(-1)[0]), float(np.ravel(rate)[0]), guess)
+        return np.full(gamma.shape, value)
     rate = np.broadcast_to(np.asarray(rate, dtype=float), gamma.shape)
     if path.kind != "drained":
         return deviatoric_stress(par, gamma, rate, path.p(0.0 * gamma))
@@ -568,6 +573,52 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
         return q
     out[active] = q
     return out
+
+
+def _drained_stress_of_one(par: ModelParameters, sigma3: float, gamma: float, rate: float, q_guess: float | None) -> float:
+    """stress_at_rate's drained Newton iteration for one float sample: the operations of
+    _DrainedResidual and of the loop, in the same order (the same bits, tested)."""
+    g = abs(gamma)
+    sign_g = float(gamma > 0) - float(gamma < 0)
+    qs_factor = SQRT3 * par.A0 / (1.0 + g / par.gamma_r2) * par.stiffness_scale * g
+    m = par.m0 + (par.m1 - par.m0) * g / (g + par.gamma_r1)
+    sign_r = float(rate > 0) - float(rate < 0)
+    I_factor = abs(rate) * par.d50 * par.particle_density**0.5
+    k_mu1, M, I0, p_ref = SQRT3 * par.mu1, par.M, par.I0, par.p_ref
+    cap, viscous = par.cap_quasi_static, par.viscous
+    q = float(quasi_static_stress(par, gamma, sigma3 + 0.0 * gamma)) if q_guess is None else q_guess
+    q_floor = -3.0 * sigma3 * (1.0 - 1e-12)
+    q = max(q, 0.5 * q_floor)
+    scale = max(sigma3, 1e-300)
+    for _ in range(100):
+        p = sigma3 + q / 3.0
+        qs_free = qs_factor * float(np.exp(m * float(np.log(p / p_ref))))
+        d_aqs = qs_free * m / p
+        aqs = qs_free
+        if cap:
+            limit = M * p
+            if qs_free >= limit:
+                aqs, d_aqs = limit, M
+        h = q - sign_g * aqs
+        dh_dp = sign_g * d_aqs
+        if viscous:
+            I = I_factor / math.sqrt(p)
+            I0_plus_I = I0 + I
+            r = I / I0_plus_I
+            capacity = k_mu1 * p - aqs
+            h = h - capacity * r * sign_r
+            dr_dp = -I0 / (I0_plus_I * I0_plus_I) * I / (2.0 * p)
+            dh_dp = dh_dp + sign_r * ((k_mu1 - d_aqs) * r + capacity * dr_dp)
+        dh = 1.0 - dh_dp / 3.0
+        dh = dh if dh > 1e-3 else 1e-3  # as np.fmax: 1e-3 for NaN too
+        q_new = q - h / dh
+        if q_new <= q_floor:
+            q_new = 0.5 * (q + q_floor)
+        done = abs(q_new - q) <= NEWTON_RTOL * (abs(q_new) + scale)
+        q = q_new
+        if done:
+            break
+    return q
 
 
 #: Newton's iteration stops a sample where its step is at rounding
