@@ -521,8 +521,9 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
     """Solve q = q^s(gamma, p'(q)) + q^v(gamma, rate, p'(q)) for q (strain control).
 
     Explicit for constant p'. Drained: a vectorised Newton iteration on the
-    scalar residual, which is monotone in q for M < 3, solved to 1e-13 relative,
-    each sample stopping by its own test.
+    scalar residual, which is monotone in q for M < 3, solved to 1e-13 relative
+    (of |q| + sigma3), each sample stopping by its own test: where its step is below
+    NEWTON_RTOL, or where, converging quadratically, the next step would be.
     """
     gamma = np.asarray(gamma, dtype=float)
     if gamma.size == 1 and path.kind == "drained" and not par.varying and np.size(path.confining) == 1 and np.size(rate) == 1:
@@ -545,6 +546,7 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
     # thousands gives the same bits.
     out = active = None
     frozen: np.ndarray | bool = False
+    last_step = np.full(q.shape, np.nan)  # no step yet: the quadratic test cannot pass
     for _ in range(100):
         h, dh = law(q)
         dh = np.fmax(dh, 1e-3)  # dh where above 1e-3, else 1e-3 (NaN included)
@@ -555,7 +557,12 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
             q_new = np.where(below, 0.5 * (q + q_floor), q_new)
         if frozen is not False:
             q_new = np.where(frozen, q, q_new)
-        done = frozen | (np.abs(q_new - q) <= NEWTON_RTOL * (np.abs(q_new) + scale))
+        step = np.abs(q_new - q)
+        tol = NEWTON_RTOL * (np.abs(q_new) + scale)
+        # Converged where the step is at the tolerance, or where the next one would be: Newton's steps
+        # shrink quadratically (s' = K s^2, K as the last two steps give it), so the next is s^3 / s_last^2.
+        done = frozen | (step <= tol) | ((step * step * step <= tol * (last_step * last_step)) & (last_step <= 1e12 * tol) & (step <= 1e-3 * last_step))
+        last_step = step
         q = q_new
         if bool(done.all()):
             break
@@ -565,7 +572,7 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
                 q_floor, scale = (np.broadcast_to(x, q.shape) for x in (q_floor, scale))
             out[active] = q
             keep = np.nonzero(~done)[0]
-            law, q, q_floor, scale, active = law.take(keep), q[keep], q_floor[keep], scale[keep], active[keep]
+            law, q, q_floor, scale, active, last_step = law.take(keep), q[keep], q_floor[keep], scale[keep], active[keep], last_step[keep]
             frozen = False
         else:
             frozen = done
@@ -590,6 +597,7 @@ def _drained_stress_of_one(par: ModelParameters, sigma3: float, gamma: float, ra
     q_floor = -3.0 * sigma3 * (1.0 - 1e-12)
     q = max(q, 0.5 * q_floor)
     scale = max(sigma3, 1e-300)
+    last_step = math.nan
     for _ in range(100):
         p = sigma3 + q / 3.0
         qs_free = qs_factor * float(np.exp(m * float(np.log(p / p_ref))))
@@ -614,14 +622,17 @@ def _drained_stress_of_one(par: ModelParameters, sigma3: float, gamma: float, ra
         q_new = q - h / dh
         if q_new <= q_floor:
             q_new = 0.5 * (q + q_floor)
-        done = abs(q_new - q) <= NEWTON_RTOL * (abs(q_new) + scale)
+        step = abs(q_new - q)
+        tol = NEWTON_RTOL * (abs(q_new) + scale)
+        done = step <= tol or (step * step * step <= tol * (last_step * last_step) and last_step <= 1e12 * tol and step <= 1e-3 * last_step)
+        last_step = step
         q = q_new
         if done:
             break
     return q
 
 
-#: Newton's iteration stops a sample where its step is at rounding
+#: Newton's iteration stops a sample where its step (or the next, as the last two steps foretell it) is at rounding
 NEWTON_RTOL = 1e-14
 #: samples from which dropping the stopped ones pays for the copying (below it they are held)
 NEWTON_COMPACT = 4096
