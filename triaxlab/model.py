@@ -560,9 +560,11 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
         step = np.abs(q_new - q)
         tol = NEWTON_RTOL * (np.abs(q_new) + scale)
         # Converged where the step is at the tolerance, or where the next one would be: Newton's steps
-        # shrink quadratically (s' = K s^2, K as the last two steps give it), so the next is s^3 / s_last^2.
-        done = frozen | (step <= tol) | ((step * step * step <= tol * (last_step * last_step)) & (last_step <= 1e12 * tol) & (step <= 1e-3 * last_step))
-        last_step = step
+        # shrink quadratically (s' = K s^2, K as the last two steps give it), so the next is s c^2 with
+        # c = s / s_last, once the steps are small and contracting.
+        c = step / last_step
+        done = frozen | (step <= tol) | ((step * c * c <= tol) & (c <= 1e-3) & (last_step <= 1e12 * tol))
+        last_step = step + 1e-300  # never 0 (a step of 0 is done): the contraction is a plain division
         q = q_new
         if bool(done.all()):
             break
@@ -615,7 +617,7 @@ def _drained_stress_of_one(par: ModelParameters, sigma3: float, gamma: float, ra
             r = I / I0_plus_I
             capacity = k_mu1 * p - aqs
             h = h - capacity * r * sign_r
-            dr_dp = -I0 / (I0_plus_I * I0_plus_I) * I / (2.0 * p)
+            dr_dp = r * (r - 1.0) / (2.0 * p)
             dh_dp = dh_dp + sign_r * ((k_mu1 - d_aqs) * r + capacity * dr_dp)
         dh = 1.0 - dh_dp / 3.0
         dh = dh if dh > 1e-3 else 1e-3  # as np.fmax: 1e-3 for NaN too
@@ -624,8 +626,9 @@ def _drained_stress_of_one(par: ModelParameters, sigma3: float, gamma: float, ra
             q_new = 0.5 * (q + q_floor)
         step = abs(q_new - q)
         tol = NEWTON_RTOL * (abs(q_new) + scale)
-        done = step <= tol or (step * step * step <= tol * (last_step * last_step) and last_step <= 1e12 * tol and step <= 1e-3 * last_step)
-        last_step = step
+        c = step / last_step
+        done = step <= tol or (step * c * c <= tol and c <= 1e-3 and last_step <= 1e12 * tol)
+        last_step = step + 1e-300
         q = q_new
         if done:
             break
@@ -688,6 +691,6 @@ class _DrainedResidual:
             r = I / I0_plus_I
             capacity = self.k_mu1 * p - aqs
             h = h - capacity * r * self.sign_r
-            dr_dp = -self.I0 / I0_plus_I**2 * I / (2.0 * p)
+            dr_dp = r * (r - 1.0) / (2.0 * p)  # -I0 I / (2 p (I0 + I)^2)
             dh_dp = dh_dp + self.sign_r * ((self.k_mu1 - d_aqs) * r + capacity * dr_dp)
         return h, 1.0 - dh_dp / 3.0
