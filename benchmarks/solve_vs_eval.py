@@ -22,13 +22,20 @@ from triaxlab.protocol import load_protocol
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def best(fn, repeat: int = 5) -> float:
-    times = []
+def best(fn, repeat: int = 5, min_time: float = 0.02) -> float:
+    """The best mean time of `repeat` rounds, each of as many calls as fill min_time (as timeit's
+    autorange does: one call of well under a millisecond is at the mercy of one interruption)."""
+    t0 = time.perf_counter()
+    fn()
+    once = time.perf_counter() - t0
+    loops = max(1, int(min_time / max(once, 1e-9)))
+    result = once
     for _ in range(repeat):
         t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        for _ in range(loops):
+            fn()
+        result = min(result, (time.perf_counter() - t0) / loops)
+    return result
 
 
 def main() -> None:

@@ -614,7 +614,7 @@ def _drained_stress_of_one(par: ModelParameters, sigma3: float, gamma: float, ra
         if viscous:
             I = I_factor / math.sqrt(p)
             I0_plus_I = I0 + I
-            r = I / I0_plus_I
+            r = I / I0_plus_I if I0_plus_I != 0.0 else math.nan  # (as an array's 0 / 0)
             capacity = k_mu1 * p - aqs
             h = h - capacity * r * sign_r
             dr_dp = r * (r - 1.0) / (2.0 * p)

@@ -351,7 +351,7 @@ class GaussCreep:
             for sl in chunks(n_body, CHUNK // _XS.size):
                 part = sl if rows is None else rows[sl]
                 tb = times[part]
-                # (A body time lies below the last edge's; before the first, it is the start's, t <= 0.)
+                # A body time comes before the last edge's, so only a time <= 0 (the start's) needs a bound.
                 i = np.maximum(np.searchsorted(self.cumulative, tb, side="right") - 1, 0)
                 u[part] = self.mid[i] + self.half[i] * self._invert(tb - self.cumulative[i], i)
         distance = np.exp(u)

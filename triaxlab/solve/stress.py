@@ -102,10 +102,7 @@ def solve_creep_many(cases: Cases, stages: list[Stage], states: list[State]) -> 
     g0 = np.array([states[k].gamma for k in ks])
     qv, pv = np.array([x[1] for x in pending]), np.array([x[2] for x in pending])
     # The law's limits, for all cases at once; the reason only where one is reached.
-    if len(pending) == 1 and not cases.par.varying:  # one state in floats: numpy's cost per call is most of it
-        near = [bool(cases.law.limited(cases.par, float(g0[0]), float(qv[0]), float(pv[0])))]
-    else:
-        near = cases.law.limited(parameters_at(cases.par, ks), g0, qv, pv)
+    near = cases.law.limited(parameters_at(cases.par, ks), g0, qv, pv)
     keep = []
     for j, ((k, q, p, _), flagged) in enumerate(zip(pending, near)):
         invalid = cases.ctxs[k].law.limit_at(cases.ctxs[k].par, states[k].gamma, q, p) if flagged else None
