@@ -402,3 +402,27 @@ def test_the_integrator_is_of_order_four_with_the_time_slope_given():
     errors = [abs(Rosenbrock4(f, jac, rtol=1, atol=1, autonomous=False, jac_and_time_slope=slopes).fixed_steps(0.0, y0, T, n) - exact) for n in (20, 40, 80, 160)]
     orders = [math.log2(a / b) for a, b in zip(errors, errors[1:])]
     assert all(3.7 <= o <= 4.4 for o in orders), orders
+
+
+def test_the_laws_limits_flag_one_state_as_among_many():
+    """UnifiedLaw.limited for one state (computed in floats) against the same state among others, across
+    states at rest, far from the limits, past mu1 and with no viscous capacity left."""
+    from triaxlab.laws import LAWS
+    from triaxlab.materials import load_material_file
+    from triaxlab.resources import shipped_dir
+
+    law = LAWS["unified"]
+    rng = np.random.default_rng(2)
+    flags = []
+    for name in ("toyoura", "miho", "yurakucho"):
+        par = load_material_file(shipped_dir("materials") / f"{name}.yaml").model()
+        for _ in range(1500):
+            p = float(10 ** rng.uniform(0, 7))
+            g = float(rng.choice([-1, 1]) * 10 ** rng.uniform(-8, 0))
+            qs = float(model.quasi_static_stress(par, g, p))
+            q = float(rng.choice([qs, qs + rng.normal() * p, model.SQRT3 * par.mu1 * p * rng.uniform(-1.2, 1.2)]))
+            one = law.limited(par, np.array([g]), np.array([q]), np.array([p]))
+            many = law.limited(par, np.array([g, 0.0]), np.array([q, 0.0]), np.array([p, 1e5]))
+            assert one.shape == (1,) and bool(one[0]) == bool(many[0]), (name, g, q, p)
+            flags.append(bool(one[0]))
+    assert 0 < sum(flags) < len(flags)  # both answers occurred

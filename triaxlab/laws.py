@@ -142,6 +142,14 @@ class UnifiedLaw(ConstitutiveLaw):
         return SQRT3 * par.mu1  # mu = mu1: the collisional limit
 
     def limited(self, par, gamma, q, p):
+        if np.size(q) == 1 and not par.varying:  # one state, in floats (numpy's cost per call is most of it)
+            g, qf, pf = (float(np.ravel(x)[0]) for x in (gamma, q, p))
+            qs = float(model.quasi_static_stress(par, g, pf))
+            capacity = SQRT3 * par.mu1 * pf - abs(qs)
+            if capacity == 0.0:  # as for arrays: r is infinite (flagged) unless q = q^s (r is NaN)
+                return np.array([qf != qs])
+            r = (qf - qs) / capacity
+            return np.array([(SQRT3 * par.mu1 * pf <= abs(qs) * (1 + 1e-12) and qf != qs) or abs(r) >= RUNAWAY_R * (1 - 1e-12)])
         with np.errstate(divide="ignore", invalid="ignore"):  # no capacity left: r is inf, and flagged
             r, qs = model.stress_fraction(par, gamma, q, p)
         # A margin of rounding either way: limit_at decides each flagged state alone.
