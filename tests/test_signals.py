@@ -55,8 +55,14 @@ def test_sigint_after_the_result_is_written_says_so_and_never_exits_0(tmp_path):
     while time.time() < deadline and not out.exists() and proc.poll() is None:
         time.sleep(0.005)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    report, err = proc.communicate(timeout=60)
     if proc.returncode == 0:
         pytest.skip("the run finished before the signal landed")
+    if proc.returncode == -signal.SIGINT:
+        # Landed as the interpreter shut down, after the command had finished and reported (a busy machine
+        # can delay this test that long): the process dies by the signal (a shell reports 130), silently,
+        # with everything in place.
+        assert "plot: " in report and out.exists() and "Traceback" not in err, (report, err)
+        pytest.skip("the signal landed after the command had finished")
     assert proc.returncode == 130, err
     assert f"interrupted after writing {out}" in err and "Traceback" not in err
