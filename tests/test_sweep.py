@@ -132,8 +132,9 @@ def test_malformed_study(tmp_path, text, fragment):
 
 
 def test_resume_after_a_kill_runs_every_case_once(tmp_path):
-    # Dense output makes each case take a while, so the kill lands mid-study.
-    slow = BASE.replace("stages:", "output: {max_interval: 0.02 s}\nstages:")
+    # Dense output makes each case take a while, so the kill lands mid-study (about 2 s of cases after
+    # the tenth, room for a busy machine's delays).
+    slow = BASE.replace("stages:", "output: {max_interval: 0.01 s}\nstages:")
     write_study(tmp_path, "initial.cell_pressure: {log: [10 kPa, 50 kPa], num: 60}\n", base=slow)
     out = tmp_path / "r"
     cmd = [sys.executable, "-m", "triaxlab.cli", "sweep", str(tmp_path / "study.yaml"), "-o", str(out), "--quiet"]
