@@ -119,6 +119,30 @@ def test_a_law_of_its_own_q_s_is_searched_on_the_grid():
     assert law.quasi_static_stress(par, root, 1e5) == pytest.approx(60e3, rel=1e-12)
 
 
+def test_a_law_of_its_own_q_s_that_says_where_it_turns_settles_on_its_own_q_s():
+    """Newton's method on the pieces takes such a law's own q^s (its slope by a central difference),
+    alone and among many."""
+
+    class Stiffer(UnifiedLaw):
+        def quasi_static_stress(self, par, gamma, p):
+            return 1.25 * model.quasi_static_stress(par, gamma, p)
+
+        def quasi_static_turns(self, par, p):  # a constant factor leaves the turns where they are
+            return model.quasi_static_turns(par, p)
+
+    par = load_material_file(shipped_dir("materials") / "toyoura.yaml").model()
+    law = Stiffer()
+    qs, slope = law.quasi_static_stress_and_slope(par, 2e-3, 1e5)
+    assert qs == law.quasi_static_stress(par, 2e-3, 1e5)
+    assert slope == pytest.approx(1.25 * model.quasi_static_slope(par, 2e-3, 1e5), rel=1e-6)
+    for q in (60e3, 150e3):
+        root = _equilibrium_strain_alone(law, par, 1e-4, q, 1e5)
+        assert law.quasi_static_stress(par, root, 1e5) == pytest.approx(q, rel=1e-12)
+        assert model.quasi_static_stress(par, root, 1e5) != pytest.approx(q, rel=1e-3)  # not the model's q^s
+    many = equilibrium_strains(par, np.array([1e-4, 1e-4]), np.array([60e3, 150e3]), np.array([1e5, 1e5]), law)
+    assert law.quasi_static_stress(par, many, 1e5) == pytest.approx([60e3, 150e3], rel=1e-12)
+
+
 def test_at_the_caps_plateau_its_start_is_found_alone_and_among_many():
     """q = M p' is carried by every strain past the plateau's start: the start is the first to carry it."""
     par = load_material_file(shipped_dir("materials") / "yurakucho.yaml").model()

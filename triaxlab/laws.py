@@ -56,8 +56,13 @@ class ConstitutiveLaw:
         return None
 
     def quasi_static_stress_and_slope(self, par: ModelParameters, gamma, p):
-        """(q^s, d q^s / d gamma at fixed p'), wherever quasi_static_turns is known (the model's q^s)."""
-        return model.quasi_static_stress_and_slope(par, gamma, p)
+        """(q^s, d q^s / d gamma at fixed p'), for Newton's method wherever quasi_static_turns is known: the
+        model's in closed form; a law with a q^s of its own that gives its turns gets a central difference."""
+        if type(self).quasi_static_stress is ConstitutiveLaw.quasi_static_stress:
+            return model.quasi_static_stress_and_slope(par, gamma, p)
+        h = 1e-7 * (np.abs(gamma) + 1e-9)
+        qs = self.quasi_static_stress(par, gamma, p)
+        return qs, (self.quasi_static_stress(par, gamma + h, p) - self.quasi_static_stress(par, gamma - h, p)) / (2.0 * h)
 
     def viscous_stress(self, par: ModelParameters, gamma, rate, p, qs=None):
         """q^v: the part of q carried by the strain rate."""
