@@ -105,10 +105,8 @@ def newton_bracketed(fn: Callable[[float], tuple[float, float]], a: float, b: fl
     x = a
     fx, slope = fn(a)
     for _ in range(maxiter):
-        newton = slope != 0.0 and slope == slope
-        x_new = x - fx / slope if newton else math.nan
+        x_new = x - fx / slope if slope != 0.0 and math.isfinite(slope) else math.nan
         if not min(lo, hi) < x_new < max(lo, hi):
-            newton = False
             x_new = _halfway(lo, hi)
         elif abs(x_new - x) <= xtol * abs(x_new):
             return x_new
@@ -128,7 +126,7 @@ def newton_bracketed(fn: Callable[[float], tuple[float, float]], a: float, b: fl
 def _halfway(lo: float, hi: float) -> float:
     small, large = sorted((abs(lo), abs(hi)))
     if lo * hi > 0.0 and large > 4.0 * small:
-        return math.copysign(math.sqrt(small * large), lo)
+        return math.copysign(math.sqrt(small) * math.sqrt(large), lo)  # (a product of two tiny ones would underflow)
     return 0.5 * (lo + hi)
 
 
@@ -161,13 +159,13 @@ def newton_bracketed_many(
         if not live.size:
             break
         X, FX, S, LO, HI = x[live], fx[live], slope[live], lo[live], hi[live]
-        newton = (S != 0.0) & (S == S)
+        newton = (S != 0.0) & np.isfinite(S)
         with np.errstate(divide="ignore", invalid="ignore"):
             x_new = np.where(newton, X - FX / np.where(newton, S, 1.0), np.nan)
         inside = (np.minimum(LO, HI) < x_new) & (x_new < np.maximum(LO, HI))
         small, large = np.minimum(np.abs(LO), np.abs(HI)), np.maximum(np.abs(LO), np.abs(HI))
         geometric = (LO * HI > 0.0) & (large > 4.0 * small)
-        halfway = np.where(geometric, np.copysign(np.sqrt(small * large), LO), 0.5 * (LO + HI))
+        halfway = np.where(geometric, np.copysign(np.sqrt(small) * np.sqrt(large), LO), 0.5 * (LO + HI))
         x_new = np.where(inside, x_new, halfway)
         converged = inside & (np.abs(x_new - X) <= xtol * np.abs(x_new))
         root[live[converged]] = x_new[converged]
