@@ -1,4 +1,4 @@
-"""Bracketed root finders (the Illinois variant of regula falsi), free of scipy for fast start-up."""
+"""Bracketed root finders (the Illinois variant of regula falsi, and Newton's method kept in its bracket), free of scipy for fast start-up."""
 
 from __future__ import annotations
 
