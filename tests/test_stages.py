@@ -195,6 +195,30 @@ def test_miho_negative_rate_sensitivity_is_flagged():
     assert np.all(r["viscous_stress"][late] < 0)
 
 
+def test_past_mu1_the_papers_law_keeps_q_above_sqrt3_mu1_p():
+    """The bound the negative-rate-sensitivity check rests on: where mu_m > mu1, q^v is negative but
+    q = q^s + q^v stays above sqrt(3) mu1 p' (r < 1), at any strain, rate and pressure; and a stage whose
+    friction stays below mu1 gets no note."""
+    from triaxlab import model
+    from triaxlab.materials import load_material_file
+    from triaxlab.resources import shipped_dir
+
+    par = load_material_file(shipped_dir("materials") / "miho.yaml").model()
+    rng = np.random.default_rng(8)
+    past = 0
+    for sigma3 in (1.0, 5e3, 5e4, 5e5, 1e7):
+        gamma = 10 ** rng.uniform(-4, -0.3, 2000)
+        rate = 10 ** rng.uniform(-9, 1, 2000)
+        q = model.stress_at_rate(par, model.StressPath("drained", sigma3), gamma, rate)
+        p = sigma3 + q / 3.0
+        over = model.mobilized_friction(par, gamma, p) > par.mu1
+        past += int(over.sum())
+        assert np.all(q[over] > model.SQRT3 * par.mu1 * p[over])
+    assert past > 100
+    _, r = run("  - strain_rate: {rate: 0.0625 %/min, until: {axial_strain: 2 %}}\n")
+    assert np.max(r["friction"]) < 1.235 and "negative rate sensitivity" not in r.stages[0].notes
+
+
 def test_repeat_expands_stages():
     proto, r = run(
         "  - repeat:\n      times: 3\n      stages:\n        - creep: {dq: 10 kPa, duration: 60 s}\n"

@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..model import GAMMA_PER_AXIAL, mobilized_friction
+from ..laws import UnifiedLaw
+from ..model import GAMMA_PER_AXIAL, SQRT3, mobilized_friction
 from ..stages import Stage
 from ..sampling import SampleClock
 from .common import (
@@ -222,9 +223,15 @@ def _above_mu1(cases: Cases, owner: np.ndarray, gamma: np.ndarray, q: np.ndarray
     out = np.zeros(gamma.shape, bool)
     if not cases.law.rate_dependent or not np.any(np.asarray(par.mu1) < np.asarray(par.mu_s)):
         return out
+    # Under the paper's law, mu_m > mu1 makes q^v = sqrt(3) (mu1 - mu_m) p' r negative, r < 1, so that
+    # q = q^s + q^v stays above sqrt(3) mu1 p': where q does not, mu_m does not exceed mu1 (no q^s needed).
+    bounded = type(cases.law) is UnifiedLaw
     for sl in chunks(gamma.size):
         at = cases.par_at(owner[sl])
-        out[sl] = mobilized_friction(at, gamma[sl], cases.path_at(owner[sl]).p(q[sl])) > at.mu1
+        p = cases.path_at(owner[sl]).p(q[sl])
+        if bounded and not np.any(q[sl] > SQRT3 * at.mu1 * p):
+            continue
+        out[sl] = mobilized_friction(at, gamma[sl], p) > at.mu1
     return out
 
 
