@@ -144,7 +144,7 @@ def specimen_fields(specimen: tuple[float, float], data: dict[str, np.ndarray]) 
     return {"axial_displacement": eps * height, "axial_force": (q + sigma3) * area, "deviator_force": q * area}
 
 
-def viscous_share(data: dict[str, np.ndarray], sel: np.ndarray, strain_controlled: bool = False) -> float:
+def viscous_share(data: dict[str, np.ndarray], sel: np.ndarray | slice, strain_controlled: bool = False) -> float:
     """How large the viscous part gets in a stage, against the stage's stress level.
 
     max |q^v| over max |q|, the state the stage starts from included: bounded, and
@@ -172,7 +172,7 @@ def viscous_share(data: dict[str, np.ndarray], sel: np.ndarray, strain_controlle
     return max(float(np.max(np.abs(data["viscous_stress"][idx]))), jump) / top
 
 
-def _stage_rows(stage: np.ndarray, runs) -> list:
+def _stage_rows(stage: np.ndarray, runs: list[StageRun]) -> list[slice | np.ndarray]:
     """Each run's samples: a slice where the stages follow in order (as a run's do), else a mask."""
     indices = [run.index for run in runs]
     if stage.size < 2 or bool(np.all(stage[1:] >= stage[:-1])):
@@ -182,7 +182,7 @@ def _stage_rows(stage: np.ndarray, runs) -> list:
     return [stage == i for i in indices]
 
 
-def _record(run, data: dict[str, np.ndarray], I0: float, sel) -> StageRecord:
+def _record(run: StageRun, data: dict[str, np.ndarray], I0: float, sel: slice | np.ndarray) -> StageRecord:
     out = run.output
     I = data["inertial_number"][sel]
     if out.t.size:
