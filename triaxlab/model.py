@@ -512,6 +512,14 @@ class StressPath:
             return c + q / 3.0
         return c + 0.0 * q
 
+    def p_along_ramp(self, q0: float, rate_q: float):
+        """p'(t) as q ramps from q0 at rate_q, as a function of t in floats (`p` for each t, the same
+        bits, without its call: the step-by-step integrator asks for it several times a step)."""
+        c, q0, rate_q = float(self.confining), float(q0), float(rate_q)
+        if self.kind == "drained":
+            return lambda t: c + (q0 + rate_q * t) / 3.0
+        return lambda t: c + 0.0 * (q0 + rate_q * t)
+
     @property
     def dp_dq(self) -> float:
         return 1.0 / 3.0 if self.kind == "drained" else 0.0

@@ -298,7 +298,7 @@ def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
         if t_hit <= t_cap:
             t_cap, reason_cap = t_hit, f"until: {kind}"
     q_of_t = lambda t: q0 + rate_q * t  # noqa: E731
-    p_of_t = lambda t: float(ctx.path.p(q0 + rate_q * t))  # noqa: E731
+    p_of_t = ctx.path.p_along_ramp(q0, rate_q)
     # Past the point where mu would reach mu1 (before p' vanishes) the ramp has no state: the runaway
     # event stops it there at the latest.
     if not ctx.law.rate_dependent:
