@@ -152,12 +152,16 @@ def quasi_static_stress(par: ModelParameters, gamma, p):
 def _quasi_static_stress_of_one(par: ModelParameters, gamma: float, p: float) -> float:
     """quasi_static_stress of one float state, inline: the same operations in the same order (the same
     bits, tested), without the calls that cost more than the arithmetic (root finders call it often)."""
-    g = abs(gamma)
-    m = par.m0 + (par.m1 - par.m0) * g / (g + par.gamma_r1)
-    qs = SQRT3 * (par.A0 / (1.0 + g / par.gamma_r2) * par.stiffness_scale * float(np.power(p / par.p_ref, m))) * gamma
+    qs = SQRT3 * _shear_modulus_of_one(par, abs(gamma), p) * gamma
     if not par.cap_quasi_static:
         return qs
     return (float(gamma > 0) - float(gamma < 0)) * min(abs(qs), par.M * p)
+
+
+def _shear_modulus_of_one(par: ModelParameters, g: float, p: float) -> float:
+    """shear_modulus at |gamma| = g for one float state, its operations in its order."""
+    m = par.m0 + (par.m1 - par.m0) * g / (g + par.gamma_r1)
+    return par.A0 / (1.0 + g / par.gamma_r2) * par.stiffness_scale * float(np.power(p / par.p_ref, m))
 
 
 def quasi_static_slope(par: ModelParameters, gamma, p):
@@ -181,9 +185,8 @@ def quasi_static_stress_and_slope(par: ModelParameters, gamma, p):
     if not (isinstance(gamma, float) and isinstance(p, float) and not par.varying):
         return quasi_static_stress(par, gamma, p), quasi_static_slope(par, gamma, p)
     g = abs(gamma)
+    G = _shear_modulus_of_one(par, g, p)
     g_r1 = g + par.gamma_r1
-    m = par.m0 + (par.m1 - par.m0) * g / g_r1
-    G = par.A0 / (1.0 + g / par.gamma_r2) * par.stiffness_scale * float(np.power(p / par.p_ref, m))
     dm = (par.m1 - par.m0) * par.gamma_r1 / (g_r1 * g_r1)
     slope = SQRT3 * G * (par.gamma_r2 / (par.gamma_r2 + g) + g * dm * float(np.log(p / par.p_ref)))
     qs = SQRT3 * G * gamma

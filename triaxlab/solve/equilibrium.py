@@ -116,19 +116,28 @@ def _first_crossing_pieces_many(law, par, gamma0, q, p, direction, excess0, turn
     at = np.arange(gamma0.size)
     found = changed.any(axis=1)
     a, fa, b, fb = points[at, k - 1], excess[at, k - 1], points[at, k], excess[at, k]
-    # Where the first strain that reaches q is wanted, each piece narrowed on its grid, as for one case alone.
+    # Where the first strain that reaches q is wanted, each piece narrowed, as for one case alone (the
+    # halving after it reads the strains alone).
     n = np.nonzero(first_reach)[0]
     if n.size:
-        grid = a[n, None] + (b[n] - a[n])[:, None] * _PIECE_FRACTIONS[None, :]
-        values = law.quasi_static_stress(parameters_at(par, owner[n, None]), grid, p[n, None] + 0.0 * grid) - q[n, None]
-        changed = ~(values * start_sign[n, None] > 0)
-        j = np.argmax(changed, axis=1)
-        narrowed = changed.any(axis=1)  # (not where the root is within rounding of b)
-        inner = narrowed & (j > 0)
-        at = np.arange(n.size)
-        a[n], fa[n] = np.where(inner, grid[at, j - 1], a[n]), np.where(inner, values[at, j - 1], fa[n])
-        b[n], fb[n] = np.where(narrowed, grid[at, j], b[n]), np.where(narrowed, values[at, j], fb[n])
+
+        def excess_on(grid: np.ndarray) -> np.ndarray:
+            return law.quasi_static_stress(parameters_at(par, owner[n, None]), grid, p[n, None] + 0.0 * grid) - q[n, None]
+
+        a[n], b[n] = _narrowed(excess_on, a[n], b[n], start_sign[n])
+        fa[n] = fb[n] = np.nan
     return np.stack([a, fa, found], axis=1), np.stack([b, fb], axis=1)
+
+
+def _narrowed(excess_on, a: np.ndarray, b: np.ndarray, start_sign: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each bracket [a, b] cut to the step of a grid of fractions of it where excess first leaves
+    start_sign's side (a piece may span decades); excess_on(grid) evaluates it, one bracket a row."""
+    grid = a[:, None] + (b - a)[:, None] * _PIECE_FRACTIONS[None, :]
+    changed = ~(excess_on(grid) * start_sign[:, None] > 0)
+    j = np.argmax(changed, axis=1)
+    narrowed = changed.any(axis=1)  # (not where the root is within rounding of b)
+    at = np.arange(a.size)
+    return np.where(narrowed & (j > 0), grid[at, j - 1], a), np.where(narrowed, grid[at, j], b)
 
 
 def _equilibrium_strain_alone(law: ConstitutiveLaw, par: ModelParameters, gamma0: float, q: float, p: float) -> float:
@@ -179,16 +188,10 @@ def _first_crossing_on_pieces(excess, gamma0: float, direction: float, excess0: 
         if not fb * start_sign > 0:  # the other sign, zero, or no number
             if not first_reach:
                 return newton_bracketed(excess_and_slope, a, b, fa, fb, xtol=1e-15)
-            # The piece may span decades: its first sign change on a grid narrows it for the halving.
-            grid = a + (b - a) * _PIECE_FRACTIONS
-            values = excess(grid)
-            changed = ~(values * start_sign > 0)
-            if changed.any():  # (it may not, where the root is within rounding of b)
-                k = int(np.argmax(changed))
-                if k:
-                    a = float(grid[k - 1])
-                b = float(grid[k])
-            return float(_halve_to_first_change(lambda x, _: excess(x), np.array([a]), np.array([b]), np.array([start_sign]))[0])
+            # The first strain that reaches q: the piece narrowed, then halved, as among many (in arrays of one).
+            sign = np.array([start_sign])
+            lo, hi = _narrowed(excess, np.array([a]), np.array([b]), sign)
+            return float(_halve_to_first_change(lambda x, _: excess(x), lo, hi, sign)[0])
         a, fa = b, fb
     return math.nan
 
