@@ -271,3 +271,38 @@ def test_a_march_whose_rounds_fall_between_samples(monkeypatch):
         single = triaxlab.run(text, overrides=[f"material.M={float(table['material.M'][i])!r}"])
         assert [s.reason for s in single.stages] == ["until: q", "until: q"]
         assert np.array_equal(batch[i]["time"], single["time"]) and np.array_equal(batch[i]["deviatoric_stress"], single["deviatoric_stress"])
+
+
+@pytest.mark.parametrize("path", ["drained", "constant_p"])
+def test_a_march_ends_its_chunk_just_past_the_crossing_it_foresees(monkeypatch, path):
+    """One case marching looks MARCH_AT_ONCE samples ahead, and evaluates q by Newton's method only up to
+    just past where the stress at the target's p' says q crosses: the same samples and crossing as
+    marching by the chunks' spans alone, for a fraction of the evaluations."""
+    from triaxlab.solve import common, strain
+
+    text = textwrap.dedent(
+        f"""
+        triaxlab: 1
+        material: toyoura
+        path: {path}
+        initial: {{{"cell_pressure" if path == "drained" else "p"}: 100 kPa}}
+        stages:
+          - strain_rate: {{rate: 0.1 %/min, until: {{q: 150 kPa}}}}
+          - strain_rate: {{rate: -0.1 %/min, until: {{q: 20 kPa}}}}
+        """
+    )
+    sizes = []
+    q_at = common.Cases.q_at
+    monkeypatch.setattr(common.Cases, "q_at", lambda self, owner, gamma, rate, q_guess=None: sizes.append(np.size(gamma)) or q_at(self, owner, gamma, rate, q_guess))
+    foreseen = triaxlab.run(text)
+    marched, sizes[:] = sizes[:], []
+    monkeypatch.setattr(strain, "MARCH_AT_ONCE", 0)  # no case looks ahead: chunks by their spans alone
+    by_spans = triaxlab.run(text)
+    assert [s.reason for s in foreseen.stages] == ["until: q", "until: q"]
+    for name in ("time", "shear_strain", "deviatoric_stress"):
+        assert np.array_equal(foreseen[name], by_spans[name])
+    samples = [foreseen.stage_samples(i, from_start=True).size for i in (0, 1)]
+    # Per stage: q at its start, one chunk to just past the crossing (not MARCH_AT_ONCE samples), and q at
+    # the crossing itself; the stage's samples are its start, the chunk's up to the crossing, and the crossing.
+    big = [n for n in marched if n > 1]
+    assert len(big) == 2 and all(s - 2 <= n <= s + strain.FORESIGHT for n, s in zip(big, samples)), (marched, samples)

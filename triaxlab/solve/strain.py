@@ -278,6 +278,14 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
     t_parts: list[list[np.ndarray]] = [[_ZERO] for _ in range(n)]
     q_parts: list[list[np.ndarray]] = [[q0[i : i + 1]] for i in range(n)]
     brackets: list[tuple[int, float, float, float, float]] = []  # case, t and q on both sides of its crossing
+    p_target = cases.path_at(case_of).p(target)
+
+    def at_target_pressure(gamma, i):
+        """q^s + q^v - q_target at the target's p', for the strains gamma of the marching cases i."""
+        par, p = cases.par_at(case_of[i]), p_target[i]
+        qs = cases.law.quasi_static_stress(par, gamma, p)
+        return qs + cases.law.viscous_stress(par, gamma, rate[i], p, qs) - target[i]
+
     live = list(range(n))
     while live:
         # The chunk (t_a, t_a + span] of each case, cut at its horizon: one slice for each clock, start and
@@ -285,14 +293,29 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
         # those costs less than the rounds it saves. (A case's samples and crossing are the same either way.)
         at_least = MARCH_AT_ONCE // len(live)
         shared: dict[tuple, list[int]] = {}
+        looking = []  # the cases that look at_least samples ahead, with those samples
         for i in live:
             t_b = min(horizon[i], t_a[i] + span[i])
             if at_least >= 16 and t_b < horizon[i]:
                 clock = plans[i].clock
                 # Only the samples up to the at_least-th are made, however far the horizon.
                 ahead = clock.times(t_a[i], min(horizon[i], clock.reach(t_a[i], at_least)))
-                t_b = max(t_b, ahead[at_least - 1]) if ahead.size >= at_least else horizon[i]
+                if ahead.size >= at_least:
+                    looking.append((i, ahead[:at_least], t_b))
+                    continue
+                t_b = horizon[i]
             shared.setdefault((id(plans[i].clock), t_a[i], t_b, t_b >= horizon[i]), []).append(i)
+        if looking:
+            # Where q is foreseen to cross, from the explicit stress at the target's p' (its sign is that of
+            # q - q_target where the drained state is stable): the chunk ends just past it, not at_least on.
+            rows = np.array([i for i, _, _ in looking])
+            t_ahead = np.stack([t for _, t, _ in looking])
+            beyond = np.sign(at_target_pressure(g0[rows, None] + rate[rows, None] * t_ahead, rows[:, None])) != side[rows, None]
+            first = np.argmax(beyond, axis=1)
+            last = np.where(beyond[np.arange(rows.size), first], np.minimum(first + FORESIGHT, at_least - 1), at_least - 1)
+            for (i, _, t_b), t, j in zip(looking, t_ahead, last.tolist()):
+                t_b = max(t_b, t[j])
+                shared.setdefault((id(plans[i].clock), t_a[i], t_b, t_b >= horizon[i]), []).append(i)
         groups = []  # (cases, their chunk's times): the clock's samples only, and the horizon where it ends the chunk
         for (_, ta, t_b, at_horizon), members in shared.items():
             clock = plans[members[0]].clock
@@ -340,41 +363,36 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
     if not brackets:
         return
     which = np.array([b[0] for b in brackets])
-    owners = case_of[which]
-    g0, rates, targets = g0[which], rate[which], target[which]
     guess = np.array([b[4] for b in brackets])
 
     def residual(tt: np.ndarray, idx: np.ndarray) -> np.ndarray:
         # Each trial starts Newton from the last one's q: a few iterations instead of a dozen.
-        value = cases.q_at(owners[idx], g0[idx] + rates[idx] * tt, rates[idx], q_guess=guess[idx])
+        i = which[idx]
+        value = cases.q_at(case_of[i], g0[i] + rate[i] * tt, rate[i], q_guess=guess[idx])
         guess[idx] = value
-        return value - targets[idx]
+        return value - target[i]
 
     # Where q meets its target, p' is the target's own (p'(q) on the path): there q is the law's stress
     # at a known p', so the crossing is the root of q^s + q^v at that p', with no iteration for p' inside.
     # That stress rises with the strain where the law hardens, and the bracket's ends then straddle the
     # root; elsewhere the crossing is found on the path's own q.
-    p_target = cases.path_at(owners).p(targets)
-
-    def at_target_pressure(tt, idx):
-        gamma, p = g0[idx] + rates[idx] * tt, p_target[idx]
-        par = cases.par_at(owners[idx])
-        qs = cases.law.quasi_static_stress(par, gamma, p)
-        return qs + cases.law.viscous_stress(par, gamma, rates[idx], p, qs) - targets[idx]
+    def at_crossing(tt, idx):
+        i = which[idx]
+        return at_target_pressure(g0[i] + rate[i] * tt, i)
 
     lo = np.array([b[1] for b in brackets])
     hi = np.array([b[2] for b in brackets])
     everyone = np.arange(len(brackets))
-    f_lo, f_hi = at_target_pressure(lo, everyone), at_target_pressure(hi, everyone)
+    f_lo, f_hi = np.split(at_crossing(np.concatenate([lo, hi]), np.concatenate([everyone, everyone])), 2)  # in one call
     straddle = np.sign(f_lo) * np.sign(f_hi) <= 0
     t_hit = np.empty(len(brackets))
     if straddle.any():
         on = np.nonzero(straddle)[0]
-        t_hit[on] = illinois_many(lambda tt, idx: at_target_pressure(tt, on[idx]), lo[on], hi[on], f_lo[on], f_hi[on], xtol=1e-15)
+        t_hit[on] = illinois_many(lambda tt, idx: at_crossing(tt, on[idx]), lo[on], hi[on], f_lo[on], f_hi[on], xtol=1e-15)
     if not straddle.all():
         rest = np.nonzero(~straddle)[0]
         q_lo, q_hi = np.array([b[3] for b in brackets])[rest], np.array([b[4] for b in brackets])[rest]
-        t_hit[rest] = illinois_many(lambda tt, idx: residual(tt, rest[idx]), lo[rest], hi[rest], q_lo - targets[rest], q_hi - targets[rest], xtol=1e-15)
+        t_hit[rest] = illinois_many(lambda tt, idx: residual(tt, rest[idx]), lo[rest], hi[rest], q_lo - target[which[rest]], q_hi - target[which[rest]], xtol=1e-15)
     for i, th in zip(which, t_hit):
         plans[i].times = np.append(np.concatenate(t_parts[i]), th)
         plans[i].q_known = np.concatenate(q_parts[i])  # all but the crossing's own sample
@@ -384,6 +402,8 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
 _ZERO = np.zeros(1)
 #: samples (over all the cases marching) that cost about as much to evaluate as a round of the march costs in itself
 MARCH_AT_ONCE = 1000
+#: samples a chunk takes past the crossing foreseen in it
+FORESIGHT = 2
 
 
 def _ending_on(t: np.ndarray, end: float) -> np.ndarray:
