@@ -10,10 +10,10 @@ from hypothesis import given, settings, strategies as st
 
 from triaxlab import model
 from triaxlab.overrides import with_values
-from triaxlab.sampling import SampleClock, SampleLimit
+from triaxlab.sampling import SampleClock, SampleLimit, times_to_ends
 from triaxlab.sequencer import StageRun, stitch, stitch_many
 from triaxlab.solve.common import StageOutput, ragged, spread
-from triaxlab.solve.gauss_creep import _segment_cumsum
+from triaxlab.solve.gauss_creep import _initial_edges, _initial_panels, _segment_cumsum
 from triaxlab.solve.roots import illinois, illinois_many, newton_bracketed, newton_bracketed_many
 from triaxlab.solve.rosenbrock import Rosenbrock4
 from triaxlab.yamlsource import Document
@@ -90,6 +90,35 @@ def test_sample_clock_reaches_k_samples(first, per_decade, max_dt, t, k):
     if not math.isfinite(end) or clock.estimate(t, end) > 2e5:
         return
     assert len(reference_between(clock, t, end)) >= k
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(st.floats(1e-6, 100.0), st.sampled_from([1, 5, 20]), st.one_of(st.just(math.inf), st.floats(1e-2, 1e3)), st.floats(1e-7, 1e5)), min_size=1, max_size=12))
+def test_many_clocks_give_each_ones_samples_to_its_end(specs):
+    """times_to_ends: for many clocks at once, each one's 0, samples before its end, and end, bit for bit."""
+    clocks = [SampleClock(first=f, per_decade=n, max_dt=dt) for f, n, dt, _ in specs]
+    ends = np.array([end for *_, end in specs])
+    if any(clock.estimate(0.0, end) > 2e4 for clock, end in zip(clocks, ends)):
+        return
+    flat, offsets = times_to_ends(clocks, ends)
+    assert offsets.size == len(clocks) + 1 and offsets[-1] == flat.size
+    for j, (clock, end) in enumerate(zip(clocks, ends)):
+        expected = [0.0] + [t for t in reference_between(clock, 0.0, end) if t < end] + [float(end)]
+        assert flat[offsets[j] : offsets[j + 1]].tolist() == expected
+
+
+def test_many_creeps_start_from_each_ones_panels():
+    """_initial_panels for many cases: each case's panels between its _initial_edges, bit for bit, in
+    spans of u from under one panel to far more than the template holds."""
+    rng = np.random.default_rng(7)
+    u0 = rng.uniform(-20.0, 5.0, 300)
+    u_tail = u0 - np.concatenate([rng.uniform(0.01, 3.0, 100), rng.uniform(3.0, 60.0, 100), rng.uniform(60.0, 200.0, 100)])
+    cases = np.sort(rng.choice(300, 250, replace=False))
+    a, b, owner = _initial_panels(u0, u_tail, cases)
+    assert np.array_equal(np.unique(owner), cases)
+    for c in cases:
+        edges = _initial_edges(float(u0[c]), float(u_tail[c]))
+        assert np.array_equal(a[owner == c], edges[:-1]) and np.array_equal(b[owner == c], edges[1:])
 
 
 def test_the_integrator_samples_the_same_with_the_next_sample_known():

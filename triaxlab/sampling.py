@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .arrays import ragged_arange
+
 
 #: samples one stage may produce unless the protocol raises it (limits: {samples: N}); 2 million samples are 200 MB of result
 DEFAULT_MAX_SAMPLES = 2_000_000
@@ -116,21 +118,65 @@ def _sequence(clock: SampleClock, tb: float, known: tuple[float, np.ndarray] | N
     horizon = max(tb, 2.0 * known[0]) if known is not None else tb
     if clock.estimate(0.0, horizon) > clock.max_samples:
         horizon = tb
-    k_switch, t_switch = clock._switch
-    n = clock.per_decade
-    # The logarithmic part, first * 10^(k/n) for k = 0, 1, ... up to k_switch and the horizon.
-    k_end = k_switch
-    if horizon < clock.first:
-        k_end = 0
-    elif math.isfinite(horizon):
-        k_end = min(k_end, math.ceil(n * math.log10(horizon / clock.first)) + 1)
-    full = clock.first * _powers(n, int(k_end) + 1)
+    k_end, t_switch, count = _extent(clock, horizon)
+    full = clock.first * _powers(clock.per_decade, k_end + 1)
     full = full[: np.searchsorted(full, horizon, side="right")]
-    if horizon > t_switch and math.isfinite(t_switch):
-        count = int(math.floor((horizon - t_switch) / clock.max_dt)) + 1
+    if count:
         uniform = t_switch + np.arange(1, count + 1, dtype=float) * clock.max_dt
         full = np.concatenate([full, uniform[uniform <= horizon]])
     if len(_SEQUENCES) >= 256:
         _SEQUENCES.clear()
     _SEQUENCES[clock] = (horizon, full)
     return full
+
+
+def _extent(clock: SampleClock, horizon: float) -> tuple[int, float, int]:
+    """How far a clock's sequence runs to cover a horizon: its logarithmic part first * 10^(k/n) for
+    k = 0 ... k_end (up to the switch and the horizon), the switch's time, and the count of uniform
+    samples t_switch + i max_dt (i = 1 ... count) after it, of which those up to the horizon are its."""
+    k_switch, t_switch = clock._switch
+    k_end = k_switch
+    if horizon < clock.first:
+        k_end = 0
+    elif math.isfinite(horizon):
+        k_end = min(k_end, math.ceil(clock.per_decade * math.log10(horizon / clock.first)) + 1)
+    count = int(math.floor((horizon - t_switch) / clock.max_dt)) + 1 if horizon > t_switch and math.isfinite(t_switch) else 0
+    return int(k_end), t_switch, count
+
+
+def times_to_ends(clocks: list[SampleClock], ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For many clocks at once, each one's stage samples up to its end: 0, its sample times before the
+    end (those of `times(0, end)`, the same bits), and the end. One flat array, and the offsets of each
+    clock's part. Each end is finite and positive, and within the clock's sample limit (`check`)."""
+    ends = np.asarray(ends, dtype=float)
+    extents = [_extent(clock, float(end)) for clock, end in zip(clocks, ends)]
+    first = np.array([clock.first for clock in clocks])
+    k_count = np.array([e[0] + 1 for e in extents], dtype=np.int64)
+    t_switch = np.array([e[1] for e in extents])
+    u_count = np.array([e[2] for e in extents], dtype=np.int64)
+    max_dt = np.array([clock.max_dt for clock in clocks])
+    # Every candidate of every clock, logarithmic then uniform, flat; those before their clock's end are kept.
+    log_k = ragged_arange(k_count)
+    log_owner = np.repeat(np.arange(len(clocks)), k_count)
+    powers = np.empty(log_k.size)
+    for n in {clock.per_decade for clock in clocks}:  # 10^(k/n) from each per_decade's own table
+        mine = np.array([clock.per_decade == n for clock in clocks])[log_owner]
+        powers[mine] = _powers(n, int(k_count.max()))[log_k[mine]]
+    log_t = first[log_owner] * powers
+    u_owner = np.repeat(np.arange(len(clocks)), u_count)
+    uniform_t = t_switch[u_owner] + (ragged_arange(u_count) + 1).astype(float) * max_dt[u_owner]
+    owner = np.concatenate([log_owner, u_owner])
+    t = np.concatenate([log_t, uniform_t])
+    keep = t < ends[owner]
+    owner, t = owner[keep], t[keep]
+    # Stable by clock: within a clock, the logarithmic part precedes the uniform one, each ascending.
+    order = np.argsort(owner, kind="stable")
+    owner, t = owner[order], t[order]
+    inner = np.bincount(owner, minlength=len(clocks))
+    offsets = np.concatenate([[0], np.cumsum(inner + 2)])
+    out = np.empty(offsets[-1])
+    out[offsets[:-1]] = 0.0
+    out[offsets[1:] - 1] = ends
+    out[np.arange(t.size) + 1 + 2 * owner] = t  # after each earlier clock's two ends and its own start
+    return out, offsets
+

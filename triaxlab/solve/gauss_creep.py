@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from ..laws import LAWS, ConstitutiveLaw
+from ..arrays import ragged_arange
 from ..model import ModelParameters
 from .common import CHUNK, chunks
 
@@ -138,19 +139,9 @@ class GaussCreep:
         if self.single:
             self._panels_of_one()
             return
-        cases = np.nonzero(self.ok)[0]
         # Edges from u0 down to the tail, about PANEL_WIDTH in u a panel to start with.
-        a_parts, b_parts, o_parts = [], [], []
-        for c in cases:
-            edges = _initial_edges(float(self.u0[c]), float(self.u_tail[c]))
-            n = edges.size - 1
-            a_parts.append(edges[:-1])
-            b_parts.append(edges[1:])
-            o_parts.append(np.full(n, c))
+        a, b, owner = _initial_panels(self.u0, self.u_tail, np.nonzero(self.ok)[0])
         empty = np.zeros(0)
-        a = np.concatenate(a_parts) if a_parts else empty
-        b = np.concatenate(b_parts) if b_parts else empty
-        owner = np.concatenate(o_parts).astype(np.int64) if o_parts else np.zeros(0, np.int64)
         finished: list[tuple[np.ndarray, ...]] = []
         for _ in range(MAX_LEVELS):
             if not a.size:
@@ -417,11 +408,38 @@ def _initial_edges(u0: float, u_tail: float) -> np.ndarray:
     cut geometrically towards u0 as a bad one would be (_START_CUTS): a few more nodes in the one
     evaluation cost far less than a second level of panels, which a creep that starts far from
     rest would otherwise take."""
-    n = max(4, int(math.ceil((u0 - u_tail) / PANEL_WIDTH)))
-    template = _EDGE_TEMPLATE if n < _EDGE_TEMPLATE.size - 3 else np.concatenate([_START_CUTS_AND_ONE, np.arange(2.0, n + 1.0)])
-    edges = u0 - (u0 - u_tail) / n * template[: n + 4]
+    n = _panel_count(u0, u_tail)
+    edges = u0 - (u0 - u_tail) / n * _edge_template(n)[: n + 4]
     edges[0], edges[-1] = u0, u_tail
     return edges
+
+
+def _initial_panels(u0: np.ndarray, u_tail: np.ndarray, cases: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The panels [b, a] of _initial_edges for many cases at once (the same bits), and each one's case."""
+    if not cases.size:
+        return np.zeros(0), np.zeros(0), np.zeros(0, np.int64)
+    top, tail = u0[cases], u_tail[cases]
+    n = np.array([_panel_count(x, y) for x, y in zip(top.tolist(), tail.tolist())], dtype=np.int64)
+    width = (top - tail) / n
+    rank = ragged_arange(n + 4)
+    of = np.repeat(np.arange(cases.size), n + 4)
+    edges = top[of] - width[of] * _edge_template(int(n.max()))[rank]
+    ends = np.cumsum(n + 4)
+    edges[ends - n - 4], edges[ends - 1] = top, tail
+    upper = np.ones(edges.size, bool)
+    upper[ends - 1] = False  # a case's last edge is no panel's upper one
+    lower = np.ones(edges.size, bool)
+    lower[ends - n - 4] = False
+    return edges[upper], edges[lower], cases[of[upper]]
+
+
+def _panel_count(u0: float, u_tail: float) -> int:
+    return max(4, int(math.ceil((u0 - u_tail) / PANEL_WIDTH)))
+
+
+def _edge_template(n: int) -> np.ndarray:
+    """The first panels' edges in units of their width, for n panels and more (see _EDGE_TEMPLATE)."""
+    return _EDGE_TEMPLATE if n < _EDGE_TEMPLATE.size - 3 else np.concatenate([_START_CUTS_AND_ONE, np.arange(2.0, n + 1.0)])
 
 
 #: where a bad panel at a creep's start is cut, as fractions of its width from u0 (pieces 1:3:9:27): when

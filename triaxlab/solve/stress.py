@@ -15,7 +15,7 @@ import numpy as np
 from ..laws import RUNAWAY_R, RUNAWAY_REASON
 from ..model import parameters_at
 from ..stages import Stage
-from ..sampling import SampleClock
+from ..sampling import SampleClock, times_to_ends
 from .common import (
     creep_ends,
     AXIAL_STRAIN_LIMIT,
@@ -31,7 +31,6 @@ from .common import (
     gamma_of_axial,
     chunks,
     each,
-    ragged,
     stage_error,
     time_limit,
     time_reason,
@@ -184,7 +183,7 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
     else:
         J0 = np.abs(np.asarray(cases.law.rate_jacobian(par, g0, q, p), dtype=float))
     outputs: list[StageOutput | None] = [None] * len(items)
-    plans = []
+    plans = []  # (case, its clock, its end, why it ends there)
     for j, (k, qj, pj, t_cap, gamma_eq) in enumerate(items):
         if not quad.ok[j]:
             continue
@@ -199,20 +198,24 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
         clock = SampleClock(first=first, per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or math.inf, max_samples=ctx.output.max_samples)
         try:
             clock.check(0.0, t_end)
-            inner = clock.times(0.0, t_end)
-            times = np.concatenate([[0.0], inner[: np.searchsorted(inner, t_end)], [t_end]])
+            if not (math.isfinite(t_end) and first > 0):
+                clock.times(0.0, t_end)  # the clock's own refusal
         except Exception as exc:
             outputs[j] = exc
             continue
-        plans.append((j, times, reason))
+        plans.append((j, clock, t_end, reason))
     if not plans:
         return outputs
-    if quad.single:  # one case looks up no owners
-        times, owner, offsets = plans[0][1], None, np.array([0, plans[0][1].size])
+    if quad.single:  # one case looks up no owners, and its clock's sequence is made once for every run
+        _, clock, t_end, _ = plans[0]
+        inner = clock.times(0.0, t_end)
+        times = np.concatenate([[0.0], inner[: np.searchsorted(inner, t_end)], [t_end]])
+        owner, offsets = None, np.array([0, times.size])
     else:
-        times, owner, offsets = ragged([t for _, t, _ in plans], [j for j, _, _ in plans])
+        times, offsets = times_to_ends([clock for _, clock, _, _ in plans], np.array([t_end for _, _, t_end, _ in plans]))
+        owner = np.repeat(np.array([j for j, *_ in plans]), np.diff(offsets))
     gamma, distance = quad.strain_and_distance_at(times, owner)
-    for i, (j, _, _) in enumerate(plans):
+    for i, (j, *_) in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
         # A held q gives a monotone strain; rounding next to the quasi-static state must not reverse it.
         direction = 1.0 if g_eq[j] >= g0[j] else -1.0
@@ -222,10 +225,10 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
     rate = np.empty(gamma.size)
     for sl in chunks(gamma.size):
         rate[sl] = quad.rate_at(distance[sl], None if owner is None else owner[sl])
-    for i, (j, t, reason) in enumerate(plans):
+    for i, (j, _, _, reason) in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
         rj = rate[sl]
-        out = StageOutput(t, gamma[sl], np.full(t.size, q[j]), np.where(np.isfinite(rj), rj, 0.0), reason)
+        out = StageOutput(times[sl], gamma[sl], np.full(offsets[i + 1] - offsets[i], q[j]), np.where(np.isfinite(rj), rj, 0.0), reason)
         out.stats = {"nfev": quad.evaluations, "njev": 1, "nsteps": 0, "nrejected": 0}
         outputs[j] = out
     return outputs
