@@ -455,3 +455,29 @@ def test_the_laws_limits_flag_one_state_as_among_many():
             assert one.shape == (1,) and bool(one[0]) == bool(many[0]), (name, g, q, p)
             flags.append(bool(one[0]))
     assert 0 < sum(flags) < len(flags)  # both answers occurred
+
+
+def test_creep_samples_are_made_monotone_only_where_rounding_reverses_them():
+    """_reversed_somewhere names exactly the parts that the running max of the strain (along its
+    direction) or the running min of the distance from rest would change, NaN included."""
+    from triaxlab.solve.stress import _reversed_somewhere
+
+    rng = np.random.default_rng(11)
+    sizes = rng.integers(1, 30, 400)
+    offsets = np.concatenate([[0], np.cumsum(sizes)])
+    direction = rng.choice([-1.0, 1.0], sizes.size)
+    gamma = np.concatenate([d * np.sort(rng.uniform(0, 1e-2, n)) for d, n in zip(direction, sizes)])
+    distance = np.concatenate([np.sort(rng.uniform(0, 1e-2, n))[::-1] for n in sizes])
+    flip = rng.random(gamma.size) < 0.01
+    gamma[flip] *= 0.5  # a step back (unless first in its part)
+    grow = rng.random(gamma.size) < 0.01
+    distance[grow] *= 2.0
+    gamma[rng.integers(0, gamma.size, 3)] = np.nan
+    expected = []
+    for i in range(sizes.size):
+        g, d = gamma[offsets[i] : offsets[i + 1]], distance[offsets[i] : offsets[i + 1]]
+        changed = not np.array_equal(direction[i] * np.maximum.accumulate(direction[i] * g), g, equal_nan=True) or not np.array_equal(np.minimum.accumulate(d), d)
+        if changed or np.isnan(g).any():
+            expected.append(i)
+    assert 10 < len(expected) < 390
+    assert _reversed_somewhere(gamma, distance, offsets, direction) == expected

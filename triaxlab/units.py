@@ -185,6 +185,8 @@ def to_si(value: object, expected: Dimension) -> float:
     A dimensional value must carry its unit: a bare number is refused (except 0,
     the same in every unit), with the unit it most likely meant in the message.
     """
+    if type(value) is SI and math.isfinite(value):  # converted already (a base material's field): nothing to parse
+        return float(value)
     quantity = parse_quantity(value)
     if isinstance(value, SI):
         return float(value)

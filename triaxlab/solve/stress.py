@@ -215,23 +215,37 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
         times, offsets = times_to_ends([clock for _, clock, _, _ in plans], np.array([t_end for _, _, t_end, _ in plans]))
         owner = np.repeat(np.array([j for j, *_ in plans]), np.diff(offsets))
     gamma, distance = quad.strain_and_distance_at(times, owner)
-    for i, (j, *_) in enumerate(plans):
+    cases_of = np.array([j for j, *_ in plans])
+    direction = np.where(g_eq[cases_of] >= g0[cases_of], 1.0, -1.0)
+    for i in _reversed_somewhere(gamma, distance, offsets, direction):
         sl = slice(offsets[i], offsets[i + 1])
         # A held q gives a monotone strain; rounding next to the quasi-static state must not reverse it.
-        direction = 1.0 if g_eq[j] >= g0[j] else -1.0
-        gamma[sl] = direction * np.maximum.accumulate(direction * gamma[sl])
+        gamma[sl] = direction[i] * np.maximum.accumulate(direction[i] * gamma[sl])
         distance[sl] = np.minimum.accumulate(distance[sl])
     # The rate from the distance to rest: exact to the last sample, where q - q^s at the rounded strain is noise.
     rate = np.empty(gamma.size)
     for sl in chunks(gamma.size):
         rate[sl] = quad.rate_at(distance[sl], None if owner is None else owner[sl])
+    rate = np.where(np.isfinite(rate), rate, 0.0)
+    held = np.repeat(q[cases_of], np.diff(offsets))
     for i, (j, _, _, reason) in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
-        rj = rate[sl]
-        out = StageOutput(times[sl], gamma[sl], np.full(offsets[i + 1] - offsets[i], q[j]), np.where(np.isfinite(rj), rj, 0.0), reason)
+        out = StageOutput(times[sl], gamma[sl], held[sl], rate[sl], reason)
         out.stats = {"nfev": quad.evaluations, "njev": 1, "nsteps": 0, "nrejected": 0}
         outputs[j] = out
     return outputs
+
+
+def _reversed_somewhere(gamma: np.ndarray, distance: np.ndarray, offsets: np.ndarray, direction: np.ndarray) -> list[int]:
+    """The parts (between offsets) whose strain steps back against its direction, or whose distance from
+    rest grows, somewhere, or that hold a NaN (which the running extremes carry on): found for all parts
+    at once. Elsewhere the running extremes change nothing."""
+    part = np.repeat(direction, np.diff(offsets))
+    back = np.isnan(gamma) | np.isnan(distance)
+    steps = (part[1:] * (gamma[1:] - gamma[:-1]) < 0) | (distance[1:] > distance[:-1])
+    steps[offsets[1:-1] - 1] = False  # between two parts
+    back[1:] |= steps
+    return np.unique(np.searchsorted(offsets, np.nonzero(back)[0], side="right") - 1).tolist()
 
 
 def _time_rate_falls_to(quad, case: int, threshold: float) -> float:
