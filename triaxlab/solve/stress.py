@@ -239,7 +239,10 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
 def _reversed_somewhere(gamma: np.ndarray, distance: np.ndarray, offsets: np.ndarray, direction: np.ndarray) -> list[int]:
     """The parts (between offsets) whose strain steps back against its direction, or whose distance from
     rest grows, somewhere, or that hold a NaN (which the running extremes carry on): found for all parts
-    at once. Elsewhere the running extremes change nothing."""
+    at once. Elsewhere the running extremes change nothing. (One part is named as it is: its running
+    extremes cost less than looking.)"""
+    if offsets.size <= 2:
+        return list(range(offsets.size - 1))
     part = np.repeat(direction, np.diff(offsets))
     back = np.isnan(gamma) | np.isnan(distance)
     steps = (part[1:] * (gamma[1:] - gamma[:-1]) < 0) | (distance[1:] > distance[:-1])
