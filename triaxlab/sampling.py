@@ -6,6 +6,7 @@ the uniform part, whose spacing is the stage's largest allowed interval.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -43,7 +44,7 @@ class SampleClock:
         uniform = (tb - max(ta, t_switch)) / self.max_dt if math.isfinite(t_switch) and tb > t_switch else 0.0
         return log_part + uniform
 
-    @property
+    @functools.cached_property  # (a frozen dataclass's own __dict__: asked for by every estimate and every sequence)
     def _switch(self) -> tuple[int, float]:
         """Index and time of the last logarithmic sample before the spacing would exceed max_dt."""
         ratio = 10.0 ** (1.0 / self.per_decade)

@@ -125,7 +125,10 @@ class Stage:
         return None
 
     def condition(self, kind: str) -> Condition | None:
-        return next((c for c in self.until if c.kind == kind), None)
+        for c in self.until:  # a loop, not next() over a generator: every solver asks this of every case
+            if c.kind == kind:
+                return c
+        return None
 
 
 # --- stage kinds ----------------------------------------------------------------
