@@ -109,15 +109,17 @@ def test_many_clocks_give_each_ones_samples_to_its_end(specs):
 
 def test_many_creeps_start_from_each_ones_panels():
     """_initial_panels for many cases: each case's panels between its _initial_edges, bit for bit, in
-    spans of u from under one panel to far more than the template holds."""
+    spans of u from under one panel to far more than the template holds, narrow or wide."""
     rng = np.random.default_rng(7)
     u0 = rng.uniform(-20.0, 5.0, 300)
     u_tail = u0 - np.concatenate([rng.uniform(0.01, 3.0, 100), rng.uniform(3.0, 60.0, 100), rng.uniform(60.0, 200.0, 100)])
     cases = np.sort(rng.choice(300, 250, replace=False))
-    a, b, owner = _initial_panels(u0, u_tail, cases)
+    wide = rng.random(300) < 0.5
+    a, b, owner = _initial_panels(u0, u_tail, cases, wide)
     assert np.array_equal(np.unique(owner), cases)
     for c in cases:
-        edges = _initial_edges(float(u0[c]), float(u_tail[c]))
+        edges = _initial_edges(float(u0[c]), float(u_tail[c]), bool(wide[c]))
+        assert edges[0] == u0[c] and edges[-1] == u_tail[c] and np.all(np.diff(edges) < 0)
         assert np.array_equal(a[owner == c], edges[:-1]) and np.array_equal(b[owner == c], edges[1:])
 
 

@@ -43,6 +43,9 @@ MAX_LEVELS = 12
 #: even where the rate is the direct difference q - q^s (a creep through gamma = 0, or on the cap), whose
 #: rounding next to rest wider panels' 8-node test would take for an error and halve
 PANEL_WIDTH = 1.0
+#: ... growing to four past the first panel where the rate keeps its precision next to rest (the law's rate
+#: says so: `exact`), and the integrand is smooth in u: fewer than half the nodes, the same samples to rounding
+PRECISE_PANEL_WIDTH = 4.0
 #: the panels' tolerance at most: the polynomial inside a panel is then as accurate as the preset's tightest
 PANEL_RTOL = 1e-9
 
@@ -135,12 +138,17 @@ class GaussCreep:
             i16[sl] = half * np.einsum("ij,j->i", h16[sl], _W16)
         return i8, i16, h16
 
+    def _wide(self) -> np.ndarray:
+        """The cases whose panels grow wide after the first: those whose rate keeps its precision next
+        to rest (a rate that says so as `exact`, per case)."""
+        return np.broadcast_to(np.asarray(getattr(self.rate, "exact", False), bool), self.ok.shape)
+
     def _panels(self) -> None:
         if self.single:
             self._panels_of_one()
             return
-        # Edges from u0 down to the tail, about PANEL_WIDTH in u a panel to start with.
-        a, b, owner = _initial_panels(self.u0, self.u_tail, np.nonzero(self.ok)[0])
+        # Edges from u0 down to the tail, a first width in u a panel to start with.
+        a, b, owner = _initial_panels(self.u0, self.u_tail, np.nonzero(self.ok)[0], self._wide())
         empty = np.zeros(0)
         finished: list[tuple[np.ndarray, ...]] = []
         for _ in range(MAX_LEVELS):
@@ -204,7 +212,7 @@ class GaussCreep:
             self._one_case(np.zeros(1), np.zeros(0), np.zeros(0), np.zeros((0, _X16.size)))
             return
         u0, u_tail, tol = float(self.u0[0]), float(self.u_tail[0]), float(self.tol[0])
-        edges = _initial_edges(u0, u_tail)
+        edges = _initial_edges(u0, u_tail, bool(self._wide()[0]))
         for _ in range(MAX_LEVELS):
             a, b = edges[:-1], edges[1:]
             i8, i16, h16 = self._panel_sums(a, b, 0)
@@ -403,42 +411,58 @@ def _inverse_guess(s: np.ndarray, nodes: np.ndarray, weights: np.ndarray) -> np.
     return np.fmin(np.fmax(np.divide(top, bottom, out=np.zeros(s.shape), where=bottom != 0.0), -1.0), 1.0)
 
 
-def _initial_edges(u0: float, u_tail: float) -> np.ndarray:
+def _initial_edges(u0: float, u_tail: float, wide: bool = False) -> np.ndarray:
     """Panel edges from u0 down to the tail, about PANEL_WIDTH in u a panel to start with, the first
     cut geometrically towards u0 as a bad one would be (_START_CUTS): a few more nodes in the one
     evaluation cost far less than a second level of panels, which a creep that starts far from
-    rest would otherwise take."""
+    rest would otherwise take. `wide` panels grow from there to PRECISE_PANEL_WIDTH (_WIDE_TEMPLATE)."""
     n = _panel_count(u0, u_tail)
-    edges = u0 - (u0 - u_tail) / n * _edge_template(n)[: n + 4]
+    template = _template(n, wide)
+    edges = u0 - (u0 - u_tail) / n * template[: _edge_count(n, wide)]
     edges[0], edges[-1] = u0, u_tail
     return edges
 
 
-def _initial_panels(u0: np.ndarray, u_tail: np.ndarray, cases: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The panels [b, a] of _initial_edges for many cases at once (the same bits), and each one's case."""
+def _initial_panels(u0: np.ndarray, u_tail: np.ndarray, cases: np.ndarray, wide: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The panels [b, a] of _initial_edges for many cases at once (the same bits), and each one's case
+    (u0, u_tail and wide per case)."""
     if not cases.size:
         return np.zeros(0), np.zeros(0), np.zeros(0, np.int64)
-    top, tail = u0[cases], u_tail[cases]
+    top, tail, wide = u0[cases], u_tail[cases], np.asarray(wide, bool)[cases]
     n = np.array([_panel_count(x, y) for x, y in zip(top.tolist(), tail.tolist())], dtype=np.int64)
-    width = (top - tail) / n
-    rank = ragged_arange(n + 4)
-    of = np.repeat(np.arange(cases.size), n + 4)
-    edges = top[of] - width[of] * _edge_template(int(n.max()))[rank]
-    ends = np.cumsum(n + 4)
-    edges[ends - n - 4], edges[ends - 1] = top, tail
+    count = np.array([_edge_count(k, w) for k, w in zip(n.tolist(), wide.tolist())], dtype=np.int64)
+    step = (top - tail) / n
+    rank = ragged_arange(count)
+    of = np.repeat(np.arange(cases.size), count)
+    longest = int(n.max())
+    units = np.where(wide[of], _template(longest, True)[np.minimum(rank, _WIDE_TEMPLATE.size - 1)], _template(longest, False)[np.minimum(rank, longest + 3)])
+    edges = top[of] - step[of] * units
+    ends = np.cumsum(count)
+    edges[ends - count], edges[ends - 1] = top, tail
     upper = np.ones(edges.size, bool)
     upper[ends - 1] = False  # a case's last edge is no panel's upper one
     lower = np.ones(edges.size, bool)
-    lower[ends - n - 4] = False
+    lower[ends - count] = False
     return edges[upper], edges[lower], cases[of[upper]]
 
 
 def _panel_count(u0: float, u_tail: float) -> int:
+    """The creep's span in u, in about PANEL_WIDTH units (at least four)."""
     return max(4, int(math.ceil((u0 - u_tail) / PANEL_WIDTH)))
 
 
-def _edge_template(n: int) -> np.ndarray:
-    """The first panels' edges in units of their width, for n panels and more (see _EDGE_TEMPLATE)."""
+def _edge_count(n: int, wide: bool) -> int:
+    """Edges of a creep whose span is n units: each unit a panel, or the wide ones' that begin short of
+    the span, and the tail."""
+    if not wide:
+        return n + 4
+    return int(np.searchsorted(_WIDE_TEMPLATE, n)) + 1
+
+
+def _template(n: int, wide: bool) -> np.ndarray:
+    """The first panels' edges in units of their first width, for n units and more (see _EDGE_TEMPLATE)."""
+    if wide:
+        return _WIDE_TEMPLATE
     return _EDGE_TEMPLATE if n < _EDGE_TEMPLATE.size - 3 else np.concatenate([_START_CUTS_AND_ONE, np.arange(2.0, n + 1.0)])
 
 
@@ -449,6 +473,9 @@ _START_CUTS = np.array([1.0, 4.0, 13.0]) / 40.0
 _START_CUTS_AND_ONE = np.concatenate([[0.0], _START_CUTS, [1.0]])
 #: the edges of the first panels in units of their width: the first cut towards u0, then whole ones
 _EDGE_TEMPLATE = np.concatenate([_START_CUTS_AND_ONE, np.arange(2.0, 65.0)])
+#: ... and where they are wide: the first cut towards u0, one of two units, then PRECISE_PANEL_WIDTH ones
+#: (far beyond any creep's span in u: a span is the log of a distance over 1e-7 of another)
+_WIDE_TEMPLATE = np.concatenate([_START_CUTS_AND_ONE, 3.0 + PRECISE_PANEL_WIDTH / PANEL_WIDTH * np.arange(0.0, 200.0)])
 
 
 def _refine(a: np.ndarray, b: np.ndarray, bad: np.ndarray, at_start: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
