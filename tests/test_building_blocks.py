@@ -483,3 +483,34 @@ def test_creep_samples_are_made_monotone_only_where_rounding_reverses_them():
             expected.append(i)
     assert 10 < len(expected) < 390
     assert _reversed_somewhere(gamma, distance, offsets, direction) == expected
+
+
+def test_wide_creep_panels_give_the_strains_of_one_unit_panels(monkeypatch):
+    """Where the rate keeps its precision next to rest, the panels after the first grow to four units of u:
+    over creeps of every size (from next to rest to from gamma = 0, 1 kPa to 10 MPa), the strains at the
+    samples are those of one-unit panels to 1e-11 of the strain, at the tightest panel tolerance."""
+    from scipy.optimize import brentq
+
+    from triaxlab.materials import load_material_file
+    from triaxlab.resources import shipped_dir
+    from triaxlab.solve import gauss_creep
+
+    rng = np.random.default_rng(3)
+    times = np.logspace(-4, 8, 120)
+    wide_seen = 0
+    for name in ("toyoura", "miho", "yurakucho"):
+        base = load_material_file(shipped_dir("materials") / f"{name}.yaml").model()
+        for _ in range(12):
+            par = base.with_options(I0=10 ** rng.uniform(-8, -3), gamma_r1=base.gamma_r1 * 10 ** rng.uniform(-1, 1))
+            p = 10 ** rng.uniform(3, 7)
+            q = rng.uniform(0.05, 0.95) * par.M * p
+            gamma_eq = brentq(lambda g: model.quasi_static_stress(par, g, p) - q, 1e-12, 0.5, xtol=1e-300, rtol=1e-15)
+            gamma0 = gamma_eq * rng.choice([0.0, rng.uniform(0.01, 0.999)])
+            wide = gauss_creep.GaussCreep(par, q, p, gamma0, gamma_eq, 1e-12)
+            with monkeypatch.context() as m:
+                m.setattr(gauss_creep.GaussCreep, "_wide", lambda self: np.zeros(self.ok.shape, bool))
+                narrow = gauss_creep.GaussCreep(par, q, p, gamma0, gamma_eq, 1e-12)
+            assert wide.ok[0] and narrow.ok[0]
+            wide_seen += wide.edges.size < narrow.edges.size
+            np.testing.assert_allclose(wide.strain_at(times), narrow.strain_at(times), rtol=1e-11, atol=0)
+    assert wide_seen == 36  # every one of them took the wide panels
