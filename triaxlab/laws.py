@@ -86,7 +86,9 @@ class ConstitutiveLaw:
 
     def rate_near_rest(self, par: ModelParameters, q, p, gamma0, gamma_eq, direction):
         """Creep's rate at held q and p' against the distance d > 0 from rest, gamma = gamma_eq -
-        direction * d: a callable (d, owner) -> rate, per case (owner picks each d's case)."""
+        direction * d: a callable (d, owner) -> rate, per case (owner picks each d's case). A callable
+        that keeps full precision next to rest may say so, per case, as its `exact` attribute (the
+        quadrature's panels grow wider there); this one, a difference at gamma, does not."""
         if np.size(q) == 1:
             return lambda d, owner: self.rate_at_stress(par, gamma_eq - direction * d, q, p)
         gamma_eq, direction, q, p = (np.asarray(x) for x in (gamma_eq, direction, q, p))
