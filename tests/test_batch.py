@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import textwrap
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -294,7 +295,9 @@ def test_a_march_ends_its_chunk_just_past_the_crossing_it_foresees(monkeypatch, 
     sizes = []
     q_at = common.Cases.q_at
     monkeypatch.setattr(common.Cases, "q_at", lambda self, owner, gamma, rate, q_guess=None: sizes.append(np.size(gamma)) or q_at(self, owner, gamma, rate, q_guess))
-    foreseen = triaxlab.run(text)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        foreseen = triaxlab.run(text)
     marched, sizes[:] = sizes[:], []
     monkeypatch.setattr(strain, "MARCH_AT_ONCE", 0)  # no case looks ahead: chunks by their spans alone
     by_spans = triaxlab.run(text)
@@ -302,7 +305,34 @@ def test_a_march_ends_its_chunk_just_past_the_crossing_it_foresees(monkeypatch, 
     for name in ("time", "shear_strain", "deviatoric_stress"):
         assert np.array_equal(foreseen[name], by_spans[name])
     samples = [foreseen.stage_samples(i, from_start=True).size for i in (0, 1)]
+    assert not [w for w in caught if issubclass(w.category, RuntimeWarning)]
     # Per stage: q at its start, one chunk to just past the crossing (not MARCH_AT_ONCE samples), and q at
     # the crossing itself; the stage's samples are its start, the chunk's up to the crossing, and the crossing.
     big = [n for n in marched if n > 1]
     assert len(big) == 2 and all(s - 2 <= n <= s + strain.FORESIGHT for n, s in zip(big, samples)), (marched, samples)
+
+
+def test_a_march_to_a_target_beyond_any_positive_p_foresees_nothing_and_warns_of_nothing():
+    """Unloading on a drained path towards a q whose p' would be negative: the stress at that p' has no
+    number, the march foresees no crossing there, and goes to the strain limit as it did without
+    foresight, with no numpy warning on the way."""
+    from triaxlab.solve import strain
+
+    text = textwrap.dedent(
+        """
+        triaxlab: 1
+        material: toyoura
+        path: drained
+        initial: {cell_pressure: 100 kPa}
+        stages:
+          - strain_rate: {rate: -0.1 %/min, until: {q: -400 kPa}}
+        """
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = triaxlab.run(text)
+    assert result.stages[0].reason.startswith("limit: axial strain reached 100 % before q reached -400 kPa")
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(strain, "MARCH_AT_ONCE", 0)
+        by_spans = triaxlab.run(text)
+    assert np.array_equal(result["time"], by_spans["time"]) and np.array_equal(result["deviatoric_stress"], by_spans["deviatoric_stress"])

@@ -308,9 +308,12 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
         if looking:
             # Where q is foreseen to cross, from the explicit stress at the target's p' (its sign is that of
             # q - q_target where the drained state is stable): the chunk ends just past it, not at_least on.
+            # (No number foresees nothing: a target whose p' is not positive, which q never reaches.)
             rows = np.array([i for i, _, _ in looking])
             t_ahead = np.stack([t for _, t, _ in looking])
-            beyond = np.sign(at_target_pressure(g0[rows, None] + rate[rows, None] * t_ahead, rows[:, None])) != side[rows, None]
+            with np.errstate(all="ignore"):
+                foreseen = at_target_pressure(g0[rows, None] + rate[rows, None] * t_ahead, rows[:, None])
+            beyond = (np.sign(foreseen) != side[rows, None]) & np.isfinite(foreseen)
             first = np.argmax(beyond, axis=1)
             last = np.where(beyond[np.arange(rows.size), first], np.minimum(first + FORESIGHT, at_least - 1), at_least - 1)
             for (i, _, t_b), t, j in zip(looking, t_ahead, last.tolist()):
