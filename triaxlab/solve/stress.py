@@ -31,6 +31,7 @@ from .common import (
     gamma_of_axial,
     chunks,
     each,
+    ragged,
     stage_error,
     time_limit,
     time_reason,
@@ -183,7 +184,7 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
     else:
         J0 = np.abs(np.asarray(cases.law.rate_jacobian(par, g0, q, p), dtype=float))
     outputs: list[StageOutput | None] = [None] * len(items)
-    plans = []  # (case, its clock, its end, why it ends there)
+    plans = []  # (case, its clock, its end, why it ends there, its times where made one case at a time)
     for j, (k, qj, pj, t_cap, gamma_eq) in enumerate(items):
         if not quad.ok[j]:
             continue
@@ -198,22 +199,24 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
         clock = SampleClock(first=first, per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or math.inf, max_samples=ctx.output.max_samples)
         try:
             clock.check(0.0, t_end)
-            if not (math.isfinite(t_end) and first > 0):
-                clock.times(0.0, t_end)  # the clock's own refusal
+            # One case's clock makes its sequence once for every run; many clocks make theirs together
+            # (times_to_ends), where their ends and first samples are plain numbers.
+            alone = quad.single or not (math.isfinite(t_end) and math.isfinite(first) and first > 0)
+            times = _times_to_end(clock, t_end) if alone else None
         except Exception as exc:
             outputs[j] = exc
             continue
-        plans.append((j, clock, t_end, reason))
+        plans.append((j, clock, t_end, reason, times))
     if not plans:
         return outputs
-    if quad.single:  # one case looks up no owners, and its clock's sequence is made once for every run
-        _, clock, t_end, _ = plans[0]
-        inner = clock.times(0.0, t_end)
-        times = np.concatenate([[0.0], inner[: np.searchsorted(inner, t_end)], [t_end]])
-        owner, offsets = None, np.array([0, times.size])
+    if quad.single:  # one case looks up no owners
+        times, owner, offsets = plans[0][4], None, np.array([0, plans[0][4].size])
+    elif any(plan[4] is not None for plan in plans):
+        parts = [plan[4] if plan[4] is not None else _times_to_end(plan[1], plan[2]) for plan in plans]
+        times, owner, offsets = ragged(parts, [plan[0] for plan in plans])
     else:
-        times, offsets = times_to_ends([clock for _, clock, _, _ in plans], np.array([t_end for _, _, t_end, _ in plans]))
-        owner = np.repeat(np.array([j for j, *_ in plans]), np.diff(offsets))
+        times, offsets = times_to_ends([plan[1] for plan in plans], np.array([plan[2] for plan in plans]))
+        owner = np.repeat(np.array([plan[0] for plan in plans]), np.diff(offsets))
     gamma, distance = quad.strain_and_distance_at(times, owner)
     cases_of = np.array([j for j, *_ in plans])
     direction = np.where(g_eq[cases_of] >= g0[cases_of], 1.0, -1.0)
@@ -228,12 +231,18 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
         rate[sl] = quad.rate_at(distance[sl], None if owner is None else owner[sl])
     rate = np.where(np.isfinite(rate), rate, 0.0)
     held = np.repeat(q[cases_of], np.diff(offsets))
-    for i, (j, _, _, reason) in enumerate(plans):
+    for i, (j, _, _, reason, _) in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
         out = StageOutput(times[sl], gamma[sl], held[sl], rate[sl], reason)
         out.stats = {"nfev": quad.evaluations, "njev": 1, "nsteps": 0, "nrejected": 0}
         outputs[j] = out
     return outputs
+
+
+def _times_to_end(clock: SampleClock, t_end: float) -> np.ndarray:
+    """A creep's sample times: 0, the clock's samples before its end, and the end."""
+    inner = clock.times(0.0, t_end)
+    return np.concatenate([[0.0], inner[: np.searchsorted(inner, t_end)], [t_end]])
 
 
 def _reversed_somewhere(gamma: np.ndarray, distance: np.ndarray, offsets: np.ndarray, direction: np.ndarray) -> list[int]:
