@@ -301,14 +301,17 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
                 # Only the samples up to the at_least-th are made, however far the horizon.
                 ahead = clock.times(t_a[i], min(horizon[i], clock.reach(t_a[i], at_least)))
                 if ahead.size >= at_least:
-                    looking.append((i, ahead[:at_least], t_b))
-                    continue
-                t_b = horizon[i]
+                    if p_target[i] > 0:  # (q never reaches a target whose p' is not positive: nothing to foresee)
+                        looking.append((i, ahead[:at_least], t_b))
+                        continue
+                    t_b = max(t_b, ahead[at_least - 1])
+                else:
+                    t_b = horizon[i]
             shared.setdefault((id(plans[i].clock), t_a[i], t_b, t_b >= horizon[i]), []).append(i)
         if looking:
             # Where q is foreseen to cross, from the explicit stress at the target's p' (its sign is that of
             # q - q_target where the drained state is stable): the chunk ends just past it, not at_least on.
-            # (No number foresees nothing: a target whose p' is not positive, which q never reaches.)
+            # (No number foresees nothing.)
             rows = np.array([i for i, _, _ in looking])
             t_ahead = np.stack([t for _, t, _ in looking])
             with np.errstate(all="ignore"):
