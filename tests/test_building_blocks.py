@@ -112,7 +112,7 @@ def test_many_creeps_start_from_each_ones_panels():
     spans of u from under one panel to far more than the template holds, narrow or wide."""
     rng = np.random.default_rng(7)
     u0 = rng.uniform(-20.0, 5.0, 300)
-    u_tail = u0 - np.concatenate([rng.uniform(0.01, 3.0, 100), rng.uniform(3.0, 60.0, 100), rng.uniform(60.0, 200.0, 100)])
+    u_tail = u0 - np.concatenate([rng.uniform(0.01, 3.0, 100), rng.uniform(3.0, 60.0, 100), rng.uniform(60.0, 1450.0, 100)])
     cases = np.sort(rng.choice(300, 250, replace=False))
     wide = rng.random(300) < 0.5
     a, b, owner = _initial_panels(u0, u_tail, cases, wide)

@@ -473,9 +473,9 @@ _START_CUTS = np.array([1.0, 4.0, 13.0]) / 40.0
 _START_CUTS_AND_ONE = np.concatenate([[0.0], _START_CUTS, [1.0]])
 #: the edges of the first panels in units of their width: the first cut towards u0, then whole ones
 _EDGE_TEMPLATE = np.concatenate([_START_CUTS_AND_ONE, np.arange(2.0, 65.0)])
-#: ... and where they are wide: the first cut towards u0, one of two units, then PRECISE_PANEL_WIDTH ones
-#: (far beyond any creep's span in u: a span is the log of a distance over 1e-7 of another)
-_WIDE_TEMPLATE = np.concatenate([_START_CUTS_AND_ONE, 3.0 + PRECISE_PANEL_WIDTH / PANEL_WIDTH * np.arange(0.0, 200.0)])
+#: ... and where they are wide: the first cut towards u0, one of two units, then PRECISE_PANEL_WIDTH ones,
+#: up to 1,500 units (beyond any creep's span in u: a span is the log of a ratio of two doubles, under 1,460)
+_WIDE_TEMPLATE = np.concatenate([_START_CUTS_AND_ONE, np.arange(3.0, 1500.0 + PRECISE_PANEL_WIDTH, PRECISE_PANEL_WIDTH / PANEL_WIDTH)])
 
 
 def _refine(a: np.ndarray, b: np.ndarray, bad: np.ndarray, at_start: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
