@@ -105,6 +105,7 @@ def test_many_clocks_give_each_ones_samples_to_its_end(specs):
     for j, (clock, end) in enumerate(zip(clocks, ends)):
         expected = [0.0] + [t for t in reference_between(clock, 0.0, end) if t < end] + [float(end)]
         assert flat[offsets[j] : offsets[j + 1]].tolist() == expected
+        assert clock.to_end(float(end)).tolist() == expected  # one clock alone
 
 
 def test_many_creeps_start_from_each_ones_panels():

@@ -144,7 +144,7 @@ def specimen_fields(specimen: tuple[float, float], data: dict[str, np.ndarray]) 
     return {"axial_displacement": eps * height, "axial_force": (q + sigma3) * area, "deviator_force": q * area}
 
 
-def viscous_share(data: dict[str, np.ndarray], sel: np.ndarray | slice, strain_controlled: bool = False) -> float:
+def viscous_share(data: dict[str, np.ndarray], sel: slice, strain_controlled: bool = False) -> float:
     """How large the viscous part gets in a stage, against the stage's stress level.
 
     max |q^v| over max |q|, the state the stage starts from included: bounded, and
@@ -152,17 +152,9 @@ def viscous_share(data: dict[str, np.ndarray], sel: np.ndarray | slice, strain_c
     first stage). Under strain control a jump of q at the stage's start is a change
     of the viscous part alone (a rate jump, a relaxation's drop to q^s), and counts.
     """
-    if isinstance(sel, slice):  # consecutive samples
-        if sel.start >= sel.stop:
-            return 0.0
-        first, idx = sel.start, slice(max(sel.start - 1, 0), sel.stop)
-    else:
-        idx = np.nonzero(sel)[0]
-        if not idx.size:
-            return 0.0
-        first = int(idx[0])
-        if first > 0:
-            idx = np.concatenate([[first - 1], idx])
+    if sel.start >= sel.stop:
+        return 0.0
+    first, idx = sel.start, slice(max(sel.start - 1, 0), sel.stop)
     jump = 0.0
     if first > 0 and strain_controlled:
         jump = abs(float(data["deviatoric_stress"][first] - data["deviatoric_stress"][first - 1]))
@@ -172,17 +164,15 @@ def viscous_share(data: dict[str, np.ndarray], sel: np.ndarray | slice, strain_c
     return max(float(np.max(np.abs(data["viscous_stress"][idx]))), jump) / top
 
 
-def _stage_rows(stage: np.ndarray, runs: list[StageRun]) -> list[slice | np.ndarray]:
-    """Each run's samples: a slice where the stages follow in order (as a run's do), else a mask."""
+def _stage_rows(stage: np.ndarray, runs: list[StageRun]) -> list[slice]:
+    """Each run's samples, a slice: a run's samples hold its stages in order (stitch joins them so)."""
     indices = [run.index for run in runs]
-    if stage.size < 2 or bool(np.all(stage[1:] >= stage[:-1])):
-        starts = np.searchsorted(stage, indices, side="left").tolist()
-        stops = np.searchsorted(stage, indices, side="right").tolist()
-        return [slice(a, b) for a, b in zip(starts, stops)]
-    return [stage == i for i in indices]
+    starts = np.searchsorted(stage, indices, side="left").tolist()
+    stops = np.searchsorted(stage, indices, side="right").tolist()
+    return [slice(a, b) for a, b in zip(starts, stops)]
 
 
-def _record(run: StageRun, data: dict[str, np.ndarray], I0: float, sel: slice | np.ndarray) -> StageRecord:
+def _record(run: StageRun, data: dict[str, np.ndarray], I0: float, sel: slice) -> StageRecord:
     out = run.output
     I = data["inertial_number"][sel]
     if out.t.size:

@@ -74,6 +74,12 @@ class SampleClock:
         """Sample times in (ta, tb], measured from the stage start."""
         return self.times(ta, tb).tolist()
 
+    def to_end(self, t_end: float) -> np.ndarray:
+        """A stage's sample times from its start to t_end: 0, the clock's samples before t_end, and t_end
+        (for many clocks at once, `times_to_ends`)."""
+        inner = self.times(0.0, t_end)
+        return np.concatenate([[0.0], inner[: np.searchsorted(inner, t_end)], [t_end]])
+
     def times(self, ta: float, tb: float) -> np.ndarray:
         """between(), as an array: a slice of the clock's whole sequence, made once per clock."""
         if tb <= ta:
@@ -146,9 +152,9 @@ def _extent(clock: SampleClock, horizon: float) -> tuple[int, float, int]:
 
 
 def times_to_ends(clocks: list[SampleClock], ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For many clocks at once, each one's stage samples up to its end: 0, its sample times before the
-    end (those of `times(0, end)`, the same bits), and the end. One flat array, and the offsets of each
-    clock's part. Each end is finite and positive, and within the clock's sample limit (`check`)."""
+    """`SampleClock.to_end` for many clocks at once (the same bits): one flat array, and the offsets of
+    each clock's part. Each end is finite, each first sample positive, and each clock within its sample
+    limit (`check`)."""
     ends = np.asarray(ends, dtype=float)
     extents = [_extent(clock, float(end)) for clock, end in zip(clocks, ends)]
     first = np.array([clock.first for clock in clocks])

@@ -91,7 +91,7 @@ def creep_reference(ctx, stage, state, q: float, p: float, t_cap: float):
         return None
     t_end, reason = min(ends)
     clock = SampleClock(first=min(1e-3 * t_end, 1.0), per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or math.inf, max_samples=ctx.output.max_samples)
-    times = np.array([0.0] + [t for t in clock.between(0.0, t_end) if t < t_end] + [t_end])
+    times = clock.to_end(t_end)
     gamma = quad.strain_at(times)
     qv = np.full(times.size, q)
     rate = ctx.law.rate_at_stress(ctx.par, gamma, qv, np.full(times.size, p))

@@ -292,7 +292,7 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
         # end. Few cases marching take at least MARCH_AT_ONCE samples a round between them: evaluating
         # those costs less than the rounds it saves. (A case's samples and crossing are the same either way.)
         at_least = MARCH_AT_ONCE // len(live)
-        shared: dict[tuple, list[int]] = {}
+        ends = {}  # each case's chunk end, t_b
         looking = []  # the cases that look at_least samples ahead, with those samples
         for i in live:
             t_b = min(horizon[i], t_a[i] + span[i])
@@ -307,7 +307,7 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
                     t_b = max(t_b, ahead[at_least - 1])
                 else:
                     t_b = horizon[i]
-            shared.setdefault((id(plans[i].clock), t_a[i], t_b, t_b >= horizon[i]), []).append(i)
+            ends[i] = t_b
         if looking:
             # Where q is foreseen to cross, from the explicit stress at the target's p' (its sign is that of
             # q - q_target where the drained state is stable): the chunk ends just past it, not at_least on.
@@ -320,8 +320,11 @@ def _march_to_stress(cases: Cases, states: list[State], marching: list[tuple[_Pl
             first = np.argmax(beyond, axis=1)
             last = np.where(beyond[np.arange(rows.size), first], np.minimum(first + FORESIGHT, at_least - 1), at_least - 1)
             for (i, _, t_b), t, j in zip(looking, t_ahead, last.tolist()):
-                t_b = max(t_b, t[j])
-                shared.setdefault((id(plans[i].clock), t_a[i], t_b, t_b >= horizon[i]), []).append(i)
+                ends[i] = max(t_b, t[j])
+        shared: dict[tuple, list[int]] = {}
+        for i in live:  # (in the order of live, as the rounds have always grouped them)
+            t_b = ends[i]
+            shared.setdefault((id(plans[i].clock), t_a[i], t_b, t_b >= horizon[i]), []).append(i)
         groups = []  # (cases, their chunk's times): the clock's samples only, and the horizon where it ends the chunk
         for (_, ta, t_b, at_horizon), members in shared.items():
             clock = plans[members[0]].clock

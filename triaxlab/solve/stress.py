@@ -202,7 +202,7 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
             # One case's clock makes its sequence once for every run; many clocks make theirs together
             # (times_to_ends), where their ends and first samples are plain numbers.
             alone = quad.single or not (math.isfinite(t_end) and math.isfinite(first) and first > 0)
-            times = _times_to_end(clock, t_end) if alone else None
+            times = clock.to_end(t_end) if alone else None
         except Exception as exc:
             outputs[j] = exc
             continue
@@ -212,7 +212,7 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
     if quad.single:  # one case looks up no owners
         times, owner, offsets = plans[0][4], None, np.array([0, plans[0][4].size])
     elif any(plan[4] is not None for plan in plans):
-        parts = [plan[4] if plan[4] is not None else _times_to_end(plan[1], plan[2]) for plan in plans]
+        parts = [plan[4] if plan[4] is not None else plan[1].to_end(plan[2]) for plan in plans]
         times, owner, offsets = ragged(parts, [plan[0] for plan in plans])
     else:
         times, offsets = times_to_ends([plan[1] for plan in plans], np.array([plan[2] for plan in plans]))
@@ -237,12 +237,6 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
         out.stats = {"nfev": quad.evaluations, "njev": 1, "nsteps": 0, "nrejected": 0}
         outputs[j] = out
     return outputs
-
-
-def _times_to_end(clock: SampleClock, t_end: float) -> np.ndarray:
-    """A creep's sample times: 0, the clock's samples before its end, and the end."""
-    inner = clock.times(0.0, t_end)
-    return np.concatenate([[0.0], inner[: np.searchsorted(inner, t_end)], [t_end]])
 
 
 def _reversed_somewhere(gamma: np.ndarray, distance: np.ndarray, offsets: np.ndarray, direction: np.ndarray) -> list[int]:
