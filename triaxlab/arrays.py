@@ -5,6 +5,16 @@ from __future__ import annotations
 import numpy as np
 
 
+def one_value(x) -> float:
+    """The value of a float, or of an array (or anything numpy reads) of one: the scalar paths' way in,
+    cheaper than np.ravel for the float or array they are usually given."""
+    if isinstance(x, float):
+        return float(x)
+    if isinstance(x, np.ndarray):
+        return float(x.reshape(-1)[0])
+    return float(np.ravel(x)[0])
+
+
 def ragged_arange(counts: np.ndarray) -> np.ndarray:
     """0, 1, ..., counts[0] - 1, then 0, 1, ..., counts[1] - 1, and so on, end to end."""
     counts = np.asarray(counts, dtype=np.int64)

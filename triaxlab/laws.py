@@ -16,6 +16,7 @@ from typing import ClassVar
 import numpy as np
 
 from . import model
+from .arrays import one_value
 from .model import SQRT3, ModelParameters, ScalarRateLaw, StressPath
 from .units import pressure_text
 
@@ -150,7 +151,7 @@ class UnifiedLaw(ConstitutiveLaw):
 
     def limited(self, par, gamma, q, p):
         if np.size(q) == 1 and not par.varying:  # one state, in floats (numpy's cost per call is most of it)
-            g, qf, pf = (float(np.ravel(x)[0]) for x in (gamma, q, p))
+            g, qf, pf = (one_value(x) for x in (gamma, q, p))
             qs = float(model.quasi_static_stress(par, g, pf))
             capacity = SQRT3 * par.mu1 * pf - abs(qs)
             if capacity == 0.0:  # as for arrays: r is infinite (flagged) unless q = q^s (r is NaN)

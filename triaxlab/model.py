@@ -12,6 +12,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .arrays import one_value
+
 SQRT3 = math.sqrt(3.0)
 GAMMA_PER_AXIAL = SQRT3 / 2.0
 
@@ -539,8 +541,8 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
     gamma = np.asarray(gamma, dtype=float)
     if gamma.size == 1 and path.kind == "drained" and not par.varying and np.size(path.confining) == 1 and np.size(rate) == 1:
         # One sample: the same iteration in floats (numpy's cost per call on one value is most of it).
-        guess = None if q_guess is None else float(np.ravel(q_guess)[0])
-        value = _drained_stress_of_one(par, float(np.ravel(path.confining)[0]), float(gamma.reshape(-1)[0]), float(np.ravel(rate)[0]), guess)
+        guess = None if q_guess is None else one_value(q_guess)
+        value = _drained_stress_of_one(par, one_value(path.confining), one_value(gamma), one_value(rate), guess)
         return np.full(gamma.shape, value)
     rate = np.broadcast_to(np.asarray(rate, dtype=float), gamma.shape)
     if path.kind != "drained":

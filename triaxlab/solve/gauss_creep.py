@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from ..laws import LAWS, ConstitutiveLaw
-from ..arrays import ragged_arange
+from ..arrays import one_value, ragged_arange
 from ..model import ModelParameters
 from .common import CHUNK, chunks
 
@@ -60,13 +60,6 @@ def _is_one(x) -> bool:
     return isinstance(x, float) or np.size(x) == 1
 
 
-def _float(x) -> float:
-    """The value of a float or of an array of one (np.ravel costs more than the rest of a short creep's setup)."""
-    if isinstance(x, float):
-        return float(x)
-    return float(x.reshape(-1)[0]) if isinstance(x, np.ndarray) else float(x)
-
-
 def _sub(x, where):
     """x[where], where x is per element (an array) or the same for all (a scalar: one case alone)."""
     return x if np.ndim(x) == 0 else x[where]
@@ -80,7 +73,7 @@ class GaussCreep:
         self.par, self.law = par, law
         self.evaluations = 0
         if _is_one(q) and _is_one(rtol) and not par.varying:
-            self._state_of_one(_float(q), _float(p), _float(gamma0), _float(gamma_eq), _float(rtol))
+            self._state_of_one(one_value(q), one_value(p), one_value(gamma0), one_value(gamma_eq), one_value(rtol))
             self.single = True
             self._panels()
             return

@@ -7,6 +7,8 @@ from typing import Callable
 
 import numpy as np
 
+from ..arrays import one_value
+
 
 def illinois(fn: Callable[[float], float], a: float, b: float, fa: float, fb: float, *, xtol: float = 1e-13, ftol: float = 0.0, maxiter: int = 100) -> float:
     """Root of fn in [a, b], given fn(a) = fa and fn(b) = fb of opposite signs (or one of them zero)."""
@@ -53,7 +55,7 @@ def illinois_many(
     numpy's overhead per step would dominate.
     """
     if np.size(a) == 1:
-        root = illinois(lambda c: float(fn(c, 0)), float(np.ravel(a)[0]), float(np.ravel(b)[0]), float(np.ravel(fa)[0]), float(np.ravel(fb)[0]), xtol=xtol, maxiter=maxiter)
+        root = illinois(lambda c: float(fn(c, 0)), *map(one_value, (a, b, fa, fb)), xtol=xtol, maxiter=maxiter)
         return np.array([root])
     a, b = np.array(a, dtype=float), np.array(b, dtype=float)
     fa, fb = np.array(fa, dtype=float), np.array(fb, dtype=float)
@@ -145,7 +147,7 @@ def newton_bracketed_many(
     method itself (fn(x, 0) with a float x), where numpy's overhead per step would dominate."""
     if np.size(a) == 1:
         one = lambda x: tuple(float(v) for v in fn(x, 0))  # noqa: E731
-        return np.array([newton_bracketed(one, float(np.ravel(a)[0]), float(np.ravel(b)[0]), float(np.ravel(fa)[0]), float(np.ravel(fb)[0]), xtol=xtol, maxiter=maxiter)])
+        return np.array([newton_bracketed(one, *map(one_value, (a, b, fa, fb)), xtol=xtol, maxiter=maxiter)])
     a, b = np.array(a, dtype=float), np.array(b, dtype=float)
     fa, fb = np.asarray(fa, dtype=float), np.asarray(fb, dtype=float)
     root = np.where(fa == 0.0, a, b)
