@@ -108,3 +108,29 @@ def test_materials_list_and_show():
     assert res.exit_code == 2 and "did you mean 'miho'" in res.output
 
 
+
+
+@pytest.mark.parametrize("debug", [False, True])
+def test_a_fault_of_the_program_is_one_line_and_exit_code_1_without_a_traceback(tmp_path, debug):
+    import subprocess
+    import sys
+
+    script = (
+        "import sys, triaxlab.api\n"
+        "def fault(*a, **k):\n"
+        "    raise ZeroDivisionError('float division by zero')\n"
+        "triaxlab.api.run = fault\n"
+        "from triaxlab.cli import main\n"
+        "sys.argv = ['triaxlab', 'run', sys.argv[1], '-o', sys.argv[2]] + sys.argv[3:]\n"
+        "main()\n"
+    )
+    dest = tmp_path / "out.h5"
+    args = [sys.executable, "-c", script, str(shipped_dir("protocols") / "quickstart.yaml"), str(dest)] + (["--debug"] if debug else [])
+    done = subprocess.run(args, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1
+    assert not dest.exists() and list(tmp_path.iterdir()) == []
+    if debug:
+        assert "Traceback" in done.stderr and "ZeroDivisionError" in done.stderr
+    else:
+        assert "Traceback" not in done.stderr
+        assert done.stderr.strip().splitlines() == ["error: internal error (ZeroDivisionError: float division by zero); the input is not at fault. --debug shows where it arose"]

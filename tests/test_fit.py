@@ -306,3 +306,53 @@ def test_semicolons_and_decimal_commas_read(tmp_path):
     data = read_lab_data(path)
     np.testing.assert_allclose(data["axial_strain"], [0, 0.0025, 0.005])
     np.testing.assert_allclose(data["q"], [0, 41.5e3, 60.25e3])
+
+
+def test_material_file_numbers_read_back_as_the_fitted_values():
+    from dataclasses import replace
+
+    from triaxlab import units
+    from triaxlab.calibration import material_mapping
+    from triaxlab.materials import material_from_mapping
+    from triaxlab.yamlsource import Document
+
+    base = load_material_file_of("toyoura")
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        # Values as an optimiser leaves them (numpy floats among them), in SI.
+        m = replace(
+            base,
+            d50=np.float64(10 ** rng.uniform(-5, -2)),
+            p_ref=float(10 ** rng.uniform(3, 6)),
+            gamma_r1=np.float64(10 ** rng.uniform(-4, -1)),
+            M=np.float64(rng.uniform(1, 2)),
+        )
+        mapping = material_mapping(m)
+        for key in ("d50", "p_ref", "gamma_r1"):
+            assert isinstance(mapping[key], str) and "np." not in mapping[key]
+        back = material_from_mapping({k: v for k, v in mapping.items() if k != "source"}, Document({}, "x.yaml"), ("material",))
+        for key in ("d50", "p_ref", "gamma_r1", "M"):
+            assert getattr(back, key) == pytest.approx(float(getattr(m, key)), rel=4e-16, abs=0)
+    # The shortest number that reads back exactly: what a person would write.
+    d50 = units.to_si("0.45 mm", units.LENGTH)
+    assert material_mapping(replace(base, d50=d50))["d50"] == "0.45 mm"
+
+
+def load_material_file_of(name: str):
+    from triaxlab.materials import load_material_file
+    from triaxlab.resources import shipped_dir
+
+    return load_material_file(shipped_dir("materials") / f"{name}.yaml")
+
+
+def test_summary_gives_every_figure_of_a_parameter_its_unit():
+    from triaxlab.calibration.report import FitResult
+
+    class Stub:
+        name, tests, parameters, forward_runs, wall_time_s, cross_validation, identifiability = "s", [], {}, 1, 0.1, [], []
+
+    stub = Stub()
+    stub.parameters = {"gamma_r1": {"value": 0.2363, "stderr": 0.0449, "ci95": [0.1623, 0.3441], "at_bound": False}, "M": {"value": 1.98, "stderr": 0.004, "ci95": [1.975, 1.99], "at_bound": True}}
+    lines = FitResult.summary_lines(stub)
+    assert "  gamma_r1   = 23.63 % +/- 4.49 %, 95 % interval [16.23 %, 34.41 %]" in lines
+    assert "  M          = 1.98 +/- 0.004, 95 % interval [1.975, 1.99]  (at a bound)" in lines

@@ -198,3 +198,19 @@ def test_unloading_from_above_mu1_under_stress_control_is_a_model_limit():
     proto, r = run_text(text)
     assert r.status == "model_limit"
     assert "is at or above mu1" in r.stopped_reason
+
+
+def test_an_event_located_next_to_the_model_limit_rejects_the_step_instead_of_failing():
+    """Miho at constant p' after unloading creeps and a relaxation: a ramp's event is located by sub-steps
+    that reach mu_m = mu1, where the rate has no value. The step is retried smaller, and the run stops
+    at the model limit with its reason, as a step that fails by itself does."""
+    text = (
+        "triaxlab: 1\nmaterial: miho\npath: constant_p\ninitial: {p: 309.443 Pa}\nstages:\n"
+        "  - repeat: {times: 2, stages: [{creep: {dq: -45.6104 Pa, duration: 20.76 s, until: {strain_rate_below: 5.95e-11 1/s}}}]}\n"
+        "  - relaxation: {duration: 368.7 s}\n"
+        "  - stress_rate: {rate: 0.05147 Pa/s, until: {axial_strain: 0.97 %}, duration: 1e7 s}\n"
+    )
+    proto, r = run_text(text)
+    assert r.status == "model_limit"
+    assert "is at or above mu1" in r.stopped_reason
+    assert len(r.stages) == 4 and np.all(np.isfinite(r["shear_strain_rate"]))

@@ -606,7 +606,17 @@ def main() -> None:
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _exit_at_once)
-    app()
+    try:
+        app()
+    except Exception as exc:
+        # A fault of the program, not of the input: one line, and the traceback only when asked for.
+        if "--debug" in sys.argv[1:]:
+            raise
+        from .errors import EXIT_INTERNAL
+
+        detail = f": {exc}" if str(exc) else ""
+        typer.echo(f"error: internal error ({type(exc).__name__}{detail}); the input is not at fault. --debug shows where it arose", err=True)
+        sys.exit(EXIT_INTERNAL)
 
 
 if __name__ == "__main__":

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 EXIT_OK = 0
+#: a fault of the program itself, not of the input
+EXIT_INTERNAL = 1
 EXIT_INVALID_INPUT = 2
 EXIT_MODEL_LIMIT = 3
 #: a sweep finished, but some of its cases failed (the index's message column says why)

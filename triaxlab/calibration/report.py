@@ -118,9 +118,8 @@ class FitResult:
             unit, k = DISPLAY.get(name, ("", 1.0))
             u = f" {unit}" if unit and unit != "1" else ""
             flag = "  (at a bound)" if p["at_bound"] else ""
-            lines.append(
-                f"  {name:<10} = {_g(p['value'] * k)}{u}  +/- {_g(p['stderr'] * k)}  95 %: [{_g(p['ci95'][0] * k)}, {_g(p['ci95'][1] * k)}]{flag}"
-            )
+            low, high = (_g(v * k) for v in p["ci95"])
+            lines.append(f"  {name:<10} = {_g(p['value'] * k)}{u} +/- {_g(p['stderr'] * k)}{u}, 95 % interval [{low}{u}, {high}{u}]{flag}")
         for t in self.tests:
             parts = []
             for q, f in t.quantities.items():
@@ -312,11 +311,24 @@ def material_mapping(m: Material) -> dict[str, Any]:
         if dim is None:
             out[key] = value
         elif key in DISPLAY and DISPLAY[key][0] != "1":
-            unit, k = DISPLAY[key]
-            out[key] = f"{value * k!r} {unit}"
+            out[key] = _in_unit(value, *DISPLAY[key], dim)
         elif dim == units.PRESSURE:
-            out[key] = f"{value!r} Pa"
+            out[key] = _in_unit(value, "Pa", 1.0, dim)
         else:
             out[key] = float(value)
     out["source"] = m.source
     return out
+
+
+def _in_unit(value: float, unit: str, factor: float, dim) -> str:
+    """An SI value as "number unit": the shortest number that reads back as the same value, where one
+    does (0.45 mm, not 0.45000000000000007 mm); else the nearest, within a rounding of it."""
+    from .. import units
+
+    value = float(value)
+    x = value * factor
+    for digits in range(1, 18):
+        text = f"{x:.{digits}g} {unit}"
+        if units.to_si(text, dim) == value:
+            return text
+    return f"{x!r} {unit}"

@@ -172,6 +172,9 @@ class Rosenbrock4:
                     raise StepFailure
                 t_new = t_max if last else t + h
                 f_new = self._f(t_new, y_new)
+                # Locating an event takes sub-steps from the step's start: where one of them leaves the
+                # model's domain, the step is rejected like any other.
+                hit, g_next = self._first_event(events, g_prev, t, y, f, t_new, y_new, f_new)
             except StepFailure:
                 sol.nrejected += 1
                 h *= 0.25 if ratio is None else max(SHRINK_MIN, min(0.5, SAFETY * _pow(ratio)))
@@ -180,18 +183,9 @@ class Rosenbrock4:
                     break
                 continue
             steps += 1
-            # Event detection at the new step end.
-            hit = None
-            for k, ev in enumerate(events):
-                g_new = ev.g(t_new, y_new, f_new)
-                if _crossed(g_prev[k], g_new, ev.direction):
-                    t_hit = self._locate(ev, t, y, f, t_new, y_new, f_new)
-                    if hit is None or t_hit < hit[0]:
-                        hit = (t_hit, k)
-                g_prev[k] = g_new
+            g_prev = g_next
             if hit is not None:
-                t_hit, k = hit
-                y_hit, f_hit = self._land(t, y, f, t_hit)
+                t_hit, k, y_hit, f_hit = hit
                 self._emit(sol, sample_times(t, t_hit), t, y, f, t_hit, y_hit, f_hit, exclude_end=True)
                 sol.t_end, sol.y_end, sol.ydot_end = t_hit, y_hit, f_hit
                 sol.status, sol.event = "event", events[k].name
@@ -220,6 +214,23 @@ class Rosenbrock4:
         if J > 0:
             h = min(h, 0.1 / J)
         return min(h, t_max - t)
+
+    def _first_event(self, events: list[Event], g_prev: list[float], t, y, f, t_new, y_new, f_new):
+        """The first event crossed in the step (t, t_new], as (time, index, y and f there), or None;
+        and every event function at the step's end."""
+        hit = None
+        g_next = []
+        for k, ev in enumerate(events):
+            g_new = ev.g(t_new, y_new, f_new)
+            if _crossed(g_prev[k], g_new, ev.direction):
+                t_hit = self._locate(ev, t, y, f, t_new, y_new, f_new)
+                if hit is None or t_hit < hit[0]:
+                    hit = (t_hit, k)
+            g_next.append(g_new)
+        if hit is None:
+            return None, g_next
+        y_hit, f_hit = self._land(t, y, f, hit[0])
+        return (hit[0], hit[1], y_hit, f_hit), g_next
 
     def _land(self, t: float, y: float, f: float, t_hit: float) -> tuple[float, float]:
         """An exact step from (t, y) to t_hit: the event sample is not an interpolant."""
