@@ -361,3 +361,34 @@ def test_a_stress_target_is_met_to_rounding_and_on_the_paths_own_q_alike(monkeyp
     monkeypatch.setattr(UnifiedLaw, "viscous_stress", lambda self, *args: np.full(np.shape(args[1]), np.nan))
     _, fallback = run(stages)
     assert fallback.stages[-1].end_time == pytest.approx(end, rel=1e-12)
+
+
+@pytest.mark.parametrize("accuracy", ["default", "reference"])
+def test_a_stage_that_starts_on_its_strain_target_ends_at_once(accuracy):
+    """A ramp that ended on 1.24 % leaves the strain there to within the rounding of locating its end,
+    on either side. Every stage after it with the same target meets it at its start, whichever side:
+    a strain-rate stage does not call it behind, a ramp does not run past it to the strain limit."""
+    text = (
+        "triaxlab: 1\nmaterial: yurakucho\npath: constant_p\ninitial: {p: 2.87988 Pa}\n"
+        f"solver: {{accuracy: {accuracy}}}\nstages:\n"
+        "  - stress_rate: {rate: 4.368e-05 Pa/s, until: {axial_strain: 1.24 %}, duration: 1e7 s}\n"
+        "  - strain_rate: {rate: 0.1 %/min, until: {axial_strain: 1.24 %}}\n"
+        "  - stress_rate: {rate: 4.368e-05 Pa/s, until: {axial_strain: 1.24 %}, duration: 1e7 s}\n"
+        "  - creep: {hold: current, until: {axial_strain: 1.24 %}, duration: 1 h}\n"
+        "  - strain_rate: {rate: -0.1 %/min, until: {axial_strain: 1.24 %}}\n"
+    )
+    r = triaxlab.run(make_protocol(text))
+    assert r.complete, r.stopped_reason
+    assert [s.reason for s in r.stages] == ["until: axial_strain"] * 5
+    assert np.all(np.abs(r["axial_strain"][r["stage"] >= 1] - 0.0124) <= 1e-12)
+
+
+def test_a_strain_target_a_rounding_away_is_met_but_one_step_away_is_not():
+    from triaxlab.stages import REACHED_RTOL, reached
+
+    assert reached(0.0124 * (1 + 0.5 * REACHED_RTOL), 0.0124) and reached(0.0124 * (1 - 0.5 * REACHED_RTOL), 0.0124)
+    assert not reached(0.0124 * (1 + 2 * REACHED_RTOL), 0.0124)
+    assert reached(0.0, 0.0) and not reached(1e-300, 0.0)
+    # A real step behind the target is still refused.
+    proto, r = run("  - strain_rate: {rate: 0.1 %/min, until: {axial_strain: 1 %}}\n  - strain_rate: {rate: 0.1 %/min, until: {axial_strain: 0.999999 %}}\n")
+    assert r.status == "unreachable" and "is behind the current" in r.stopped_reason

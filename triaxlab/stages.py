@@ -90,7 +90,19 @@ class Condition:
         """True where the condition already holds (a rate threshold passed, a strain target reached)."""
         e = self.event(watched)
         direction = self.termination.direction
-        return e == 0 if direction == 0 else direction * e >= 0
+        if direction == 0:
+            return reached(watched, self.termination.target(self.value))
+        return direction * e >= 0
+
+
+#: a value this close to its target, relative to it, has reached it: a stage that ended on the target
+#: leaves it there to within the rounding of locating the end, on either side
+REACHED_RTOL = 1e-10
+
+
+def reached(value, target):
+    """Where a value sits on its target (to within REACHED_RTOL of it); floats or arrays."""
+    return abs(value - target) <= REACHED_RTOL * abs(target)
 
 
 # --- the stage record --------------------------------------------------------------

@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import InputError
 from ..laws import UnifiedLaw
 from ..model import GAMMA_PER_AXIAL, SQRT3, mobilized_friction
-from ..stages import Stage
+from ..stages import Stage, reached
 from ..sampling import SampleClock
 from .common import (
     AXIAL_STRAIN_LIMIT,
@@ -99,8 +99,11 @@ def _plans(cases: Cases, stages: list[Stage], states: list[State], members: list
     fine = np.ones(ks.size, bool)
     eps_target = condition(stage, "axial_strain")
     if eps_target is not None:
-        t_eps = (eps_target - eps0) / eps_rate
-        fine = ~((t_eps < 0) | ((t_eps == 0) & (eps_target != eps0)))
+        # A target the strain sits on (the stage before ended there) is met at the start, whichever side
+        # of it the rounding of that end left the strain.
+        on_target = reached(eps0, eps_target)
+        t_eps = np.where(on_target, 0.0, (eps_target - eps0) / eps_rate)
+        fine = on_target | ~((t_eps < 0) | ((t_eps == 0) & (eps_target != eps0)))
         by_strain = t_eps <= t_cap
         t_cap = np.where(by_strain, t_eps, t_cap)
     t_limit = (math.copysign(AXIAL_STRAIN_LIMIT, eps_rate) - eps0) / eps_rate
