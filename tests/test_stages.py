@@ -392,3 +392,59 @@ def test_a_strain_target_a_rounding_away_is_met_but_one_step_away_is_not():
     # A real step behind the target is still refused.
     proto, r = run("  - strain_rate: {rate: 0.1 %/min, until: {axial_strain: 1 %}}\n  - strain_rate: {rate: 0.1 %/min, until: {axial_strain: 0.999999 %}}\n")
     assert r.status == "unreachable" and "is behind the current" in r.stopped_reason
+
+
+def test_rate_independent_creep_above_every_state_short_of_the_strain_limit_is_a_model_limit():
+    """A soft sand (A0 lowered, gamma_r2 as given) whose q^s stays below q up to 100 % axial strain, though
+    q < M p': no quasi-static state carries q, so the stage stops with nothing past the limit recorded
+    (it once put the strain at 150 %, and the stage after it ran backwards in time)."""
+    text = (
+        "triaxlab: 1\nmaterial: {base: yurakucho, A0: 116.2}\npath: constant_p\ninitial: {p: 23921.5 Pa}\n"
+        "model: {law: rate_independent}\nstages:\n"
+        "  - creep: {q: 30894 Pa, duration: 4966 s}\n"
+        "  - strain_rate: {rate: 1.88e-05 1/s, until: {q: 31398.4 Pa}}\n"
+    )
+    proto = make_protocol(text)
+    assert 30894 < proto.material.M * 23921.5
+    r = triaxlab.run(proto)
+    assert r.status == "model_limit" and len(r.stages) == 1
+    assert "no quasi-static state carries q = 30.89 kPa short of 100 % axial strain" in r.stopped_reason
+    assert np.all(np.abs(r["axial_strain"]) <= 1.0) and np.all(np.diff(r["time"]) >= 0)
+    # Where a state exists, the same creep settles on it at once.
+    r = triaxlab.run(make_protocol(text.replace("{base: yurakucho, A0: 116.2}", "yurakucho")))
+    assert r.complete and abs(r["quasi_static_stress"][r["stage"] == 0][-1] - 30894) < 1e-6 * 30894
+
+
+def test_a_stage_that_starts_on_its_stress_target_ends_at_once():
+    """Repeated q and p targets, under stress and strain control, from either side of the rounding the
+    stage before left; a change of rate that carries q off the target says so."""
+    text = (
+        "triaxlab: 1\nmaterial: toyoura\ninitial: {cell_pressure: 100 kPa}\nstages:\n"
+        "  - stress_rate: {rate: 1 kPa/min, until: {q: 150 kPa}}\n"
+        "  - stress_rate: {rate: 1 kPa/min, until: {q: 150 kPa}}\n"
+        "  - strain_rate: {rate: 0.1 %/min, until: {q: 150 kPa}}\n"
+        "  - strain_rate: {rate: 0.1 %/min, until: {q: 200 kPa}}\n"
+        "  - strain_rate: {rate: 0.1 %/min, until: {q: 200 kPa}}\n"
+        "  - stress_rate: {rate: -1 kPa/min, until: {q: 200 kPa}}\n"
+        "  - strain_rate: {rate: -1 %/min, until: {q: 0 kPa}}\n"
+        "  - strain_rate: {rate: -1 %/min, until: {q: 0 kPa}}\n"
+        "  - stress_rate: {rate: 1 kPa/min, until: {q: 0 kPa}}\n"
+        "  - stress_rate: {rate: 1 kPa/min, until: {p: 100 kPa}}\n"
+    )
+    r = triaxlab.run(make_protocol(text))
+    assert r.complete, r.stopped_reason
+    assert [s.reason for s in r.stages] == ["until: q"] * 9 + ["until: p"]
+    assert [s.index for s in r.stages if s.notes] == [2]
+    assert "carried q from 150 kPa to 165.2 kPa, away from the target 150 kPa" in r.stages[2].notes
+    for k in (1, 4, 5, 7, 8, 9):  # met at once: no time passes, no strain accrues
+        assert r.stages[k].end_time == r.stages[k].start_time
+    # Under the fuzzed case that found it: a repeated strain-rate stage to q at constant p'.
+    text = (
+        "triaxlab: 1\nmaterial: {base: toyoura, m0: 0.536, gamma_r1: 0.00864}\npath: constant_p\ninitial: {p: 4461.32 Pa}\nstages:\n"
+        "  - creep: {q: 1043.89 Pa, duration: 63.08 s}\n"
+        "  - repeat: {times: 3, stages: [{strain_rate: {rate: 3.093e-08 1/s, until: {q: 5105.12 Pa}, duration: 1e6 s}}]}\n"
+    )
+    for accuracy in ("default", "reference"):
+        r = triaxlab.run(make_protocol(text.replace("\nstages:\n", f"\nsolver: {{accuracy: {accuracy}}}\nstages:\n")))
+        assert [s.reason for s in r.stages] == ["duration"] + ["until: q"] * 3
+        assert np.all(np.abs(r["deviatoric_stress"][r["stage"] >= 2] - 5105.12) <= 1e-6)

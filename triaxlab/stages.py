@@ -100,9 +100,10 @@ class Condition:
 REACHED_RTOL = 1e-10
 
 
-def reached(value, target):
-    """Where a value sits on its target (to within REACHED_RTOL of it); floats or arrays."""
-    return abs(value - target) <= REACHED_RTOL * abs(target)
+def reached(value, target, scale=None):
+    """Where a value sits on its target: within REACHED_RTOL of it, relative to the target or to `scale`
+    where given (a stress's scale where its target may be 0); floats or arrays."""
+    return abs(value - target) <= REACHED_RTOL * (abs(target) if scale is None else scale)
 
 
 # --- the stage record --------------------------------------------------------------

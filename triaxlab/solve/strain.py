@@ -180,15 +180,18 @@ def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State
     for pl, qs0 in zip(aiming, q_start):
         state = states[pl.k]
         q_target, target_reason = pl.target
-        if (state.q - q_target) * (qs0 - q_target) <= 0 and state.q != q_target:
-            # The change of rate itself carried q to or past the target: met at the stage's start.
+        scale = max(abs(q_target), cases.ctxs[pl.k].path.confining)
+        if reached(qs0, q_target, scale):
             pl.times, pl.hit = np.array([0.0]), True
+        elif reached(state.q, q_target, scale) or (state.q - q_target) * (qs0 - q_target) <= 0:
+            # The stage starts on its target (the stage before ended there, to within the rounding of
+            # locating it), or the change of rate itself carried q to or past it: met at the start.
+            pl.times, pl.hit = np.array([0.0]), True
+            passed = "away from" if reached(state.q, q_target, scale) else "past"
             pl.notes.append(
                 f"{target_reason} met at the start: the change of rate carried q from {fmt_stress(state.q)} "
-                f"to {fmt_stress(float(qs0))}, past the target {fmt_stress(q_target)}"
+                f"to {fmt_stress(float(qs0))}, {passed} the target {fmt_stress(q_target)}"
             )
-        elif qs0 == q_target:
-            pl.times, pl.hit = np.array([0.0]), True
         else:
             marching.append((pl, float(qs0)))
     _march_to_stress(cases, states, marching)

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..laws import RUNAWAY_R, RUNAWAY_REASON
 from ..model import parameters_at
-from ..stages import Stage
+from ..stages import Stage, reached
 from ..sampling import SampleClock, times_to_ends
 from .common import (
     creep_ends,
@@ -309,7 +309,8 @@ def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
             if ctx.path.kind != "drained":
                 raise stage_error(ctx, stage, "p' is constant on a constant_p path, so 'p' can never end this stage", ("until", "p"))
             target = 3.0 * (target - ctx.path.confining)
-        t_hit = (target - q0) / rate_q
+        # On the target already (the stage before ended there, to within the rounding of locating it): met at once.
+        t_hit = 0.0 if reached(q0, target, max(abs(target), ctx.path.confining)) else (target - q0) / rate_q
         if t_hit < 0:
             raise stage_error(
                 ctx,
@@ -432,6 +433,14 @@ def _creep_quasi_static(ctx: Context, stage: Stage, state: State, q: float, p: f
     if limit:
         return _empty(limit[1], limit[0])
     gamma = float(strain_at_stress(ctx, np.array([q]), np.array([p]))[0])
+    if abs(gamma) >= GAMMA_LIMIT:
+        # No state carries q short of the strain limit: with no time scale, the strain would pass it at once.
+        qs_limit = float(ctx.law.quasi_static_stress(ctx.par, math.copysign(GAMMA_LIMIT, q), p))
+        return _empty(
+            f"model limit: no quasi-static state carries q = {fmt_stress(q)} short of {AXIAL_STRAIN_LIMIT * 100:.0f} % axial strain "
+            f"(q^s is {fmt_stress(qs_limit)} there); the rate-independent model would pass that limit at once",
+            StageStatus.MODEL_LIMIT,
+        )
     if not math.isfinite(t_cap):
         return _single_sample(gamma, q, 0.0, "until: strain_rate_below" if condition(stage, "strain_rate_below") else "quasi-static")
     times = np.array([0.0, t_cap])
