@@ -117,6 +117,39 @@ def test_reference_preset_matches_quadrature():
     assert rel.max() < 2e-9  # the floor of this test's own quadrature, not of the preset
 
 
+def test_reference_creep_settles_at_the_linear_rate_through_a_long_tail_of_samples():
+    """A creep held days past its settling, sampled every second (about 86,000 samples, nearly all at
+    rest): next to rest the rate is linear in the distance, so ln|gamma_eq - gamma| falls at the
+    law's slope there, sample after sample, until the distance is below rounding."""
+    proto = make_protocol(
+        """
+        triaxlab: 1
+        material: miho
+        path: constant_p
+        initial: {p: 2000 Pa}
+        solver: {accuracy: reference}
+        output: {max_interval: 1 s}
+        stages:
+          - creep: {q: 2400 Pa, duration: 1 d}
+        """
+    )
+    r = triaxlab.run(proto)
+    t, gamma = r["time"], r["shear_strain"]
+    assert t.size > 86_000 and r.complete
+    par, q, p = proto.material.model(), 2400.0, 2000.0
+    gamma_eq = gamma[-1]  # a day on, at rest to rounding
+    assert float(model.quasi_static_stress(par, gamma_eq, p)) == pytest.approx(q, rel=1e-13)
+    slope = abs(float(triaxlab.laws.LAWS["unified"].rate_jacobian(par, gamma_eq, q, p)))
+    distance = np.abs(gamma_eq - gamma)
+    # From 1e-10 to 1e-12 of gamma_eq from rest (the strains' own rounding is 1e-16 of it): one exponential.
+    a, b = np.argmax(distance < 1e-10 * gamma_eq), np.argmax(distance < 1e-12 * gamma_eq)
+    assert b - a > 50
+    decay = (np.log(distance[a]) - np.log(distance[b])) / (t[b] - t[a])
+    assert decay == pytest.approx(slope, rel=1e-3)
+    assert np.all(np.diff(distance[a:]) <= 0)  # monotone to rest
+    assert distance[t > t[b] + 30 / slope].max() <= 2e-16 * gamma_eq
+
+
 def test_error_is_proportional_to_tolerance_over_four_decades():
     from dataclasses import replace
 

@@ -28,6 +28,11 @@ class CreepQuadrature:
         self.sign = 1.0 if gamma_eq > gamma0 else -1.0
         self.epsrel = epsrel
         self.slope_eq = abs(float(law.rate_jacobian(par, gamma_eq, q, p)))
+        # The rate against the distance from rest, as the law gives it: where it keeps its precision next
+        # to rest, q - q^s is not the noise of a difference there, which quad could not integrate to epsrel.
+        self.rate_at_distance = law.rate_near_rest(par, q, p, gamma0, gamma_eq, self.sign)
+        #: below this u the integrand is the linear limit's constant (_integrand), with a hair's margin
+        self.u_linear = math.log(max(1e-9 * abs(gamma_eq), 1e-300)) - 1e-9
 
     def rate(self, gamma: float) -> float:
         return float(self.law.rate_at_stress(self.par, gamma, self.q, self.p))
@@ -37,7 +42,7 @@ class CreepQuadrature:
         if dist < 1e-9 * abs(self.gamma_eq) or dist < 1e-300:
             # Within rounding of gamma_eq, q - q^s is noise: the linear limit of the rate takes over.
             return 1.0 / self.slope_eq
-        return dist / abs(self.rate(self.gamma_eq - self.sign * dist))
+        return dist / abs(float(self.rate_at_distance(np.array([dist]), 0)[0]))
 
     def _u(self, gamma: float) -> float:
         return math.log(abs(self.gamma_eq - gamma))
@@ -51,6 +56,10 @@ class CreepQuadrature:
         out = np.empty(len(times))
         u_prev, t_prev = self._u(self.gamma0), 0.0
         for i, T in enumerate(times):
+            if u_prev < self.u_linear:
+                # From here on t(u) is linear in u (the integrand is constant): every later sample in closed form.
+                out[i:] = self.gamma_eq - self.sign * np.exp(u_prev - (np.asarray(times[i:], dtype=float) - t_prev) / self._integrand(u_prev))
+                return out
             if T > t_prev:
                 fn = lambda u: t_prev + self._between_u(u, u_prev) - T  # noqa: E731
                 u_lo = u_prev - 1.0
