@@ -448,3 +448,19 @@ def test_a_stage_that_starts_on_its_stress_target_ends_at_once():
         r = triaxlab.run(make_protocol(text.replace("\nstages:\n", f"\nsolver: {{accuracy: {accuracy}}}\nstages:\n")))
         assert [s.reason for s in r.stages] == ["duration"] + ["until: q"] * 3
         assert np.all(np.abs(r["deviatoric_stress"][r["stage"] >= 2] - 5105.12) <= 1e-6)
+
+
+def test_a_ramp_ending_on_a_strain_target_at_a_high_rate_ends_on_it_exactly():
+    """Near the runaway the strain rate is ~10 1/s where the ramp meets 1.29 %: the time's rounding alone
+    puts the strain 1e-10 past the target. The last sample sits on the target, and the stage repeated
+    after it meets it at its start."""
+    text = (
+        "triaxlab: 1\nmaterial: {base: yurakucho, gamma_r1: 0.00493, M: 1.331}\npath: constant_p\ninitial: {p: 378.341 Pa}\nstages:\n"
+        "  - repeat: {times: 2, stages: [{stress_rate: {rate: 214.5 Pa/s, until: {axial_strain: 1.29 %}, duration: 1e7 s}}]}\n"
+    )
+    r = triaxlab.run(make_protocol(text))
+    assert r.complete and [s.reason for s in r.stages] == ["until: axial_strain"] * 2
+    last = r["stage"] == 0
+    assert r["axial_strain"][last][-1] == pytest.approx(0.0129, rel=1e-15, abs=0)
+    assert r["shear_strain_rate"][last][-1] > 1.0  # (the rate the target is met at)
+    assert r.stages[1].end_time == r.stages[1].start_time

@@ -386,6 +386,12 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
     gamma = np.array([state.gamma] + sol.y + [sol.y_end])
     if t.size >= 2 and t[-1] == t[-2]:
         t, gamma = t[:-1], gamma[:-1]
+    if sol.status == "event":
+        # A strain target is located in time: at a high rate the strain there is off it by the rate times
+        # the time's rounding. The stage's last sample sits on the target itself.
+        on = next((c for c in _state_conditions(stage) if c.reason == sol.event and c.termination.watches == "shear_strain"), None)
+        if on is not None:
+            gamma[-1] = on.termination.target(on.value)
     q = np.array([q_of_t(x) for x in t]) if q_fixed is None else np.full(t.size, q_fixed)
     if q_fixed is not None:
         # A held q gives a monotone strain; rounding next to the quasi-static state must not reverse it.
