@@ -3,13 +3,16 @@
     git worktree add /tmp/other <commit>
     python benchmarks/compare_trees.py /tmp/other            # against this checkout
     python benchmarks/compare_trees.py /tmp/other --results  # and the largest difference in any dataset
+    python benchmarks/compare_trees.py /tmp/other --accuracy reference --results  # both under one preset
 
 Each tree runs in its own process (PYTHONPATH), alternating three times; a
 protocol's time is its best in-process solve (`triaxlab.run`, seven repeats after a
 warm-up) over the three. With --results, every shipped protocol and every protocol
 under tests/data is also run in four variants (as given, the rate-independent law,
 `fast`, creep by stepping) under both trees, and the largest difference of any
-dataset, relative to that dataset's largest value, is reported.
+dataset, relative to that dataset's largest value, is reported. With --accuracy, every
+protocol runs under that preset, timed by its best of --repeats runs, and --results
+compares that variant alone.
 """
 
 from __future__ import annotations
@@ -33,10 +36,10 @@ import triaxlab
 from triaxlab.protocol import load_protocol
 out = {}
 for path in sorted(Path(sys.argv[1]).glob("*.yaml")):
-    proto = load_protocol(path)
+    proto = load_protocol(path, accuracy=sys.argv[2] or None)
     triaxlab.run(proto)
     best = 1e9
-    for _ in range(7):
+    for _ in range(int(sys.argv[3])):
         t0 = time.perf_counter(); triaxlab.run(proto); best = min(best, time.perf_counter() - t0)
     out[path.stem] = best * 1e3
 print(json.dumps(out))
@@ -55,7 +58,10 @@ for path in paths:
         load_protocol(path)
     except Exception:
         continue  # not a protocol (a study, a fit file, a refused input)
-    for tag, extra in (("", []), ("_rate_independent", ["model.viscous=false"]), ("_fast", ["solver.accuracy=fast"]), ("_stepping", ["solver.creep=stepping"])):
+    variants = (("", []), ("_rate_independent", ["model.viscous=false"]), ("_fast", ["solver.accuracy=fast"]), ("_stepping", ["solver.creep=stepping"]))
+    if sys.argv[3]:
+        variants = ((f"_{sys.argv[3]}", [f"solver.accuracy={sys.argv[3]}"]),)
+    for tag, extra in variants:
         try:
             r = triaxlab.run(load_protocol(path, extra))
         except Exception:
@@ -78,12 +84,14 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("other", help="the other source tree (a git worktree of another commit)")
     ap.add_argument("--results", action="store_true", help="also compare every dataset of every protocol")
+    ap.add_argument("--accuracy", default="", help="run every protocol under this preset (fast, default, high, reference)")
+    ap.add_argument("--repeats", type=int, default=7, help="timed runs per protocol after the warm-up")
     args = ap.parse_args()
     trees = {"other": args.other, "this": str(ROOT)}
     times: dict[str, list[dict]] = {k: [] for k in trees}
     for _ in range(3):
         for name, tree in trees.items():
-            times[name].append(json.loads(run_in(tree, TIMES, str(ROOT / "protocols"))))
+            times[name].append(json.loads(run_in(tree, TIMES, str(ROOT / "protocols"), args.accuracy, str(args.repeats))))
     print("| protocol | other tree (ms) | this tree (ms) | this / other |")
     print("|---|---|---|---|")
     total = {k: 0.0 for k in trees}
@@ -96,7 +104,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             files = {k: str(Path(tmp) / f"{k}.npz") for k in trees}
             for name, tree in trees.items():
-                run_in(tree, RESULTS, str(ROOT), files[name])
+                run_in(tree, RESULTS, str(ROOT), files[name], args.accuracy)
             a, b = np.load(files["other"]), np.load(files["this"])
             shared = sorted(set(a.files) & set(b.files))
             worst, where = 0.0, ""

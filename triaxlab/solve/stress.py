@@ -14,6 +14,7 @@ import numpy as np
 
 from ..laws import RUNAWAY_R, RUNAWAY_REASON
 from ..model import parameters_at
+from ..arrays import one_value
 from ..stages import Stage, reached
 from ..sampling import SampleClock, times_to_ends
 from .common import (
@@ -180,7 +181,7 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
     par = parameters_at(cases.par, ks)
     quad = GaussCreep(par, q, p, g0, g_eq, np.array([cases.ctxs[k].solver.rtol for k in ks]), law=cases.law)
     if len(items) == 1:  # the scalar form: the same equations, without numpy's cost per call
-        J0 = np.array([abs(float(cases.law.rate_jacobian(par, float(g0[0]), float(q[0]), float(p[0]))))])
+        J0 = np.array([abs(one_value(cases.law.rate_jacobian(par, float(g0[0]), float(q[0]), float(p[0]))))])  # (par: one case's, or one of many)
     else:
         J0 = np.abs(np.asarray(cases.law.rate_jacobian(par, g0, q, p), dtype=float))
     outputs: list[StageOutput | None] = [None] * len(items)
