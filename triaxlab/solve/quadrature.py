@@ -30,7 +30,8 @@ class CreepQuadrature:
         self.slope_eq = abs(float(law.rate_jacobian(par, gamma_eq, q, p)))
         # The rate against the distance from rest, as the law gives it: where it keeps its precision next
         # to rest, q - q^s is not the noise of a difference there, which quad could not integrate to epsrel.
-        self.rate_at_distance = law.rate_near_rest(par, q, p, gamma0, gamma_eq, self.sign)
+        near_rest = law.rate_near_rest(par, q, p, gamma0, gamma_eq, self.sign)
+        self.rate_at_distance = near_rest if bool(getattr(near_rest, "exact", False)) else None
         #: below this u the integrand is the linear limit's constant (_integrand), with a hair's margin
         self.u_linear = math.log(max(1e-9 * abs(gamma_eq), 1e-300)) - 1e-9
 
@@ -42,6 +43,8 @@ class CreepQuadrature:
         if dist < 1e-9 * abs(self.gamma_eq) or dist < 1e-300:
             # Within rounding of gamma_eq, q - q^s is noise: the linear limit of the rate takes over.
             return 1.0 / self.slope_eq
+        if self.rate_at_distance is None:  # (a rate taken at gamma: the plain form is as good, and cheaper)
+            return dist / abs(self.rate(self.gamma_eq - self.sign * dist))
         return dist / abs(float(self.rate_at_distance(np.array([dist]), 0)[0]))
 
     def _u(self, gamma: float) -> float:
