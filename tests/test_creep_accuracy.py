@@ -150,6 +150,25 @@ def test_reference_creep_settles_at_the_linear_rate_through_a_long_tail_of_sampl
     assert distance[t > t[b] + 30 / slope].max() <= 2e-16 * gamma_eq
 
 
+@pytest.mark.parametrize("accuracy", ["fast", "default"])
+def test_a_creep_back_through_gamma_zero_keeps_the_presets_accuracy(accuracy):
+    """An unloading creep leaves the strain just below zero; a loading creep from there settles far
+    past zero. Its early strain (1e-7 over 1.85 s, against a creep to 1.2e-3) was off by 1e-4 of itself
+    by quadrature; it is stepped, and meets the preset's bound against the exact quadrature."""
+    text = (
+        "triaxlab: 1\nmaterial: {base: miho, mu1: 1.605, I0: 1.47e-10}\npath: constant_p\ninitial: {p: 12261.8 Pa}\n"
+        f"solver: {{accuracy: {accuracy}}}\nstages:\n"
+        "  - creep: {dq: -593.074 Pa, duration: 97.14 s, until: {strain_rate_below: 5.83e-11 1/s}}\n"
+        "  - creep: {q: 10318.9 Pa, duration: 1.85 s}\n"
+    )
+    got = triaxlab.run(make_protocol(text))
+    exact = triaxlab.run(make_protocol(text.replace(f"accuracy: {accuracy}", f"accuracy: {accuracy}, creep: exact")))
+    g, e = got["shear_strain"][got["stage"] == 1], exact["shear_strain"][exact["stage"] == 1]
+    assert g[0] < 0 < got["deviatoric_stress"][-1]  # (it settles where q^s carries q > 0, past gamma = 0)
+    bound = {"fast": 1.2e-5, "default": 2.2e-8}[accuracy]  # the stepping rows of the presets table
+    assert np.max(np.abs(g - e)) <= bound * np.max(np.abs(e - e[0]))
+
+
 def test_error_is_proportional_to_tolerance_over_four_decades():
     from dataclasses import replace
 

@@ -40,7 +40,7 @@ _X16, _W16 = np.polynomial.legendre.leggauss(16)
 TAIL = 1e-7
 MAX_LEVELS = 12
 #: the first panels' width in u: one unit, where 16 nodes meet the panels' tolerance at the first level
-#: even where the rate is the direct difference q - q^s (a creep through gamma = 0, or on the cap), whose
+#: even where the rate is the direct difference q - q^s (a law's own rate, or a creep on the cap), whose
 #: rounding next to rest wider panels' 8-node test would take for an error and halve
 PANEL_WIDTH = 1.0
 #: ... growing to four past the first panel where the rate keeps its precision next to rest (the law's rate

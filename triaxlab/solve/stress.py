@@ -162,8 +162,16 @@ def _creep_stepping(ctx: Context, stage: Stage, state: State, q: float, p: float
 
 
 def _quadrature_applies(stage: Stage, state: State, gamma_eq: float | None) -> bool:
-    """Creep that settles, without strain_rate_above (which a settling creep never meets)."""
-    return gamma_eq is not None and abs(gamma_eq) < GAMMA_LIMIT and gamma_eq != state.gamma and condition(stage, "strain_rate_above") is None
+    """Creep that settles on the side of gamma = 0 it starts from, without strain_rate_above (which a
+    settling creep never meets). Through gamma = 0 the law turns on |gamma|, and the panels, which know
+    nothing of where, lost up to 1e-4 of the early strain there: such a creep is stepped."""
+    return (
+        gamma_eq is not None
+        and abs(gamma_eq) < GAMMA_LIMIT
+        and gamma_eq != state.gamma
+        and not (state.gamma * gamma_eq < 0 and abs(state.gamma) > 1e-12 * abs(gamma_eq))
+        and condition(stage, "strain_rate_above") is None
+    )
 
 
 def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State], items: list) -> list[StageOutput | None]:
