@@ -187,30 +187,31 @@ def test_extension_ramp_longer_than_its_runaway_stops_cleanly():
     assert r.status == "runaway"
 
 
-def test_unloading_from_above_mu1_under_stress_control_is_a_model_limit():
-    """Miho past mu_m = mu1 at constant p': relaxation leaves q = q^s, then a stress ramp has no physical rate."""
-    text = (
-        "triaxlab: 1\nmaterial: miho\npath: constant_p\ninitial: {p: 683.7 Pa}\nstages:\n"
+MIHO_PAST_MU1 = {
+    # Past mu_m = mu1 at constant p': relaxation leaves q = q^s, then a stress ramp has no physical rate.
+    "unloading ramp after a relaxation": (
+        "initial: {p: 683.7 Pa}\nstages:\n"
         "  - strain_rate: {rate: 1.35e-06 1/s, until: {axial_strain: 2 %}}\n"
         "  - relaxation: {duration: 24 s}\n"
-        "  - stress_rate: {rate: -0.0886 kPa/s, until: {time: 600 s}}\n"
-    )
-    proto, r = run_text(text)
-    assert r.status == "model_limit"
-    assert "is at or above mu1" in r.stopped_reason
-
-
-def test_an_event_located_next_to_the_model_limit_rejects_the_step_instead_of_failing():
-    """Miho at constant p' after unloading creeps and a relaxation: a ramp's event is located by sub-steps
-    that reach mu_m = mu1, where the rate has no value. The step is retried smaller, and the run stops
-    at the model limit with its reason, as a step that fails by itself does."""
-    text = (
-        "triaxlab: 1\nmaterial: miho\npath: constant_p\ninitial: {p: 309.443 Pa}\nstages:\n"
+        "  - stress_rate: {rate: -0.0886 kPa/s, until: {time: 600 s}}\n",
+        3,
+    ),
+    # After unloading creeps and a relaxation, a ramp's event is located by sub-steps that reach
+    # mu_m = mu1, where the rate has no value: the step is retried smaller, as one that fails by itself.
+    "an event located next to the limit": (
+        "initial: {p: 309.443 Pa}\nstages:\n"
         "  - repeat: {times: 2, stages: [{creep: {dq: -45.6104 Pa, duration: 20.76 s, until: {strain_rate_below: 5.95e-11 1/s}}}]}\n"
         "  - relaxation: {duration: 368.7 s}\n"
-        "  - stress_rate: {rate: 0.05147 Pa/s, until: {axial_strain: 0.97 %}, duration: 1e7 s}\n"
-    )
-    proto, r = run_text(text)
+        "  - stress_rate: {rate: 0.05147 Pa/s, until: {axial_strain: 0.97 %}, duration: 1e7 s}\n",
+        4,
+    ),
+}
+
+
+@pytest.mark.parametrize("case", MIHO_PAST_MU1)
+def test_miho_past_mu1_under_stress_control_is_a_model_limit(case):
+    body, stages = MIHO_PAST_MU1[case]
+    proto, r = run_text("triaxlab: 1\nmaterial: miho\npath: constant_p\n" + body)
     assert r.status == "model_limit"
     assert "is at or above mu1" in r.stopped_reason
-    assert len(r.stages) == 4 and np.all(np.isfinite(r["shear_strain_rate"]))
+    assert len(r.stages) == stages and np.all(np.isfinite(r["shear_strain_rate"]))
