@@ -215,3 +215,32 @@ def test_miho_past_mu1_under_stress_control_is_a_model_limit(case):
     assert r.status == "model_limit"
     assert "is at or above mu1" in r.stopped_reason
     assert len(r.stages) == stages and np.all(np.isfinite(r["shear_strain_rate"]))
+
+
+@pytest.mark.parametrize("accuracy", ["default", "reference"])
+def test_a_creep_that_would_settle_past_the_strain_limit_stops_at_it_under_every_preset(accuracy):
+    """A soft Toyoura (gamma_r1 raised, m0 lowered) held at 5.2 MPa at constant p' settles beyond 100 %
+    axial strain. The exact quadrature of `reference` went on to 154 %; every preset stops at the limit."""
+    text = (
+        "triaxlab: 1\nmaterial: {base: toyoura, m0: 0.059, gamma_r1: 0.0985, I0: 2.15e-10}\npath: constant_p\n"
+        f"initial: {{p: 3.67478e+06 Pa}}\nsolver: {{accuracy: {accuracy}}}\nstages:\n"
+        "  - creep: {q: 5.24653e+06 Pa, duration: 626.6 s}\n"
+        "  - creep: {hold: current, duration: 2.099e+06 s, until: {axial_strain: 1.77 %}}\n"
+    )
+    proto, r = run_text(text)
+    assert r.status == "limit" and "axial strain reached 100 %" in r.stopped_reason
+    assert np.max(np.abs(r["axial_strain"])) == pytest.approx(1.0, rel=1e-12)
+
+
+def test_a_stage_out_of_solver_steps_is_a_limit_that_says_what_to_change():
+    from types import SimpleNamespace
+
+    from triaxlab.solve.rosenbrock import Solution
+    from triaxlab.solve.stress import _solver_failure
+
+    ctx = SimpleNamespace(solver=SimpleNamespace(rtol=1e-12))
+    status, reason = _solver_failure(ctx, Solution(status="failed", message="more than 1,000,000 steps"))
+    assert status == "limit"
+    assert reason == "limit: more than 1,000,000 steps at rtol = 1e-12; a looser solver accuracy takes far fewer"
+    status, reason = _solver_failure(ctx, Solution(status="failed", message="step size underflow at t = 3 s"))
+    assert status == "model_limit" and reason == "solver failure: step size underflow at t = 3 s"

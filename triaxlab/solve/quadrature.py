@@ -15,7 +15,7 @@ import numpy as np
 from ..laws import LAWS, ConstitutiveLaw
 from ..sampling import SampleClock
 from .common import StageOutput, condition, creep_ends
-from .equilibrium import equilibrium_strain
+from .equilibrium import GAMMA_LIMIT, equilibrium_strain
 from .roots import illinois
 
 
@@ -89,8 +89,8 @@ class CreepQuadrature:
 def creep_reference(ctx, stage, state, q: float, p: float, t_cap: float):
     """The reference solution of a creep stage, or None where the quadrature does not apply."""
     gamma_eq = equilibrium_strain(ctx, state.gamma, q, p)
-    if gamma_eq is None or gamma_eq == state.gamma:
-        return None
+    if gamma_eq is None or gamma_eq == state.gamma or abs(gamma_eq) >= GAMMA_LIMIT:
+        return None  # (a creep that settles past the strain limit stops at it: stepped, with its event)
     quad = CreepQuadrature(ctx.par, q, p, state.gamma, gamma_eq, law=ctx.law)
 
     def rate_falls_to(below: float) -> float:

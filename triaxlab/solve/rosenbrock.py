@@ -159,7 +159,7 @@ class Rosenbrock4:
         steps = 0
         while t < t_max:
             if steps >= max_steps:
-                sol.status, sol.message = "failed", f"more than {max_steps} steps"
+                sol.status, sol.message = "failed", f"more than {max_steps:,} steps"
                 break
             h = min(h, t_max - t)
             last = h >= t_max - t

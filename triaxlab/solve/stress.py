@@ -427,7 +427,7 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
         # Steps fail where trial stages leave the model's domain: next to mu1 that is the runaway,
         # next to mu_m = mu1 (mu1 < mu_s) it is the end of the model's validity.
         q_end, p_end = q_of_t(sol.t_end), p_of_t(sol.t_end)
-        out.status, out.reason = ctx.law.failure_at(par, sol.y_end, q_end, p_end) or (StageStatus.MODEL_LIMIT, f"solver failure: {sol.message}")
+        out.status, out.reason = ctx.law.failure_at(par, sol.y_end, q_end, p_end) or _solver_failure(ctx, sol)
     elif sol.event == RUNAWAY_REASON:
         out.status = StageStatus.RUNAWAY
         out.reason = ctx.law.runaway_reason(par, q[-1], float(ctx.law.quasi_static_stress(par, gamma[-1], p[-1])), p[-1])
@@ -440,6 +440,14 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
         out.reason = f"limit: {horizon:.0e} s passed without meeting the stage's condition; give it a duration"
     out.stats = {"nfev": sol.nfev, "njev": sol.njev, "nsteps": sol.nsteps, "nrejected": sol.nrejected}
     return out
+
+
+def _solver_failure(ctx: Context, sol) -> tuple[StageStatus, str]:
+    """Why the steps stopped where the law knows no reason: the step budget (a limit of the solver at this
+    tolerance, which a looser one lifts), or a failure."""
+    if sol.message.startswith("more than"):
+        return StageStatus.LIMIT, f"limit: {sol.message} at rtol = {ctx.solver.rtol:g}; a looser solver accuracy takes far fewer"
+    return StageStatus.MODEL_LIMIT, f"solver failure: {sol.message}"
 
 
 def _creep_quasi_static(ctx: Context, stage: Stage, state: State, q: float, p: float, t_cap: float) -> StageOutput:
