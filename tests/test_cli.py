@@ -134,3 +134,11 @@ def test_a_fault_of_the_program_is_one_line_and_exit_code_1_without_a_traceback(
     else:
         assert "Traceback" not in done.stderr
         assert done.stderr.strip().splitlines() == ["error: internal error (ZeroDivisionError: float division by zero); the input is not at fault. --debug shows where it arose"]
+
+
+def test_a_sample_limit_gives_the_estimate_as_a_count(tmp_path):
+    import re
+
+    res = runner.invoke(app, ["run", str(shipped_dir("protocols") / "quickstart.yaml"), "-o", str(tmp_path / "o.h5"), "--set", "limits.samples=10"])
+    assert res.exit_code == 2 and not (tmp_path / "o.h5").exists()
+    assert re.search(r"would produce about \d+ samples, more than the limit of 10 a stage", res.output), res.output

@@ -23,6 +23,11 @@ class SampleLimit(ValueError):
     """More samples asked for than the protocol's limit allows."""
 
 
+def _about(n: float) -> str:
+    """An estimated sample count as a person reads it: 'about 82 samples', 'about 5e+27 samples'."""
+    return f"about {math.ceil(n):,} samples" if n < 1e9 else f"about {n:.2g} samples"
+
+
 @dataclass(frozen=True)
 class SampleClock:
     first: float  # first sample after the stage start, s
@@ -33,7 +38,7 @@ class SampleClock:
     def check(self, ta: float, tb: float) -> None:
         """Refuse, before any work, a span that would need more samples than the limit."""
         if math.isfinite(tb) and self.estimate(ta, tb) > self.max_samples:
-            raise SampleLimit(f"{self.estimate(ta, tb):.3g} samples")
+            raise SampleLimit(_about(self.estimate(ta, tb)))
 
     def estimate(self, ta: float, tb: float) -> float:
         """How many samples between() would return for (ta, tb], without making them."""
@@ -90,7 +95,7 @@ class SampleClock:
         else:
             n = self.estimate(ta, tb)
             if n > self.max_samples:
-                raise SampleLimit(f"{n:.3g} samples")
+                raise SampleLimit(_about(n))
             full = _sequence(self, tb, known)
         return full[np.searchsorted(full, ta, side="right") : np.searchsorted(full, tb, side="right")]
 
