@@ -464,3 +464,16 @@ def test_a_ramp_ending_on_a_strain_target_at_a_high_rate_ends_on_it_exactly():
     assert r["axial_strain"][last][-1] == pytest.approx(0.0129, rel=1e-15, abs=0)
     assert r["shear_strain_rate"][last][-1] > 1.0  # (the rate the target is met at)
     assert r.stages[1].end_time == r.stages[1].start_time
+
+
+@pytest.mark.parametrize("law", ["unified", "rate_independent"])
+def test_a_ramp_met_at_its_start_with_a_longest_sample_spacing(law):
+    """A repeated ramp to q is met at once: a stage of no time, which with output.max_interval set once
+    built a sample clock of no first interval (a division by zero)."""
+    text = (
+        f"triaxlab: 1\nmaterial: yurakucho\ninitial: {{cell_pressure: 642107 Pa}}\nmodel: {{law: {law}}}\noutput: {{max_interval: 1 s}}\nstages:\n"
+        "  - repeat: {times: 3, stages: [{stress_rate: {rate: 6006 Pa/s, until: {q: 1.28487e+06 Pa}, duration: 1e7 s}}]}\n"
+    )
+    r = triaxlab.run(make_protocol(text))
+    assert r.complete and [s.reason for s in r.stages] == ["until: q"] * 3
+    assert r.stages[2].end_time == r.stages[1].end_time == r.stages[0].end_time

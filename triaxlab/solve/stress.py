@@ -347,6 +347,8 @@ def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
     started = _met_at_start(stage, state.gamma, rate0)
     if started:
         return _single_sample(state.gamma, q0, rate0, started)
+    if t_cap == 0.0:  # its q or p' target is where it starts
+        return _single_sample(state.gamma, q0, rate0, reason_cap)
 
     law = ctx.law.scalar(ctx.par)
     fun = lambda t, y: law.rate(y, q_of_t(t), p_of_t(t))  # noqa: E731
