@@ -133,6 +133,15 @@ def check_one(text: str, report) -> str:
         d_q = abs(result["deviatoric_stress"][-1] - reference["deviatoric_stress"][-1])
         if d_strain > 1e-6 * strain_scale + 1e-12 or d_q > 1e-7 * q_scale:
             report(f"under reference the end differs by {d_strain / strain_scale:.2g} in strain, {d_q / q_scale:.2g} in q")
+        # At the sample times both runs share (the same stage and time), every strain to 1e-6 of the largest.
+        worst = 0.0
+        for stage in np.unique(result["stage"]):
+            a, b = np.nonzero(result["stage"] == stage)[0], np.nonzero(reference["stage"] == stage)[0]
+            _, mine, theirs = np.intersect1d(result["time"][a], reference["time"][b], return_indices=True)
+            if mine.size:
+                worst = max(worst, float(np.max(np.abs(result["axial_strain"][a[mine]] - reference["axial_strain"][b[theirs]]))))
+        if worst > 1e-6 * strain_scale + 1e-12:
+            report(f"under reference a shared sample differs by {worst / strain_scale:.2g} of the largest strain")
     pair = solve_protocols([protocol, protocol])
     if pair.status[1] != outcome(result):
         report(f"in a batch: {pair.status[1]}, alone: {outcome(result)}")

@@ -96,3 +96,21 @@ def test_verify_from_python_is_typed_and_written():
     assert 0 < v.max_q_relative < 1e-6
     assert r.summary_dict()["verify"] == v.as_dict()
     assert any(line.startswith("verify: largest difference") for line in r.summary_lines())
+
+
+def test_verify_gives_the_strain_difference_relative_to_the_stages_strain(tmp_path):
+    """A stepped ramp at 12.8 Pa, near Miho's mu1: its strains are 1e-7, where a difference that looks
+    like nothing (4e-10) may be a large share of them. verify gives the share, as it does for q."""
+    text = (
+        "triaxlab: 1\nmaterial: {base: miho, A0: 1.701e+04, m0: 0.117}\npath: constant_p\ninitial: {p: 12.8438 Pa}\n"
+        "stages:\n  - stress_rate: {rate: 0.002691 Pa/s, until: {q: 15.9063 Pa}, duration: 1e7 s}\n"
+    )
+    result = triaxlab.run(make_protocol(text), verify=True)
+    summary = result.verification_summary()
+    (stage,) = summary["stages"]
+    largest = float(abs(result["axial_strain"]).max())
+    assert stage["max_axial_strain_relative"] == stage["max_axial_strain"] / largest
+    assert summary["max_axial_strain_relative_difference"] == stage["max_axial_strain_relative"]
+    assert largest < 1e-6
+    line = next(x for x in result.summary_lines() if x.startswith("verify:"))
+    assert f"({stage['max_axial_strain_relative']:.1e} relative), q" in line

@@ -249,8 +249,8 @@ class Result:
         if v:
             lines.append(
                 f"verify: largest difference against rtol = {v['against']['rtol']:.0e}: "
-                f"eps_a {v['max_axial_strain_difference'] * 100:.2e} %, q {v['max_q_difference_Pa'] / 1e3:.2e} kPa "
-                f"({v['max_q_relative_difference']:.1e} relative)"
+                f"eps_a {v['max_axial_strain_difference'] * 100:.2e} %{_relative(v.get('max_axial_strain_relative_difference'))}, "
+                f"q {v['max_q_difference_Pa'] / 1e3:.2e} kPa{_relative(v['max_q_relative_difference'])}"
             )
         return lines
 
@@ -507,6 +507,11 @@ def _versions() -> dict[str, str]:
     import scipy
 
     return {"triaxlab": __version__, "python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__, "h5py": h5py.__version__}
+
+
+def _relative(share: float | None) -> str:
+    """ " (4.1e-07 relative)": a difference as a share of the largest value it was compared with."""
+    return "" if share is None else f" ({share:.1e} relative)"
 
 
 def _kpa(q: float) -> str:

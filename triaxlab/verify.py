@@ -18,6 +18,7 @@ class StageDifference:
     max_axial_strain: float  # largest |delta eps_a| (absolute, as a fraction)
     max_q: float  # largest |delta q|, Pa
     max_q_relative: float  # largest |delta q| / max |q| of the stage
+    max_axial_strain_relative: float = 0.0  # largest |delta eps_a| / max |eps_a| of the stage
 
 
 @dataclass
@@ -38,10 +39,15 @@ class Verification:
     def max_q_relative(self) -> float:
         return max((s.max_q_relative for s in self.stages), default=0.0)
 
+    @property
+    def max_axial_strain_relative(self) -> float:
+        return max((s.max_axial_strain_relative for s in self.stages), default=0.0)
+
     def as_dict(self) -> dict:
         return {
             "against": {"rtol": self.rtol, "atol": self.atol},
             "max_axial_strain_difference": self.max_axial_strain,
+            "max_axial_strain_relative_difference": self.max_axial_strain_relative,
             "max_q_difference_Pa": self.max_q,
             "max_q_relative_difference": self.max_q_relative,
             "stages": [s.__dict__ for s in self.stages],
@@ -75,8 +81,11 @@ def verify(protocol: Protocol, result) -> Verification:
         scale = float(np.max(np.abs(q))) or 1.0
         # No difference can be resolved below rounding: that is the floor of the estimate.
         dq = max(float(np.max(np.abs(q - q_f))), ROUNDING * scale)
-        de = max(float(np.max(np.abs(eps - eps_f))), ROUNDING * float(np.max(np.abs(eps))))
-        diffs.append(StageDifference(s.index, de, dq, dq / scale))
+        eps_scale = float(np.max(np.abs(eps))) or 1.0
+        de = max(float(np.max(np.abs(eps - eps_f))), ROUNDING * eps_scale)
+        # Relative to the stage's own strain too: at low pressure a stage's strains are ~1e-7, where an
+        # absolute difference that looks like nothing may be a large share of them.
+        diffs.append(StageDifference(s.index, de, dq, dq / scale, de / eps_scale))
     return Verification(settings.rtol, settings.atol, diffs)
 
 
