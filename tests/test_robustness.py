@@ -244,3 +244,24 @@ def test_a_stage_out_of_solver_steps_is_a_limit_that_says_what_to_change():
     assert reason == "limit: more than 1,000,000 steps at rtol = 1e-12; a looser solver accuracy takes far fewer"
     status, reason = _solver_failure(ctx, Solution(status="failed", message="step size underflow at t = 3 s"))
     assert status == "model_limit" and reason == "solver failure: step size underflow at t = 3 s"
+
+
+def test_samples_where_a_ramps_strain_reverses_inside_a_step_are_not_clipped():
+    """Miho at 787 kPa, a cyclic stress ramp: on the way down the strain rate turns inside a step. The
+    samples there were clipped to the step's ends, as for a monotone solution, and were off by 4e-6 of
+    the largest strain; unclipped, every sample shared with the reference run is within 1e-7 of it."""
+    text = (
+        "triaxlab: 1\nmaterial: miho\npath: constant_p\ninitial: {p: 786929 Pa}\noutput: {max_interval: 1 s}\n{solver}stages:\n"
+        "  - cyclic: {cycles: 2, stress_rate: 3.386e+04 Pa/s, between: {q: [146725 Pa, 386017 Pa]}}\n"
+    )
+    got = triaxlab.run(make_protocol(text.replace("{solver}", "")))
+    ref = triaxlab.run(make_protocol(text.replace("{solver}", "solver: {accuracy: reference}\n")))
+    assert got.complete and ref.complete
+    scale, worst, turned = float(np.max(np.abs(ref["axial_strain"]))), 0.0, False
+    for stage in np.unique(got["stage"]):
+        a, b = np.nonzero(got["stage"] == stage)[0], np.nonzero(ref["stage"] == stage)[0]
+        _, mine, theirs = np.intersect1d(got["time"][a], ref["time"][b], return_indices=True)
+        worst = max(worst, float(np.max(np.abs(got["axial_strain"][a[mine]] - ref["axial_strain"][b[theirs]]))))
+        turned |= bool(np.any(np.diff(np.sign(got["shear_strain_rate"][a])) != 0))
+    assert turned  # (the case has a strain that reverses within a leg)
+    assert worst <= 1e-7 * scale

@@ -252,6 +252,10 @@ class Rosenbrock4:
     def _emit(sol: Solution, times, t0, y0, f0, t1, y1, f1, exclude_end: bool) -> None:
         h = t1 - t0
         lo, hi = min(y0, y1), max(y0, y1)
+        # Where the rate keeps the chord's sign at both ends the solution is monotone over the step, and the
+        # interpolant is clipped to its ends; where the rate turns inside it (a ramp's strain reversing), not.
+        chord = y1 - y0
+        monotone = f0 * chord >= 0.0 and f1 * chord >= 0.0
         for ts in times:
             if exclude_end and ts >= t1:
                 continue
@@ -261,8 +265,9 @@ class Rosenbrock4:
             h01 = s * s * (3 - 2 * s)
             h11 = s * s * (s - 1)
             sol.t.append(ts)
-            # Clipped to the step's ends: the interpolant must not overshoot a monotone solution.
-            sol.y.append(min(hi, max(lo, h00 * y0 + h10 * h * f0 + h01 * y1 + h11 * h * f1)))
+            y = h00 * y0 + h10 * h * f0 + h01 * y1 + h11 * h * f1
+            # Clipped to the step's ends where the solution is monotone: the interpolant must not overshoot it.
+            sol.y.append(min(hi, max(lo, y)) if monotone else y)
 
 
 def _pow(ratio: float) -> float:
