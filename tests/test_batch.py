@@ -341,7 +341,7 @@ def test_a_march_to_a_target_beyond_any_positive_p_foresees_nothing_and_warns_of
 def test_a_batch_where_one_case_alone_creeps_by_quadrature():
     """Three sands under one held q: M = 1.5 settles (the quadrature), the two weaker ones carry it on no
     quasi-static state (stepped). The one settling case is the quadrature's only case, with the batch's
-    parameters picked for it (it once failed on them as arrays of one)."""
+    parameters picked for it, as arrays of one."""
     source = "triaxlab: 1\nmaterial: toyoura\ninitial: {cell_pressure: 100 kPa}\nstages:\n  - creep: {q: 250 kPa, duration: 60 s}\n"
     table = {"material.M": np.array([1.2, 1.5, 1.1])}
     batch = triaxlab.run_batch(source, table)

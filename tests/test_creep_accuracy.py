@@ -153,8 +153,8 @@ def test_reference_creep_settles_at_the_linear_rate_through_a_long_tail_of_sampl
 @pytest.mark.parametrize("accuracy", ["fast", "default"])
 def test_a_creep_back_through_gamma_zero_keeps_the_presets_accuracy(accuracy):
     """An unloading creep leaves the strain just below zero; a loading creep from there settles far
-    past zero. Its early strain (1e-7 over 1.85 s, against a creep to 1.2e-3) was off by 1e-4 of itself
-    by quadrature; it is stepped, and meets the preset's bound against the exact quadrature."""
+    past zero. By the panels its early strain (1e-7 over 1.85 s, against a creep to 1.2e-3) would be off by
+    1e-4 of itself; it is stepped, and meets the preset's bound against the exact quadrature."""
     text = (
         "triaxlab: 1\nmaterial: {base: miho, mu1: 1.605, I0: 1.47e-10}\npath: constant_p\ninitial: {p: 12261.8 Pa}\n"
         f"solver: {{accuracy: {accuracy}}}\nstages:\n"

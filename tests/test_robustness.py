@@ -220,7 +220,7 @@ def test_miho_past_mu1_under_stress_control_is_a_model_limit(case):
 @pytest.mark.parametrize("accuracy", ["default", "reference"])
 def test_a_creep_that_would_settle_past_the_strain_limit_stops_at_it_under_every_preset(accuracy):
     """A soft Toyoura (gamma_r1 raised, m0 lowered) held at 5.2 MPa at constant p' settles beyond 100 %
-    axial strain. The exact quadrature of `reference` went on to 154 %; every preset stops at the limit."""
+    axial strain. Every preset stops at the limit, `reference` too, whose exact quadrature alone would go on to 154 %."""
     text = (
         "triaxlab: 1\nmaterial: {base: toyoura, m0: 0.059, gamma_r1: 0.0985, I0: 2.15e-10}\npath: constant_p\n"
         f"initial: {{p: 3.67478e+06 Pa}}\nsolver: {{accuracy: {accuracy}}}\nstages:\n"
@@ -248,8 +248,8 @@ def test_a_stage_out_of_solver_steps_is_a_limit_that_says_what_to_change():
 
 def test_samples_where_a_ramps_strain_reverses_inside_a_step_are_not_clipped():
     """Miho at 787 kPa, a cyclic stress ramp: on the way down the strain rate turns inside a step. The
-    samples there were clipped to the step's ends, as for a monotone solution, and were off by 4e-6 of
-    the largest strain; unclipped, every sample shared with the reference run is within 1e-7 of it."""
+    samples there are not clipped to the step's ends, as for a monotone solution (that would put them 4e-6
+    of the largest strain off): every sample shared with the reference run is within 1e-7 of it."""
     text = (
         "triaxlab: 1\nmaterial: miho\npath: constant_p\ninitial: {p: 786929 Pa}\noutput: {max_interval: 1 s}\n{solver}stages:\n"
         "  - cyclic: {cycles: 2, stress_rate: 3.386e+04 Pa/s, between: {q: [146725 Pa, 386017 Pa]}}\n"

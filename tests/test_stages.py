@@ -397,7 +397,7 @@ def test_a_strain_target_a_rounding_away_is_met_but_one_step_away_is_not():
 def test_rate_independent_creep_above_every_state_short_of_the_strain_limit_is_a_model_limit():
     """A soft sand (A0 lowered, gamma_r2 as given) whose q^s stays below q up to 100 % axial strain, though
     q < M p': no quasi-static state carries q, so the stage stops with nothing past the limit recorded
-    (it once put the strain at 150 %, and the stage after it ran backwards in time)."""
+    (no strain past it, and no stage after it that starts there)."""
     text = (
         "triaxlab: 1\nmaterial: {base: yurakucho, A0: 116.2}\npath: constant_p\ninitial: {p: 23921.5 Pa}\n"
         "model: {law: rate_independent}\nstages:\n"
@@ -438,7 +438,7 @@ def test_a_stage_that_starts_on_its_stress_target_ends_at_once():
     assert "carried q from 150 kPa to 165.2 kPa, away from the target 150 kPa" in r.stages[2].notes
     for k in (1, 4, 5, 7, 8, 9):  # met at once: no time passes, no strain accrues
         assert r.stages[k].end_time == r.stages[k].start_time
-    # Under the fuzzed case that found it: a repeated strain-rate stage to q at constant p'.
+    # A repeated strain-rate stage to q at constant p', on a softened Toyoura.
     text = (
         "triaxlab: 1\nmaterial: {base: toyoura, m0: 0.536, gamma_r1: 0.00864}\npath: constant_p\ninitial: {p: 4461.32 Pa}\nstages:\n"
         "  - creep: {q: 1043.89 Pa, duration: 63.08 s}\n"
@@ -468,8 +468,8 @@ def test_a_ramp_ending_on_a_strain_target_at_a_high_rate_ends_on_it_exactly():
 
 @pytest.mark.parametrize("law", ["unified", "rate_independent"])
 def test_a_ramp_met_at_its_start_with_a_longest_sample_spacing(law):
-    """A repeated ramp to q is met at once: a stage of no time, which with output.max_interval set once
-    built a sample clock of no first interval (a division by zero)."""
+    """A repeated ramp to q is met at once: a stage of no time, one sample, with output.max_interval set
+    (a sample clock of no first interval would divide by zero)."""
     text = (
         f"triaxlab: 1\nmaterial: yurakucho\ninitial: {{cell_pressure: 642107 Pa}}\nmodel: {{law: {law}}}\noutput: {{max_interval: 1 s}}\nstages:\n"
         "  - repeat: {times: 3, stages: [{stress_rate: {rate: 6006 Pa/s, until: {q: 1.28487e+06 Pa}, duration: 1e7 s}}]}\n"
