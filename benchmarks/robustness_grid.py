@@ -90,7 +90,7 @@ def main() -> None:
         "The disagreements it still finds lie next to Miho's μ1 (below its μs) under stress control,",
         "where the rate inverse ceases to exist: where a run stops there (at the step that fails,",
         "which moves with the tolerance), and, under `reference`, stepping at rtol 1e-12 running",
-        "out of its 1,000,000 steps. `--verify` shows both.",
+        "out of its 1,000,000 steps (the stop says so). `--verify` shows the first.",
         "",
         f"Produced by `python benchmarks/robustness_grid.py` on {platform.machine()}, Python {sys.version.split()[0]}.",
         "",
