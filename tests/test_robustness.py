@@ -239,7 +239,7 @@ def test_a_stage_out_of_solver_steps_is_a_limit_that_says_what_to_change():
     from triaxlab.solve.stress import _solver_failure
 
     ctx = SimpleNamespace(solver=SimpleNamespace(rtol=1e-12))
-    status, reason = _solver_failure(ctx, Solution(status="failed", message="more than 1,000,000 steps"))
+    status, reason = _solver_failure(ctx, Solution(status="failed", message="more than 1,000,000 steps", out_of_steps=True))
     assert status == "limit"
     assert reason == "limit: more than 1,000,000 steps at rtol = 1e-12; a looser solver accuracy takes far fewer"
     status, reason = _solver_failure(ctx, Solution(status="failed", message="step size underflow at t = 3 s"))

@@ -421,6 +421,12 @@ class ScalarRateLaw:
         return self.I0 / (1.0 - abs(r)) ** 2 * math.sqrt(p / self.rho) / self.d * dr
 
 
+def on_one_side(gamma0, gamma_eq):
+    """Where a creep from gamma0 settles at gamma_eq without passing gamma = 0 (floats or arrays). A start
+    within rounding of gamma = 0 on the other side counts as on gamma_eq's: |q^s| there is rounding too."""
+    return (gamma0 * gamma_eq >= 0) | (abs(gamma0) <= 1e-12 * abs(gamma_eq))
+
+
 class RestDistanceRate:
     """The strain rate of creep at held q and p' as a function of the distance d > 0 from rest:
     gamma = gamma_eq - direction * d, where gamma_eq is the quasi-static state (q^s = q).
@@ -451,10 +457,7 @@ class RestDistanceRate:
         self.scale = par.I0 * np.sqrt(p / par.particle_density) / par.d50  # rate_scale, by one sqrt for one case and many
         far = np.maximum(abs(gamma0), G) if _is_array(gamma0, G) else max(abs(gamma0), G)
         below_cap = (SQRT3 * shear_modulus(par, far, p) * far < par.M * p) if par.cap_quasi_static else True
-        # A start within rounding of gamma = 0 on the other side counts as on gamma_eq's: |q^s| there is
-        # rounding too, and the direct difference, used that far from rest, is the same either way.
-        same_side = (gamma0 * gamma_eq >= 0) | (abs(gamma0) <= 1e-12 * G)
-        self.exact = same_side & (gamma_eq != 0) & below_cap
+        self.exact = on_one_side(gamma0, gamma_eq) & (gamma_eq != 0) & below_cap
 
     def _at(self, name: str, owner):
         value = getattr(self, name)

@@ -106,6 +106,12 @@ def reached(value, target, scale=None):
     return abs(value - target) <= REACHED_RTOL * (abs(target) if scale is None else scale)
 
 
+def stress_reached(q, target: float, confining: float):
+    """Where q (or p', as q) sits on its target: relative to the larger of the target and the confining
+    pressure, as a target of q = 0 needs a scale of its own."""
+    return reached(q, target, max(abs(target), confining))
+
+
 # --- the stage record --------------------------------------------------------------
 
 

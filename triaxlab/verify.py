@@ -81,11 +81,11 @@ def verify(protocol: Protocol, result) -> Verification:
         scale = float(np.max(np.abs(q))) or 1.0
         # No difference can be resolved below rounding: that is the floor of the estimate.
         dq = max(float(np.max(np.abs(q - q_f))), ROUNDING * scale)
-        eps_scale = float(np.max(np.abs(eps))) or 1.0
-        de = max(float(np.max(np.abs(eps - eps_f))), ROUNDING * eps_scale)
+        largest = float(np.max(np.abs(eps)))
+        de = max(float(np.max(np.abs(eps - eps_f))), ROUNDING * largest)
         # Relative to the stage's own strain too: at low pressure a stage's strains are ~1e-7, where an
         # absolute difference that looks like nothing may be a large share of them.
-        diffs.append(StageDifference(s.index, de, dq, dq / scale, de / eps_scale))
+        diffs.append(StageDifference(s.index, de, dq, dq / scale, de / (largest or 1.0)))
     return Verification(settings.rtol, settings.atol, diffs)
 
 

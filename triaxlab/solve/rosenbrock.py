@@ -53,6 +53,7 @@ class Solution:
     y_end: float = 0.0
     ydot_end: float = 0.0
     status: str = "end"  # "end" | "event" | "failed"
+    out_of_steps: bool = False  # failed for the step budget alone (a tighter tolerance takes more)
     event: str | None = None
     message: str = ""
     nfev: int = 0
@@ -159,7 +160,7 @@ class Rosenbrock4:
         steps = 0
         while t < t_max:
             if steps >= max_steps:
-                sol.status, sol.message = "failed", f"more than {max_steps:,} steps"
+                sol.status, sol.message, sol.out_of_steps = "failed", f"more than {max_steps:,} steps", True
                 break
             h = min(h, t_max - t)
             last = h >= t_max - t

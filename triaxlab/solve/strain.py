@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import InputError
 from ..laws import UnifiedLaw
 from ..model import GAMMA_PER_AXIAL, SQRT3, mobilized_friction
-from ..stages import Stage, reached
+from ..stages import Stage, reached, stress_reached
 from ..sampling import SampleClock
 from .common import (
     AXIAL_STRAIN_LIMIT,
@@ -180,14 +180,15 @@ def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State
     for pl, qs0 in zip(aiming, q_start):
         state = states[pl.k]
         q_target, target_reason = pl.target
-        scale = max(abs(q_target), cases.ctxs[pl.k].path.confining)
-        if reached(qs0, q_target, scale):
+        confining = cases.ctxs[pl.k].path.confining
+        starts_on = stress_reached(state.q, q_target, confining)
+        if stress_reached(qs0, q_target, confining):
             pl.times, pl.hit = np.array([0.0]), True
-        elif reached(state.q, q_target, scale) or (state.q - q_target) * (qs0 - q_target) <= 0:
+        elif starts_on or (state.q - q_target) * (qs0 - q_target) <= 0:
             # The stage starts on its target (the stage before ended there, to within the rounding of
             # locating it), or the change of rate itself carried q to or past it: met at the start.
             pl.times, pl.hit = np.array([0.0]), True
-            passed = "away from" if reached(state.q, q_target, scale) else "past"
+            passed = "away from" if starts_on else "past"
             pl.notes.append(
                 f"{target_reason} met at the start: the change of rate carried q from {fmt_stress(state.q)} "
                 f"to {fmt_stress(float(qs0))}, {passed} the target {fmt_stress(q_target)}"

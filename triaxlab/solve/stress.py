@@ -9,13 +9,14 @@ cannot jump). With `viscous: false` the stage is solved algebraically instead
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from ..laws import RUNAWAY_R, RUNAWAY_REASON
-from ..model import parameters_at
+from ..model import on_one_side, parameters_at
 from ..arrays import one_value
-from ..stages import Stage, reached
+from ..stages import Stage, stress_reached
 from ..sampling import SampleClock, times_to_ends
 from .common import (
     creep_ends,
@@ -169,9 +170,19 @@ def _quadrature_applies(stage: Stage, state: State, gamma_eq: float | None) -> b
         gamma_eq is not None
         and abs(gamma_eq) < GAMMA_LIMIT
         and gamma_eq != state.gamma
-        and not (state.gamma * gamma_eq < 0 and abs(state.gamma) > 1e-12 * abs(gamma_eq))
+        and on_one_side(state.gamma, gamma_eq)
         and condition(stage, "strain_rate_above") is None
     )
+
+
+class _CreepPlan(NamedTuple):
+    """One case's creep by quadrature before its samples: where it ends, and why."""
+
+    case: int  # its place among the quadrature's cases
+    clock: SampleClock
+    end: float
+    reason: str
+    times: np.ndarray | None  # its samples where made for it alone (else with the others', by times_to_ends)
 
 
 def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State], items: list) -> list[StageOutput | None]:
@@ -193,7 +204,7 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
     else:
         J0 = np.abs(np.asarray(cases.law.rate_jacobian(par, g0, q, p), dtype=float))
     outputs: list[StageOutput | None] = [None] * len(items)
-    plans = []  # (case, its clock, its end, why it ends there, its times where made one case at a time)
+    plans: list[_CreepPlan] = []
     for j, (k, qj, pj, t_cap, gamma_eq) in enumerate(items):
         if not quad.ok[j]:
             continue
@@ -215,19 +226,19 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
         except Exception as exc:
             outputs[j] = exc
             continue
-        plans.append((j, clock, t_end, reason, times))
+        plans.append(_CreepPlan(j, clock, t_end, reason, times))
     if not plans:
         return outputs
     if quad.single:  # one case looks up no owners
-        times, owner, offsets = plans[0][4], None, np.array([0, plans[0][4].size])
-    elif any(plan[4] is not None for plan in plans):
-        parts = [plan[4] if plan[4] is not None else plan[1].to_end(plan[2]) for plan in plans]
-        times, owner, offsets = ragged(parts, [plan[0] for plan in plans])
+        times, owner, offsets = plans[0].times, None, np.array([0, plans[0].times.size])
+    elif any(plan.times is not None for plan in plans):
+        parts = [plan.times if plan.times is not None else plan.clock.to_end(plan.end) for plan in plans]
+        times, owner, offsets = ragged(parts, [plan.case for plan in plans])
     else:
-        times, offsets = times_to_ends([plan[1] for plan in plans], np.array([plan[2] for plan in plans]))
-        owner = np.repeat(np.array([plan[0] for plan in plans]), np.diff(offsets))
+        times, offsets = times_to_ends([plan.clock for plan in plans], np.array([plan.end for plan in plans]))
+        owner = np.repeat(np.array([plan.case for plan in plans]), np.diff(offsets))
     gamma, distance = quad.strain_and_distance_at(times, owner)
-    cases_of = np.array([j for j, *_ in plans])
+    cases_of = np.array([plan.case for plan in plans])
     direction = np.where(g_eq[cases_of] >= g0[cases_of], 1.0, -1.0)
     for i in _reversed_somewhere(gamma, distance, offsets, direction):
         sl = slice(offsets[i], offsets[i + 1])
@@ -240,11 +251,11 @@ def _creep_by_quadrature(cases: Cases, stages: list[Stage], states: list[State],
         rate[sl] = quad.rate_at(distance[sl], None if owner is None else owner[sl])
     rate = np.where(np.isfinite(rate), rate, 0.0)
     held = np.repeat(q[cases_of], np.diff(offsets))
-    for i, (j, _, _, reason, _) in enumerate(plans):
+    for i, plan in enumerate(plans):
         sl = slice(offsets[i], offsets[i + 1])
-        out = StageOutput(times[sl], gamma[sl], held[sl], rate[sl], reason)
+        out = StageOutput(times[sl], gamma[sl], held[sl], rate[sl], plan.reason)
         out.stats = {"nfev": quad.evaluations, "njev": 1, "nsteps": 0, "nrejected": 0}
-        outputs[j] = out
+        outputs[plan.case] = out
     return outputs
 
 
@@ -319,7 +330,7 @@ def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
                 raise stage_error(ctx, stage, "p' is constant on a constant_p path, so 'p' can never end this stage", ("until", "p"))
             target = 3.0 * (target - ctx.path.confining)
         # On the target already (the stage before ended there, to within the rounding of locating it): met at once.
-        t_hit = 0.0 if reached(q0, target, max(abs(target), ctx.path.confining)) else (target - q0) / rate_q
+        t_hit = 0.0 if stress_reached(q0, target, ctx.path.confining) else (target - q0) / rate_q
         if t_hit < 0:
             raise stage_error(
                 ctx,
@@ -447,7 +458,7 @@ def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous
 def _solver_failure(ctx: Context, sol) -> tuple[StageStatus, str]:
     """Why the steps stopped where the law knows no reason: the step budget (a limit of the solver at this
     tolerance, which a looser one lifts), or a failure."""
-    if sol.message.startswith("more than"):
+    if sol.out_of_steps:
         return StageStatus.LIMIT, f"limit: {sol.message} at rtol = {ctx.solver.rtol:g}; a looser solver accuracy takes far fewer"
     return StageStatus.MODEL_LIMIT, f"solver failure: {sol.message}"
 
