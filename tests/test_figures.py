@@ -2,10 +2,13 @@
 
 import json
 
+import numpy as np
+
 import pytest
 from typer.testing import CliRunner
 
 from triaxlab import figures
+from triaxlab.figures import pins
 from triaxlab.cli import app
 
 
@@ -32,7 +35,12 @@ def test_refresh_says_what_moved(tmp_path):
     (tmp_path / "fig6b.json").write_text(json.dumps(original))
     lines = figures.refresh_pinned("fig6b", tmp_path)
     assert any("largest change 0.0099" in line or "largest change 0.01" in line for line in lines), lines
-    assert figures.load_pinned("fig6b", tmp_path) == figures.load_pinned("fig6b")
+    # The refreshed pins are this machine's run; the shipped ones another machine's. Rounding differs across
+    # BLAS, libm and CPUs by a few ulp of each value's scale, so the two agree to 1e-12, far inside PIN_RTOL (1e-6).
+    refreshed, shipped = (pins.flatten(list(figures.load_pinned("fig6b", d).values())) for d in (tmp_path, None))
+    assert refreshed.shape == shipped.shape
+    scale = np.maximum(np.abs(shipped), pins.PIN_ATOL_STRAIN / pins.PIN_RTOL)
+    assert np.max(np.abs(refreshed - shipped) / scale) < 1e-12
 
 
 def test_reproduce_command_draws_and_checks(tmp_path):

@@ -52,7 +52,7 @@ def compare_pinned(current: dict, pinned: dict) -> list[Claim]:
         if cur is None:
             checks.append(Claim(f"pinned curve {name}", "missing from this run", False, subject=name))
             continue
-        a, b = _flatten(cur), _flatten(ref)
+        a, b = flatten(cur), flatten(ref)
         if a.shape != b.shape:
             checks.append(Claim(f"pinned curve {name}", f"{a.size} values against {b.size} pinned", False, subject=name))
             continue
@@ -62,7 +62,7 @@ def compare_pinned(current: dict, pinned: dict) -> list[Claim]:
     return checks
 
 
-def _flatten(values) -> np.ndarray:
+def flatten(values) -> np.ndarray:
     flat: list[float] = []
 
     def walk(v):
