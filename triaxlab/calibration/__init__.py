@@ -10,6 +10,7 @@ from dataclasses import replace
 from pathlib import Path
 
 
+from .determinacy import analyse
 from .objective import Objective
 from .optimize import Optimum, Progress, minimise, statistics
 from .report import FitResult, build_result, material_mapping, test_figures
@@ -35,7 +36,12 @@ def fit(spec: FitSpec | str | Path, *, starts: int | None = None, progress: Prog
     obj = Objective(spec)
     opt = minimise(spec, progress, obj, workers)
     predictions = obj.predictions(opt.z, viscous_share=True)
-    result = build_result(spec, obj, opt, statistics(obj, opt, predictions), predictions)
+    stats = statistics(obj, opt, predictions)
+    det = analyse(obj, opt, stats.dof, progress)
+    held = tuple(j for j, prof in det.profiles.items() if not prof.determined)
+    if held:
+        stats = statistics(obj, opt, predictions, held)
+    result = build_result(spec, obj, opt, stats, predictions, det)
     if spec.options.cross_validate and len(spec.tests) > 1:
         result.cross_validation = cross_validate(spec, opt, progress)
     return result

@@ -19,9 +19,11 @@ JACOBIAN_STEP = 1e-4
 class Objective:
     """Residuals r(z) with z in [0, 1]^n, one block per test.
 
-    A point's residual is (model - measured) / scale * sqrt(weight / n), where the
-    scale is the test's largest |q| for q and its strain range for axial strain: so
-    each test weighs as its `weight` says, whatever its number of points and units.
+    A point's residual is (model - measured) / scale * sqrt(weight / (n W)), where the
+    scale is the test's largest |q| for q and its strain range for axial strain, and W
+    the sum of the tests' weights: so each test weighs as its `weight` says, whatever
+    its number of points and units, and only the weights' ratios matter (scaling every
+    weight, or a single test's, leaves the objective and the optimum as they are).
     """
 
     def __init__(self, spec: FitSpec, accuracy: str | None = None):
@@ -44,7 +46,8 @@ class Objective:
             s_q = float(np.max(np.abs(m.q))) if m.q is not None and m.q.size else 1.0
             s_e = float(np.ptp(m.strain)) if m.strain is not None and m.strain.size else 1.0
             self.scales.append({Q: s_q if s_q > 0 else 1.0, STRAIN: s_e if s_e > 0 else 1e-4})
-        self.point_weight = [math.sqrt(t.weight / m.n) for t, m in zip(spec.tests, self.models)]
+        total = sum(t.weight for t in spec.tests)
+        self.point_weight = [math.sqrt(t.weight / total / m.n) for t, m in zip(spec.tests, self.models)]
         self.evaluations = 0
         self._last: tuple[bytes, np.ndarray] | None = None
 
@@ -93,15 +96,17 @@ class Objective:
             blocks.append(w * r)
         return np.concatenate(blocks)
 
-    def jacobian(self, z: np.ndarray) -> np.ndarray:
+    def jacobian(self, z: np.ndarray, columns: list[int] | None = None) -> np.ndarray:
+        """Forward differences of the residuals, in the unit coordinates; `columns` picks the parameters (all by default)."""
         z = np.asarray(z, dtype=float)
+        picked = list(range(z.size)) if columns is None else list(columns)
         r0 = self.residuals(z)
-        J = np.empty((r0.size, z.size))
+        J = np.empty((r0.size, len(picked)))
         steps = np.where(z + JACOBIAN_STEP <= 1.0, JACOBIAN_STEP, -JACOBIAN_STEP)
-        shifted = [z + np.eye(z.size)[j] * steps[j] for j in range(z.size)]
-        # The n shifted parameter sets run as one batch.
-        for j, r in enumerate(self.residuals_many(shifted)):
-            J[:, j] = (r - r0) / steps[j]
+        shifted = [z + np.eye(z.size)[j] * steps[j] for j in picked]
+        # The shifted parameter sets run as one batch.
+        for k, r in enumerate(self.residuals_many(shifted)):
+            J[:, k] = (r - r0) / steps[picked[k]]
         return J
 
     def outlier_scale(self) -> np.ndarray:

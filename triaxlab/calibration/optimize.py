@@ -218,7 +218,7 @@ class Statistics:
     sensitivity: np.ndarray  # column norms of the Jacobian in the unit coordinates, relative to the largest
 
 
-def statistics(obj: Objective, opt: Optimum, predictions) -> Statistics:
+def statistics(obj: Objective, opt: Optimum, predictions, held: tuple[int, ...] = ()) -> Statistics:
     """Covariance from the Jacobian at the optimum, robust to how the tests were weighted.
 
     The sandwich form (J'J)^-1 J' V J (J'J)^-1, with V the residual variance at each
@@ -226,11 +226,17 @@ def statistics(obj: Objective, opt: Optimum, predictions) -> Statistics:
     each test and quantity: the intervals stay honest whatever weights the user chose
     and wherever the noise is larger (q against a measured strain at small strain),
     and reduce to the usual s^2 (J'J)^-1 for uniform noise and matching weights.
+
+    `held` parameters (those the tests do not determine) are taken as fixed: the others'
+    covariance is conditional on them, and their own rows and columns are NaN, so that an
+    undetermined direction does not make every correlation +/-1.
     """
     from scipy.special import stdtrit
 
     spans = np.array([p.span for p in obj.spec.parameters])
-    J = opt.jacobian / spans  # d r / d theta, theta = value or ln(value)
+    n_all = spans.size
+    kept = [j for j in range(n_all) if j not in held]
+    J = (opt.jacobian / spans)[:, kept]  # d r / d theta, theta = value or ln(value)
     r = opt.residuals
     groups = _groups(obj, predictions)
     n_used = int(np.count_nonzero(groups >= 0))
@@ -244,20 +250,33 @@ def statistics(obj: Objective, opt: Optimum, predictions) -> Statistics:
         # the slope (strain noise times stiffness), so its variance changes along a test.
         variance[sel] = _running_mean(r[sel] ** 2, LOCAL_VARIANCE_POINTS) * n_g / dof_g
     A = J.T @ J
-    Ainv = np.linalg.pinv(A, rcond=1e-12)
+    # A near-null direction keeps its (huge) variance: a truncated pseudo-inverse would give it none, and
+    # a parameter the tests cannot determine a narrow interval.
+    lam, V = np.linalg.eigh(A)
+    top = float(lam.max()) if lam.size and lam.max() > 0 else 1.0
+    Ainv = (V / np.maximum(lam, EIGEN_FLOOR * top)) @ V.T
     meat = J.T @ (variance[:, None] * J)
     cov = Ainv @ meat @ Ainv
+    cov = 0.5 * (cov + cov.T)
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(se, se)
-    corr = np.where(np.isfinite(corr), corr, 0.0)
+    corr = np.clip(np.where(np.isfinite(corr), corr, 0.0), -1.0, 1.0)
     np.fill_diagonal(corr, 1.0)
-    dof = max(n_used - p, 1)
+    dof = max(n_used - n_all, 1)
     norms = np.linalg.norm(opt.jacobian, axis=0)
     top = float(norms.max()) if norms.size and norms.max() > 0 else 1.0
-    return Statistics(se, cov, corr, dof, float(stdtrit(dof, 0.975)), norms / top)
+    full_se, full_cov, full_corr = np.full(n_all, np.nan), np.full((n_all, n_all), np.nan), np.full((n_all, n_all), np.nan)
+    full_se[kept] = se
+    full_cov[np.ix_(kept, kept)] = cov
+    full_corr[np.ix_(kept, kept)] = corr
+    for j in held:
+        full_corr[j, j] = 1.0
+    return Statistics(full_se, full_cov, full_corr, dof, float(stdtrit(dof, 0.975)), norms / top)
 
 
+#: the smallest eigenvalue of J'J kept, relative to the largest
+EIGEN_FLOOR = 1e-15
 #: points each side in the running estimate of the residual variance
 LOCAL_VARIANCE_POINTS = 15
 

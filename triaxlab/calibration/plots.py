@@ -77,9 +77,12 @@ def plot_correlation(result: FitResult, path: Path) -> Path:
     for a in range(n):
         for b in range(n):
             r = result.correlation[a, b]
-            ax.text(b, a, f"{r:+.2f}", ha="center", va="center", color="white" if abs(r) > 0.6 else "black", fontsize=9)
+            text = f"{r:+.2f}" if np.isfinite(r) else "n.d."  # a parameter the tests do not determine
+            ax.text(b, a, text, ha="center", va="center", color="white" if np.isfinite(r) and abs(r) > 0.6 else "black", fontsize=9)
     fig.colorbar(im, ax=ax, label="correlation")
-    ax.set_title(f"{result.name}: parameter correlations at the optimum")
+    # Two lines, so that the title fits over a small matrix; n.d.: not determined by the tests.
+    ax.set_title(f"{result.name}\nparameter correlations at the optimum", fontsize=10)
+    fig.tight_layout()
     return _save(fig, path)
 
 

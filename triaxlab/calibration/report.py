@@ -13,29 +13,16 @@ from .. import __version__
 from ..materials import FIELDS, Material
 from .forward import Q, QUANTITY_NAMES, QUANTITY_UNITS, STRAIN, Prediction
 from .objective import Objective
+from .determinacy import Determinacy
 from .optimize import Optimum, Statistics
 from .spec import VISCOUS_FIELDS, FitSpec
 
-#: below this relative sensitivity a parameter "barely moves the residuals"
-INSENSITIVE = 1e-3
 #: a 95 % interval wider than this share of the bounds means "not constrained"
 WIDE = 0.5
 CORRELATED = 0.98
 #: the viscous part is negligible when it stays under this share of q in every test
 VISCOUS_NEGLIGIBLE = 0.01
 
-_HOW_TO_CONSTRAIN = {
-    "I0": "a strain-rate jump (x10) or a creep step",
-    "mu1": "a fast strain-rate jump or a creep step close to failure",
-    "d50": "a strain-rate jump or a creep step (d50 enters only through the inertial number)",
-    "particle_density": "a strain-rate jump or a creep step (rho_s enters only through the inertial number)",
-    "M": "a test carried to large strain, where q approaches M p'",
-    "A0": "readings in the first 0.1 % of axial strain",
-    "gamma_r1": "readings in the first 0.5 % of axial strain",
-    "gamma_r2": "readings between 0.5 % and the peak",
-    "m0": "tests at two or more cell pressures",
-    "m1": "tests at two or more cell pressures",
-}
 #: how a value is shown: (unit, factor from SI)
 DISPLAY = {"d50": ("mm", 1e3), "particle_density": ("kg/m^3", 1.0), "p_ref": ("kPa", 1e-3), "gamma_r1": ("%", 100.0), "gamma_r2": ("%", 100.0), "void_ratio": ("1", 1.0)}
 
@@ -98,7 +85,8 @@ class FitResult:
             "triaxlab_version": __version__,
             "created": self.created,
             "parameters": self.parameters,
-            "correlation": {"parameters": names, "matrix": np.round(self.correlation, 6).tolist()},
+            # null where a parameter is not determined: it has no correlation with the others
+            "correlation": {"parameters": names, "matrix": [[None if not math.isfinite(x) else x for x in row] for row in np.round(self.correlation, 6).tolist()]},
             "tests": [t.as_dict() for t in self.tests],
             "identifiability": self.identifiability,
             "cost": self.cost,
@@ -115,11 +103,15 @@ class FitResult:
         lines = [f"{self.name}: {len(self.tests)} test(s), {len(self.parameters)} parameter(s), "
                  f"{self.forward_runs} forward runs in {self.wall_time_s:.2f} s"]
         for name, p in self.parameters.items():
-            unit, k = DISPLAY.get(name, ("", 1.0))
-            u = f" {unit}" if unit and unit != "1" else ""
             flag = "  (at a bound)" if p["at_bound"] else ""
-            low, high = (_g(v * k) for v in p["ci95"])
-            lines.append(f"  {name:<10} = {_g(p['value'] * k)}{u} +/- {_g(p['stderr'] * k)}{u}, 95 % interval [{low}{u}, {high}{u}]{flag}")
+            low, high = (shown(name, v) for v in p["ci95"])
+            value = shown(name, p["value"])
+            if not p["determined"]:
+                reach = {"neither": "any value in", "below": "bounded below only,", "above": "bounded above only,"}[p["bounded"]]
+                lines.append(f"  {name:<10} = {value}: NOT DETERMINED by these tests ({reach} [{low}, {high}] fits within the noise)")
+                continue
+            how = " (profile)" if p["ci95_method"] == "profile" else ""
+            lines.append(f"  {name:<10} = {value} +/- {shown(name, p['stderr'])}, 95 % interval [{low}, {high}]{how}{flag}")
         for t in self.tests:
             parts = []
             for q, f in t.quantities.items():
@@ -141,7 +133,9 @@ def _g(x: float) -> str:
     return f"{x:.4g}"
 
 
-def build_result(spec: FitSpec, obj: Objective, opt: Optimum, stats: Statistics, predictions: list[Prediction]) -> FitResult:
+def build_result(
+    spec: FitSpec, obj: Objective, opt: Optimum, stats: Statistics, predictions: list[Prediction], det: Determinacy | None = None
+) -> FitResult:
     values = obj.values(opt.z)
     parameters: dict[str, dict[str, Any]] = {}
     for j, p in enumerate(spec.parameters):
@@ -154,10 +148,26 @@ def build_result(spec: FitSpec, obj: Objective, opt: Optimum, stats: Statistics,
         else:
             ci = [v - half, v + half]
             stderr = se
+        # Never past the bounds: every value inside them is a valid material, none outside was tried.
+        ci = [max(ci[0], p.low), min(ci[1], p.high)]
+        method, determined, bounded = "linearised", True, "both"
+        prof = det.profiles.get(j) if det is not None else None
+        if prof is not None:
+            method = "profile"
+            ci = [p.from_unit(prof.low if prof.low is not None else 0.0), p.from_unit(prof.high if prof.high is not None else 1.0)]
+            determined = prof.determined
+            # The standard error that goes with the profile interval (in the coordinate it is symmetric in).
+            stderr = (ci[1] - ci[0]) / (2 * stats.t95) if not p.log else v * math.log(ci[1] / ci[0]) / (2 * stats.t95)
+            bounded = {(True, True): "both", (True, False): "below", (False, True): "above", (False, False): "neither"}[
+                (prof.low is not None, prof.high is not None)
+            ]
         parameters[p.name] = {
             "value": v,
-            "stderr": stderr,
+            "stderr": stderr if determined else None,
             "ci95": ci,
+            "ci95_method": method,
+            "determined": determined,
+            "bounded": bounded,
             "unit": _si_unit(p.name),
             "bounds": [p.low, p.high],
             "scale": "log" if p.log else "linear",
@@ -165,7 +175,7 @@ def build_result(spec: FitSpec, obj: Objective, opt: Optimum, stats: Statistics,
             "relative_sensitivity": float(stats.sensitivity[j]),
         }
     tests = [test_figures(i, obj, pred) for i, pred in enumerate(predictions)]
-    notes = identifiability(spec, stats, parameters, tests, opt)
+    notes = identifiability(spec, stats, parameters, tests, opt, det, obj)
     material = fitted_material(spec, values, tests, parameters)
     starts = [
         {
@@ -236,29 +246,62 @@ def test_figures(index: int, obj: Objective, pred: Prediction) -> TestFigures:
     )
 
 
-def identifiability(spec: FitSpec, stats: Statistics, parameters: dict, tests: list[TestFigures], opt: Optimum) -> list[str]:
-    """Plain statements of what the tests cannot pin down, and what test would."""
+def identifiability(
+    spec: FitSpec,
+    stats: Statistics,
+    parameters: dict,
+    tests: list[TestFigures],
+    opt: Optimum,
+    det: Determinacy | None = None,
+    obj: Objective | None = None,
+) -> list[str]:
+    """Plain statements of what the tests cannot pin down, and which further test would (asked of the law)."""
+    from .probes import suggestions
+
     notes = []
     names = list(parameters)
     share = max((t.max_viscous_share for t in tests), default=0.0)
-    for j, name in enumerate(names):
-        p = spec.parameters[j]
-        width = 2 * stats.t95 * float(stats.stderr_coord[j]) / p.span
-        weak = stats.sensitivity[j] < INSENSITIVE or not math.isfinite(width) or width > WIDE
-        if weak:
-            why = f"{name} barely moves the residuals" if stats.sensitivity[j] < INSENSITIVE else (
-                f"{name} is poorly constrained (its 95 % interval spans {min(width, 9.99) * 100:.0f} % of the bounds)"
+    undetermined = [j for j, n in enumerate(names) if not parameters[n]["determined"]]
+    ways = suggestions(obj, opt.z, det, undetermined) if det is not None and obj is not None else {}
+    traded = set()
+    for w in det.weak if det is not None else []:
+        if len(w.names) >= 2:
+            traded.update(w.names)
+            notes.append(f"{w.describe()} trade off: the tests determine a combination of them, not each one")
+    for j in undetermined:
+        name = names[j]
+        par = parameters[name]
+        low, high = (shown(name, v) for v in par["ci95"])
+        text = {
+            "neither": f"{name} is not determined: any value within its bounds [{low}, {high}] fits within the noise",
+            "below": f"{name} is bounded below only: any value from {low} up to its upper bound {high} fits within the noise",
+            "above": f"{name} is bounded above only: any value from its lower bound {low} up to {high} fits within the noise",
+        }[par["bounded"]]
+        if name in VISCOUS_FIELDS and share < VISCOUS_NEGLIGIBLE:
+            text += f" (the viscous share q^v/q stays under {VISCOUS_NEGLIGIBLE * 100:.0f} % in every test, largest {share * 100:.2g} %)"
+        partners = det.partners(j, names) if det is not None else []
+        if ways.get(j):
+            text += "; " + " or ".join(ways[j][:2]) + " would determine it"
+        elif partners:
+            text += (
+                f"; no further test of the kinds tried separates it from {', '.join(partners)} (they act on the results together): "
+                "fix one of them at a measured or published value"
             )
-            if name in VISCOUS_FIELDS and share < VISCOUS_NEGLIGIBLE:
-                why += f": the viscous share q^v/q stays under {VISCOUS_NEGLIGIBLE * 100:.0f} % in every test (largest {share * 100:.2g} %)"
-            notes.append(f"{why}; {_HOW_TO_CONSTRAIN.get(name, 'another kind of test')} would constrain it")
+        else:
+            text += "; none of the further tests tried would determine it: fix it at a measured or published value"
+        notes.append(text)
+    for j, name in enumerate(names):
+        if parameters[name]["determined"] and parameters[name]["ci95_method"] == "linearised":
+            width = 2 * stats.t95 * float(stats.stderr_coord[j]) / spec.parameters[j].span
+            if math.isfinite(width) and width > WIDE:
+                notes.append(f"{name} is poorly constrained (its 95 % interval spans {min(width, 9.99) * 100:.0f} % of the bounds)")
         if parameters[name]["at_bound"]:
             side = "lower" if opt.z[j] <= 0.5 else "upper"
-            notes.append(f"{name} ended at its {side} bound ({parameters[name]['value']:.4g}); widen the bounds or check the data")
+            notes.append(f"{name} ended at its {side} bound ({shown(name, parameters[name]['value'])}); widen the bounds or check the data")
     for a in range(len(names)):
         for b in range(a + 1, len(names)):
             r = float(stats.correlation[a, b])
-            if abs(r) > CORRELATED:
+            if abs(r) > CORRELATED and not {names[a], names[b]} <= traded:
                 notes.append(f"{names[a]} and {names[b]} are strongly correlated (r = {r:+.3f}): the tests constrain a combination of the two")
     refined = [s for s in opt.starts if s.z is not None]
     if len(refined) >= 2:
@@ -268,7 +311,15 @@ def identifiability(spec: FitSpec, stats: Statistics, parameters: dict, tests: l
                 f"the refined starts ended at different optima (costs {costs[0]:.4g} and {costs[1]:.4g}); the best is kept, "
                 "more starts (--starts) make a missed one less likely"
             )
+    if det is not None and any(p.better is not None for p in det.profiles.values()):
+        notes.append("a profile found a lower cost than the optimum reported: the fit did not converge; more starts (--starts) or a tighter tolerance may find it")
     return notes
+
+
+def shown(name: str, value: float) -> str:
+    """A parameter's value in the unit it is shown in (23.63 %, 0.45 mm)."""
+    unit, k = DISPLAY.get(name, ("", 1.0))
+    return f"{_g(value * k)}{' ' + unit if unit and unit != '1' else ''}"
 
 
 def fitted_material(spec: FitSpec, values: dict[str, float], tests: list[TestFigures], parameters: dict) -> Material:
