@@ -268,7 +268,8 @@ def test_every_comparison_recovers_noise_free_data(tmp_path, compare):
     result = fit(path)
     if compare == "axial_strain_vs_time":
         # Strain control prescribes the strain: it carries no information on the parameters.
-        assert any("barely moves the residuals" in n for n in result.identifiability)
+        assert not result.parameters["M"]["determined"] and not result.parameters["A0"]["determined"]
+        assert any("M is not determined" in n for n in result.identifiability), result.identifiability
         return
     assert result.values["M"] == pytest.approx(2.267, rel=1e-4)
     assert result.values["A0"] == pytest.approx(1105.0, rel=1e-4)
@@ -352,7 +353,13 @@ def test_summary_gives_every_figure_of_a_parameter_its_unit():
         name, tests, parameters, forward_runs, wall_time_s, cross_validation, identifiability = "s", [], {}, 1, 0.1, [], []
 
     stub = Stub()
-    stub.parameters = {"gamma_r1": {"value": 0.2363, "stderr": 0.0449, "ci95": [0.1623, 0.3441], "at_bound": False}, "M": {"value": 1.98, "stderr": 0.004, "ci95": [1.975, 1.99], "at_bound": True}}
+    shared = {"determined": True, "bounded": "both", "ci95_method": "linearised"}
+    stub.parameters = {
+        "gamma_r1": {"value": 0.2363, "stderr": 0.0449, "ci95": [0.1623, 0.3441], "at_bound": False} | shared,
+        "M": {"value": 1.98, "stderr": 0.004, "ci95": [1.975, 1.99], "at_bound": True} | shared,
+        "d50": {"value": 4.5e-4, "stderr": None, "ci95": [1e-4, 1e-3], "at_bound": False, "determined": False, "bounded": "neither", "ci95_method": "profile"},
+    }
     lines = FitResult.summary_lines(stub)
     assert "  gamma_r1   = 23.63 % +/- 4.49 %, 95 % interval [16.23 %, 34.41 %]" in lines
     assert "  M          = 1.98 +/- 0.004, 95 % interval [1.975, 1.99]  (at a bound)" in lines
+    assert "  d50        = 0.45 mm: NOT DETERMINED by these tests (any value in [0.1 mm, 1 mm] fits within the noise)" in lines

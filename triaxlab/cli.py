@@ -279,6 +279,9 @@ def fit(
     starts: Optional[int] = typer.Option(None, "--starts", help="Multistart candidates inside the bounds (default: the fit file's, else 16)."),
     json_out: bool = typer.Option(False, "--json", help="Print fit.json instead of the summary."),
     workers: int = typer.Option(1, "--workers", help="Processes for the refinements of different starts."),
+    sample: bool = typer.Option(False, "--sample", help="Also sample the posterior (Bayesian route; needs the extra triaxlab[bayes]): posterior.h5."),
+    steps: Optional[int] = typer.Option(None, "--steps", help="Sampler steps per walker (default: the fit file's options.steps, else 1500)."),
+    walkers: Optional[int] = typer.Option(None, "--walkers", help="Sampler walkers (default: 4 per parameter, at least 16)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
@@ -296,9 +299,15 @@ def fit(
                 raise InputError(f"--format is png, pdf or svg, got {fmt!r}", file="--format")
             if workers < 1:
                 raise InputError(f"--workers must be at least 1, got {workers}", file="--workers")
+            if steps is not None and not 10 <= steps <= 10**7:
+                raise InputError(f"--steps must lie from 10 to 10,000,000, got {steps}", file="--steps")
+            if sample:
+                from .calibration.posterior import require_emcee
+
+                require_emcee()  # before the fit, not after it
             check_output_folder(output, overwrite)
             spec = load_fit(fit_file, starts=starts)
-            result = run_fit(spec, progress=progress, workers=workers)
+            result = run_fit(spec, progress=progress, workers=workers, sample=sample, steps=steps, walkers=walkers)
             checkpoint()
             progress.close()
             try:

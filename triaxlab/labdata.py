@@ -30,7 +30,11 @@ QUANTITIES: dict[str, tuple[units.Dimension, tuple[str, ...]]] = {
         units.PRESSURE,
         ("radial pressure", "cell pressure", "cell_pressure", "sigma3", "σ3", "radial stress", "effective radial stress"),
     ),
+    # The logger's stage counter: a plain number, read to check the data against its protocol's stages.
+    "stage": (units.DIMENSIONLESS, ("stage number", "stage", "stage no", "stage no.")),
 }
+#: quantities that are plain counts: their header needs no unit
+UNITLESS = ("stage",)
 #: the spellings a column map may use for each quantity
 QUANTITY_ALIASES = {"deviatoric_stress": "q", "deviator_stress": "q", "radial_pressure": "cell_pressure", "sigma3": "cell_pressure"}
 #: units written in lab sheets that mean "a plain fraction"
@@ -304,6 +308,8 @@ def _pick_columns(
                 continue
             index = found[0]
             unit = parsed[index][1]
+        if unit is None and quantity in UNITLESS:
+            unit = "1"
         if unit is None:
             bracketed = _BRACKETS.findall(header[index])
             if bracketed:

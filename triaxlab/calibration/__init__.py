@@ -11,6 +11,7 @@ from pathlib import Path
 
 
 from .determinacy import analyse
+from .diagnostics import assumed_rate_shifts, rate_note
 from .objective import Objective
 from .optimize import Optimum, Progress, minimise, statistics
 from .report import FitResult, build_result, material_mapping, test_figures
@@ -19,7 +20,16 @@ from .spec import FitSpec, load_fit
 __all__ = ["fit", "load_fit", "FitSpec", "FitResult", "material_mapping"]
 
 
-def fit(spec: FitSpec | str | Path, *, starts: int | None = None, progress: Progress | None = None, workers: int = 1) -> FitResult:
+def fit(
+    spec: FitSpec | str | Path,
+    *,
+    starts: int | None = None,
+    progress: Progress | None = None,
+    workers: int = 1,
+    sample: bool = False,
+    steps: int | None = None,
+    walkers: int | None = None,
+) -> FitResult:
     """Fit the parameters of a fit file (a path or a loaded FitSpec) to its tests.
 
     Parameters
@@ -28,6 +38,8 @@ def fit(spec: FitSpec | str | Path, *, starts: int | None = None, progress: Prog
     starts: the number of multistart candidates (overrides `options.starts`).
     progress: called with a short message as the fit advances.
     workers: processes for refining several starts at once.
+    sample: also sample the posterior (the Bayesian route; needs emcee): `result.posterior`.
+    steps, walkers: the sampler's steps per walker and number of walkers (default: the fit file's options).
     """
     if not isinstance(spec, FitSpec):
         spec = load_fit(spec, starts=starts)
@@ -44,7 +56,39 @@ def fit(spec: FitSpec | str | Path, *, starts: int | None = None, progress: Prog
     result = build_result(spec, obj, opt, stats, predictions, det)
     if spec.options.cross_validate and len(spec.tests) > 1:
         result.cross_validation = cross_validate(spec, opt, progress)
+        result.identifiability += cross_validation_notes(spec, result.cross_validation)
+    result.assumed_rate = assumed_rate_shifts(spec, result.values, progress)
+    note = rate_note(result.assumed_rate, result.parameters)
+    if note:
+        result.identifiability.append(note)
+    if sample:
+        from .forward import Q, STRAIN
+        from .posterior import sample as sample_posterior
+
+        codes = {"q": Q, "axial_strain": STRAIN}
+        result.posterior = sample_posterior(
+            obj,
+            opt.z,
+            [j for j, p in enumerate(spec.parameters) if not result.parameters[p.name]["determined"]],
+            steps=steps or spec.options.steps,
+            walkers=walkers or spec.options.walkers,
+            seed=spec.options.seed,
+            noise={codes[k]: v for k, v in spec.options.noise},
+            progress=progress,
+        )
     return result
+
+
+def cross_validation_notes(spec: FitSpec, folds: list[dict]) -> list[str]:
+    """A parameter at a bound in a fit to one test alone: that test alone cannot place it."""
+    notes = []
+    for fold in folds:
+        for p in spec.parameters:
+            z = p.to_unit(fold["parameters"][p.name])
+            if z <= 1e-3 or z >= 1 - 1e-3:
+                side = "lower" if z <= 0.5 else "upper"
+                notes.append(f"fitted to {fold['fitted_to']} alone, {p.name} ends at its {side} bound: that test alone cannot place it")
+    return notes
 
 
 def cross_validate(spec: FitSpec, opt: Optimum, progress: Progress | None = None) -> list[dict]:

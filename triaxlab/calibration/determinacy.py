@@ -24,6 +24,9 @@ from .optimize import EIGEN_FLOOR, Optimum
 CHI2_95 = 3.841458820694124
 #: a direction whose 95 % half-width (in the unit coordinates, where the bounds span 1) exceeds this is weak
 WEAK_HALF_WIDTH = 0.25
+#: the smallest misfit, relative to a test's scale, the comparison resolves (the solver's error and the
+#: interpolation's lie below it): noise-free data does not make every direction look determined
+MODEL_NOISE = 1e-6
 #: a parameter's share of a weak direction above which it is named in it
 LOADING = 0.3
 #: a profile point this far below the optimum's cost (as a share of the noise rise) means the fit had not converged
@@ -88,8 +91,9 @@ class Determinacy:
 
 
 def noise_level(obj: Objective, opt: Optimum, dof: int) -> tuple[float, float]:
-    """(residual variance, the cost rise of the 95 % interval)."""
-    variance = 2.0 * opt.cost / max(dof, 1)
+    """(residual variance, the cost rise of the 95 % interval), never below the comparison's own resolution."""
+    n = max(int(opt.residuals.size), 1)
+    variance = max(2.0 * opt.cost / max(dof, 1), MODEL_NOISE**2 / n)
     return variance, 0.5 * variance * CHI2_95
 
 
@@ -100,8 +104,8 @@ def analyse(obj: Objective, opt: Optimum, dof: int, progress: Callable[[str], No
     J = opt.jacobian
     A = J.T @ J
     lam, V = np.linalg.eigh(A)
-    top = float(lam.max()) if lam.size and lam.max() > 0 else 1.0
-    lam_floor = np.maximum(lam, EIGEN_FLOOR * top)
+    top = float(lam.max()) if lam.size else 0.0
+    lam_floor = np.maximum(lam, max(EIGEN_FLOOR * top, 1e-300))
     cov = (V / lam_floor) @ V.T * variance
     half = np.sqrt(CHI2_95 * np.maximum(np.diag(cov), 0.0))
     weak = []
@@ -179,10 +183,15 @@ def _held_at(obj: Objective, opt: Optimum, z: np.ndarray, j: int, t: float, loos
     z = z.copy()
     z[j] = t
     tries = [reoptimise(obj, z, j)]
-    for spread in LOOSE_STARTS if loose else ():
-        start = z.copy()
-        start[list(loose)] = spread
-        tries.append(reoptimise(obj, start, j))
+    if loose:
+        # The spread starts are screened together (one batch), and only the best is refined.
+        starts = []
+        for spread in LOOSE_STARTS:
+            start = z.copy()
+            start[list(loose)] = spread
+            starts.append(start)
+        screened = obj.residuals_many(starts)
+        tries.append(reoptimise(obj, starts[int(np.argmin([obj.cost_of(r) for r in screened]))], j))
     best = min(tries, key=obj.cost)
     return best, obj.cost(best) - opt.cost
 
@@ -212,6 +221,6 @@ def reoptimise(obj: Objective, z: np.ndarray, j: int) -> np.ndarray:
         ftol=1e-8,
         xtol=1e-8,
         gtol=1e-8,
-        max_nfev=40,
+        max_nfev=25,
     )
     return full(np.clip(res.x, 0.0, 1.0))

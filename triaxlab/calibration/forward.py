@@ -38,6 +38,7 @@ class Prediction:
     stage: np.ndarray  # stage index per point
     failure: str = ""  # why the run stopped early or could not run, if it did
     max_viscous_share: float = 0.0  # largest |q^v|/|q| over the run
+    at_discontinuity: int = 0  # readings left out: at an instant where the model has two values
 
 
 class TestModel:
@@ -92,10 +93,11 @@ class TestModel:
             kind, what = self._comparison(run)
             quantity[sel] = what
             value[sel] = self._stage_values(ctx, run, kind, what, sel)
-        if self.time is not None:
-            compared &= ~self._at_stage_change(runs)
+        jumps = self._at_stage_change(runs)
+        compared &= ~jumps
         share = _viscous_share(ctx, runs) if viscous_share else 0.0
-        return Prediction(value, quantity, compared & np.isfinite(value), np.array([runs[k].index for k in stage]), failure, share)
+        stages = np.array([runs[k].index for k in stage])
+        return Prediction(value, quantity, compared & np.isfinite(value), stages, failure, share, int(np.count_nonzero(jumps)))
 
     # --- which stage, and what to compare ---------------------------------------
 
@@ -108,12 +110,19 @@ class TestModel:
         return np.clip(np.searchsorted(ends, self.strain, side="left"), 0, len(runs) - 1)
 
     def _at_stage_change(self, runs: list[StageRun]) -> np.ndarray:
-        changes = np.array([r.t_start for r in runs[1:]])
-        if not changes.size:
+        """Readings at an instant where the model has two values: every stage's start, the first one's included
+        (loading from rest jumps to the instant viscous response; a logger's reading at t = 0 is taken before it)."""
+        if self.time is not None:
+            changes = np.array([r.t_start for r in runs])
+            idx = np.clip(np.searchsorted(changes, self.time), 0, changes.size - 1)
+            near = np.minimum(np.abs(self.time - changes[idx]), np.abs(self.time - changes[np.maximum(idx - 1, 0)]))
+            return near <= BOUNDARY_TOLERANCE * np.maximum(np.abs(self.time), 1.0)
+        # No clock: loading only, a jump at the strain where each strain-rate stage starts.
+        starts = np.array([float(r.output.gamma[0]) / GAMMA_PER_AXIAL for r in runs if r.kind == "strain_rate"])
+        if not starts.size:
             return np.zeros(self.n, dtype=bool)
-        idx = np.clip(np.searchsorted(changes, self.time), 0, changes.size - 1)
-        near = np.minimum(np.abs(self.time - changes[idx]), np.abs(self.time - changes[np.maximum(idx - 1, 0)]))
-        return near <= BOUNDARY_TOLERANCE * np.maximum(np.abs(self.time), 1.0)
+        near = np.min(np.abs(self.strain[:, None] - starts[None, :]), axis=1)
+        return near <= BOUNDARY_TOLERANCE * np.maximum(np.abs(self.strain), 1e-6)
 
     def _comparison(self, run: StageRun) -> tuple[str, int]:
         """(the x of the comparison, the compared quantity) for a stage."""

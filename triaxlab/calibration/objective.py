@@ -63,9 +63,9 @@ class Objective:
         return [m.with_values(**values) for m in self.materials]
 
     def predictions(self, z: np.ndarray, viscous_share: bool = False) -> list[Prediction]:
-        return [preds[0] for preds in self._predictions_many([z], viscous_share)]
+        return [preds[0] for preds in self.predictions_many([z], viscous_share)]
 
-    def _predictions_many(self, zs: list[np.ndarray], viscous_share: bool = False) -> list[list[Prediction]]:
+    def predictions_many(self, zs: list[np.ndarray], viscous_share: bool = False) -> list[list[Prediction]]:
         """Per test, the predictions at every z: each test's runs for all z solved together."""
         self.evaluations += len(zs)
         materials = [self.materials_at(z) for z in zs]
@@ -73,7 +73,7 @@ class Objective:
 
     def residuals_many(self, zs: list[np.ndarray]) -> list[np.ndarray]:
         """residuals at several points, their forward runs together."""
-        per_test = self._predictions_many(zs)
+        per_test = self.predictions_many(zs)
         return [self.scaled([preds[j] for preds in per_test]) for j in range(len(zs))]
 
     def residuals(self, z: np.ndarray) -> np.ndarray:

@@ -14,6 +14,7 @@ from .report import FitResult, material_mapping
 
 MATERIAL_FILE = "material.yaml"
 REPORT_FILE = "fit.json"
+POSTERIOR_FILE = "posterior.h5"
 
 
 def check_output_folder(dest: Path, overwrite: bool) -> None:
@@ -41,10 +42,19 @@ def write_fit_folder(result: FitResult, dest: str | Path, *, overwrite: bool = F
         names = [MATERIAL_FILE, REPORT_FILE]
         (tmp / MATERIAL_FILE).write_text(material_yaml(result), encoding="utf-8")
         (tmp / REPORT_FILE).write_text(report_json(result), encoding="utf-8")
+        if result.posterior is not None:
+            from .posterior import write_posterior
+
+            write_posterior(result.posterior, tmp / POSTERIOR_FILE)
+            names.append(POSTERIOR_FILE)
         if plot:
             from .plots import plot_fit
 
             names += [p.name for p in plot_fit(result, tmp, fmt)]
+            if result.posterior is not None:
+                from .plots import plot_posterior
+
+                names += [p.name for p in plot_posterior(result, tmp, fmt)]
         if dest.exists():
             aside = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".old", dir=dest.resolve().parent))
             os.rename(dest, aside / dest.name)

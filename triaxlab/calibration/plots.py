@@ -116,3 +116,85 @@ def _save(fig, path: Path) -> Path:
 
     fmt = path.suffix[1:]
     return save(fig, path.with_suffix(""), formats=(fmt,), overwrite=True)[0]
+
+
+def plot_posterior(result: FitResult, folder: Path, fmt: str = "png") -> list[Path]:
+    """posterior_corner.<fmt> (marginals and pairs of the samples) and one posterior-predictive picture per test."""
+    from ..plot import pyplot
+    from .report import DISPLAY
+
+    plt = pyplot()
+    post = result.posterior
+    flat = post.chain[post.burn_in :].reshape(-1, post.chain.shape[2])
+    n = flat.shape[1]
+    shown = []
+    for j, name in enumerate(post.names):
+        unit, k = DISPLAY.get(name, ("", 1.0))
+        x = flat[:, j]
+        # A log axis only where the samples span a decade: over a narrow range its ticks say nothing.
+        log = result.parameters[name]["scale"] == "log" and x.min() > 0 and x.max() / x.min() > 10
+        shown.append((flat[:, j] * k, f"{name}" + (f" ({unit})" if unit and unit != "1" else ""), log))
+    size = 1.9 * n + 0.8
+    fig, axes = plt.subplots(n, n, figsize=(size, size), squeeze=False)
+    for a in range(n):
+        for b in range(n):
+            ax = axes[a, b]
+            if b > a:
+                ax.set_visible(False)
+                continue
+            xa, xlabel, xlog = shown[b]
+            if a == b:
+                bins = np.geomspace(xa.min(), xa.max(), 40) if xlog and xa.min() > 0 else 40
+                ax.hist(xa, bins=bins, color="C0", histtype="stepfilled", alpha=0.6)
+                lo, med, hi = np.percentile(xa, [2.5, 50, 97.5])
+                for v, ls in ((lo, ":"), (med, "-"), (hi, ":")):
+                    ax.axvline(v, color="k", ls=ls, lw=0.9)
+                ax.set_yticks([])
+            else:
+                ya, _, ylog = shown[a]
+                ax.plot(xa, ya, ",", color="C0", alpha=0.3, rasterized=True)
+                if ylog:
+                    ax.set_yscale("log")
+            if xlog:
+                ax.set_xscale("log")
+            if a == n - 1:
+                ax.set_xlabel(xlabel, fontsize=8)
+            else:
+                ax.set_xticklabels([])
+            if b == 0 and a > 0:
+                ax.set_ylabel(shown[a][1], fontsize=8)
+            ax.tick_params(labelsize=7)
+            if not xlog:
+                ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useOffset=False)
+    fig.tight_layout()
+    fig.suptitle(f"{result.name}: posterior (median and 95 % credible interval dotted)", fontsize=10)
+    paths = [_save(fig, folder / f"posterior_corner.{fmt}")]
+    for i, test in enumerate(result.spec.tests):
+        band = post.predictive[i]
+        data = test.data
+        for code in (Q, STRAIN):
+            sel = band["quantity"] == code
+            if not np.any(sel):
+                continue
+            if code == Q and data.has("axial_strain"):
+                x, xlabel, y, k, ylabel = data["axial_strain"] * 100, "axial strain $\\varepsilon_a$ (%)", data["q"], 1e-3, "q (kPa)"
+            elif data.has("time"):
+                x, xlabel = data["time"] - test.time_offset, "time t (s)"
+                y, k, ylabel = (data["q"], 1e-3, "q (kPa)") if code == Q else (data["axial_strain"], 100.0, "axial strain (%)")
+            else:
+                continue
+            fig, ax = plt.subplots(figsize=(6.4, 4.2))
+            order = np.argsort(x[sel], kind="stable")
+            xs = x[sel][order]
+            ax.fill_between(xs, band["low"][sel][order] * k, band["high"][sel][order] * k, color="C0", alpha=0.3, label="95 % posterior-predictive band (model)")
+            ax.plot(xs, band["median"][sel][order] * k, "-", color="C0", lw=1.2, label="posterior median")
+            ax.plot(x[sel], y[sel] * k, "o", ms=2.5, mfc="none", color="k", label="measured")
+            ax.set_xlabel(xlabel)
+            ax.set_ylabel(ylabel)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+            ax.set_title(f"{result.name}: test {test.name}, posterior predictive", fontsize=10)
+            fig.tight_layout()
+            suffix = "" if code == Q else "_strain"
+            paths.append(_save(fig, folder / f"posterior_{_safe(test.name)}{suffix}.{fmt}"))
+    return paths

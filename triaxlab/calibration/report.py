@@ -14,6 +14,8 @@ from ..materials import FIELDS, Material
 from .forward import Q, QUANTITY_NAMES, QUANTITY_UNITS, STRAIN, Prediction
 from .objective import Objective
 from .determinacy import Determinacy
+from .posterior import RHAT_MIXED
+from .diagnostics import plausibility_notes, runs_test, systematic_notes
 from .optimize import Optimum, Statistics
 from .spec import VISCOUS_FIELDS, FitSpec
 
@@ -38,6 +40,7 @@ class TestFigures:
     quantities: dict[str, dict[str, float]]
     max_viscous_share: float
     failure: str = ""
+    at_discontinuity: int = 0  # readings not compared: at an instant where the model has two values
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -49,6 +52,7 @@ class TestFigures:
             "rows_outside_window": self.rows_outside_window,
             "quantities": self.quantities,
             "max_viscous_share": self.max_viscous_share,
+            "readings_at_discontinuity": self.at_discontinuity,
             "failure": self.failure,
         }
 
@@ -72,6 +76,8 @@ class FitResult:
     predictions: list[Prediction] = field(default_factory=list, repr=False)
     cross_validation: list[dict[str, Any]] = field(default_factory=list)
     created: str = ""
+    assumed_rate: dict[str, Any] = field(default_factory=dict)  # the parameters refitted at 10x and 0.1x an assumed rate
+    posterior: Any = None  # the Bayesian route's Posterior, where it was sampled
 
     @property
     def values(self) -> dict[str, float]:
@@ -96,6 +102,8 @@ class FitResult:
             "forward_runs": self.forward_runs,
             "wall_time_s": self.wall_time_s,
             "cross_validation": self.cross_validation,
+            "assumed_rate": self.assumed_rate,
+            "posterior": self.posterior.as_dict() if self.posterior is not None else None,
             "material": material_mapping(self.material),
         }
 
@@ -117,6 +125,8 @@ class FitResult:
             for q, f in t.quantities.items():
                 parts.append(f"{q}: RMS {_g(f['rms'])} {f['unit']}, largest {_g(f['max_abs'])} {f['unit']}, R^2 {f['r2']:.4f}")
             skipped = f" ({t.rows_skipped} rows with an empty or NaN value skipped)" if t.rows_skipped else ""
+            if t.at_discontinuity:
+                skipped += f" ({t.at_discontinuity} at a stage's start left out: the model has two values there)"
             lines.append(f"  test {t.name}: {t.compared} points{skipped}; " + "; ".join(parts))
             if t.failure:
                 lines.append(f"    the run stopped early: {t.failure}")
@@ -124,6 +134,19 @@ class FitResult:
             for other, figs in cv["predicts"].items():
                 parts = [f"{q}: RMS {_g(f['rms'])} {f['unit']}, R^2 {f['r2']:.4f}" for q, f in figs.items()]
                 lines.append(f"  fitted to {cv['fitted_to']} alone, predicts {other}: " + "; ".join(parts))
+        if self.posterior is not None:
+            post = self.posterior
+            lines.append(
+                f"  posterior ({post.chain.shape[1]} walkers x {post.chain.shape[0]} steps, {post.forward_runs} forward runs "
+                f"in {post.wall_time_s:.1f} s, acceptance {post.acceptance:.2f}):"
+            )
+            for name, p in post.summary.items():
+                low, high = (shown(name, v) for v in p["ci95"])
+                spans = "  (spans its prior: not determined)" if p["spans_prior"] else ""
+                lines.append(f"  {name:<10} median {shown(name, p['median'])}, 95 % credible [{low}, {high}], ESS {p['ess']:.0f}, R-hat {p['rhat']:.3f}{spans}")
+            worst = max((p["rhat"] for p in post.summary.values() if math.isfinite(p["rhat"])), default=float("nan"))
+            if worst > RHAT_MIXED:
+                lines.append(f"  note: the chains have not mixed (R-hat up to {worst:.2f}, above {RHAT_MIXED}): the credible intervals are rough; run more steps (--steps)")
         for note in self.identifiability:
             lines.append(f"  note: {note}")
         return lines
@@ -177,6 +200,7 @@ def build_result(
     tests = [test_figures(i, obj, pred) for i, pred in enumerate(predictions)]
     notes = identifiability(spec, stats, parameters, tests, opt, det, obj)
     material = fitted_material(spec, values, tests, parameters)
+    notes += systematic_notes(tests) + plausibility_notes(spec, values, tuple(material.warnings))
     starts = [
         {
             "start": {p.name: p.from_unit(z) for p, z in zip(spec.parameters, s.z0)},
@@ -232,7 +256,7 @@ def test_figures(index: int, obj: Objective, pred: Prediction) -> TestFigures:
             "rms": float(np.sqrt(sse / sel.sum())),
             "max_abs": float(np.max(np.abs(err))),
             "r2": 1.0 - sse / sst if sst > 0 else float("nan"),
-        }
+        } | runs_test(err)
     return TestFigures(
         name=test.name,
         data_file=test.data.file,
@@ -243,6 +267,7 @@ def test_figures(index: int, obj: Objective, pred: Prediction) -> TestFigures:
         quantities=quantities,
         max_viscous_share=pred.max_viscous_share,
         failure=pred.failure,
+        at_discontinuity=pred.at_discontinuity,
     )
 
 

@@ -11,6 +11,7 @@ from typing import Any
 
 from .. import units
 from ..errors import InputError
+from .datacheck import DEFAULT_TOLERANCE, check_data_against_protocol
 from ..labdata import LabData, parse_columns, read_lab_data
 from ..materials import FIELDS, Material, derive_material, resolve_material
 from ..protocol import ACCURACY_PRESETS, Protocol, SolverSettings, protocol_from_document
@@ -21,7 +22,7 @@ SCHEMA_VERSION = 1
 TOP_KEYS = ("triaxlab_fit", "name", "description", "material", "parameters", "tests", "options", "source")
 TEST_KEYS = ("name", "protocol", "data", "material", "columns", "window", "weight", "compare", "time_offset")
 PARAMETER_KEYS = ("bounds", "start", "scale")
-OPTION_KEYS = ("loss", "outlier_scale", "starts", "polish", "tolerance", "accuracy", "search_accuracy", "seed", "max_evaluations", "cross_validate")
+OPTION_KEYS = ("loss", "outlier_scale", "starts", "polish", "tolerance", "accuracy", "search_accuracy", "seed", "max_evaluations", "cross_validate", "data_tolerance", "noise", "walkers", "steps")
 LOSSES = ("linear", "soft_l1", "huber", "cauchy")
 #: what each test compares; `auto` picks per stage from its kind
 COMPARE = ("auto", "q_vs_axial_strain", "axial_strain_vs_time", "q_vs_time")
@@ -90,6 +91,10 @@ class FitOptions:
     seed: int = 0
     max_evaluations: int = 2000
     cross_validate: bool = False
+    data_tolerance: float = DEFAULT_TOLERANCE  # relative disagreement allowed between a test's data and its protocol
+    noise: tuple[tuple[str, float], ...] = ()  # the --sample route's given noise per quantity (SI); estimated where absent
+    walkers: int | None = None  # the --sample route's walkers (default: 4 per parameter, at least 16)
+    steps: int = 1500  # the --sample route's steps per walker (the first half is burn-in)
 
 
 @dataclass(frozen=True)
@@ -248,6 +253,30 @@ def _options(doc: Document, raw: Any) -> FitOptions:
         if not 0 < frac <= 1:
             raise doc.error(f"outlier_scale is a fraction of the test's scale in (0, 1], e.g. 2 %, got {frac:g}", where + ("outlier_scale",))
         changes["outlier_scale"] = frac
+    if "noise" in raw:
+        noise = raw["noise"]
+        dims = {"q": units.PRESSURE, "axial_strain": units.DIMENSIONLESS}
+        if not isinstance(noise, dict):
+            raise doc.error("expected the noise's standard deviation per quantity, e.g. {q: 2 kPa, axial_strain: 0.01 %}", where + ("noise",))
+        _keys(doc, noise, tuple(dims), where + ("noise",))
+        given = []
+        for key, value in noise.items():
+            sd = _quantity(doc, value, dims[key], where + ("noise", key))
+            if not sd > 0:
+                raise doc.error(f"the noise's standard deviation must be positive, got {sd:g}", where + ("noise", key))
+            given.append((key, sd))
+        changes["noise"] = tuple(given)
+    for key, lo, hi in (("walkers", 4, 10**4), ("steps", 10, 10**7)):
+        if key in raw:
+            value = raw[key]
+            if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+                raise doc.error(f"expected a whole number from {lo} to {hi}, got {value!r}", where + (key,))
+            changes[key] = value
+    if "data_tolerance" in raw:
+        frac = _quantity(doc, raw["data_tolerance"], units.DIMENSIONLESS, where + ("data_tolerance",))
+        if not 0 < frac <= 10:
+            raise doc.error(f"data_tolerance is a relative difference, e.g. 10 % (at most 1000 %), got {frac:g}", where + ("data_tolerance",))
+        changes["data_tolerance"] = frac
     if "tolerance" in raw:
         tol = _quantity(doc, raw["tolerance"], units.DIMENSIONLESS, where + ("tolerance",))
         if not 1e-15 <= tol <= 1e-2:
@@ -349,6 +378,7 @@ def _test(doc: Document, raw: Any, where: tuple, base_dir: Path, material: Mater
     selected = data.select(kept)
     if selected.size < 2:
         raise doc.error(f"the window keeps {selected.size} of {data.size} rows of {data.file}; widen it", where + ("window",))
+    check_data_against_protocol(selected, protocol, options.data_tolerance, name)
     return TestSpec(
         name=name,
         protocol=protocol,
