@@ -51,7 +51,8 @@ def test_gdslab_export_reads_without_a_column_map(tmp_path):
     path = write_gdslab_csv(readings, tmp_path / "g.csv")
     assert "°".encode("latin-1") in path.read_bytes()
     data = read_lab_data(path)
-    assert set(data.values) == {"time", "axial_strain", "q", "cell_pressure"}
+    assert set(data.values) == {"time", "axial_strain", "q", "cell_pressure", "stage"}
+    np.testing.assert_array_equal(data["stage"], readings["stage"] + 1)  # 'Stage Number' needs no unit
     np.testing.assert_allclose(data["q"], readings["q"], rtol=1e-12)
     np.testing.assert_allclose(data["axial_strain"], readings["axial_strain"], rtol=1e-12, atol=1e-15)
     assert data.metadata["Test Name"] == "synthetic"
@@ -144,7 +145,8 @@ def test_recovery_with_noise_lies_in_the_intervals(tmp_path):
         assert p["value"] == pytest.approx(truth, rel=0.02), name
         assert 0 < p["stderr"] < 0.05 * truth
     assert abs(result.correlation[0, 0] - 1) < 1e-12
-    assert result.identifiability == []
+    # The synthetic sand is Miho's, whose mu1 lies below mu_s: the one note, as run and materials show give it.
+    assert len(result.identifiability) == 1 and "mu1 = 1.235 is below mu_s" in result.identifiability[0], result.identifiability
 
 
 def test_unconstrained_viscous_parameter_is_reported(tmp_path):
@@ -157,7 +159,8 @@ def test_unconstrained_viscous_parameter_is_reported(tmp_path):
     spec = replace(spec, parameters=spec.parameters + (ParameterSpec("I0", 1e-7, 1e-4, True),), options=replace(spec.options, starts=4, cross_validate=False))
     result = fit(spec)
     notes = " ".join(result.identifiability)
-    assert "I0" in notes and "viscous share" in notes and "rate jump" in notes
+    assert "I0 is not determined" in notes and "viscous share" in notes and "would determine it" in notes
+    assert not result.parameters["I0"]["determined"] and result.parameters["I0"]["stderr"] is None
 
 
 # --- the command and its folder ------------------------------------------------------------
@@ -167,7 +170,7 @@ def test_dobrany_example_end_to_end(tmp_path):
     out = tmp_path / "fit_out"
     res = runner.invoke(app, ["fit", str(DOBRANY / "dobrany_fit.yaml"), "-o", str(out), "--plot", "--starts", "8"])
     assert res.exit_code == 0, res.output
-    assert sorted(p.name for p in out.iterdir()) == ["CID-200kPa.png", "CID-50kPa.png", "correlation.png", "fit.json", "material.yaml"]
+    assert sorted(p.name for p in out.iterdir()) == [".triaxlab-fit", "CID-200kPa.png", "CID-50kPa.png", "correlation.png", "fit.json", "material.yaml"]
     report = json.loads((out / "fit.json").read_text())
     for name in ("M", "A0", "gamma_r1", "gamma_r2", "m0"):
         p = report["parameters"][name]
@@ -191,7 +194,9 @@ def test_dobrany_example_end_to_end(tmp_path):
         "output: {max_strain_interval: 0.001 %}\n"
     )
     run = triaxlab.run(protocol)
-    keep = data["axial_strain"] <= 0.0634
+    # The reading at the stage's start (zero strain) is not compared: the model jumps there from rest.
+    keep = (data["axial_strain"] <= 0.0634) & (data["axial_strain"] > 0)
+    assert next(t for t in report["tests"] if t["name"] == "CID-200kPa")["readings_at_discontinuity"] == 1
     model = np.interp(data["axial_strain"][keep], run["axial_strain"], run["deviatoric_stress"])
     rms = float(np.sqrt(np.mean((model - data["q"][keep]) ** 2))) / 1e3
     reported = next(t for t in report["tests"] if t["name"] == "CID-200kPa")["quantities"]["q"]["rms"]
@@ -205,12 +210,31 @@ def test_existing_folder_refused_then_replaced(tmp_path):
     fit_file = str(DOBRANY / "dobrany_fit.yaml")
     res = runner.invoke(app, ["fit", fit_file, "-o", str(out), "--starts", "2"])
     assert res.exit_code == 2 and "pass --overwrite" in res.output
-    assert (out / "keep").exists()
+    # A folder a fit did not write is never replaced, --overwrite or not: the user's file stays.
+    res = runner.invoke(app, ["fit", fit_file, "-o", str(out), "--starts", "2", "--overwrite"])
+    assert res.exit_code == 2 and "'keep', which a fit does not write" in res.output
+    assert (out / "keep").read_text() == "x"
+    (out / "keep").unlink()
+    out.rmdir()
+    res = runner.invoke(app, ["fit", fit_file, "-o", str(out), "--starts", "2", "--json"])
+    assert res.exit_code == 0, res.output
     res = runner.invoke(app, ["fit", fit_file, "-o", str(out), "--starts", "2", "--overwrite", "--json"])
     assert res.exit_code == 0, res.output
     assert json.loads(res.output)["name"] == "dobrany"
-    assert sorted(p.name for p in out.iterdir()) == ["fit.json", "material.yaml"]
+    assert sorted(p.name for p in out.iterdir()) == [".triaxlab-fit", "fit.json", "material.yaml"]
     assert [p.name for p in tmp_path.iterdir()] == ["o"]
+
+
+def test_overwrite_never_deletes_the_fits_own_inputs(tmp_path):
+    work = tmp_path / "thesis"
+    shutil.copytree(DOBRANY, work)
+    (work / "chapter1.tex").write_text("years of work")
+    for target in (work, tmp_path):
+        res = runner.invoke(app, ["fit", str(work / "dobrany_fit.yaml"), "-o", str(target), "--starts", "2", "--overwrite"])
+        assert res.exit_code == 2, res.output
+        assert "fit's own input" in res.output and "--overwrite would delete it" in res.output
+    assert (work / "chapter1.tex").read_text() == "years of work"
+    assert (work / "dobrany_fit.yaml").exists() and (work / "dobrany_CID_50kPa.csv").exists()
 
 
 def test_sigint_leaves_no_output(tmp_path):
@@ -350,7 +374,7 @@ def test_summary_gives_every_figure_of_a_parameter_its_unit():
     from triaxlab.calibration.report import FitResult
 
     class Stub:
-        name, tests, parameters, forward_runs, wall_time_s, cross_validation, identifiability = "s", [], {}, 1, 0.1, [], []
+        name, tests, parameters, forward_runs, wall_time_s, cross_validation, identifiability, posterior = "s", [], {}, 1, 0.1, [], [], None
 
     stub = Stub()
     shared = {"determined": True, "bounded": "both", "ci95_method": "linearised"}

@@ -293,7 +293,7 @@ def fit(
         try:
             from .calibration import fit as run_fit
             from .calibration import load_fit
-            from .calibration.output import check_output_folder, report_json, write_fit_folder
+            from .calibration.output import check_output_folder, fit_inputs, report_json, write_fit_folder
 
             if fmt not in ("png", "pdf", "svg"):
                 raise InputError(f"--format is png, pdf or svg, got {fmt!r}", file="--format")
@@ -305,8 +305,9 @@ def fit(
                 from .calibration.posterior import require_emcee
 
                 require_emcee()  # before the fit, not after it
-            check_output_folder(output, overwrite)
+            check_output_folder(output, overwrite, (fit_file,))
             spec = load_fit(fit_file, starts=starts)
+            check_output_folder(output, overwrite, fit_inputs(spec))
             result = run_fit(spec, progress=progress, workers=workers, sample=sample, steps=steps, walkers=walkers)
             checkpoint()
             progress.close()

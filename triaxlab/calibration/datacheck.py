@@ -74,8 +74,15 @@ def _strain_targets(protocol: Protocol) -> list[float]:
 
 def _strain_range(data: LabData, protocol: Protocol, tolerance: float, hint: str) -> None:
     targets = _strain_targets(protocol)
-    if not data.has("axial_strain") or not targets or any(s.kind != "strain_rate" and s.kind != "consolidate" for s in protocol.stages):
-        return  # a stress- or time-controlled stage can carry the strain anywhere
+    last = protocol.stages[-1] if protocol.stages else None
+    if (
+        not data.has("axial_strain")
+        or not targets
+        or any(s.kind not in ("strain_rate", "consolidate") for s in protocol.stages)
+        or last is None
+        or last.condition("axial_strain") is None
+    ):
+        return  # a stress- or time-controlled stage, or a last stage that ends on q or time, can carry the strain anywhere
     reach = max(abs(t) for t in targets)
     largest = float(np.max(np.abs(data["axial_strain"])))
     column = data.columns["axial_strain"]

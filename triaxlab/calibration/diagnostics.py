@@ -13,9 +13,9 @@ from .spec import FitSpec
 #: a runs test this many standard deviations below the runs expected of random signs says "systematic"
 SYSTEMATIC_Z = -3.0
 #: friction angles above this (degrees) are beyond any sand's
-PLAUSIBLE_PHI = 50.0
+PLAUSIBLE_PHI = 57.0
 #: M this much above the largest measured q/p' is extrapolated past the data
-PAST_DATA = 1.05
+PAST_DATA = 1.15
 #: the factors on an assumed strain rate whose effect on the fit is reported
 RATE_FACTORS = (10.0, 0.1)
 
@@ -63,7 +63,7 @@ def plausibility_notes(spec: FitSpec, values: dict[str, float], warnings: tuple[
         phi = friction_angle(M)
         text = f"M = {M:.4g} implies a friction angle phi' = {phi:.3g} degrees in triaxial compression"
         if phi > PLAUSIBLE_PHI or not math.isfinite(phi):
-            notes.append(text + ", high for a sand (peak angles mostly lie between 30 and 50 degrees): check the data's units and the window")
+            notes.append(text + ", high for a sand (peak angles mostly lie between 30 and 55 degrees): check the data's units and the window")
         ratios = [r for r in (largest_stress_ratio(t) for t in spec.tests) if r is not None]
         if ratios and M > PAST_DATA * max(ratios):
             notes.append(

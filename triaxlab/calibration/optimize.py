@@ -177,7 +177,9 @@ def _refine(
         loss=obj.loss(),
         ftol=tol,
         xtol=tol,
-        gtol=tol,
+        # ftol and xtol are relative; the gradient's is not: taken relative to the starting cost, the stopping
+        # rule is scale-free (a test's weight, or noise-free data with a cost near zero, cannot stop it early).
+        gtol=tol * max(obj.cost(z0), 1e-300),
         max_nfev=max(10, opts.max_evaluations // (len(obj.spec.parameters) + 1)),
     )
     z = np.clip(res.x, 0.0, 1.0)

@@ -17,13 +17,37 @@ REPORT_FILE = "fit.json"
 POSTERIOR_FILE = "posterior.h5"
 
 
-def check_output_folder(dest: Path, overwrite: bool) -> None:
-    """Before any work: the destination is free (or may be replaced) and its parent is writable."""
+#: marks a folder as a fit's own output: only such a folder is ever replaced
+MARKER = ".triaxlab-fit"
+
+
+def _ours(name: str) -> bool:
+    return name in (MATERIAL_FILE, REPORT_FILE, POSTERIOR_FILE, MARKER) or Path(name).suffix in (".png", ".pdf", ".svg")
+
+
+def check_output_folder(dest: Path, overwrite: bool, inputs: tuple[Path, ...] = ()) -> None:
+    """Before any work: the destination is free (or may be replaced) and its parent is writable.
+
+    --overwrite replaces only a folder a fit wrote (it holds the marker and nothing else but a fit's
+    files), never one that holds the fit's own inputs or anything else of the user's.
+    """
     dest = Path(dest)
     if dest.exists() and not dest.is_dir():
         raise InputError("exists and is not a folder; choose another -o", file=str(dest))
     if dest.exists() and not overwrite:
         raise InputError("exists already; pass --overwrite to replace the folder, or choose another -o", file=str(dest))
+    if dest.exists():
+        root = dest.resolve()
+        inside = [p for p in inputs if root == Path(p).resolve() or root in Path(p).resolve().parents]
+        if inside:
+            raise InputError(
+                f"holds the fit's own input {inside[0]}; --overwrite would delete it: choose another -o", file=str(dest)
+            )
+        entries = sorted(p.name for p in dest.iterdir())
+        foreign = [n for n in entries if not _ours(n) or (dest / n).is_dir()]
+        if MARKER not in entries or foreign:
+            what = f"it holds {foreign[0]!r}, which a fit does not write" if foreign else "it is not a folder a fit wrote"
+            raise InputError(f"is not replaced: {what}; --overwrite replaces only a fit's own output folder: choose another -o", file=str(dest))
     parent = dest.resolve().parent
     if not parent.is_dir():
         raise InputError(f"the folder {parent} does not exist; create it first", file=str(dest))
@@ -34,12 +58,13 @@ def check_output_folder(dest: Path, overwrite: bool) -> None:
 def write_fit_folder(result: FitResult, dest: str | Path, *, overwrite: bool = False, plot: bool = False, fmt: str = "png") -> list[Path]:
     """Write material.yaml, fit.json (and pictures) into dest; return the files as they are in dest."""
     dest = Path(dest)
-    check_output_folder(dest, overwrite)
+    check_output_folder(dest, overwrite, fit_inputs(result.spec))
     tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", suffix=".part", dir=dest.resolve().parent))
     aside: Path | None = None
     try:
         os.chmod(tmp, 0o777 & ~current_umask())
         names = [MATERIAL_FILE, REPORT_FILE]
+        (tmp / MARKER).write_text("written by triaxlab fit; --overwrite replaces only a folder holding this file\n", encoding="utf-8")
         (tmp / MATERIAL_FILE).write_text(material_yaml(result), encoding="utf-8")
         (tmp / REPORT_FILE).write_text(report_json(result), encoding="utf-8")
         if result.posterior is not None:
@@ -70,6 +95,16 @@ def write_fit_folder(result: FitResult, dest: str | Path, *, overwrite: bool = F
             shutil.rmtree(tmp, ignore_errors=True)
         if aside is not None:
             shutil.rmtree(aside, ignore_errors=True)
+
+
+def fit_inputs(spec) -> tuple[Path, ...]:
+    """Every file a fit reads: the fit file, the protocols and the data."""
+    files = [Path(spec.file)] if spec.file and not spec.file.startswith("<") else []
+    for t in spec.tests:
+        files.append(Path(t.data.file))
+        if t.protocol.source_file:
+            files.append(Path(t.protocol.source_file))
+    return tuple(files)
 
 
 def report_json(result: FitResult) -> str:

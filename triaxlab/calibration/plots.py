@@ -123,6 +123,8 @@ def plot_posterior(result: FitResult, folder: Path, fmt: str = "png") -> list[Pa
     from ..plot import pyplot
     from .report import DISPLAY
 
+    from matplotlib.ticker import ScalarFormatter
+
     plt = pyplot()
     post = result.posterior
     flat = post.chain[post.burn_in :].reshape(-1, post.chain.shape[2])
@@ -164,7 +166,7 @@ def plot_posterior(result: FitResult, folder: Path, fmt: str = "png") -> list[Pa
             if b == 0 and a > 0:
                 ax.set_ylabel(shown[a][1], fontsize=8)
             ax.tick_params(labelsize=7)
-            if not xlog:
+            if not xlog and isinstance(ax.xaxis.get_major_formatter(), ScalarFormatter):
                 ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useOffset=False)
     fig.tight_layout()
     fig.suptitle(f"{result.name}: posterior (median and 95 % credible interval dotted)", fontsize=10)

@@ -135,7 +135,8 @@ def _readings(outcome, reference) -> np.ndarray | None:
     for run, ref in zip(runs, ref_runs):
         out, rout = run.output, ref.output
         if run.kind == "strain_rate":
-            grid = np.linspace(rout.gamma[0], rout.gamma[-1], PROBE_POINTS)
+            # Not at the stage's start, where the model jumps (a reading there is never compared).
+            grid = np.linspace(rout.gamma[0], rout.gamma[-1], PROBE_POINTS + 1)[1:]
             order = np.argsort(out.gamma, kind="stable")
             scale = max(float(np.max(np.abs(rout.q))), 1e-300)
             parts.append(np.interp(grid, out.gamma[order], out.q[order]) / scale)

@@ -155,6 +155,8 @@ def fit_from_document(doc: Document, base_dir: Path) -> FitSpec:
     if dupes:
         raise doc.error(f"test names must differ; '{dupes[0]}' is used twice (give each test a 'name')", ("tests",))
     _check_parameters_reach(doc, parameters, tests)
+    for t in tests:
+        check_data_against_protocol(t.data, t.protocol, options.data_tolerance, t.name)
     return FitSpec(
         name=str(data.get("name") or Path(doc.file or "fit").stem),
         description=str(data.get("description", "")).strip(),
@@ -338,8 +340,9 @@ def _test(doc: Document, raw: Any, where: tuple, base_dir: Path, material: Mater
         proto_base = base_dir
     else:
         raise doc.error("expected a protocol file name or an inline protocol mapping", where + ("protocol",))
-    if isinstance(proto_doc.data, dict) and "material" not in proto_doc.data:
-        # The fit's material stands in; the protocol only needs a placeholder to validate.
+    if isinstance(proto_doc.data, dict):
+        # The fit's material replaces the protocol's in any case: whatever it names (a placeholder such as
+        # `material: MATERIAL`, or none) stands in for validation only.
         proto_doc = Document(dict(proto_doc.data, material=PLACEHOLDER_MATERIAL), proto_doc.file, proto_doc.lines)
     protocol = protocol_from_document(proto_doc, base_dir=proto_base)
     protocol = replace(protocol, material=test_material)
@@ -378,7 +381,6 @@ def _test(doc: Document, raw: Any, where: tuple, base_dir: Path, material: Mater
     selected = data.select(kept)
     if selected.size < 2:
         raise doc.error(f"the window keeps {selected.size} of {data.size} rows of {data.file}; widen it", where + ("window",))
-    check_data_against_protocol(selected, protocol, options.data_tolerance, name)
     return TestSpec(
         name=name,
         protocol=protocol,
