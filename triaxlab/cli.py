@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import time
@@ -28,7 +29,7 @@ def _version(value: bool) -> None:
     if value:
         from . import __version__
 
-        typer.echo(f"triaxlab {__version__}")
+        _echo(f"triaxlab {__version__}")
         raise typer.Exit()
 
 
@@ -86,6 +87,16 @@ def _fail(exc: Exception, debug: bool) -> None:
         traceback.print_exc()
     typer.echo(f"error: {exc}", err=True)
     raise typer.Exit(getattr(exc, "exit_code", EXIT_INVALID_INPUT))
+
+
+def _echo(message: str = "", nl: bool = True) -> None:
+    """Print to stdout; a reader that closed the pipe (`triaxlab fit ... | head`) is not a fault: exit 0."""
+    try:
+        typer.echo(message, nl=nl)
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # the interpreter's own flush at exit must not fail again
+        raise typer.Exit(0) from None
 
 
 class _Messages:
@@ -216,13 +227,13 @@ def _report_run(result, proto, dest: Path, plots: list, json_out: bool, quiet: b
         import json
 
         summary = result.summary_dict() | {"output": str(dest), "plots": [str(p) for p in plots]}
-        typer.echo(json.dumps(summary, indent=2))
+        _echo(json.dumps(summary, indent=2))
     elif not quiet:
-        typer.echo(f"{proto.name}: {proto.material.name}, {proto.path}, {len(proto.stages)} stages -> {dest}")
+        _echo(f"{proto.name}: {proto.material.name}, {proto.path}, {len(proto.stages)} stages -> {dest}")
         for line in result.summary_lines():
-            typer.echo(line)
+            _echo(line)
         for p in plots:
-            typer.echo(f"plot: {p}")
+            _echo(f"plot: {p}")
     if not result.complete:
         typer.echo(f"stopped early: {result.stopped_reason}; the results computed up to there are in {dest}", err=True)
 
@@ -256,7 +267,7 @@ def _interrupted(exc: BaseException, dest: Path, written: list[Path]) -> None:
 
 def _read_data(path: Path, column: Optional[List[str]], plot: bool):
     from .errors import InputError
-    from .labdata import parse_columns, read_lab_data
+    from .labdata import OPTION_COLUMNS, parse_columns, read_lab_data
 
     if not plot:
         raise InputError("--data draws measured points over the pictures; add --plot", file="--data")
@@ -266,7 +277,7 @@ def _read_data(path: Path, column: Optional[List[str]], plot: bool):
         if not sep or not header:
             raise InputError(f"expected QUANTITY=HEADER, got {item!r}", file="--column")
         mapping[key.strip()] = header
-    return read_lab_data(path, parse_columns(mapping, "--column"), required=("axial_strain",))
+    return read_lab_data(path, parse_columns(mapping, "--column"), required=("axial_strain",), syntax=OPTION_COLUMNS)
 
 
 @app.command()
@@ -287,6 +298,8 @@ def fit(
 ) -> None:
     """Fit material parameters to laboratory tests and write a ready-to-use material file."""
     from .errors import InputError
+
+    started = time.perf_counter()
 
     progress = _Messages(not quiet and not json_out)
     with _Signals():
@@ -324,12 +337,13 @@ def fit(
             progress.close()
             _signalled(exc, f": {output} was not written")
     if json_out:
-        typer.echo(report_json(result), nl=False)
+        _echo(report_json(result), nl=False)
     elif not quiet:
         for line in result.summary_lines():
-            typer.echo(line)
+            _echo(line)
         for f in files:
-            typer.echo(f"wrote: {f}")
+            _echo(f"wrote: {f}")
+        _echo(f"the whole command, files and pictures included: {time.perf_counter() - started:.2f} s")
 
 
 @app.command()
@@ -351,7 +365,7 @@ def validate(
             _signalled(exc)
     for w in proto.warnings:
         typer.echo(f"warning: {w}", err=True)
-    typer.echo(f"ok: {protocol}: {len(proto.stages)} stages, material {proto.material.name}, {proto.path} path")
+    _echo(f"ok: {protocol}: {len(proto.stages)} stages, material {proto.material.name}, {proto.path} path")
 
 
 @materials_app.callback()
@@ -364,7 +378,7 @@ def materials(ctx: typer.Context) -> None:
 
     for name in shipped_names():
         m = load_material_file(shipped_dir("materials") / f"{name}.yaml", name)
-        typer.echo(f"{name:<12} {m.description}")
+        _echo(f"{name:<12} {m.description}")
 
 
 @materials_app.command("show")
@@ -379,7 +393,7 @@ def materials_show(name: str = typer.Argument(..., help="A shipped material name
     except InputError as exc:
         _fail(exc, debug)
     for line in summary_lines(m):
-        typer.echo(line)
+        _echo(line)
     for w in m.warnings:
         typer.echo(f"warning: {w}", err=True)
 
@@ -413,11 +427,11 @@ def rate_map_command(
     except (InputError, ValueError) as exc:
         _fail(exc, debug)
     for line in summary_lines(result, mat.name):
-        typer.echo(line)
+        _echo(line)
     if plot:
         stem = output.with_suffix("") if output is not None else Path.cwd() / "map"
         for path in plot_map(result, stem, mat.name, overwrite=overwrite):
-            typer.echo(f"plot: {path}")
+            _echo(f"plot: {path}")
 
 
 @app.command()
@@ -439,7 +453,7 @@ def reproduce(
     if update_pinned is not None:
         for key in keys:
             for line in refresh_pinned(key, update_pinned):
-                typer.echo(line)
+                _echo(line)
         return
     from .errors import InputError
 
@@ -449,14 +463,14 @@ def reproduce(
             rep = reproduce_figure(key, output, pdf=pdf, check=check, overwrite=overwrite)
         except InputError as exc:
             _fail(exc, False)
-        typer.echo(f"{key}: {rep.figure.title}")
+        _echo(f"{key}: {rep.figure.title}")
         for path in rep.files:
             if path.suffix in (".png", ".pdf"):
-                typer.echo(f"  wrote {path}")
+                _echo(f"  wrote {path}")
         for c in rep.claims + (rep.pinned if check else []):
             mark = "ok  " if c.ok else "FAIL"
             note = "" if c.expected else "  (the paper says so; the model does not, as expected)"
-            typer.echo(f"  [{mark}] {'holds' if c.holds else 'does not hold'}: {c.statement}: {c.measured}{note}")
+            _echo(f"  [{mark}] {'holds' if c.holds else 'does not hold'}: {c.statement}: {c.measured}{note}")
         failed += 0 if rep.ok else 1
     if check and failed:
         typer.echo(f"{failed} figure(s) failed their checks", err=True)
@@ -496,7 +510,7 @@ def sweep(
                 from .sweep import plan
 
                 planned = plan(spec, checkpoint)
-                typer.echo(f"{spec.name}: {planned.total} cases; {planned.valid} would run, {len(planned.invalid)} are invalid; nothing was written")
+                _echo(f"{spec.name}: {planned.total} cases; {planned.valid} would run, {len(planned.invalid)} are invalid; nothing was written")
                 for number, message in planned.invalid[:5]:
                     typer.echo(f"  case {number}: {message}", err=True)
                 if len(planned.invalid) > 5:
@@ -510,16 +524,16 @@ def sweep(
         except (KeyboardInterrupt, Terminated) as exc:
             _signalled(exc, ": the finished cases are kept; --resume continues the study")
     if not quiet:
-        typer.echo(
+        _echo(
             f"{spec.name}: {summary.total} cases, {summary.ran} run, {summary.skipped} already done, "
             f"{summary.failed} failed -> {summary.index_csv}"
         )
         if summary.changed:
-            typer.echo(f"  {summary.changed} cases changed since the last run (their values or the base protocol differ) and ran again")
+            _echo(f"  {summary.changed} cases changed since the last run (their values or the base protocol differ) and ran again")
     if plot:
         from .study_plot import plot_index
 
-        typer.echo(f"plot: {plot_index(summary.index_csv)}")
+        _echo(f"plot: {plot_index(summary.index_csv)}")
     if summary.failed:
         typer.echo(f"{summary.failed} of {summary.total} cases failed; the message column of {summary.index_csv} says why", err=True)
         raise typer.Exit(EXIT_CASES_FAILED)
@@ -547,13 +561,13 @@ def export_command(
                 from .study_plot import export_index
 
                 dest = output if output is not None else path.with_name(f"{path.stem}_{units}.csv")
-                typer.echo(f"wrote: {export_index(path, dest, units=units, overwrite=overwrite)}")
+                _echo(f"wrote: {export_index(path, dest, units=units, overwrite=overwrite)}")
                 return
             from .result import read_result
 
             dest = output if output is not None else path.with_suffix(".csv")
             result = read_result(path)
-            typer.echo(f"wrote: {result.write_csv(dest, units=units, overwrite=overwrite)}")
+            _echo(f"wrote: {result.write_csv(dest, units=units, overwrite=overwrite)}")
         except OSError as exc:
             raise output_error(exc, dest) from None
     except InputError as exc:
@@ -592,11 +606,11 @@ def plot_command(
             for picture in plot_destinations(stem, fmt):
                 check_destination(picture, overwrite)
             for p in plot_result(result, stem, data=measured, overwrite=overwrite, fmt=fmt, units=units, style=style):
-                typer.echo(f"plot: {p}")
+                _echo(f"plot: {p}")
             return
         from .study_plot import plot_index
 
-        typer.echo(f"plot: {plot_index(path, y, x, x2, output)}")
+        _echo(f"plot: {plot_index(path, y, x, x2, output)}")
     except InputError as exc:
         _fail(exc, debug)
 
@@ -618,6 +632,11 @@ def main() -> None:
         signal.signal(sig, _exit_at_once)
     try:
         app()
+    except BrokenPipeError:
+        # The reader closed the pipe (`triaxlab fit ... | head`): not a fault; what was written stays written.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # Python's own flush at exit must not fail again
+        sys.exit(0)
     except Exception as exc:
         # A fault of the program, not of the input: one line, and the traceback only when asked for.
         if "--debug" in sys.argv[1:]:

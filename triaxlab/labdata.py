@@ -14,7 +14,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -41,6 +41,23 @@ QUANTITY_ALIASES = {"deviatoric_stress": "q", "deviator_stress": "q", "radial_pr
 _FRACTION_UNITS = {"-", "1", ""}
 _BRACKETS = re.compile(r"[\[(]([^\])]*)[\])]")
 MAX_BYTES = 256 * 2**20
+
+
+@dataclass(frozen=True)
+class ColumnSyntax:
+    """How the user names a column where the file's header alone does not say: the advice of a message."""
+
+    name: Callable[[str, str], str]  # (quantity, header) -> how to say "this header is this quantity"
+    unit: Callable[[str, str, str], str] | None  # (quantity, header, unit) -> how to give a unit; None: only in the header
+
+
+#: a fit file's `columns:` map
+FIT_FILE_COLUMNS = ColumnSyntax(
+    name=lambda q, h: f"name it in the test's column map, e.g. columns: {{{q}: '{h}'}}",
+    unit=lambda q, h, u: f"or give it in the column map: {{{q}: {{column: '{h}', unit: {u}}}}}",
+)
+#: the command line's --column QUANTITY=HEADER
+OPTION_COLUMNS = ColumnSyntax(name=lambda q, h: f"name it with --column {q}='{h}'", unit=None)
 
 
 @dataclass(frozen=True)
@@ -134,7 +151,13 @@ def parse_columns(raw: Any, where: str) -> dict[str, Column]:
     return out
 
 
-def read_lab_data(path: str | Path, columns: dict[str, Column] | None = None, *, required: tuple[str, ...] = ("axial_strain", "q")) -> LabData:
+def read_lab_data(
+    path: str | Path,
+    columns: dict[str, Column] | None = None,
+    *,
+    required: tuple[str, ...] = ("axial_strain", "q"),
+    syntax: ColumnSyntax = FIT_FILE_COLUMNS,
+) -> LabData:
     """Read a lab CSV into SI arrays; InputError names the file, the line and the column of any problem.
 
     Parameters
@@ -142,6 +165,7 @@ def read_lab_data(path: str | Path, columns: dict[str, Column] | None = None, *,
     path: the CSV file: metadata lines (optional), one header row naming each column with its unit, numeric rows.
     columns: which column is which quantity, where the header alone does not say (e.g. {"axial_strain": Column("Ax. strain [%]")}).
     required: the quantities the file must have.
+    syntax: how the user names columns (a fit file's map, or --column): what the messages advise.
     """
     path = Path(path)
     shown = str(path)
@@ -157,7 +181,7 @@ def read_lab_data(path: str | Path, columns: dict[str, Column] | None = None, *,
     metadata = _metadata(rows[:header_at])
     header_line, header = rows[header_at]
     data_rows = rows[header_at + 1 :]
-    picked = _pick_columns(header, columns or {}, required, shown, header_line)
+    picked = _pick_columns(header, columns or {}, required, shown, header_line, syntax)
 
     # European exports: fields separated by ';' and decimal commas ("0,25").
     decimal_comma = _delimiter(text) == ";" and any("," in f for _, row in data_rows[:20] for f in row)
@@ -283,7 +307,7 @@ def _metadata(rows: list[tuple[int, list[str]]]) -> dict[str, str]:
 
 
 def _pick_columns(
-    header: list[str], columns: dict[str, Column], required: tuple[str, ...], shown: str, line: int
+    header: list[str], columns: dict[str, Column], required: tuple[str, ...], shown: str, line: int, syntax: ColumnSyntax
 ) -> dict[str, tuple[int, float]]:
     """quantity -> (column index, factor to SI), for every quantity found."""
     parsed = [split_header(h) for h in header]
@@ -315,14 +339,14 @@ def _pick_columns(
             if bracketed:
                 raise InputError(
                     f"column '{header[index].strip()}' ({quantity}): '{bracketed[0]}' is not a unit triaxlab knows; "
-                    f"write it as e.g. '{_example_unit(dim)}', or give the unit in the column map",
+                    f"write it as e.g. '{_example_unit(dim)}'" + (", or give the unit in the column map" if syntax.unit else " in the header"),
                     file=shown,
                     line=line,
                 )
+            head = header[index].strip()
+            tail = f", {syntax.unit(quantity, head, _example_unit(dim))}" if syntax.unit else ""
             raise InputError(
-                f"column '{header[index].strip()}' ({quantity}) has no unit; write it in the header, e.g. "
-                f"'{header[index].strip()} [{_example_unit(dim)}]', or give it in the column map: "
-                f"{{{quantity}: {{column: '{header[index].strip()}', unit: {_example_unit(dim)}}}}}",
+                f"column '{head}' ({quantity}) has no unit; write it in the header, e.g. '{head} [{_example_unit(dim)}]'{tail}",
                 file=shown,
                 line=line,
             )
@@ -340,8 +364,7 @@ def _pick_columns(
     if missing:
         names = ", ".join(h.strip() for h in header)
         raise InputError(
-            f"no column for {', '.join(missing)} (the columns are: {names}); name it in the test's column map, "
-            f"e.g. columns: {{{missing[0]}: '<header>'}}",
+            f"no column for {', '.join(missing)} (the columns are: {names}); {syntax.name(missing[0], '<header>')}",
             file=shown,
             line=line,
         )

@@ -41,6 +41,9 @@ def fit(
     sample: also sample the posterior (the Bayesian route; needs emcee): `result.posterior`.
     steps, walkers: the sampler's steps per walker and number of walkers (default: the fit file's options).
     """
+    import time
+
+    clock = time.perf_counter()
     if not isinstance(spec, FitSpec):
         spec = load_fit(spec, starts=starts)
     elif starts is not None:
@@ -61,6 +64,7 @@ def fit(
     note = rate_note(result.assumed_rate, result.parameters)
     if note:
         result.identifiability.append(note)
+    result.total_time_s = time.perf_counter() - clock
     if sample:
         from .forward import Q, STRAIN
         from .posterior import sample as sample_posterior
@@ -75,7 +79,9 @@ def fit(
             seed=spec.options.seed,
             noise={codes[k]: v for k, v in spec.options.noise},
             progress=progress,
+            covariance=det.covariance_unit,
         )
+    result.total_time_s = time.perf_counter() - clock
     return result
 
 

@@ -220,7 +220,7 @@ def reoptimise(obj: Objective, z: np.ndarray, j: int) -> np.ndarray:
         loss=obj.loss(),
         ftol=1e-8,
         xtol=1e-8,
-        gtol=1e-8 * max(obj.cost(z), 1e-300),  # relative, as the fit's own (see optimize._refine)
+        gtol=max(1e-8 * obj.cost(z), 1e-15),  # relative, as the fit's own (see optimize._refine)
         max_nfev=25,
     )
     return full(np.clip(res.x, 0.0, 1.0))

@@ -66,12 +66,19 @@ class TestModel:
         return self.predict_many([material], viscous_share)[0]
 
     def predict_many(self, materials: list[Material], viscous_share: bool = False) -> list[Prediction]:
-        """predict for several materials, their protocols solved together (one evaluation per stage for all)."""
+        """predict for several materials, their protocols solved together (one evaluation per stage for all), and
+        q under strain control at the measured points of every case in one evaluation too."""
         self.runs += len(materials)
         protocols = [replace(self.spec.protocol, material=m) for m in materials]
-        return [self._prediction(outcome, viscous_share) for outcome in run_stages_many(protocols)]
+        pending: list[_Pending] = []
+        preds = [self._prediction(outcome, viscous_share, pending) for outcome in run_stages_many(protocols)]
+        if pending:
+            _solve_pending(pending)
+        for pred in preds:
+            pred.compared &= np.isfinite(pred.value)
+        return preds
 
-    def _prediction(self, outcome, viscous_share: bool) -> Prediction:
+    def _prediction(self, outcome, viscous_share: bool, pending: list["_Pending"]) -> Prediction:
         n = self.n
         if isinstance(outcome, Exception):
             if not isinstance(outcome, InputError):
@@ -86,18 +93,16 @@ class TestModel:
         stage = self._stage_of_points(runs)
         value = np.empty(self.n)
         quantity = np.empty(self.n, dtype=int)
-        compared = np.ones(self.n, dtype=bool)
         for k in np.unique(stage):
             sel = np.nonzero(stage == k)[0]
             run = runs[k]
             kind, what = self._comparison(run)
             quantity[sel] = what
-            value[sel] = self._stage_values(ctx, run, kind, what, sel)
+            self._stage_values(ctx, run, kind, what, sel, value, pending)
         jumps = self._at_stage_change(runs)
-        compared &= ~jumps
         share = _viscous_share(ctx, runs) if viscous_share else 0.0
-        stages = np.array([runs[k].index for k in stage])
-        return Prediction(value, quantity, compared & np.isfinite(value), stages, failure, share, int(np.count_nonzero(jumps)))
+        stages = np.array([r.index for r in runs])[stage]
+        return Prediction(value, quantity, ~jumps, stages, failure, share, int(np.count_nonzero(jumps)))
 
     # --- which stage, and what to compare ---------------------------------------
 
@@ -141,17 +146,71 @@ class TestModel:
 
     # --- the model at the points -------------------------------------------------
 
-    def _stage_values(self, ctx, run: StageRun, x: str, what: int, sel: np.ndarray) -> np.ndarray:
+    def _stage_values(self, ctx, run: StageRun, x: str, what: int, sel: np.ndarray, value: np.ndarray, pending: list["_Pending"]) -> None:
+        """The model at the points `sel` of one stage, into value[sel]; q under strain control is left to
+        `_solve_pending`, which evaluates every case's at once."""
         out = run.output
         stage = self.spec.protocol.stages[run.index]
+        rate = GAMMA_PER_AXIAL * stage.rate if run.kind == "strain_rate" else None
         if x == "strain":
             gamma = GAMMA_PER_AXIAL * self.strain[sel]
-            if run.kind == "strain_rate":
-                return q_at_strain(ctx, out, gamma, GAMMA_PER_AXIAL * stage.rate)
+            if rate is not None:
+                pending.append(_Pending(value, sel, ctx, gamma, rate, _q_guess(out, gamma)))
+                return
             order = np.argsort(out.gamma, kind="stable")
-            return np.interp(gamma, out.gamma[order], out.q[order])
-        gamma, q = stage_at_times(ctx, run, stage, self.time[sel] - run.t_start)
-        return q if what == Q else gamma / GAMMA_PER_AXIAL
+            value[sel] = np.interp(gamma, out.gamma[order], out.q[order])
+            return
+        t = self.time[sel] - run.t_start
+        if rate is not None:
+            gamma = out.gamma[0] + rate * t
+            if what == Q:
+                pending.append(_Pending(value, sel, ctx, gamma, rate, _q_guess(out, gamma)))
+            else:
+                value[sel] = gamma / GAMMA_PER_AXIAL
+            return
+        gamma, q = stage_at_times(ctx, run, stage, t)
+        value[sel] = q if what == Q else gamma / GAMMA_PER_AXIAL
+
+
+@dataclass
+class _Pending:
+    """q under strain control wanted at some points of one case: solved with every other case's at once."""
+
+    into: np.ndarray
+    sel: np.ndarray
+    ctx: object
+    gamma: np.ndarray
+    rate: float
+    guess: np.ndarray
+
+
+def _solve_pending(pending: list[_Pending]) -> None:
+    """One Newton iteration for every case's points: each point's q depends only on its own case, so the
+    values are those of solving each case alone."""
+    from ..solve.common import Cases
+
+    ctxs: list = []
+    index: dict[int, int] = {}
+    for p in pending:
+        if id(p.ctx) not in index:
+            index[id(p.ctx)] = len(ctxs)
+            ctxs.append(p.ctx)
+    cases = Cases(ctxs)
+    owner = np.concatenate([np.full(p.gamma.size, index[id(p.ctx)]) for p in pending])
+    gamma = np.concatenate([p.gamma for p in pending])
+    rate = np.concatenate([np.full(p.gamma.size, p.rate) for p in pending])
+    guess = np.concatenate([p.guess for p in pending])
+    q = cases.q_at(owner, gamma, rate, q_guess=guess)
+    at = 0
+    for p in pending:
+        p.into[p.sel] = q[at : at + p.gamma.size]
+        at += p.gamma.size
+
+
+def _q_guess(out, gamma: np.ndarray) -> np.ndarray:
+    """Newton's start: the stage's own samples, interpolated (a couple of iterations instead of a dozen)."""
+    order = np.argsort(out.gamma, kind="stable")
+    return np.interp(gamma, out.gamma[order], out.q[order])
 
 
 def stage_at_times(ctx, run: StageRun, stage, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -167,11 +226,8 @@ def stage_at_times(ctx, run: StageRun, stage, t: np.ndarray) -> tuple[np.ndarray
 
 
 def q_at_strain(ctx, out, gamma: np.ndarray, rate: float) -> np.ndarray:
-    """q of a strain-controlled stage at given strains, exactly: Newton starts from the stage's own samples,
-    so it needs a couple of iterations instead of a dozen."""
-    order = np.argsort(out.gamma, kind="stable")
-    guess = np.interp(gamma, out.gamma[order], out.q[order])
-    return ctx.law.stress_at_rate(ctx.par, ctx.path, gamma, rate, q_guess=guess)
+    """q of a strain-controlled stage at given strains, exactly: Newton starts from the stage's own samples."""
+    return ctx.law.stress_at_rate(ctx.par, ctx.path, gamma, rate, q_guess=_q_guess(out, gamma))
 
 
 def hermite(t: np.ndarray, y: np.ndarray, dy: np.ndarray, at: np.ndarray) -> np.ndarray:

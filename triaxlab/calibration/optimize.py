@@ -179,7 +179,8 @@ def _refine(
         xtol=tol,
         # ftol and xtol are relative; the gradient's is not: taken relative to the starting cost, the stopping
         # rule is scale-free (a test's weight, or noise-free data with a cost near zero, cannot stop it early).
-        gtol=tol * max(obj.cost(z0), 1e-300),
+        # (floored at a few machine epsilons, below which scipy ignores the test: a cost of 0 stops by ftol)
+        gtol=max(tol * obj.cost(z0), 1e-15),
         max_nfev=max(10, opts.max_evaluations // (len(obj.spec.parameters) + 1)),
     )
     z = np.clip(res.x, 0.0, 1.0)

@@ -123,8 +123,14 @@ def sample(
     seed: int = 0,
     noise: dict[int, float] | None = None,
     progress: Callable[[str], None] | None = None,
+    covariance: np.ndarray | None = None,
 ) -> Posterior:
-    """Sample the posterior from the least-squares optimum (undetermined parameters start across their bounds)."""
+    """Sample the posterior from the least-squares optimum.
+
+    The walkers start from the Laplace approximation (the optimum and the linearised covariance, in the
+    unit coordinates), so that little of the chain is burn-in; undetermined parameters start across
+    their whole bounds, so that the chain cannot mistake the start for the answer.
+    """
     emcee = require_emcee()
     clock = time.perf_counter()
     spec = obj.spec
@@ -133,7 +139,16 @@ def sample(
     if nwalkers < 2 * ndim or nwalkers % 2:
         raise InputError(f"--walkers must be even and at least {2 * ndim} (twice the fitted parameters), got {nwalkers}", file="--walkers")
     rng = np.random.default_rng(seed)
-    p0 = np.clip(z_opt + START_SPREAD * rng.standard_normal((nwalkers, ndim)), 1e-9, 1 - 1e-9)
+    determined = [j for j in range(ndim) if j not in undetermined]
+    p0 = np.tile(np.asarray(z_opt, dtype=float), (nwalkers, 1))
+    if covariance is not None and determined:
+        sub = np.asarray(covariance)[np.ix_(determined, determined)]
+        lam, V = np.linalg.eigh(0.5 * (sub + sub.T))
+        draws = rng.standard_normal((nwalkers, len(determined))) * np.sqrt(np.clip(lam, 0.0, 0.25**2))
+        p0[:, determined] += draws @ V.T
+    else:
+        p0 += START_SPREAD * rng.standard_normal((nwalkers, ndim))
+    p0 = np.clip(p0, 1e-9, 1 - 1e-9)
     for j in undetermined:
         p0[:, j] = rng.uniform(0.0, 1.0, nwalkers)
     log_post = LogPosterior(obj, noise)

@@ -78,6 +78,7 @@ class FitResult:
     created: str = ""
     assumed_rate: dict[str, Any] = field(default_factory=dict)  # the parameters refitted at 10x and 0.1x an assumed rate
     posterior: Any = None  # the Bayesian route's Posterior, where it was sampled
+    total_time_s: float = 0.0  # the whole fit: optimum, profiles, cross-validation, assumed-rate refits, sampling
 
     @property
     def values(self) -> dict[str, float]:
@@ -101,6 +102,7 @@ class FitResult:
             "evaluations": self.evaluations,
             "forward_runs": self.forward_runs,
             "wall_time_s": self.wall_time_s,
+            "total_time_s": self.total_time_s,
             "cross_validation": self.cross_validation,
             "assumed_rate": self.assumed_rate,
             "posterior": self.posterior.as_dict() if self.posterior is not None else None,
@@ -108,8 +110,10 @@ class FitResult:
         }
 
     def summary_lines(self) -> list[str]:
-        lines = [f"{self.name}: {len(self.tests)} test(s), {len(self.parameters)} parameter(s), "
-                 f"{self.forward_runs} forward runs in {self.wall_time_s:.2f} s"]
+        whole = getattr(self, "total_time_s", 0.0)
+        lines = [f"{self.name}: {len(self.tests)} test(s), {len(self.parameters)} parameter(s); the optimum: "
+                 f"{self.forward_runs} forward runs in {self.wall_time_s:.2f} s"
+                 + (f"; the whole fit (with intervals, checks and refits) {whole:.2f} s" if whole > self.wall_time_s else "")]
         for name, p in self.parameters.items():
             flag = "  (at a bound)" if p["at_bound"] else ""
             low, high = (shown(name, v) for v in p["ci95"])
