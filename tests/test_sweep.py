@@ -233,3 +233,44 @@ def test_open_study_gives_one_dataset_with_inputs_outputs_and_samples(tmp_path):
     ds.close()
     with pytest.raises(triaxlab.InputError, match="holds no study.h5"):
         triaxlab.open_study(tmp_path)
+
+
+def test_case_ids_follow_values_not_the_yaml_layout(tmp_path):
+    write_study(tmp_path, SMALL)
+    out = run_sweep(tmp_path, "r")
+    first = {r["case"]: r["id"] for r in rows(out / "index.csv")}
+    # A comment, another key order and another spelling of the same values: the same cases.
+    base = tmp_path / "base.yaml"
+    base.write_text(
+        "# a comment line moves every line below it\n"
+        "material: yurakucho\n"
+        "triaxlab: 1\n"
+        "initial: {cell_pressure: 10000 Pa}\n"
+        "stages:\n"
+        "  - creep: {duration: 5 min, q: 0.01 MPa}\n"
+        "  - creep: {duration: 3600 s, dq: 5000 Pa, until: {strain_rate_below: 1e-8 1/s}}\n"
+    )
+    res = CliRunner().invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(out), "--resume"])
+    assert res.exit_code == 0, res.output
+    assert "changed" not in res.output and {r["case"]: r["id"] for r in rows(out / "index.csv")} == first
+    assert "6 cases, 0 run, 6 already done" in res.output, res.output
+    # A changed value is another case: only the cases it reaches run again.
+    base.write_text(base.read_text().replace("dq: 5000 Pa", "dq: 6 kPa"))
+    res = CliRunner().invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(out), "--resume"])
+    assert res.exit_code == 0, res.output
+    again = {r["case"]: r["id"] for r in rows(out / "index.csv")}
+    assert all(again[c] != first[c] for c in first)
+    assert "6 cases, 6 run" in res.output, res.output
+
+
+def test_a_status_a_finished_case_cannot_have_is_run_again(tmp_path):
+    write_study(tmp_path, SMALL)
+    out = run_sweep(tmp_path, "r")
+    index = out / "index.csv"
+    text = index.read_text().splitlines()
+    text[1] = text[1].replace(",ok,", ",planned,", 1)
+    index.write_text("\n".join(text) + "\n")
+    res = CliRunner().invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(out), "--resume"])
+    assert res.exit_code == 0, res.output
+    assert {r["status"] for r in rows(index)} == {"ok"} and len(rows(index)) == 6
+    assert "6 cases, 1 run, 5 already done" in res.output, res.output

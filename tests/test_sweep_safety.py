@@ -268,7 +268,7 @@ def test_index_and_json_share_the_per_stage_figures(tmp_path):
     res = CliRunner().invoke(app, ["run", str(tmp_path / "base.yaml"), "-o", str(tmp_path / "one.h5"), "--json"])
     stages = json.loads(res.output)["stages"]
     for i, stage in enumerate(stages):
-        for name in ("axial_strain_start", "axial_strain_end", "delta_axial_strain", "q_start", "strain_rate_end", "t50", "t90"):
+        for name in ("axial_strain_start", "axial_strain_end", "delta_axial_strain", "q_start", "axial_strain_rate_end", "t50", "t90"):
             assert float(row[f"{name}_{i}"]) == pytest.approx(stage[name], rel=1e-9), name
     assert row["label_0"] == "first"
     assert 0 < stages[1]["t50"] < stages[1]["t90"] < 300

@@ -224,10 +224,10 @@ def _report_run(result, proto, dest: Path, plots: list, json_out: bool, quiet: b
         if not json_out and not quiet:
             typer.echo(f"warning: {w}", err=True)
     if json_out:
-        import json
+        from .jsonout import dumps
 
         summary = result.summary_dict() | {"output": str(dest), "plots": [str(p) for p in plots]}
-        _echo(json.dumps(summary, indent=2))
+        _echo(dumps(summary, indent=2))
     elif not quiet:
         _echo(f"{proto.name}: {proto.material.name}, {proto.path}, {len(proto.stages)} stages -> {dest}")
         for line in result.summary_lines():

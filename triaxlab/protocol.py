@@ -128,10 +128,42 @@ class Protocol:
     def resolved_json(self) -> str:
         return json.dumps(self.resolved(), sort_keys=True, default=str)
 
+    def identity(self) -> dict[str, Any]:
+        """What the results depend on, in SI, and nothing else: no names, labels, descriptions, file lines,
+        comments, key order or spelling of a unit (`50 kPa` and `50000 Pa` are one value). Numbers are
+        kept to 12 significant digits, so that two spellings of one value that round apart are one too."""
+        par = self.material.model(viscous=self.viscous, cap_quasi_static=self.cap_quasi_static)
+        kept = ("kind", "rate", "q", "dq", "duration", "cycle")
+        return _rounded({
+            "law": self.law,
+            "model": {"viscous": self.viscous, "cap_quasi_static": self.cap_quasi_static},
+            "material": {k: v for k, v in _plain(par).items() if k not in ("viscous", "cap_quasi_static")},
+            "path": self.path,
+            "confining": self.confining,
+            "initial": self.initial_pressure,
+            "specimen": list(self.specimen) if self.specimen else None,
+            "solver": {"rtol": self.solver.rtol, "atol": self.solver.atol, "creep": self.solver.creep},
+            "output": _plain(self.output),
+            "stages": [
+                {k: getattr(st, k) for k in kept if getattr(st, k) is not None} | {"until": sorted((c.kind, c.value) for c in st.until)}
+                for st in self.stages
+            ],
+        })
+
     def with_solver(self, solver: SolverSettings) -> "Protocol":
         from dataclasses import replace
 
         return replace(self, solver=solver)
+
+
+def _rounded(value: Any) -> Any:
+    if isinstance(value, float):
+        return float(f"{value:.12g}")
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_rounded(v) for v in value]
+    return value
 
 
 def _plain(value: Any) -> Any:

@@ -432,12 +432,12 @@ def provenance(protocol, extra: dict[str, Any] | None = None, *, created: str | 
 #: per-stage figures, one name in the run's --json stages and (with _<stage>) in a study's index
 STAGE_FIGURES = (
     "axial_strain_start", "axial_strain_end", "delta_axial_strain", "q_start", "q_end",
-    "strain_rate_end", "t50", "t90",
+    "axial_strain_rate_end", "shear_strain_rate_end", "t50", "t90",
 )
 
 
 def stage_figures(result: "Result", s: StageRecord) -> dict[str, float]:
-    """εa at the start and end, Δεa, q at the start and end, the axial strain rate at the end,
+    """εa at the start and end, Δεa, q at the start and end, the axial and shear strain rates at the end,
     and for creep stages t50 and t90: the times after the step at which half and nine tenths of
     the stage's creep strain had happened."""
     import math
@@ -455,7 +455,9 @@ def stage_figures(result: "Result", s: StageRecord) -> dict[str, float]:
         delta_axial_strain=float(eps[last] - eps[first]),
         q_start=float(q[first]),
         q_end=float(q[last]),
-        strain_rate_end=float(d["shear_strain_rate"][last]) / GAMMA_PER_AXIAL,
+        # Two rates, each named by what it is: the until-conditions strain_rate_below/above act on the shear rate.
+        axial_strain_rate_end=float(d["shear_strain_rate"][last]) / GAMMA_PER_AXIAL,
+        shear_strain_rate_end=float(d["shear_strain_rate"][last]),
     )
     if s.kind == "creep" and sel.size > 1:
         de = np.abs(eps[sel] - eps[first])

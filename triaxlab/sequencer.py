@@ -179,7 +179,9 @@ class StitchPlan:
         # far below rounding of where it started) meets a stage that starts at rest without a jump.
         scale[:, 2] = np.maximum(scale[:, 2], np.abs(first[:-1, 2]))
         close = np.abs(x - y) <= 1e-12 * scale
-        same = close[:, 0] & close[:, 1] & close[:, 2] & close[:, 3] & ~np.asarray(header[1:], dtype=bool)
+        # A stage of one sample (one that starts on its target) keeps it: every stage has its end state in the data.
+        single = np.array([out is not None and out.t.size == 1 for out in outs[1:]], dtype=bool)
+        same = close[:, 0] & close[:, 1] & close[:, 2] & close[:, 3] & ~np.asarray(header[1:], dtype=bool) & ~single
         skip = np.concatenate([[False], same]).astype(np.int64)
         # Per segment, as join reads them one at a time (a list) or all at once (arrays).
         self.outs, self.t_start, self.skip = outs, t_start, skip.tolist()

@@ -173,9 +173,11 @@ def case_protocol(path: str, assignments: tuple[str, ...] | list[str], documents
 
 
 def case_id(protocol) -> str:
+    """The case's identity: a hash of what its results depend on (Protocol.identity), not of its text."""
     import hashlib
+    import json
 
-    return hashlib.sha256(protocol.resolved_json().encode()).hexdigest()[:16]
+    return hashlib.sha256(json.dumps(protocol.identity(), sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 def scalar_outputs(result, n_stages: int, rate_threshold: float) -> dict[str, float]:
@@ -410,8 +412,12 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
 def _still_done(row: dict, current: str | None, shelf, keep_failed: bool) -> str:
     """'done', 'changed' (the case's inputs or the base protocol differ now: its current id is not the row's),
     or 'redo'."""
+    from .laws import StageStatus
+
     if row["status"] == "failed":
         return "done" if keep_failed else "redo"
+    if row["status"] not in set(StageStatus):
+        return "redo"  # not a status a finished case has (a 'planned' edited in, a typo): run it
     if current is None:
         return "redo"
     if current != row["id"]:

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import tempfile
 from pathlib import Path
 
 from ..atomic import current_umask
+from ..jsonout import dumps
 from ..errors import InputError
 from .report import FitResult, material_mapping
 
@@ -109,17 +109,7 @@ def fit_inputs(spec) -> tuple[Path, ...]:
 
 def report_json(result: FitResult) -> str:
     """fit.json: strict JSON (a value that is not finite is written as null)."""
-    return json.dumps(_finite(_plain(result.as_dict())), indent=2, allow_nan=False) + "\n"
-
-
-def _finite(value):
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_finite(v) for v in value]
-    if isinstance(value, float) and not (value == value and abs(value) != float("inf")):
-        return None
-    return value
+    return dumps(result.as_dict(), indent=2) + "\n"
 
 
 def material_yaml(result: FitResult) -> str:
