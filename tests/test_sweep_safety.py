@@ -295,3 +295,23 @@ def test_study_values_are_bounded(tmp_path):
             path.write_text(path.read_text() + "sample: {method: sobol, n: 8, seed: abc}\n")
         res = CliRunner().invoke(app, ["sweep", str(path), "-o", str(tmp_path / "r2")])
         assert res.exit_code == 2 and fragment in res.output, res.output
+
+
+def test_a_link_in_place_of_the_lock_or_journal_is_refused_and_its_target_untouched(tmp_path):
+    from helpers import write_study as write_study_in
+    from typer.testing import CliRunner
+
+    from triaxlab.cli import app
+
+    base = "triaxlab: 1\nmaterial: yurakucho\ninitial: {cell_pressure: 10 kPa}\nstages:\n  - creep: {q: 10 kPa, duration: 300 s}\n"
+    study = write_study_in(tmp_path, "    initial.cell_pressure: [5 kPa, 10 kPa]\n", base, "")
+    victim = tmp_path / "thesis.tex"
+    for name in (".triaxlab-sweep.lock", "index.partial.csv"):
+        victim.write_text("years of work")
+        out = tmp_path / f"out_{name.strip('.')}"
+        out.mkdir()
+        (out / name).symlink_to(victim)
+        res = CliRunner().invoke(app, ["sweep", str(study), "-o", str(out), "--resume"])
+        assert res.exit_code == 2, res.output
+        assert "symbolic link" in res.output and "Traceback" not in res.output
+        assert victim.read_text() == "years of work"

@@ -11,9 +11,11 @@ finished row to disk, so its memory does not grow with the study.
 from __future__ import annotations
 
 import csv
+import errno
 import io
 import math
 import os
+import stat
 import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, Executor, wait
@@ -255,6 +257,8 @@ def _read_partial(path: Path) -> dict[int, dict]:
     torn last line, which is dropped (its case is verified or run again).
     """
     rows: dict[int, dict] = {}
+    if path.is_symlink():
+        raise InputError(f"{path.name} is a symbolic link, not the study's own file; remove it and run again", file=str(path.parent))
     if not path.exists():
         return rows
     raw = path.read_bytes()
@@ -338,7 +342,7 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
     # The journal is rewritten with the verified rows only: a torn or stale row never survives.
     with atomic_output(partial, overwrite=True) as tmp, open(tmp, "w", newline="") as fh:
         csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore").writeheader()
-    with open(partial, "a", newline="") as fh:
+    with os.fdopen(open_own_file(partial, os.O_WRONLY | os.O_APPEND), "a", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
         params = {}
 
@@ -466,6 +470,21 @@ def _numeric_columns(columns: list[str], study: Study) -> set[str]:
     return {c for c in columns if c not in text and (c not in study.parameters or dims.get(c) is not None)}
 
 
+def open_own_file(path: Path, flags: int) -> int:
+    """Open a file of the study's own (its lock, its journal) without following a link in its place: whoever
+    can write into a shared study folder must not make a sweep truncate or append to a file elsewhere."""
+    try:
+        fd = os.open(path, flags | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0), 0o666)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP or Path(path).is_symlink():
+            raise InputError(f"{Path(path).name} is a symbolic link, not the study's own file; remove it and run again", file=str(Path(path).parent)) from None
+        raise
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise InputError(f"{Path(path).name} is not a regular file; remove it and run again", file=str(Path(path).parent))
+    return fd
+
+
 class StudyLock:
     """An exclusive lock on a study folder for the life of a sweep; a second sweep is told who holds it."""
 
@@ -479,7 +498,7 @@ class StudyLock:
         import fcntl
         import socket
 
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+        fd = open_own_file(self.path, os.O_RDWR | os.O_CREAT)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
