@@ -77,3 +77,35 @@ def test_existing_output_untouched_on_bad_input(tmp_path):
     res = runner.invoke(app, ["run", str(PROTOCOLS[0]), "-o", str(out), "--overwrite"])
     assert res.exit_code == 2
     assert out.read_bytes() == b"keep me"
+
+
+# --- input that once was reported as a fault of the program ------------------------------------------
+
+
+def test_inputs_that_are_the_users_fault_exit_2_not_1(tmp_path):
+    root = Path(__file__).resolve().parents[1]
+    runner = CliRunner()
+    long_field = tmp_path / "long.csv"
+    long_field.write_text("axial_strain [%],q [kPa]\n1," + "2" * 140_000 + "\n")
+    a_file = tmp_path / "a_file"
+    a_file.write_text("mine")
+    folder_index = tmp_path / "study"
+    (folder_index / "index.csv").mkdir(parents=True)
+    study = root / "protocols" / "studies" / "rate_effect_three_sands.yaml"
+    cases = [
+        (["run", str(root / "protocols" / "quickstart.yaml"), "-o", str(tmp_path / "q.h5"), "--plot", "--data", str(long_field)], "cannot be read as CSV"),
+        (["fit", str(root / "examples" / "dobrany" / "dobrany_fit.yaml"), "-o", str(tmp_path / "f"), "--starts", "100000000"], "from 1 to 4096"),
+        (["sweep", str(study), "-o", str(a_file)], "is not a folder"),
+        (["sweep", str(study), "-o", str(folder_index), "--resume"], "is not a file"),
+        (["sweep", str(study), "-o", str(tmp_path / "s"), "--scheduler", "junk::addr"], "cannot reach a dask scheduler"),
+    ]
+    for args, fragment in cases:
+        res = runner.invoke(app, args)
+        assert res.exit_code == 2, (args, res.output)
+        assert fragment in res.output and "internal error" not in res.output, (args, res.output)
+    assert a_file.read_text() == "mine"
+    # A NUL in a --set value is refused before the run (argv cannot carry one: the library's overrides can).
+    import triaxlab
+
+    with pytest.raises(triaxlab.InputError, match="NUL"):
+        triaxlab.run(root / "protocols" / "quickstart.yaml", overrides=["name=a\x00b"])

@@ -170,7 +170,7 @@ def read_lab_data(
     path = Path(path)
     shown = str(path)
     text = _read_text(path, shown)
-    rows = _rows(text)
+    rows = _rows(text, shown)
     header_at = _find_header(rows)
     if header_at is None:
         raise InputError(
@@ -240,7 +240,10 @@ def _read_text(path: Path, shown: str) -> str:
         raise InputError("is not a regular file; give a CSV file", file=shown)
     if path.stat().st_size > MAX_BYTES:
         raise InputError(f"is larger than {MAX_BYTES // 2**20} MiB; thin the data before fitting", file=shown)
-    raw = path.read_bytes()
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"cannot be read ({exc.strerror or exc}); check its permissions", file=shown) from None
     if b"\x00" in raw:
         raise InputError("is a binary file, not a CSV text file", file=shown)
     try:
@@ -265,11 +268,21 @@ def _header_guess(lines: list[str]) -> int:
     return 0
 
 
-def _rows(text: str) -> list[tuple[int, list[str]]]:
+def _rows(text: str, shown: str = "<data>") -> list[tuple[int, list[str]]]:
     lines = text.splitlines()
     delimiter = _delimiter(text)
     out = []
-    for number, fields_ in zip(range(1, len(lines) + 1), csv.reader(lines, delimiter=delimiter)):
+    reader = csv.reader(lines, delimiter=delimiter)
+    number = 0
+    while True:
+        try:
+            fields_ = next(reader)
+        except StopIteration:
+            break
+        except csv.Error as exc:
+            # A field past the reader's limit (131,072 characters), a stray NUL: the file's fault, named by its line.
+            raise InputError(f"cannot be read as CSV ({exc}); a lab export has short numeric fields: check the file", file=shown, line=reader.line_num) from None
+        number = reader.line_num
         if not fields_ or fields_[0].lstrip().startswith("#") or not any(f.strip() for f in fields_):
             continue
         out.append((number, fields_))

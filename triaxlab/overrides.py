@@ -39,6 +39,9 @@ def parse_assignment(text: str) -> tuple[tuple, Any]:
         raise InputError(f"bad key: {exc}", file=origin) from None
     if raw_value.strip() == "":
         raise InputError("the value is empty; write KEY=VALUE", file=origin)
+    if "\x00" in text or any(0xD800 <= ord(c) <= 0xDFFF for c in text):
+        # Refused before anything runs, as the same value in a file is.
+        raise InputError("contains a NUL or an unpaired surrogate character, which no file can store; remove it", file=origin.replace("\x00", "\\0"))
     try:
         value = yaml.safe_load(raw_value)
     except yaml.YAMLError:

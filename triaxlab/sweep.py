@@ -303,6 +303,11 @@ def sweep(
     again, failed ones too unless `keep_failed`.
     """
     outdir = Path(outdir)
+    if outdir.exists() and not outdir.is_dir():
+        raise InputError("exists and is not a folder; a study writes a folder: choose another -o", file=str(outdir))
+    index = outdir / "index.csv"
+    if index.exists() and not index.is_file():
+        raise InputError("is not a file (a study's index is one); remove it, or choose another -o", file=str(index))
     outdir.mkdir(parents=True, exist_ok=True)
     with StudyLock(outdir):
         return _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progress, checkpoint)
@@ -603,7 +608,8 @@ def _executor(workers: int, scheduler: str | None):
         else:
             try:
                 client = Client(scheduler, timeout="10s")
-            except (OSError, TimeoutError) as exc:
+            except (OSError, TimeoutError, ValueError) as exc:
+                # A malformed address (ValueError) is the input's fault as much as an unreachable one.
                 raise InputError(f"cannot reach a dask scheduler at {scheduler!r} ({exc}); start one (dask scheduler) or check the address", file="--scheduler") from None
 
             def close(aborted: bool = False):

@@ -170,7 +170,8 @@ def build_result(
         se = float(stats.stderr_coord[j])
         half = stats.t95 * se
         if p.log:
-            ci = [v * math.exp(-half), v * math.exp(half)]
+            wide = min(half, 700.0) if math.isfinite(half) else 700.0  # past exp's range the interval is the bounds anyway
+            ci = [v * math.exp(-wide), v * math.exp(wide)]
             stderr = v * se
         else:
             ci = [v - half, v + half]

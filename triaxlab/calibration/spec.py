@@ -19,6 +19,8 @@ from ..schema import check_keys
 from ..yamlsource import Document, load_file
 
 SCHEMA_VERSION = 1
+#: the most multistart candidates a fit screens (options.starts and --starts alike)
+MAX_STARTS = 4096
 TOP_KEYS = ("triaxlab_fit", "name", "description", "material", "parameters", "tests", "options", "source")
 TEST_KEYS = ("name", "protocol", "data", "material", "columns", "window", "weight", "compare", "time_offset")
 PARAMETER_KEYS = ("bounds", "start", "scale")
@@ -127,8 +129,8 @@ def load_fit(path: str | Path, *, starts: int | None = None) -> FitSpec:
     base_dir = Path(path).resolve().parent
     spec = fit_from_document(doc, base_dir)
     if starts is not None:
-        if starts < 1:
-            raise InputError(f"--starts must be at least 1, got {starts}", file="--starts")
+        if not 1 <= starts <= MAX_STARTS:
+            raise InputError(f"--starts must lie from 1 to {MAX_STARTS} (as options.starts), got {starts}", file="--starts")
         spec = spec.with_options(starts=starts, polish=min(spec.options.polish, starts))
     return spec
 
@@ -244,7 +246,7 @@ def _options(doc: Document, raw: Any) -> FitOptions:
         if raw["loss"] not in LOSSES:
             raise doc.error(f"loss is one of {', '.join(LOSSES)}, got {raw['loss']!r}", where + ("loss",))
         changes["loss"] = raw["loss"]
-    for key, lo, hi in (("starts", 1, 4096), ("polish", 1, 64), ("seed", 0, 2**31), ("max_evaluations", 10, 10**6)):
+    for key, lo, hi in (("starts", 1, MAX_STARTS), ("polish", 1, 64), ("seed", 0, 2**31), ("max_evaluations", 10, 10**6)):
         if key in raw:
             value = raw[key]
             if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
