@@ -109,3 +109,22 @@ def test_inputs_that_are_the_users_fault_exit_2_not_1(tmp_path):
 
     with pytest.raises(triaxlab.InputError, match="NUL"):
         triaxlab.run(root / "protocols" / "quickstart.yaml", overrides=["name=a\x00b"])
+
+
+@pytest.mark.parametrize(
+    "stage,fragments",
+    [
+        ("strain_rate: {rate: 0,1 %/min, until: {axial_strain: 1 %}}", ["a decimal comma?", "decimal point"]),
+        ("strain_rate: {rate: 0.1 %/min, until: {axial_strain: 2}}", ["would be 200 %", "write '2 %'"]),
+        ("strain_rate: {rate: 0.1 %/mn, until: {axial_strain: 1 %}}", ["did you mean '0.1 %/min'"]),
+        ("creep: {dq: 1 kPa, until: {strain_rate_below: 1e-8}, duration: 1 h}", ["as '1e-08 1/s' it is 6e-05 %/min", "as '1e-08 %/min' it is 1.67e-12 1/s"]),
+        ("creep: {dq: 1 kPa, duration: 24}", ["'24 s', '24 min' or '24 h'"]),
+    ],
+)
+def test_messages_that_cannot_mislead(tmp_path, stage, fragments):
+    path = tmp_path / "p.yaml"
+    path.write_text(f"triaxlab: 1\nmaterial: miho\ninitial: {{cell_pressure: 50 kPa}}\nstages:\n  - {stage}\n")
+    res = CliRunner().invoke(app, ["validate", str(path)])
+    assert res.exit_code == 2, res.output
+    for fragment in fragments:
+        assert fragment in res.output, res.output

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import difflib
+import re
 from typing import Any
 
 from . import units
@@ -24,12 +25,19 @@ RANGES = {
 }
 
 
+#: a key that is the digits after a decimal comma, with a unit: `0,1 %/min` read as `0` and a key `1 %/min`
+_DECIMAL_COMMA = re.compile(r"^\s*\d+\s*[^\s\d].*$")
+
+
 def check_keys(doc: Document, mapping: dict, allowed, path: tuple, required=()) -> None:
     """Unknown keys refused with the nearest allowed one suggested; required keys present."""
     for key in mapping:
         if key not in allowed:
             hint = difflib.get_close_matches(str(key), list(allowed), n=1)
             tail = f"; did you mean '{hint[0]}'?" if hint else f"; allowed: {', '.join(allowed)}"
+            if _DECIMAL_COMMA.match(str(key)):
+                # `{rate: 0,1 %/min}`: the comma ended the value and began a key.
+                tail = f"; a decimal comma? Inside {{...}} a comma separates entries: write the number with a decimal point ('0.5 %/min', not '0,5 %/min')"
             raise doc.error(f"unknown key '{key}'{tail}", path + (key,))
     for key in required:
         if key not in mapping:

@@ -535,6 +535,9 @@ def _until(check: Checker, kind: type[StageKind], raw: Any, where: tuple) -> tup
                 where + (name,),
             )
         term = TERMINATIONS[name]
+        if term.dimension == units.DIMENSIONLESS and isinstance(value, (int, float)) and not isinstance(value, bool) and abs(value) > 1:
+            # A bare strain is a fraction: 2 would be 200 %, past the strain limit. It was meant as 2 %.
+            raise check.error(f"a bare strain is a fraction, so {value!r} would be {value * 100:g} %; write '{value:g} %'", where + (name,))
         number = check.quantity(value, term.dimension, where + (name,), positive=term.positive)
         if name in RANGES and not RANGES[name][0] <= abs(number) <= RANGES[name][1]:
             lo, hi, what = RANGES[name]

@@ -7,6 +7,7 @@ against what the field expects. Dimensions are exponents of (mass, length, time)
 from __future__ import annotations
 
 import math
+import difflib
 import re
 from dataclasses import dataclass
 
@@ -192,17 +193,40 @@ def to_si(value: object, expected: Dimension) -> float:
         return float(value)
     if isinstance(value, (int, float)):
         if expected != DIMENSIONLESS and quantity.value != 0:
-            likely = LIKELY_UNIT.get(expected, "SI units")
-            raise UnitError(
-                f"a bare number has no unit: write it with one, e.g. '{value:g} {likely}' "
-                f"(bare numbers are not read as SI, so that 100 never silently means 100 Pa)"
-            )
+            raise UnitError(f"a bare number has no unit: {bare_number_advice(float(value), expected)} "
+                            "(bare numbers are not read as SI, so that 100 never silently means 100 Pa)")
         return quantity.value
     if quantity.dimension != expected:
         name, example = DIMENSION_NAMES.get(expected, ("a value", ""))
         got = DIMENSION_NAMES.get(quantity.dimension, ("a value of another dimension", ""))[0]
-        raise UnitError(f"expected {name} (for example '{example}'), got '{value}', which is {got}")
+        number = _NUMBER.match(str(value))
+        close = difflib.get_close_matches(number.group(2), UNITS_OF.get(expected, ()), n=1, cutoff=0.6) if number else []
+        hint = f"; did you mean '{number.group(1)} {close[0]}'?" if close else ""
+        raise UnitError(f"expected {name} (for example '{example}'), got '{value}', which is {got}{hint}")
     return quantity.value
+
+
+#: the units a value of each dimension is usually written in: the candidates of a "did you mean"
+UNITS_OF: dict[Dimension, tuple[str, ...]] = {
+    PRESSURE: ("Pa", "kPa", "MPa", "bar", "psi", "kN/m^2"),
+    TIME: ("s", "min", "h", "d"),
+    RATE: ("%/min", "%/h", "%/s", "%/d", "1/s", "1/min", "1/h"),
+    LENGTH: ("mm", "m", "um", "cm"),
+    PRESSURE_RATE: ("kPa/min", "kPa/h", "Pa/s", "kPa/s"),
+    VELOCITY: ("mm/min", "mm/h", "mm/s", "m/s"),
+}
+
+
+def bare_number_advice(value: float, expected: Dimension) -> str:
+    """What a bare number would mean in each unit it is likely written in, so that following the advice
+    cannot silently change the value by orders of magnitude (1e-8 meant as 1/s is not 1e-8 %/min)."""
+    if expected == RATE:
+        return (f"as '{value:g} 1/s' it is {value * 6000:.3g} %/min; as '{value:g} %/min' it is {value / 6000:.3g} 1/s: "
+                "write the unit you mean")
+    if expected == TIME:
+        return f"write '{value:g} s', '{value:g} min' or '{value:g} h', whichever you mean"
+    likely = LIKELY_UNIT.get(expected, "SI units")
+    return f"write it with one, e.g. '{value:g} {likely}'"
 
 
 def with_si_unit(value: float, dimension: Dimension) -> object:

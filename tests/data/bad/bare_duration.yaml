@@ -1,4 +1,4 @@
-# expect: duration: a bare number has no unit: write it with one, e.g. '600 s'
+# expect: duration: a bare number has no unit: write '600 s', '600 min' or '600 h'
 triaxlab: 1
 material: miho
 initial: {cell_pressure: 50 kPa}
