@@ -1,6 +1,7 @@
 """The result file: datasets, units, stage table, provenance, and an xarray round trip."""
 
 import hashlib
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -170,3 +171,23 @@ def test_the_resolved_protocol_is_the_dataclasses_own_form(name):
         for s in proto.stages
     ]
     assert proto.resolved_json() == json.dumps(expected, sort_keys=True, default=str)
+
+
+def test_a_result_records_the_users_files_relative_to_itself(tmp_path):
+    import shutil
+
+    import h5py
+
+    import triaxlab
+
+    home = tmp_path / "home" / "someone"
+    (home / "project").mkdir(parents=True)
+    root = Path(__file__).resolve().parents[1]
+    shutil.copy(root / "protocols" / "quickstart.yaml", home / "project" / "q.yaml")
+    result = triaxlab.run(home / "project" / "q.yaml")
+    (home / "project" / "results").mkdir()
+    out = result.write_hdf5(home / "project" / "results" / "q.h5")
+    with h5py.File(out) as f:
+        assert f.attrs["protocol_file"] == "../q.yaml"
+        assert str(tmp_path) not in f.attrs["protocol_file"] and str(tmp_path) not in f.attrs["material_file"]
+        assert len(f.attrs["protocol_sha256"]) == 64

@@ -16,6 +16,7 @@ from . import __version__
 from .atomic import atomic_hdf5
 from .errors import EXIT_MODEL_LIMIT, EXIT_OK, InputError
 from .model import GAMMA_PER_AXIAL
+from .portable import portable_attributes
 
 #: dataset -> (units, long_name), in the order they are written
 DATASETS: dict[str, tuple[str, str]] = {
@@ -264,10 +265,10 @@ class Result:
         dest = Path(path)
         check_destination(dest, overwrite)
         with atomic_hdf5(dest, overwrite=overwrite) as f:
-            self._write(f)
+            self._write(f, dest.resolve().parent)
         return dest
 
-    def _write(self, f) -> None:
+    def _write(self, f, folder: Path | None = None) -> None:
         import h5py
 
         # One sample dimension: time repeats where a quantity jumps (the start of a rate jump, a load
@@ -301,7 +302,10 @@ class Result:
             else:
                 ds = g.create_dataset(col, data=np.array(values, dtype=object), dtype=text)
             ds.dims[0].attach_scale(idx)
-        for key, value in self.attrs.items():
+        # The user's files by paths relative to the result (with their sha256): a shared file neither breaks nor
+        # shows a home folder.
+        attrs = portable_attributes(self.attrs, folder) if folder is not None else self.attrs
+        for key, value in attrs.items():
             f.attrs[key] = value
         if self.verification is not None:
             f.attrs["verify"] = json.dumps(self.verification.as_dict())

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ..atomic import current_umask
 from ..jsonout import dumps
+from ..portable import portable_tree
 from ..errors import InputError
 from .report import FitResult, material_mapping
 
@@ -65,8 +66,8 @@ def write_fit_folder(result: FitResult, dest: str | Path, *, overwrite: bool = F
         os.chmod(tmp, 0o777 & ~current_umask())
         names = [MATERIAL_FILE, REPORT_FILE]
         (tmp / MARKER).write_text("written by triaxlab fit; --overwrite replaces only a folder holding this file\n", encoding="utf-8")
-        (tmp / MATERIAL_FILE).write_text(material_yaml(result), encoding="utf-8")
-        (tmp / REPORT_FILE).write_text(report_json(result), encoding="utf-8")
+        (tmp / MATERIAL_FILE).write_text(material_yaml(result, dest.resolve()), encoding="utf-8")
+        (tmp / REPORT_FILE).write_text(report_json(result, dest.resolve()), encoding="utf-8")
         if result.posterior is not None:
             from .posterior import write_posterior
 
@@ -107,12 +108,14 @@ def fit_inputs(spec) -> tuple[Path, ...]:
     return tuple(files)
 
 
-def report_json(result: FitResult) -> str:
-    """fit.json: strict JSON (a value that is not finite is written as null)."""
-    return dumps(result.as_dict(), indent=2) + "\n"
+def report_json(result: FitResult, folder: Path | None = None) -> str:
+    """fit.json: strict JSON (a value that is not finite is written as null); with `folder`, the user's
+    files by paths relative to it (the fit's own folder), so that a shared report shows no home folder."""
+    report = result.as_dict()
+    return dumps(portable_tree(report, folder) if folder is not None else report, indent=2) + "\n"
 
 
-def material_yaml(result: FitResult) -> str:
+def material_yaml(result: FitResult, folder: Path | None = None) -> str:
     import yaml
 
     head = (
@@ -120,7 +123,8 @@ def material_yaml(result: FitResult) -> str:
         "# Use it in a protocol as `material: path/to/material.yaml`, or with a specimen's own\n"
         "# density as `material: {base: path/to/material.yaml, void_ratio: 0.55}`.\n"
     )
-    body = yaml.safe_dump(_plain(material_mapping(result.material)), sort_keys=False, allow_unicode=True, width=100)
+    mapping = material_mapping(result.material)
+    body = yaml.safe_dump(_plain(portable_tree(mapping, folder) if folder is not None else mapping), sort_keys=False, allow_unicode=True, width=100)
     return head + body
 
 
