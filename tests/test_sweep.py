@@ -274,3 +274,48 @@ def test_a_status_a_finished_case_cannot_have_is_run_again(tmp_path):
     assert res.exit_code == 0, res.output
     assert {r["status"] for r in rows(index)} == {"ok"} and len(rows(index)) == 6
     assert "6 cases, 1 run, 5 already done" in res.output, res.output
+
+
+def test_every_index_column_keeps_its_own_quantity_and_unit(tmp_path):
+    base = (
+        "triaxlab: 1\nmaterial: miho\nspecimen: {height: 76 mm, diameter: 38 mm}\ninitial: {cell_pressure: 50 kPa}\n"
+        "stages:\n  - strain_rate: {rate: 0.1 mm/min, until: {axial_strain: 0.5 %}}\n"
+        "  - strain_rate: {rate: 1 mm/min, until: {axial_strain: 1 %}}\n"
+    )
+    write_study(tmp_path, "    stages[0].strain_rate.rate: [0.1 mm/min, 1 mm/min, 10 mm/min]\n", base=base)
+    out = run_sweep(tmp_path, "r")
+    res = CliRunner().invoke(app, ["export", str(out / "index.csv"), "-o", str(tmp_path / "x.csv")])
+    assert res.exit_code == 0, res.output
+    import csv
+
+    with open(tmp_path / "x.csv", newline="") as fh:
+        table = list(csv.DictReader(fh))
+    # A displacement rate stays one, in mm/min (not a strain rate 13.2x too low in %/min).
+    assert [float(r["stages[0].strain_rate.rate [mm/min]"]) for r in table] == pytest.approx([0.1, 1.0, 10.0])
+    # A relative jump is a ratio, shown in % (not kPa divided by 1000).
+    jumps = [float(r["q_jump_1 [%]"]) for r in table]
+    raw = [float(r["q_jump_1"]) for r in rows(out / "index.csv")]
+    assert jumps == pytest.approx([100 * j for j in raw]) and any(abs(j) > 1 for j in jumps)
+    # Pictures: their format, their labels, and the one overwrite rule.
+    res = CliRunner().invoke(app, ["plot", str(out / "index.csv"), "--y", "q_jump_1", "-o", str(tmp_path / "mine"), "--format", "pdf"])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "mine.pdf").read_bytes()[:4] == b"%PDF"
+    res = CliRunner().invoke(app, ["plot", str(out / "index.csv"), "--y", "q_jump_1", "-o", str(tmp_path / "mine"), "--format", "pdf"])
+    assert res.exit_code == 2 and "--overwrite" in res.output
+    from triaxlab.study_plot import study_figure
+
+    fig = study_figure(out / "index.csv", "q_jump_1")
+    ax = fig.axes[0]
+    assert "(mm/min)" in ax.get_xlabel() and "(%)" in ax.get_ylabel()
+
+
+def test_names_along_x_are_drawn_not_lost(tmp_path):
+    write_study(tmp_path, "    material: [miho, toyoura]\n")
+    out = run_sweep(tmp_path, "r")
+    from triaxlab.study_plot import study_figure
+
+    fig = study_figure(out / "index.csv", "axial_strain_end", "material")
+    ax = fig.axes[0]
+    line = ax.get_lines()[0]
+    assert np.all(np.isfinite(line.get_ydata())) and len(line.get_xdata()) == 2
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["miho", "toyoura"]

@@ -220,7 +220,7 @@ def test_material_files_resolve_beside_the_protocol_and_are_hashed(tmp_path, mon
     res = CliRunner().invoke(app, ["run", str(protocol), "-o", str(out)])
     assert res.exit_code == 0, res.output
     with h5py.File(out) as f:
-        assert f.attrs["material_file"] == str((tmp_path / "sub" / "sand.yaml").resolve())
+        assert f.attrs["material_file"] == "sub/sand.yaml"  # beside the protocol, recorded relative to the result
         import hashlib
 
         assert f.attrs["material_sha256"] == hashlib.sha256((tmp_path / "sub" / "sand.yaml").read_bytes()).hexdigest()

@@ -533,7 +533,8 @@ def sweep(
     if plot:
         from .study_plot import plot_index
 
-        _echo(f"plot: {plot_index(summary.index_csv)}")
+        # The study's own picture in its own folder, redrawn with the index it is drawn from.
+        _echo(f"plot: {plot_index(summary.index_csv, spec.plot_output, overwrite=True)}")
     if summary.failed:
         typer.echo(f"{summary.failed} of {summary.total} cases failed; the message column of {summary.index_csv} says why", err=True)
         raise typer.Exit(EXIT_CASES_FAILED)
@@ -584,7 +585,7 @@ def plot_command(
     data: Optional[Path] = typer.Option(None, "--data", help="Result: a lab CSV whose measured points are drawn over the pictures."),
     column: Optional[List[str]] = typer.Option(None, "--column", help="Which CSV column is a quantity: QUANTITY=HEADER."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace existing pictures."),
-    fmt: str = typer.Option("png", "--format", help="Result: picture format, png, pdf or svg."),
+    fmt: str = typer.Option("png", "--format", help="Picture format: png, pdf or svg."),
     units: str = typer.Option("lab", "--units", help="Result: lab (kPa, %) or si."),
     style: Optional[Path] = typer.Option(None, "--style", help="Result: a matplotlib style file."),
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
@@ -610,7 +611,9 @@ def plot_command(
             return
         from .study_plot import plot_index
 
-        _echo(f"plot: {plot_index(path, y, x, x2, output)}")
+        if fmt not in ("png", "pdf", "svg"):
+            raise InputError(f"--format is png, pdf or svg, got {fmt!r}", file="--format")
+        _echo(f"plot: {plot_index(path, y, x, x2, output, overwrite=overwrite, fmt=fmt)}")
     except InputError as exc:
         _fail(exc, debug)
 

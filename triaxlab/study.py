@@ -65,6 +65,7 @@ class Study:
     ranges: tuple  # for sampled studies: (path, lo, hi, log)
     quasi_static_rate: float = 1e-8
     dimensions: tuple = ()  # (path, unit dimension of its values or None)
+    plot_output: str = "axial_strain_end"  # the output `sweep --plot` draws (outputs.plot)
 
     def _dims(self, paths) -> tuple:
         table = dict(self.dimensions)
@@ -246,6 +247,15 @@ def load_study(path: str | Path) -> Study:
             axes.append(((key,), [(v,) for v in values]))
     rate = 1e-8
     outputs = data.get("outputs") or {}
+    if not isinstance(outputs, dict):
+        raise doc.error("expected a mapping, e.g. {quasi_static_rate: 1e-8 1/s, plot: q_jump_1}", ("outputs",))
+    for key in outputs:
+        if key not in ("quasi_static_rate", "plot"):
+            hint = difflib.get_close_matches(str(key), ("quasi_static_rate", "plot"), n=1)
+            raise doc.error(f"unknown key '{key}'" + (f"; did you mean '{hint[0]}'?" if hint else "; allowed: quasi_static_rate, plot"), ("outputs", key))
+    plot_output = outputs.get("plot", "axial_strain_end")
+    if not isinstance(plot_output, str):
+        raise doc.error("expected the name of an output column, e.g. q_jump_1", ("outputs", "plot"))
     if "quasi_static_rate" in outputs:
         try:
             rate = units.to_si(outputs["quasi_static_rate"], units.RATE)
@@ -265,6 +275,7 @@ def load_study(path: str | Path) -> Study:
         ranges=tuple(ranges),
         quasi_static_rate=rate,
         dimensions=tuple(dims),
+        plot_output=plot_output,
     )
 
 

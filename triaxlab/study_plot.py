@@ -27,38 +27,28 @@ def _column(rows, name) -> np.ndarray:
     return np.array(out)
 
 
-#: how a column is shown: (unit, factor from SI), by the last part of its name
-_SHOWN = {
-    "cell_pressure": ("kPa", 1e-3), "p": ("kPa", 1e-3), "q": ("kPa", 1e-3), "dq": ("kPa", 1e-3), "p_ref": ("kPa", 1e-3),
-    "rate": ("%/min", 6000.0), "d50": ("mm", 1e3), "duration": ("s", 1.0), "time": ("s", 1.0),
-    "gamma_r1": ("%", 100.0), "gamma_r2": ("%", 100.0),
-}
-_SHOWN_OUTPUTS = {
-    "axial_strain": ("%", 100.0), "delta_axial": ("%", 100.0), "q": ("kPa", 1e-3), "strain_rate": ("1/s", 1.0),
-    "t50": ("s", 1.0), "t90": ("s", 1.0), "time_to_quasi_static": ("s", 1.0), "q_jump": ("%", 100.0), "peak_viscous_share": ("%", 100.0),
-}
-_NAMES = {"cell_pressure": "cell pressure σ3", "I0": "I0", "rate": "strain rate", "q": "q", "dq": "load step Δq"}
+_NAMES = {"cell_pressure": "cell pressure σ3", "I0": "I0", "rate": "rate", "q": "q", "dq": "load step Δq"}
 
 
-def shown(column: str) -> tuple[str, float]:
-    """(axis label with its unit, factor from SI) for an index column."""
+def shown(column: str, known: dict[str, str] | None = None, units: str = "lab") -> tuple[str, float]:
+    """(axis label with its unit, factor from SI) for an index column, by its one declared quantity."""
     import re
 
+    from .index_columns import quantity_of
     from .sweep import is_output_column
 
+    q = quantity_of(column, known or {})
+    unit, k = (q.lab, q.factor) if units == "lab" else (q.si, 1.0)
+    tail = f" ({unit})" if unit and unit != "1" else ""
     if is_output_column(column):
         m = re.fullmatch(r"(.*?)(?:_(\d+))?", column)
         stem, stage = m.group(1), m.group(2)
-        for key, (unit, k) in _SHOWN_OUTPUTS.items():
-            if stem.startswith(key):
-                where = f" of stage {stage}" if stage else ""
-                return f"{stem.replace('_', ' ')}{where} ({unit})", k
-        return column, 1.0
+        where = f" of stage {stage}" if stage else ""
+        return f"{stem.replace('_', ' ')}{where}{tail}", k
     last = re.split(r"[.\]]", column)[-1].lstrip(".") or column
-    unit, k = _SHOWN.get(last, ("", 1.0))
     name = _NAMES.get(last, last.replace("_", " "))
     where = f" ({column})" if "stages[" in column else ""
-    return (f"{name}{where} ({unit})" if unit else f"{name}{where}"), k
+    return f"{name}{where}{tail}", k
 
 
 def _log_spaced(values: np.ndarray) -> bool:
@@ -69,13 +59,27 @@ def _log_spaced(values: np.ndarray) -> bool:
     return bool(np.allclose(ratios, ratios[0], rtol=1e-6) and ratios[0] > 1.5) or v.max() / v.min() > 100
 
 
-def plot_index(index: Path, y: str = "axial_strain_end", x: str | None = None, x2: str | None = None, out: Path | None = None) -> Path:
-    """Write the study picture (see study_figure) beside the index, or to out; return its path."""
-    from .plot import save
+def plot_index(
+    index: Path,
+    y: str = "axial_strain_end",
+    x: str | None = None,
+    x2: str | None = None,
+    out: Path | None = None,
+    *,
+    overwrite: bool = False,
+    fmt: str = "png",
+) -> Path:
+    """Write the study picture (see study_figure) beside the index, or to out, as `fmt`; return its path.
 
-    fig = study_figure(index, y, x, x2)
+    An existing picture is replaced only with overwrite, as every file triaxlab writes (checked before drawing).
+    """
+    from .plot import save
+    from .result import check_destination
+
     stem = out if out is not None else Path(index).with_name(f"{Path(index).stem}_{y}")
-    return save(fig, stem, overwrite=True)[0]  # a study's pictures are redrawn from its index
+    check_destination(Path(stem).parent / f"{Path(stem).name}.{fmt}", overwrite)
+    fig = study_figure(index, y, x, x2)
+    return save(fig, stem, overwrite=overwrite, formats=(fmt,))[0]
 
 
 def study_figure(index: Path, y: str = "axial_strain_end", x: str | None = None, x2: str | None = None):
@@ -84,14 +88,19 @@ def study_figure(index: Path, y: str = "axial_strain_end", x: str | None = None,
     from .plot import pyplot
     from .sweep import is_output_column
 
+    from .index_columns import declared
+
     columns, rows = read_index(index)
+    known = declared(index)
     params = [c for c in columns if not is_output_column(c)]
     for name in (y, x, x2):
         if name is not None and name not in columns:
             raise InputError(f"no column '{name}'; columns: {', '.join(columns)}", file=str(index))
     if not rows:
         raise InputError("the index has no rows to plot", file=str(index))
-    x = x or (params[0] if params else None)
+    # By default along x the first input with numbers: a text input (a material's name) groups the lines.
+    numeric_params = [p for p in params if not np.all(np.isnan(_column(rows, p)))]
+    x = x or (numeric_params[0] if numeric_params else params[0] if params else None)
     if x is None:
         raise InputError("the index has no varied inputs to plot against", file=str(index))
     if x2 is None:
@@ -101,9 +110,16 @@ def study_figure(index: Path, y: str = "axial_strain_end", x: str | None = None,
         x2 = independent[0] if independent else None
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 4.8))
-    x_label, kx = shown(x)
-    y_label, ky = shown(y)
-    xv, zv = _column(rows, x) * kx, _column(rows, y) * ky
+    x_label, kx = shown(x, known)
+    y_label, ky = shown(y, known)
+    categories = None
+    if np.all(np.isnan(_column(rows, x))):
+        # Names along x (materials): one position each, labelled with the name.
+        categories = list(dict.fromkeys(r[x] for r in rows))
+        xv = np.array([categories.index(r[x]) for r in rows], dtype=float)
+    else:
+        xv = _column(rows, x) * kx
+    zv = _column(rows, y) * ky
     status = [r["status"] for r in rows]
     ok = np.array([st == "ok" for st in status])
     numeric_x2 = x2 is not None and not np.all(np.isnan(_column(rows, x2)))
@@ -111,7 +127,7 @@ def study_figure(index: Path, y: str = "axial_strain_end", x: str | None = None,
         groups = [(None, np.ones(len(rows), bool))]
         if x2 is not None:
             values = [r[x2] for r in rows]
-            label2, k2 = shown(x2)
+            label2, k2 = shown(x2, known)
             groups = [(f"{label2} = {_fmt(v, k2)}", np.array([w == v for w in values])) for v in dict.fromkeys(values)]
         for i, (label, pick) in enumerate(groups):
             order = np.argsort(xv[pick])
@@ -121,7 +137,7 @@ def study_figure(index: Path, y: str = "axial_strain_end", x: str | None = None,
         if len(groups) > 1:
             ax.legend(fontsize=8)
     else:
-        label2, k2 = shown(x2)
+        label2, k2 = shown(x2, known)
         yv = _column(rows, x2) * k2
         xs, ys = np.unique(xv), np.unique(yv)
         grid = np.full((ys.size, xs.size), np.nan)
@@ -135,11 +151,13 @@ def study_figure(index: Path, y: str = "axial_strain_end", x: str | None = None,
     bad = ~ok
     if np.any(bad):
         # Cases that stopped early or failed: marked where they sit, never hidden among the others.
-        yb = zv if not (numeric_x2 and x2 is not None and _full_grid(xv, _column(rows, x2))) else _column(rows, x2) * shown(x2)[1]
+        yb = zv if not (numeric_x2 and x2 is not None and _full_grid(xv, _column(rows, x2))) else _column(rows, x2) * shown(x2, known)[1]
         ax.plot(xv[bad], np.where(np.isfinite(yb[bad]), yb[bad], np.nanmin(yb) if np.any(np.isfinite(yb)) else 0.0), "x", color="C3",
                 ms=8, label="not ok: " + ", ".join(f"{n} {s}" for s, n in _counts([st for st, b in zip(status, bad) if b])))
         ax.legend(fontsize=8)
-    if _log_spaced(xv):
+    if categories is not None:
+        ax.set_xticks(range(len(categories)), categories)
+    elif _log_spaced(xv):
         ax.set_xscale("log")
     ax.set_xlabel(x_label)
     counts = _counts(status)
@@ -155,17 +173,18 @@ def export_index(index: Path, dest: Path, *, units: str = "lab", overwrite: bool
     from .atomic import atomic_output
     from .result import check_destination
 
+    from .index_columns import declared, quantity_of
+
     columns, rows = read_index(index)
+    known = declared(index)
     dest = Path(dest)
     check_destination(dest, overwrite)
     heads, factors = [], []
     for c in columns:
-        label, k = shown(c)
-        numeric = any(_is_number(r.get(c, "")) for r in rows) and c not in ("case",)
-        unit = label.rsplit("(", 1)[1].rstrip(")") if units == "lab" and "(" in label and numeric else ""
-        if units == "si" or not numeric or not unit:
-            k, unit = 1.0, ""
-        heads.append(f"{c} [{unit}]" if unit else c)
+        q = quantity_of(c, known)
+        numeric = q.name != "text" and c != "case" and any(_is_number(r.get(c, "")) for r in rows)
+        unit, k = (q.lab, q.factor) if units == "lab" else (q.si, 1.0)
+        heads.append(f"{c} [{unit}]" if numeric and unit else c)
         factors.append(k if numeric else None)
     with atomic_output(dest, overwrite=overwrite) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh)

@@ -690,6 +690,15 @@ class _IndexWriter:
     def __exit__(self, *exc) -> None:
         if exc[0] is None:
             self.f.attrs.update(study=self.study.name, protocol=str(self.study.protocol), parameters=list(self.study.parameters))
+            # Each column's one quantity and unit, read by every picture and export of the study.
+            from .index_columns import QUANTITIES, input_quantity, output_quantity
+
+            dims = dict(self.study.dimensions)
+            for c in self.columns:
+                if c in self.f:
+                    name = input_quantity(c, dims.get(c)) if c in self.study.parameters else (output_quantity(c) or "number")
+                    self.f[c].attrs["quantity"] = name
+                    self.f[c].attrs["units"] = QUANTITIES[name].si
         self.stack.__exit__(*exc)
 
 

@@ -7,3 +7,4 @@ protocol: rate_base.yaml
 vary:
   material: [yurakucho, miho, toyoura]
   initial.cell_pressure: {log: [0.1 kPa, 1 MPa], num: 9}
+outputs: {plot: q_jump_1}
