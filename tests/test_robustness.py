@@ -265,3 +265,51 @@ def test_samples_where_a_ramps_strain_reverses_inside_a_step_are_not_clipped():
         turned |= bool(np.any(np.diff(np.sign(got["shear_strain_rate"][a])) != 0))
     assert turned  # (the case has a strain that reverses within a leg)
     assert worst <= 1e-7 * scale
+
+
+BACKWARD_RUNAWAY = """\
+triaxlab: 1
+material: yurakucho
+initial: {cell_pressure: 20 Pa}
+model: {cap_quasi_static: false}
+stages:
+  - strain_rate: {rate: 0.001 %/min, until: {axial_strain: 1 %}}
+  - relaxation: {duration: 1 min}
+  - creep: {dq: -0.01 kPa, duration: 10 min}
+"""
+
+
+@pytest.mark.parametrize("accuracy,creep", [("default", None), ("reference", None), ("default", "exact"), ("fast", "exact")])
+def test_every_creep_route_meets_a_backward_runaway(accuracy, creep):
+    # The independent integration (Radau at rtol 1e-12) and the stepped routes stop at tau = 9.0966 s, 0.7780 %.
+    import triaxlab
+
+    text = BACKWARD_RUNAWAY if creep is None else BACKWARD_RUNAWAY.replace("model:", f"solver: {{creep: {creep}}}\nmodel:")
+    result = triaxlab.run(text, accuracy=accuracy)
+    stage = result.stages[2]
+    assert stage.status == "runaway" and "backward flow" in stage.reason, stage.reason
+    assert stage.end_time - stage.start_time == pytest.approx(9.0966, rel=1e-3)
+    assert stage.axial_strain_end == pytest.approx(0.007780, abs=1e-6)
+
+
+def test_a_rate_independent_creep_ends_on_the_strain_target_its_step_passes():
+    import triaxlab
+
+    text = """\
+triaxlab: 1
+material: yurakucho
+path: constant_p
+initial: {p: 1 kPa}
+model: {law: rate_independent}
+stages:
+  - strain_rate: {rate: 0.1 %/min, until: {axial_strain: 0.3 %}}
+  - creep: {dq: 0.2 kPa, until: {axial_strain: 0.5 %}, duration: 10 min}
+"""
+    result = triaxlab.run(text)
+    stage = result.stages[1]
+    assert stage.reason == "until: axial_strain" and stage.end_time == stage.start_time
+    assert stage.axial_strain_end == pytest.approx(0.005, rel=1e-12)
+    # There q is what the quasi-static curve carries at the target, short of the held q it was stepping to.
+    assert stage.q_end < result.stages[0].q_end + 200.0
+    batch = triaxlab.run_batch(text, {"material.A0": [2300.0, 2400.0]})  # the batch takes the same route
+    assert all(batch[i].stages[1].reason == "until: axial_strain" for i in range(2))

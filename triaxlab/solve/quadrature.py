@@ -86,11 +86,26 @@ class CreepQuadrature:
             value, _ = quad(self._integrand, u_a, u_b, epsabs=0.0, epsrel=self.epsrel, limit=200)
         return value
 
+#: strains between the start and rest where the law's limits are looked for before the quadrature takes the creep
+LIMIT_PROBES = 512
+
+
+def _limit_on_the_way(ctx, g0: float, g_eq: float, q: float, p: float) -> bool:
+    """Whether a state between the start and rest lies at one of the law's limits (a runaway forwards or
+    backwards, mu_m at mu1): there the quadrature would integrate through what every other route stops at.
+    Rest itself is left out (its rate is 0), and the probes cluster next to the start, where limits lie."""
+    u = np.linspace(0.0, 1.0, LIMIT_PROBES, endpoint=False) ** 2
+    gammas = g0 + (g_eq - g0) * u
+    return bool(np.any(ctx.law.limited(ctx.par, gammas, np.full(gammas.size, q), np.full(gammas.size, p))))
+
+
 def creep_reference(ctx, stage, state, q: float, p: float, t_cap: float):
     """The reference solution of a creep stage, or None where the quadrature does not apply."""
     gamma_eq = equilibrium_strain(ctx, state.gamma, q, p)
     if gamma_eq is None or gamma_eq == state.gamma or abs(gamma_eq) >= GAMMA_LIMIT:
         return None  # (a creep that settles past the strain limit stops at it: stepped, with its event)
+    if _limit_on_the_way(ctx, state.gamma, gamma_eq, q, p):
+        return None  # a runaway (or the end of the law's domain) before rest: stepped, which meets it with its reason
     quad = CreepQuadrature(ctx.par, q, p, state.gamma, gamma_eq, law=ctx.law)
 
     def rate_falls_to(below: float) -> float:

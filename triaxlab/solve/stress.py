@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..laws import RUNAWAY_R, RUNAWAY_REASON
-from ..model import on_one_side, parameters_at
+from ..model import GAMMA_PER_AXIAL, on_one_side, parameters_at
 from ..arrays import one_value
 from ..stages import Stage, stress_reached
 from ..sampling import SampleClock, times_to_ends
@@ -477,6 +477,14 @@ def _creep_quasi_static(ctx: Context, stage: Stage, state: State, q: float, p: f
             f"(q^s is {fmt_stress(qs_limit)} there); the rate-independent model would pass that limit at once",
             StageStatus.MODEL_LIMIT,
         )
+    target = condition(stage, "axial_strain")
+    if target is not None:
+        g_target = GAMMA_PER_AXIAL * target
+        if min(state.gamma, gamma) < g_target < max(state.gamma, gamma):
+            # The instant step passes the strain target: the stage ends on it at once, where q^s carries it on the path
+            # (as the rate-dependent law ends a creep on its target), not at the equilibrium far past it.
+            q_at = float(ctx.law.stress_at_rate(ctx.par, ctx.path, np.array([g_target]), 0.0)[0])
+            return _single_sample(g_target, q_at, 0.0, "until: axial_strain")
     if not math.isfinite(t_cap):
         return _single_sample(gamma, q, 0.0, "until: strain_rate_below" if condition(stage, "strain_rate_below") else "quasi-static")
     times = np.array([0.0, t_cap])
