@@ -39,7 +39,8 @@ def test_stage_labels_and_hold_spellings():
         "  - creep: {duration: 10 min}\n"
     )
     r = triaxlab.run(text)
-    assert [s.name for s in r.stages] == ["shear to 0.5 %", "hold", ""]
+    assert [s.label for s in r.stages] == ["shear to 0.5 %", "hold", ""]
+    assert [s.origin for s in r.stages] == ["stages[0]", "stages[1]", "stages[2]"]
     assert r.stages[1].q_end == pytest.approx(r.stages[0].q_end) == pytest.approx(r.stages[2].q_end)
     assert "label: shear to 0.5 %" in "\n".join(r.summary_lines())
     from triaxlab.errors import InputError
@@ -53,7 +54,12 @@ def test_stage_labels_and_hold_spellings():
 def test_labels_survive_the_file(tmp_path):
     r = triaxlab.run(GOOD + "  - creep: {dq: 5 kPa, duration: 1 min, label: first step}\n")
     back = triaxlab.Result.read_hdf5(r.write_hdf5(tmp_path / "r.h5"))
-    assert back.stages[0].name == "first step"
+    assert back.stages[0].label == "first step" and back.stages[0].origin == "stages[0]"
+    import h5py
+
+    with h5py.File(tmp_path / "r.h5") as f:
+        # One name, one meaning: the user's text is `label`, where it came from `origin`.
+        assert f["stages/label"][0].decode() == "first step" and f["stages/origin"][0].decode() == "stages[0]"
 
 
 def test_csv_export_round_trips_through_the_lab_data_reader(tmp_path):

@@ -189,8 +189,8 @@ def _record(run: StageRun, data: dict[str, np.ndarray], I0: float, sel: slice) -
     return StageRecord(
         index=run.index,
         kind=run.kind,
-        label=run.label,
-        name=run.name,
+        origin=run.label,
+        label=run.name,
         start_time=run.t_start,
         end_time=t_end,
         reason=out.reason,

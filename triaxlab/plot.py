@@ -167,7 +167,7 @@ def _report_figures(result: Result, data, units: str) -> dict:
 
 
 def _stage_text(s) -> str:
-    return f"{s.index} {s.kind}" + (f" ({s.name})" if s.name else "")
+    return f"{s.index} {s.kind}" + (f" ({s.label})" if s.label else "")
 
 
 def _mark_stages(ax, result: Result, t_k: float) -> None:

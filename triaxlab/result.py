@@ -46,16 +46,18 @@ CYCLE_DATASETS: dict[str, tuple[str, str]] = {
 #: the datasets a result has only when its protocol asks for them
 OPTIONAL_DATASETS = {**SPECIMEN_DATASETS, **CYCLE_DATASETS}
 STAGE_COLUMNS = (
-    "kind", "label", "start_time", "end_time", "reason", "status",
-    "axial_strain_end", "q_end", "max_inertial_ratio", "max_viscous_share", "notes", "name", "cycle",
+    "kind", "origin", "start_time", "end_time", "reason", "status",
+    "axial_strain_end", "q_end", "max_inertial_ratio", "max_viscous_share", "notes", "label", "cycle",
 )
+#: the stages table's columns as files before the rename held them (`label` was the location, `name` the user's text)
+_OLD_STAGE_COLUMNS = {"origin": "label", "label": "name"}
 
 
 @dataclass
 class StageRecord:
     index: int
     kind: str
-    label: str
+    origin: str  # where in the protocol the stage came from, e.g. "stages[3]" or "stages[4].repeat.stages[0] (2/3)"
     start_time: float
     end_time: float
     reason: str
@@ -65,7 +67,7 @@ class StageRecord:
     max_inertial_ratio: float  # largest I / I0 in the stage
     max_viscous_share: float  # largest |q^v| over the largest |q| of the stage (its starting state included)
     notes: str = ""
-    name: str = ""  # the user's label of the stage
+    label: str = ""  # the user's own label of the stage (label: in the protocol)
     cycle: int = 0  # the cycle of a cyclic stage this stage is a leg of; 0 outside cycles
 
     def as_dict(self) -> dict[str, Any]:
@@ -110,7 +112,7 @@ class Result:
     def stopped_reason(self) -> str | None:
         for s in self.stages:
             if s.status != "ok":
-                return f"stage {s.index} ({s.label}): {s.reason}"
+                return f"stage {s.index} ({s.origin}): {s.reason}"
         return None
 
     def __getitem__(self, name: str) -> np.ndarray:
@@ -179,7 +181,7 @@ class Result:
             raise InputError("to_dataframe needs pandas: pip install pandas", file="to_dataframe()") from None
         cols = self.columns(units)
         frame = pd.DataFrame({f"{name} [{unit}]": values for name, (unit, values) in cols.items()})
-        names = {s.index: s.name for s in self.stages}
+        names = {s.index: s.label for s in self.stages}
         frame.insert(1, "stage label", [names.get(int(i), "") for i in self.data["stage"]])
         return frame
 
@@ -195,7 +197,7 @@ class Result:
         dest = Path(path)
         check_destination(dest, overwrite)
         cols = self.columns(units)
-        names = {s.index: s.name for s in self.stages}
+        names = {s.index: s.label for s in self.stages}
         kinds = {s.index: s.kind for s in self.stages}
         with atomic_output(dest, overwrite=overwrite) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
             fh.write(f"# {self.attrs.get('name', '')}: exported by triaxlab {__version__} ({units} units)\n")
@@ -241,8 +243,8 @@ class Result:
                 f"{s.index:3d} {s.kind:<12} t = {_fmt_time(s.end_time):>10}  eps_a = {s.axial_strain_end * 100:8.4f} %  "
                 f"q = {_kpa(s.q_end):>9} kPa  {s.reason}"
             )
-            if s.name or s.cycle:
-                lines.append("      " + ", ".join(([f"label: {s.name}"] if s.name else []) + ([f"cycle {s.cycle}"] if s.cycle else [])))
+            if s.label or s.cycle:
+                lines.append("      " + ", ".join(([f"label: {s.label}"] if s.label else []) + ([f"cycle {s.cycle}"] if s.cycle else [])))
             lines.append(f"      regime: {regime(s)}")
             if s.notes:
                 lines.extend(f"      note: {n}" for n in s.notes.split("\n"))
@@ -328,7 +330,8 @@ class Result:
             data = {name: f[name][()] for name in DATASETS}
             data.update({name: f[name][()] for name in OPTIONAL_DATASETS if name in f})
             g = f["stages"]
-            cols = {c: g[c][()] for c in STAGE_COLUMNS if c in g}
+            old = "name" in g  # a file from before the rename: its `label` is the origin, its `name` the label
+            cols = {c: g[_OLD_STAGE_COLUMNS.get(c, c) if old else c][()] for c in STAGE_COLUMNS if (_OLD_STAGE_COLUMNS.get(c, c) if old else c) in g}
             stages = []
             for i in range(g["index"].shape[0]):
                 row = {c: (cols[c][i].decode() if isinstance(cols[c][i], bytes) else cols[c][i]) for c in cols}

@@ -194,7 +194,7 @@ def scalar_outputs(result, n_stages: int, rate_threshold: float) -> dict[str, fl
         if i:
             out[f"q_jump_{i}"] = math.nan
     for s, figures in zip(result.stages[:n_stages], result.stage_figures()):
-        out[f"label_{s.index}"] = s.name
+        out[f"label_{s.index}"] = s.label
         out.update({f"{name}_{s.index}": value for name, value in figures.items()})
         sel = result.stage_samples(s.index)
         if s.index and sel.size:

@@ -251,7 +251,7 @@ def statistics(obj: Objective, opt: Optimum, predictions, held: tuple[int, ...] 
         dof_g = max(n_g - p * n_g / max(n_used, 1), 1.0)
         # Local, not one per group: the noise seen in q against a measured strain grows with
         # the slope (strain noise times stiffness), so its variance changes along a test.
-        variance[sel] = _running_mean(r[sel] ** 2, LOCAL_VARIANCE_POINTS) * n_g / dof_g
+        variance[sel] = running_mean(r[sel] ** 2, LOCAL_VARIANCE_POINTS) * n_g / dof_g
     A = J.T @ J
     # A near-null direction keeps its (huge) variance: a truncated pseudo-inverse would give it none, and
     # a parameter the tests cannot determine a narrow interval.
@@ -284,7 +284,7 @@ EIGEN_FLOOR = 1e-15
 LOCAL_VARIANCE_POINTS = 15
 
 
-def _running_mean(x: np.ndarray, half: int) -> np.ndarray:
+def running_mean(x: np.ndarray, half: int) -> np.ndarray:
     if x.size <= 2 * half + 1:
         return np.full(x.size, float(x.mean()))
     c = np.concatenate([[0.0], np.cumsum(x)])

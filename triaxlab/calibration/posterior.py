@@ -3,7 +3,9 @@
 Priors are the fit's bounds: uniform in each parameter's coordinate (log-uniform
 where `scale: log`). The noise of each test's quantity is unknown and estimated:
 with Jeffreys' prior on its standard deviation and the deviation integrated out,
-each (test, quantity) contributes -n/2 log(SSE) to the log-likelihood. With
+each (test, quantity) contributes -n/2 log(SSE) to the log-likelihood, the errors weighted by
+the noise's shape along the test as the least-squares residuals show it (the noise's
+scale is what is estimated). With
 `options.noise` given per quantity, the likelihood is Gaussian with that noise.
 All walkers of a step are evaluated together, one batch of forward runs per
 stage (the same path as `run_batch`).
@@ -21,6 +23,7 @@ import numpy as np
 from ..errors import InputError
 from .forward import Q, QUANTITY_NAMES, STRAIN
 from .objective import Objective
+from .optimize import LOCAL_VARIANCE_POINTS, running_mean
 
 #: walkers per fitted parameter (emcee needs at least two per dimension; four mix well)
 WALKERS_PER_PARAMETER = 4
@@ -73,10 +76,24 @@ def require_emcee():
 class LogPosterior:
     """log p(z | data) for many z at once (vectorised over walkers)."""
 
-    def __init__(self, obj: Objective, noise: dict[int, float] | None = None):
+    def __init__(self, obj: Objective, noise: dict[int, float] | None = None, z_opt: np.ndarray | None = None):
         self.obj = obj
         self.groups = [(i, code) for i in range(len(obj.models)) for code in (Q, STRAIN)]
         self.noise = noise or {}
+        # The noise's shape along each test (a load cell's error grows with q; q read against a measured strain
+        # is noisiest where the curve is steep), from the least-squares residuals as the intervals take it; its
+        # scale per (test, quantity) is what the posterior estimates.
+        self.shape: list[np.ndarray | None] = [None] * len(obj.models)
+        if z_opt is not None:
+            for t, pred in enumerate(obj.predictions(z_opt)):
+                err = pred.value - obj.models[t].measured(pred.quantity)
+                shape = np.ones(err.size)
+                for code in (Q, STRAIN):
+                    sel = pred.compared & (pred.quantity == code)
+                    if np.count_nonzero(sel) > 2 * LOCAL_VARIANCE_POINTS:
+                        local = np.sqrt(running_mean(err[sel] ** 2, LOCAL_VARIANCE_POINTS))
+                        shape[sel] = local / max(float(np.sqrt(np.mean(err[sel] ** 2))), 1e-300)
+                self.shape[t] = np.maximum(shape, 1e-3)
 
     def group_sse(self, zs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per z and group: the sum of squared errors in SI (inf where a run failed), and the number of compared points."""
@@ -88,6 +105,8 @@ class LogPosterior:
             for w, pred in enumerate(per_test[t]):
                 sel = pred.compared & (pred.quantity == code)
                 err = pred.value[sel] - model.measured(pred.quantity)[sel]
+                if self.shape[t] is not None and not self.noise.get(code):
+                    err = err / self.shape[t][sel]
                 sse[w, g] = float(err @ err) if not pred.failure else np.inf
                 count[w, g] = int(np.count_nonzero(sel))
         return sse, count
@@ -151,7 +170,7 @@ def sample(
     p0 = np.clip(p0, 1e-9, 1 - 1e-9)
     for j in undetermined:
         p0[:, j] = rng.uniform(0.0, 1.0, nwalkers)
-    log_post = LogPosterior(obj, noise)
+    log_post = LogPosterior(obj, noise, z_opt)
     runs_before = obj.forward_runs
     sampler = emcee.EnsembleSampler(nwalkers, ndim, log_post, vectorize=True)
     sampler.random_state = np.random.RandomState(seed).get_state()  # the moves' own generator, seeded: a run repeats
