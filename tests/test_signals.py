@@ -66,3 +66,20 @@ def test_sigint_after_the_result_is_written_says_so_and_never_exits_0(tmp_path):
         pytest.skip("the signal landed after the command had finished")
     assert proc.returncode == 130, err
     assert f"interrupted after writing {out}" in err and "Traceback" not in err
+
+
+def _handler(signum):
+    import signal as _signal
+
+    return _signal.getsignal(signum)
+
+
+def test_every_pool_worker_is_deaf_to_ctrl_c_and_follows_its_parent():
+    # The fit's refinements and a sweep's cases use one pool: its workers leave Ctrl-C to the coordinator.
+    import signal as _signal
+
+    from triaxlab.pool import worker_pool
+
+    with worker_pool(1) as pool:
+        assert pool.submit(_handler, _signal.SIGINT).result(timeout=60) == _signal.SIG_IGN
+        assert pool.submit(_handler, _signal.SIGTERM).result(timeout=60) == _signal.SIG_DFL

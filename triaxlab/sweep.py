@@ -618,9 +618,9 @@ def _executor(workers: int, scheduler: str | None):
         return client.get_executor(), close
     if workers <= 1:
         return None, lambda aborted=False: None
-    from concurrent.futures import ProcessPoolExecutor
+    from .pool import worker_pool
 
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(os.getpid(),))
+    pool = worker_pool(workers)
 
     def close(aborted: bool = False):
         if aborted:
@@ -631,30 +631,6 @@ def _executor(workers: int, scheduler: str | None):
         pool.shutdown(wait=not aborted, cancel_futures=True)
 
     return pool, close
-
-
-def _worker_init(parent: int) -> None:
-    """A pool worker: deaf to Ctrl-C (the coordinator handles it), killed by SIGTERM, and gone with its parent."""
-    import signal
-    import threading
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    try:
-        import ctypes
-
-        PR_SET_PDEATHSIG = 1
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-    except (OSError, AttributeError):
-        pass
-
-    def watch() -> None:
-        # Where the kernel cannot tell us (not Linux), notice the parent's death ourselves.
-        while os.getppid() == parent:
-            time.sleep(1.0)
-        os._exit(1)
-
-    threading.Thread(target=watch, daemon=True).start()
 
 
 class _IndexWriter:

@@ -91,10 +91,10 @@ def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objecti
     search_tol = max(spec.options.tolerance, SEARCH_TOLERANCE) if final is not obj else spec.options.tolerance
     extra_evaluations = extra_runs = 0
     if workers > 1 and len(chosen) > 1:
-        from concurrent.futures import ProcessPoolExecutor
+        from ..pool import worker_pool
 
         say(f"refining {len(chosen)} starts on {workers} processes")
-        with ProcessPoolExecutor(max_workers=min(workers, len(chosen))) as pool:
+        with worker_pool(min(workers, len(chosen))) as pool:
             for start, (z, cost, evaluations, runs, message) in zip(chosen, pool.map(_refine_alone, [spec] * len(chosen), [s.z0 for s in chosen])):
                 start.z, start.cost, start.evaluations, start.message = z, cost, evaluations, message
                 extra_evaluations += evaluations
