@@ -307,14 +307,14 @@ def test_cyclic_legs_end_exactly_on_their_limits_and_are_numbered(cyclic, on, lo
     # The cycle dataset: each sample numbered by its stage's cycle.
     for s in r.stages:
         assert set(r["cycle"][r["stage"] == s.index]) <= {s.cycle}
-    assert "(cycle 2/3, down)" in legs[3].label
+    assert "(cycle 2/3, down)" in legs[3].origin
 
 
 def test_cyclic_held_steps_and_the_cycle_in_files(tmp_path):
     text = CYCLIC_HEAD + "  - strain_rate: {rate: 0.05 %/min, until: {q: 100 kPa}}\n  - cyclic: {cycles: 2, hold: 10 min, between: {q: [60 kPa, 150 kPa]}, label: steps}\n"
     r = triaxlab.run(make_protocol(text))
     legs = r.stages[1:]
-    assert [s.kind for s in legs] == ["creep"] * 4 and [s.name for s in legs] == ["steps"] * 4
+    assert [s.kind for s in legs] == ["creep"] * 4 and [s.label for s in legs] == ["steps"] * 4
     assert [s.q_end for s in legs] == pytest.approx([150e3, 60e3, 150e3, 60e3])
     assert [s.end_time - s.start_time for s in legs] == pytest.approx([600.0] * 4)
     path = r.write_hdf5(tmp_path / "c.h5")

@@ -173,6 +173,13 @@ class Rosenbrock4:
                     raise StepFailure
                 t_new = t_max if last else t + h
                 f_new = self._f(t_new, y_new)
+                if t_new >= upcoming:
+                    # Samples inside the step are read off its cubic Hermite interpolant, whose error the step's own
+                    # estimate does not see: its defect at the midpoint (the interpolant's slope against the rate
+                    # there) bounds it, and a step whose samples would miss the tolerance is retried smaller.
+                    ratio = max(ratio, self._interpolation_ratio(t, y, f, t_new, y_new, f_new, scale))
+                    if ratio > 1.0:
+                        raise StepFailure
                 # Locating an event takes sub-steps from the step's start: where one of them leaves the
                 # model's domain, the step is rejected like any other.
                 hit, g_next = self._first_event(events, g_prev, t, y, f, t_new, y_new, f_new)
@@ -201,6 +208,15 @@ class Rosenbrock4:
         sol.t_end, sol.y_end, sol.ydot_end = t, y, f
         self._finish(sol, steps)
         return sol
+
+    def _interpolation_ratio(self, t0, y0, f0, t1, y1, f1, scale: float) -> float:
+        """The cubic Hermite interpolant's error over the step, estimated from its defect at the midpoint, over
+        the tolerance (h times the defect over INTERPOLATION_DEFECT_FACTOR)."""
+        h = t1 - t0
+        y_mid = 0.5 * (y0 + y1) + 0.125 * h * (f0 - f1)
+        slope = 1.5 * (y1 - y0) / h - 0.25 * (f0 + f1)
+        defect = abs(slope - self._f(t0 + 0.5 * h, y_mid))
+        return h * defect / (INTERPOLATION_DEFECT_FACTOR * scale)
 
     def _finish(self, sol: Solution, steps: int) -> None:
         sol.nsteps = steps
@@ -269,6 +285,11 @@ class Rosenbrock4:
             y = h00 * y0 + h10 * h * f0 + h01 * y1 + h11 * h * f1
             # Clipped to the step's ends where the solution is monotone: the interpolant must not overshoot it.
             sol.y.append(min(hi, max(lo, y)) if monotone else y)
+
+
+#: the interpolation error taken as h times the midpoint's slope defect over this: 2 keeps every stage kind's
+#: samples inside the presets' bounds with a margin (benchmarks/stage_kind_errors.py; 6 left a ramp at 1.4x)
+INTERPOLATION_DEFECT_FACTOR = 2.0
 
 
 def _pow(ratio: float) -> float:
