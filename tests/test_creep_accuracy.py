@@ -232,3 +232,17 @@ def test_the_creep_rate_is_exact_through_the_approach_to_rest():
     ratio = rate[tail[1:]] / rate[tail[:-1]]
     expected = np.exp(-k * (t[tail[1:]] - t[tail[:-1]]))
     assert np.allclose(ratio, expected, rtol=1e-7, atol=0)  # the tail is linear in the distance to 1e-7
+
+
+@pytest.mark.parametrize("case", ["stress ramp, Yurakucho, constant p' = 26.5 Pa", "stepped creep, Yurakucho, 5 kPa, three steps", "cyclic, stress rate, Miho, 50 kPa"])
+def test_stepped_stages_meet_the_presets_bounds_on_every_sample(case):
+    # Against the independent reference (rtol 1e-12) on every shared sample, interpolated ones included:
+    # the presets table's bounds (fast 1.2e-5, default 2.2e-8) hold for every stepped stage kind.
+    from helpers import STEPPED_CASES, sample_error, stepped_protocol
+
+    import triaxlab
+
+    text = stepped_protocol(STEPPED_CASES[case])
+    ref = triaxlab.run(text, accuracy="reference")
+    assert sample_error(triaxlab.run(text, accuracy="fast"), ref) <= 1.2e-5
+    assert sample_error(triaxlab.run(text, accuracy="default"), ref) <= 2.2e-8
