@@ -319,3 +319,19 @@ def test_names_along_x_are_drawn_not_lost(tmp_path):
     line = ax.get_lines()[0]
     assert np.all(np.isfinite(line.get_ydata())) and len(line.get_xdata()) == 2
     assert [t.get_text() for t in ax.get_xticklabels()] == ["miho", "toyoura"]
+
+
+def test_a_protocol_of_hundreds_of_stages_sweeps(tmp_path):
+    # 2 + 2 x 190 stages: past the ~370 at which the index's scale could not hold its references.
+    base = (
+        "triaxlab: 1\nmaterial: miho\ninitial: {cell_pressure: 50 kPa}\nstages:\n"
+        "  - strain_rate: {rate: 1 %/min, until: {q: 60 kPa}}\n"
+        "  - cyclic: {cycles: 190, rate: 1 %/min, between: {q: [40 kPa, 90 kPa]}}\n"
+    )
+    write_study(tmp_path, "    initial.cell_pressure: [50 kPa]\n", base=base)
+    out = run_sweep(tmp_path, "r")
+    assert [r["status"] for r in rows(out / "index.csv")] == ["ok"]
+    # Chunks no larger than the study: one case writes megabytes, not the 127 MB of 4,096-row blocks.
+    assert (out / "index.h5").stat().st_size < 20e6 and (out / "study.h5").stat().st_size < 20e6
+    with h5py.File(out / "index.h5") as f:
+        assert f["q_jump_200"].shape == (1,) and f["q_jump_200"].attrs["quantity"] == "ratio"

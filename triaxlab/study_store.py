@@ -168,6 +168,11 @@ def _read_stored(path: Path) -> StoredFile | None:
         return None
 
 
+#: HDF5 format from 1.8 on: attributes past 64 KiB are stored densely, so a scale attached to thousands of columns
+#: (a protocol of hundreds of stages) does not overflow its reference list
+LIBVER = ("v108", "latest")
+
+
 class ColumnWriter:
     """Per-case columns appended a block of rows at a time (numbers as float, the rest as text), so that
     writing the index of 100,000 cases holds one block, not the study.
@@ -178,18 +183,21 @@ class ColumnWriter:
 
     BLOCK = 4096
 
-    def __init__(self, f, columns: list[str], numeric: set[str], also: tuple = ()):
+    def __init__(self, f, columns: list[str], numeric: set[str], also: tuple = (), expected: int | None = None):
         import h5py
 
         self.columns, self.numeric = columns, numeric
         text = h5py.string_dtype("utf-8")
+        # Chunks no larger than the study: a few cases of a protocol with hundreds of stages (thousands of
+        # columns) must not each fill a block of 4,096 rows.
+        chunk = max(1, min(self.BLOCK, expected if expected else self.BLOCK))
         self.rows: list[dict[str, Any]] = []
         self.n = 0
         self.files: list[dict[str, Any]] = []  # per file: column -> dataset
         for target, names in ((f, columns), *also):
             self.files.append(
                 {
-                    c: target.create_dataset(c, shape=(0,), maxshape=(None,), chunks=(self.BLOCK,), dtype="f8" if c in numeric else text)
+                    c: target.create_dataset(c, shape=(0,), maxshape=(None,), chunks=(chunk,), dtype="f8" if c in numeric else text)
                     for c in names
                 }
             )
@@ -233,6 +241,7 @@ def link(
     attrs: dict[str, Any],
     sink=None,
     index=None,
+    expected: int | None = None,
 ) -> tuple[Path, set[str]]:
     """Write study.h5 from the rows in case order (each row's `file` names the shard that holds its case);
     `sink`, if given, receives each row as written (its `file` empty where no shard holds the case), and
@@ -253,9 +262,9 @@ def link(
     used: set[str] = set()
     n_samples = 0
     with atomic_output(dest, overwrite=True) as tmp:
-        with h5py.File(tmp, "w", rdcc_nbytes=CHUNK_CACHE) as out:
+        with h5py.File(tmp, "w", rdcc_nbytes=CHUNK_CACHE, libver=LIBVER) as out:
             also = ((index, columns),) if index is not None else ()
-            table = ColumnWriter(out, ["case"] + [c for c in columns if c != "case"] + ["row_size"], numeric | {"case", "row_size"}, also)
+            table = ColumnWriter(out, ["case"] + [c for c in columns if c != "case"] + ["row_size"], numeric | {"case", "row_size"}, also, expected)
             for row in rows:
                 name, number = row.get("file", ""), int(row["case"])
                 size = 0

@@ -459,7 +459,7 @@ def _finish(partial: Path, index_csv: Path, outdir: Path, columns: list[str], st
     try:
         # One pass over the journal: each row goes to the study file and to the index as it is read.
         with _IndexWriter(index_csv, index_h5, columns, study) as index:
-            _, used = link(outdir, sorted_rows(partial, columns), columns, numeric, attrs, sink=index.add, index=index.f)
+            _, used = link(outdir, sorted_rows(partial, columns), columns, numeric, attrs, sink=index.add, index=index.f, expected=study.size)
     except OSError as exc:
         from .errors import output_error
 
@@ -647,14 +647,14 @@ class _IndexWriter:
 
         import h5py
 
-        from .study_store import CHUNK_CACHE
+        from .study_store import CHUNK_CACHE, LIBVER
 
         index_csv, index_h5 = self.paths
         self.stack = contextlib.ExitStack()
         # Entered in this order, renamed in the reverse: index.h5 first, then index.csv (which marks a finished study).
         tmp_csv = self.stack.enter_context(atomic_output(index_csv, overwrite=True))
         tmp_h5 = self.stack.enter_context(atomic_output(index_h5, overwrite=True))
-        self.f = self.stack.enter_context(h5py.File(tmp_h5, "w", rdcc_nbytes=CHUNK_CACHE))
+        self.f = self.stack.enter_context(h5py.File(tmp_h5, "w", rdcc_nbytes=CHUNK_CACHE, libver=LIBVER))
         fh = self.stack.enter_context(open(tmp_csv, "w", newline=""))
         self.writer = csv.writer(fh)
         self.writer.writerow(self.columns)
