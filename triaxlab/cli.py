@@ -469,7 +469,7 @@ def reproduce(
                 _echo(f"  wrote {path}")
         for c in rep.claims + (rep.pinned if check else []):
             mark = "ok  " if c.ok else "FAIL"
-            note = "" if c.expected else "  (the paper says so; the model does not, as expected)"
+            note = "" if c.expected else f"  (the paper says so; here it does not, as expected{': ' + c.why if c.why else ''})"
             _echo(f"  [{mark}] {'holds' if c.holds else 'does not hold'}: {c.statement}: {c.measured}{note}")
         failed += 0 if rep.ok else 1
     if check and failed:

@@ -21,6 +21,7 @@ class Claim:
     holds: bool
     expected: bool = True  # False: the paper says it, the model with Table 1 as printed does not do it
     subject: str = ""  # what the check is about (a pinned curve's protocol), where it names one
+    why: str = ""  # where an expected failure comes from: the model, or the check's own assumption
 
     @property
     def ok(self) -> bool:
@@ -77,6 +78,8 @@ def claims_fig3(runs: dict[str, Run]) -> list[Claim]:
             "end rates " + ", ".join(f"{x:.1e}" for x in end_rates) + " 1/s",
             bool(max(end_rates) < 1e-8),
             expected=False,
+            why="from the assumed load sequence: the paper gives no step sizes; the seven 8 kPa steps assumed here (up to "
+            "92 % of the capacity) make the last one too close to failure to settle in 300 s (1.2e-7 1/s at its end)",
         ),
     ]
 
@@ -126,6 +129,8 @@ def claims_fig4(runs: dict[str, Run]) -> list[Claim]:
             f"q^v/q^s_c at 1e-4 1/s: {lab_text}",
             bool(at_1e4.max() < NEGLIGIBLE),
             expected=False,
+            why="from the 1 % threshold this check takes for 'negligible' (the paper gives none): at 1e-4 1/s the "
+            "model's viscous part is 0.4 to 1.7 %",
         ),
         Claim(
             f"Fig. 4: at p' ≤ 0.5 kPa the viscous part reaches {NEGLIGIBLE * 100:g} % at rates 10x or more below the laboratory threshold",
@@ -138,6 +143,8 @@ def claims_fig4(runs: dict[str, Run]) -> list[Claim]:
             f"I = {I_lab:.2g} at 1e-5 1/s and 100 kPa",
             1e-9 <= I_lab <= 1e-7,
             expected=False,
+            why="from the pressure unit of Eq. (4): with p' in kPa (the reading the material files document) I is "
+            "sqrt(1000) larger, about 1.2e-8, as the text says",
         ),
     ]
 
@@ -173,6 +180,8 @@ def claims_fig6a(runs: dict[str, Run]) -> list[Claim]:
             f"({(ten[-1] / ten[0] - 1) * 100:+.0f} %); within the first jump's stage the excess goes from {start / 1e3:.3g} to {end / 1e3:.3g} kPa",
             abs(ten[-1] / ten[0] - 1) <= NO_DECAY,
             expected=False,
+            why="from the model: q^v is bounded by the viscous capacity sqrt(3) p' (mu1 - mu_m), which shrinks as loading "
+            "mobilises friction, so a later jump is smaller",
         ),
         Claim("Fig. 6a: q^v decays during the one-hour creep", f"q^v from {qv[0] / 1e3:.3g} to {qv[-1] / 1e3:.2g} kPa", qv[-1] < 0.01 * qv[0]),
         Claim("Fig. 6a: εa approaches the reference curve during the creep", f"(q − q^s)/q at the end {abs(qv[-1] / q[-1]):.1e}", abs(qv[-1] / q[-1]) < 1e-3),
@@ -229,9 +238,30 @@ def claims_fig7a(runs: dict[str, Run]) -> list[Claim]:
     ]
 
 
+#: creep strains within this of each other count as the same
+SAME_STRAIN = 0.05
+
+
+def _creep_strain(run: Run) -> float:
+    r = run.result
+    sel = r["stage"] == 1
+    e = r["axial_strain"][sel]
+    return float(e[-1] - e[0])
+
+
 def claims_fig7b(runs: dict[str, Run]) -> list[Claim]:
     t = {k: _t50(v) for k, v in runs.items()}
+    de = {k: _creep_strain(v) for k, v in runs.items()}
     return [
+        Claim(
+            f"Fig. 7b: the creep strain after the step differs with p' (Miho 500 vs 50 kPa, by more than {SAME_STRAIN * 100:g} %), "
+            "as the paper's curves do in size, not only in time",
+            f"Δεa {de['fig7b_miho_500kPa'] * 100:.3g} % at 500 kPa, {de['fig7b_miho_50kPa'] * 100:.3g} % at 50 kPa",
+            abs(de["fig7b_miho_50kPa"] / de["fig7b_miho_500kPa"] - 1) > SAME_STRAIN,
+            expected=False,
+            why="from the model: a step to the same share of the quasi-static capacity ends on the same strain at any "
+            "p'; only the time scale moves with p' (the two checks below)",
+        ),
         Claim(
             "Fig. 7b: Miho, creep after a stress step slows as p' falls (t50 of the creep strain, 500 -> 50 kPa)",
             f"{t['fig7b_miho_500kPa']:.3g} s -> {t['fig7b_miho_50kPa']:.3g} s",
