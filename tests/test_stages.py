@@ -477,3 +477,22 @@ def test_a_ramp_met_at_its_start_with_a_longest_sample_spacing(law):
     r = triaxlab.run(make_protocol(text))
     assert r.complete and [s.reason for s in r.stages] == ["until: q"] * 3
     assert r.stages[2].end_time == r.stages[1].end_time == r.stages[0].end_time
+
+
+def test_a_cyclic_stage_takes_a_displacement_rate_with_a_specimen():
+    head = "triaxlab: 1\nmaterial: miho\n{specimen}initial: {{cell_pressure: 50 kPa}}\nstages:\n"
+    body = "  - strain_rate: {rate: 0.1 mm/min, until: {q: 60 kPa}}\n  - cyclic: {cycles: 1, rate: 0.1 mm/min, between: {q: [40 kPa, 90 kPa]}}\n"
+    proto = make_protocol(head.format(specimen="specimen: {height: 76 mm, diameter: 38 mm}\n") + body)
+    legs = [s for s in proto.stages if s.cycle]
+    assert [s.rate for s in legs] == pytest.approx([0.1e-3 / 60 / 0.076, -0.1e-3 / 60 / 0.076])
+    with pytest.raises(triaxlab.InputError, match="needs the specimen's height"):
+        make_protocol(head.format(specimen="") + body)
+
+
+def test_a_consolidation_detour_the_model_cannot_remember_is_noted():
+    proto = make_protocol(
+        "triaxlab: 1\nmaterial: miho\ninitial: {cell_pressure: 20 kPa}\nstages:\n"
+        "  - consolidate: {to: 200 kPa}\n  - consolidate: {to: 100 kPa}\n"
+        "  - strain_rate: {rate: 0.1 %/min, until: {axial_strain: 1 %}}\n"
+    )
+    assert any("20 kPa -> 200 kPa -> 100 kPa" in w and "no memory" in w for w in proto.warnings), proto.warnings

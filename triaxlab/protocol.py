@@ -281,6 +281,15 @@ def _implausible(confining: float, stages: tuple[Stage, ...]) -> tuple[str, ...]
         out.append(f"initial: the confining pressure {confining:g} Pa lies outside 1 Pa to 100 MPa; check its unit")
     for stage in stages:
         out.extend(stage.spec.implausible(stage))
+    levels = [confining] + [s.q for s in stages if s.kind == "consolidate"]
+    if len(levels) > 2 and max(levels) > levels[-1]:
+        # 20 -> 200 -> 100 kPa: the model keeps no memory of the largest pressure (no volume change, no
+        # over-consolidation), so the detour changes nothing the shear sees.
+        path = " -> ".join(f"{p / 1e3:g} kPa" for p in levels)
+        out.append(
+            f"consolidation {path}: the model keeps no memory of the largest pressure (no volumetric strain, no "
+            f"over-consolidation), so the shear starts as from {levels[-1] / 1e3:g} kPa alone"
+        )
     # One line per kind of slip is enough for a protocol of many repeated stages.
     return tuple(dict.fromkeys(out))
 

@@ -262,6 +262,19 @@ def _plausible_pressure(value: float) -> bool:
     return PRESSURE_PLAUSIBLE[0] <= abs(value) <= PRESSURE_PLAUSIBLE[1]
 
 
+def axial_strain_rate(check: Checker, kind: str, value: Any, where: tuple) -> float:
+    """An axial strain rate (1/s) from a strain rate (%/min) or a displacement rate (mm/min, as a load frame is
+    set: the axial strain rate is v / H0, which needs the specimen's height)."""
+    if _is_velocity(value):
+        if check.specimen_height is None:
+            raise check.error("a rate in mm/min needs the specimen's height: add specimen: {height: 100 mm, diameter: 50 mm}", where)
+        rate = check.quantity(value, units.VELOCITY, where, nonzero=True) / check.specimen_height
+    else:
+        rate = check.quantity(value, units.RATE, where, nonzero=True)
+    check.in_range(kind, rate, value, where)
+    return rate
+
+
 def _rate(check: Checker, kind: str, body: dict, where: tuple, dim: units.Dimension, example: str) -> float:
     if "rate" not in body:
         raise check.error(f"missing required key 'rate' (for example rate: {example})", where)
@@ -305,12 +318,7 @@ class StrainRate(StageKind):
     @classmethod
     def fields(cls, check, body, where):
         if "rate" in body and _is_velocity(body["rate"]):
-            # A displacement rate (mm/min), as a load frame is set: axial strain rate = v / H0.
-            if check.specimen_height is None:
-                raise check.error("a rate in mm/min needs the specimen's height: add specimen: {height: 100 mm, diameter: 50 mm}", where + ("rate",))
-            rate = check.quantity(body["rate"], units.VELOCITY, where + ("rate",), nonzero=True) / check.specimen_height
-            check.in_range(cls.name, rate, body["rate"], where + ("rate",))
-            return {"rate": rate}
+            return {"rate": axial_strain_rate(check, cls.name, body["rate"], where + ("rate",))}
         return {"rate": _rate(check, cls.name, body, where, units.RATE, "0.0625 %/min")}
 
     @classmethod
@@ -469,9 +477,11 @@ class Cyclic(Composition):
             check.in_range("duration", duration, body["hold"], where + ("hold",))
             legs = [dict(kind="creep", q=high, duration=duration), dict(kind="creep", q=low, duration=duration)]
         else:
-            dim = units.RATE if leg == "strain_rate" else units.PRESSURE_RATE
-            rate = abs(check.quantity(body[drive], dim, where + (drive,), nonzero=True))
-            check.in_range(leg, rate, body[drive], where + (drive,))
+            if leg == "strain_rate":
+                rate = abs(axial_strain_rate(check, leg, body[drive], where + (drive,)))  # %/min, or mm/min with a specimen
+            else:
+                rate = abs(check.quantity(body[drive], units.PRESSURE_RATE, where + (drive,), nonzero=True))
+                check.in_range(leg, rate, body[drive], where + (drive,))
             legs = [dict(kind=leg, rate=rate, until=(Condition(on, high),)), dict(kind=leg, rate=-rate, until=(Condition(on, low),))]
         origins = check.origins(where)
         label = format_path(where[:-1])
