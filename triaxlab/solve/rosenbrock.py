@@ -173,7 +173,8 @@ class Rosenbrock4:
                     raise StepFailure
                 t_new = t_max if last else t + h
                 f_new = self._f(t_new, y_new)
-                if t_new >= upcoming:
+                inside = sample_times(t, t_new) if t_new >= upcoming else []
+                if inside and inside[0] < t_new:
                     # Samples inside the step are read off its cubic Hermite interpolant, whose error the step's own
                     # estimate does not see: its defect at the midpoint (the interpolant's slope against the rate
                     # there) bounds it, and a step whose samples would miss the tolerance is retried smaller.
@@ -200,7 +201,7 @@ class Rosenbrock4:
                 self._finish(sol, steps)
                 return sol
             if t_new >= upcoming:
-                self._emit(sol, sample_times(t, t_new), t, y, f, t_new, y_new, f_new, exclude_end=t_new >= t_max)
+                self._emit(sol, inside, t, y, f, t_new, y_new, f_new, exclude_end=t_new >= t_max)
                 if next_sample is not None:
                     upcoming = next_sample(t_new)
             t, y, f = t_new, y_new, f_new
