@@ -83,3 +83,21 @@ def test_every_pool_worker_is_deaf_to_ctrl_c_and_follows_its_parent():
     with worker_pool(1) as pool:
         assert pool.submit(_handler, _signal.SIGINT).result(timeout=60) == _signal.SIG_IGN
         assert pool.submit(_handler, _signal.SIGTERM).result(timeout=60) == _signal.SIG_DFL
+
+
+def test_a_signal_after_a_fit_is_written_says_so(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from triaxlab import cli
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_echo", interrupted)  # the signal lands while the summary is printed
+    out = tmp_path / "fit"
+    res = CliRunner().invoke(cli.app, ["fit", str(root / "examples" / "dobrany" / "dobrany_fit.yaml"), "-o", str(out), "--starts", "2"])
+    assert res.exit_code == 130
+    assert f"interrupted after writing {out}" in res.output and "Traceback" not in res.output
+    assert (out / "fit.json").exists() and (out / "material.yaml").exists()

@@ -302,6 +302,8 @@ def fit(
     started = time.perf_counter()
 
     progress = _Messages(not quiet and not json_out)
+    written: list[Path] = []
+    before = None
     with _Signals():
         try:
             from .calibration import fit as run_fit
@@ -324,26 +326,39 @@ def fit(
             result = run_fit(spec, progress=progress, workers=workers, sample=sample, steps=steps, walkers=walkers)
             checkpoint()
             progress.close()
+            before = _identity(output)
             try:
                 files = write_fit_folder(result, output, overwrite=overwrite, plot=plot, fmt=fmt)
             except OSError as exc:
                 from .errors import output_error
 
                 raise output_error(exc, output) from None
+            written.append(output)
+            checkpoint()
+            # The summary is printed with the handlers still in place: a signal now still says what was written.
+            if json_out:
+                _echo(report_json(result), nl=False)
+            elif not quiet:
+                for line in result.summary_lines():
+                    _echo(line)
+                for f in files:
+                    _echo(f"wrote: {f}")
+                _echo(f"the whole command, files and pictures included: {time.perf_counter() - started:.2f} s")
+            checkpoint()
         except InputError as exc:
             progress.close()
             _fail(exc, debug)
         except (KeyboardInterrupt, Terminated) as exc:
             progress.close()
+            now = _identity(output)
+            if before is not None and not written and now and now != before:
+                written.append(output)  # the signal landed after the folder was put in place, before it was noted
+            if written:
+                _signalled(exc, f" after writing {output} (the fit's whole folder)")
             _signalled(exc, f": {output} was not written")
-    if json_out:
-        _echo(report_json(result), nl=False)
-    elif not quiet:
-        for line in result.summary_lines():
-            _echo(line)
-        for f in files:
-            _echo(f"wrote: {f}")
-        _echo(f"the whole command, files and pictures included: {time.perf_counter() - started:.2f} s")
+    if _received:
+        # A signal whose exception was lost (raised inside a callback): never exit 0 after it.
+        _signalled(KeyboardInterrupt() if _received[0] == signal.SIGINT else Terminated(), f" after writing {output}" if written else f": {output} was not written")
 
 
 @app.command()
