@@ -8,7 +8,7 @@ import tempfile
 from pathlib import Path
 
 from ..atomic import current_umask
-from ..jsonout import dumps
+from ..jsonout import dumps, plain
 from ..portable import portable_tree
 from ..errors import InputError
 from .report import FitResult, material_mapping
@@ -124,16 +124,5 @@ def material_yaml(result: FitResult, folder: Path | None = None) -> str:
         "# density as `material: {base: path/to/material.yaml, void_ratio: 0.55}`.\n"
     )
     mapping = material_mapping(result.material)
-    body = yaml.safe_dump(_plain(portable_tree(mapping, folder) if folder is not None else mapping), sort_keys=False, allow_unicode=True, width=100)
+    body = yaml.safe_dump(plain(portable_tree(mapping, folder) if folder is not None else mapping), sort_keys=False, allow_unicode=True, width=100)
     return head + body
-
-
-def _plain(value):
-    """numpy scalars and tuples as plain YAML types."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
-        return _plain(value.tolist())
-    return value
