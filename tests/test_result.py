@@ -117,9 +117,12 @@ def test_provenance_built_when_read_is_the_runs_own(tmp_path, monkeypatch):
     Clock.now_is = datetime.datetime(2031, 1, 1, tzinfo=datetime.timezone.utc)  # read a year later
     path = result.write_hdf5(tmp_path / "r.h5")
     assert result.attrs["created"] == "2030-01-02T03:04:05+00:00"
+    from triaxlab.portable import portable_attributes
+
     with h5py.File(path) as f:
         assert f.attrs["created"] == "2030-01-02T03:04:05+00:00"
-        for key, value in result.attrs.items():
+        # The file holds the run's provenance, its paths relative to the file.
+        for key, value in portable_attributes(result.attrs, tmp_path).items():
             assert f.attrs[key] == value, key
     result.attrs = {"name": "renamed"}  # attrs are still set as a plain dict
     assert result.attrs == {"name": "renamed"}
