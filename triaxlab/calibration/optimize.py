@@ -46,16 +46,38 @@ class Optimum:
 
 
 def candidates(spec: FitSpec) -> np.ndarray:
-    """Scrambled Sobol points in [0, 1]^n (the user's start first, when one is given)."""
-    from scipy.stats import qmc
+    """Randomly shifted Halton points in [0, 1]^n (the user's start first, when one is given).
 
+    Halton's sequence is written here rather than taken from scipy.stats.qmc: importing scipy.stats
+    costs a fit's process about a second before its first run, more than a whole fit of a few tests.
+    """
     n = len(spec.parameters)
     count = spec.options.starts
-    points = qmc.Sobol(n, scramble=True, seed=spec.options.seed).random_base2(max(0, math.ceil(math.log2(max(count, 1)))))[:count]
+    points = halton(count, n, spec.options.seed)
     if any(p.start is not None for p in spec.parameters):
         user = np.array([p.to_unit(p.start) if p.start is not None else 0.5 for p in spec.parameters])
         points = np.vstack([user, points])[:count] if count > 1 else user[None, :]
     return points
+
+
+_PRIMES = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53, 59, 61, 67, 71, 73, 79, 83, 89, 97, 101, 103, 107, 109, 113)
+
+
+def halton(count: int, dims: int, seed: int) -> np.ndarray:
+    """`count` points of Halton's sequence in `dims` dimensions (one prime base each, the first point skipped),
+    shifted by a seeded random vector modulo 1 (Cranley-Patterson): low discrepancy, and reproducible."""
+    if dims > len(_PRIMES):
+        return np.random.default_rng(seed).random((count, dims))
+    index = np.arange(1, count + 1)
+    out = np.empty((count, dims))
+    for d in range(dims):
+        base, k, value, scale = _PRIMES[d], index.copy(), np.zeros(count), 1.0
+        while np.any(k > 0):
+            scale /= base
+            value += scale * (k % base)
+            k //= base
+        out[:, d] = value
+    return (out + np.random.default_rng(seed).random(dims)) % 1.0
 
 
 #: starts screened together: large enough to amortise each stage's evaluation, small enough for steady progress
