@@ -101,3 +101,21 @@ def test_a_signal_after_a_fit_is_written_says_so(tmp_path, monkeypatch):
     assert res.exit_code == 130
     assert f"interrupted after writing {out}" in res.output and "Traceback" not in res.output
     assert (out / "fit.json").exists() and (out / "material.yaml").exists()
+
+
+def test_out_of_memory_is_one_line_and_its_own_exit_code(monkeypatch, capsys):
+    import sys
+
+    from triaxlab import cli
+    from triaxlab.errors import EXIT_OUT_OF_MEMORY
+
+    def exhausted():
+        raise MemoryError
+
+    monkeypatch.setattr(cli, "app", exhausted)
+    monkeypatch.setattr(sys, "argv", ["triaxlab", "run", "p.yaml"])
+    with pytest.raises(SystemExit) as info:
+        cli.main()
+    assert info.value.code == EXIT_OUT_OF_MEMORY == 6
+    err = capsys.readouterr().err
+    assert err.startswith("error: out of memory") and err.count("\n") == 1 and "internal error" not in err

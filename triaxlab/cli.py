@@ -643,6 +643,10 @@ def _exit_at_once(signum, frame):
 
 
 def main() -> None:
+    # One BLAS thread unless the user asks for more: triaxlab's arrays are worked elementwise, and each OpenBLAS
+    # thread reserves its own buffer at start, which under a memory limit ends the process with no message.
+    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
+        os.environ.setdefault(name, "1")
     # Past a file-size limit (ulimit -f) a write must fail with an error we can report, not kill the process.
     if hasattr(signal, "SIGXFSZ"):
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
@@ -655,6 +659,18 @@ def main() -> None:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # Python's own flush at exit must not fail again
         sys.exit(0)
+    except MemoryError:
+        # Not a fault of the program nor of the input: the machine (or the process's limit) has no more memory.
+        from .errors import EXIT_OUT_OF_MEMORY
+
+        if "--debug" in sys.argv[1:]:
+            raise
+        typer.echo(
+            "error: out of memory; nothing half-written is left in place. Free memory, raise the process's memory "
+            "limit, or make the run smaller (fewer samples: output.max_interval, a shorter protocol)",
+            err=True,
+        )
+        sys.exit(EXIT_OUT_OF_MEMORY)
     except Exception as exc:
         # A fault of the program, not of the input: one line, and the traceback only when asked for.
         if "--debug" in sys.argv[1:]:

@@ -11,6 +11,8 @@ EXIT_MODEL_LIMIT = 3
 EXIT_CASES_FAILED = 4
 #: the output could not be written: the disk is full, a file-size limit, an I/O error
 EXIT_OUTPUT_ERROR = 5
+#: the machine ran out of memory (or the process's memory limit was reached)
+EXIT_OUT_OF_MEMORY = 6
 EXIT_SIGINT = 130
 EXIT_SIGTERM = 143
 
