@@ -8,13 +8,16 @@ Units come from the header or from the column map, never from a guess.
 
 from __future__ import annotations
 
+import array
 import csv
 import difflib
+import io
+import itertools
 import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -41,6 +44,8 @@ QUANTITY_ALIASES = {"deviatoric_stress": "q", "deviator_stress": "q", "radial_pr
 _FRACTION_UNITS = {"-", "1", ""}
 _BRACKETS = re.compile(r"[\[(]([^\])]*)[\])]")
 MAX_BYTES = 256 * 2**20
+#: rows looked at together when looking for the header (metadata blocks are shorter)
+HEADER_WINDOW = 200
 
 
 @dataclass(frozen=True)
@@ -170,8 +175,16 @@ def read_lab_data(
     path = Path(path)
     shown = str(path)
     text = _read_text(path, shown)
-    rows = _rows(text, shown)
-    header_at = _find_header(rows)
+    stream = _rows(text, shown)
+    # Rows are read until the header and the row after it are found; the data rows then stream on.
+    rows: list[tuple[int, list[str]]] = []
+    header_at = None
+    for row in stream:
+        rows.append(row)
+        header_at = _find_header(rows[-HEADER_WINDOW:])
+        if header_at is not None:
+            header_at += max(0, len(rows) - HEADER_WINDOW)
+            break
     if header_at is None:
         raise InputError(
             "no header row followed by numeric rows found; the file needs one header row naming the columns "
@@ -180,13 +193,16 @@ def read_lab_data(
         )
     metadata = _metadata(rows[:header_at])
     header_line, header = rows[header_at]
-    data_rows = rows[header_at + 1 :]
+    data_rows = itertools.chain(rows[header_at + 1 :], stream)
     picked = _pick_columns(header, columns or {}, required, shown, header_line, syntax)
 
     # European exports: fields separated by ';' and decimal commas ("0,25").
-    decimal_comma = _delimiter(text) == ";" and any("," in f for _, row in data_rows[:20] for f in row)
-    values: dict[str, list[float]] = {q: [] for q in picked}
-    lines: list[int] = []
+    first = list(itertools.islice(data_rows, 20))
+    data_rows = itertools.chain(first, data_rows)
+    decimal_comma = _delimiter(text) == ";" and any("," in f for _, row in first for f in row)
+    # Typed arrays, not lists of Python floats: a reading costs its 8 bytes, not a boxed number and a pointer.
+    values: dict[str, array.array] = {q: array.array("d") for q in picked}
+    lines = array.array("q")
     skipped: list[int] = []
     for line, fields_ in data_rows:
         if len(fields_) < len(header):
@@ -218,8 +234,8 @@ def read_lab_data(
         lines.append(line)
     if not lines:
         raise InputError("has a header but no complete data rows", file=shown, line=header_line)
-    arrays = {q: np.asarray(v) for q, v in values.items()}
-    lines_arr = np.asarray(lines)
+    arrays = {q: np.frombuffer(v, dtype=float).copy() for q, v in values.items()}
+    lines_arr = np.frombuffer(lines, dtype=np.int64).copy()
     if "time" in arrays:
         back = np.nonzero(np.diff(arrays["time"]) < 0)[0]
         if back.size:
@@ -268,25 +284,22 @@ def _header_guess(lines: list[str]) -> int:
     return 0
 
 
-def _rows(text: str, shown: str = "<data>") -> list[tuple[int, list[str]]]:
-    lines = text.splitlines()
+def _rows(text: str, shown: str = "<data>") -> Iterator[tuple[int, list[str]]]:
+    """The file's rows that hold something, with their line numbers, one at a time: a file of millions of
+    readings is never held as lists of fields (its numbers are what is kept)."""
     delimiter = _delimiter(text)
-    out = []
-    reader = csv.reader(lines, delimiter=delimiter)
-    number = 0
+    reader = csv.reader(io.StringIO(text, newline=""), delimiter=delimiter)
     while True:
         try:
             fields_ = next(reader)
         except StopIteration:
-            break
+            return
         except csv.Error as exc:
             # A field past the reader's limit (131,072 characters), a stray NUL: the file's fault, named by its line.
             raise InputError(f"cannot be read as CSV ({exc}); a lab export has short numeric fields: check the file", file=shown, line=reader.line_num) from None
-        number = reader.line_num
         if not fields_ or fields_[0].lstrip().startswith("#") or not any(f.strip() for f in fields_):
             continue
-        out.append((number, fields_))
-    return out
+        yield reader.line_num, fields_
 
 
 def _is_number(text: str) -> bool:
