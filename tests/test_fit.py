@@ -387,3 +387,24 @@ def test_summary_gives_every_figure_of_a_parameter_its_unit():
     assert "  gamma_r1   = 23.63 % +/- 4.49 %, 95 % interval [16.23 %, 34.41 %]" in lines
     assert "  M          = 1.98 +/- 0.004, 95 % interval [1.975, 1.99]  (at a bound)" in lines
     assert "  d50        = 0.45 mm: NOT DETERMINED by these tests (any value in [0.1 mm, 1 mm] fits within the noise)" in lines
+
+
+def test_lab_data_is_read_in_bounded_memory(tmp_path):
+    # Python's own allocations, measured the same on every machine: the rows are never held as lists of
+    # fields (that took 23x the file's size), so a file at the size limit fits a small machine.
+    import tracemalloc
+
+    n = 100_000
+    t = np.arange(n, dtype=float)
+    path = tmp_path / "big.csv"
+    with open(path, "w") as fh:
+        fh.write("Time (s),Axial Strain (%),Deviator Stress (kPa)\n")
+        np.savetxt(fh, np.column_stack([t, t * 1e-6, 50 + t * 1e-3]), delimiter=",", fmt="%.10g")
+    tracemalloc.start()
+    try:
+        data = read_lab_data(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert data.size == n and data["q"][-1] == pytest.approx((50 + (n - 1) * 1e-3) * 1e3)
+    assert peak < 12 * path.stat().st_size, peak / path.stat().st_size
