@@ -315,3 +315,29 @@ def test_a_link_in_place_of_the_lock_or_journal_is_refused_and_its_target_untouc
         assert res.exit_code == 2, res.output
         assert "symbolic link" in res.output and "Traceback" not in res.output
         assert victim.read_text() == "years of work"
+
+
+def test_a_full_disk_while_the_index_is_written_keeps_every_case_and_resumes(tmp_path, monkeypatch):
+    from helpers import write_study as write_study_in
+    from typer.testing import CliRunner
+
+    from triaxlab import study_store
+    from triaxlab.cli import app
+
+    base = "triaxlab: 1\nmaterial: yurakucho\ninitial: {cell_pressure: 10 kPa}\nstages:\n  - creep: {q: 10 kPa, duration: 300 s}\n"
+    study = write_study_in(tmp_path, "    initial.cell_pressure: [5 kPa, 10 kPa]\n", base, "")
+    out = tmp_path / "out"
+    real = study_store.link
+
+    def full(*args, **kwargs):
+        # What HDF5 raises through h5py when the disk fills: a RuntimeError with the errno in its text.
+        raise RuntimeError("Can't decrement id ref count (file write failed: errno = 28, error message = 'No space left on device')")
+
+    monkeypatch.setattr(study_store, "link", full)
+    res = CliRunner().invoke(app, ["sweep", str(study), "-o", str(out)])
+    assert res.exit_code == 5, res.output
+    assert "No space left on device" in res.output and "--resume" in res.output and "internal error" not in res.output
+    assert (out / "index.partial.csv").exists() and not (out / "index.csv").exists()
+    monkeypatch.setattr(study_store, "link", real)
+    res = CliRunner().invoke(app, ["sweep", str(study), "-o", str(out), "--resume"])
+    assert res.exit_code == 0 and "2 cases, 0 run, 2 already done" in res.output, res.output

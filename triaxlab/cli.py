@@ -654,6 +654,16 @@ def main() -> None:
         signal.signal(sig, _exit_at_once)
     try:
         app()
+    except SystemExit as exc:
+        from .errors import EXIT_OUTPUT_ERROR
+
+        if exc.code == EXIT_OUTPUT_ERROR:
+            # A full disk can leave HDF5's handles in a state the interpreter's own teardown crashes on (a
+            # segfault after the message): what could be written is written and closed, so leave at once.
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(EXIT_OUTPUT_ERROR)
+        raise
     except BrokenPipeError:
         # The reader closed the pipe (`triaxlab fit ... | head`): not a fault; what was written stays written.
         devnull = os.open(os.devnull, os.O_WRONLY)

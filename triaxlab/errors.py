@@ -79,6 +79,20 @@ class OutputError(InputError):
     exit_code = EXIT_OUTPUT_ERROR
 
 
+def storage_errno(exc: BaseException) -> int | None:
+    """The errno of a write that failed for want of space (ENOSPC, EFBIG, EDQUOT), where `exc` is one: an OSError,
+    or the RuntimeError that HDF5 raises through h5py with the errno only in its text."""
+    import re
+
+    if isinstance(exc, OSError) and exc.errno in OUTPUT_FULL:
+        return exc.errno
+    if isinstance(exc, (OSError, RuntimeError)):
+        m = re.search(r"errno = (\d+)", str(exc))
+        if m and int(m.group(1)) in OUTPUT_FULL:
+            return int(m.group(1))
+    return None
+
+
 def output_error(exc: OSError, dest) -> OutputError:
     """An OSError met while writing dest, said plainly."""
     reason = exc.strerror or str(exc)

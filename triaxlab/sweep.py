@@ -460,10 +460,20 @@ def _finish(partial: Path, index_csv: Path, outdir: Path, columns: list[str], st
         # One pass over the journal: each row goes to the study file and to the index as it is read.
         with _IndexWriter(index_csv, index_h5, columns, study) as index:
             _, used = link(outdir, sorted_rows(partial, columns), columns, numeric, attrs, sink=index.add, index=index.f, expected=study.size)
-    except OSError as exc:
-        from .errors import output_error
+    except (OSError, RuntimeError) as exc:
+        from .errors import OUTPUT_FULL, OutputError, output_error, storage_errno
 
-        raise output_error(exc, outdir) from None
+        code = storage_errno(exc)
+        if code is not None:
+            # The journal and every finished case's shard are kept: --resume writes the index once space is back.
+            raise OutputError(
+                f"could not write the study's index: {os.strerror(code)}; every finished case is kept "
+                "(its journal and shards): free space and continue with --resume",
+                file=str(outdir),
+            ) from None
+        if isinstance(exc, OSError):
+            raise output_error(exc, outdir) from None
+        raise
     os.unlink(partial)
     remove_shards(outdir, keep=used)
     return index_h5
