@@ -291,7 +291,7 @@ def fit(
     json_out: bool = typer.Option(False, "--json", help="Print fit.json instead of the summary."),
     workers: int = typer.Option(1, "--workers", help="Processes for the refinements of different starts."),
     sample: bool = typer.Option(False, "--sample", help="Also sample the posterior (Bayesian route; needs the extra triaxlab[bayes]): posterior.h5."),
-    steps: Optional[int] = typer.Option(None, "--steps", help="Sampler steps per walker (default: the fit file's options.steps, else 1500)."),
+    steps: Optional[int] = typer.Option(None, "--steps", help="Sampler steps per walker (default: the fit file's options.steps, else 800)."),
     walkers: Optional[int] = typer.Option(None, "--walkers", help="Sampler walkers (default: 4 per parameter, at least 16)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
