@@ -374,7 +374,7 @@ def test_summary_gives_every_figure_of_a_parameter_its_unit():
     from triaxlab.calibration.report import FitResult
 
     class Stub:
-        name, tests, parameters, forward_runs, wall_time_s, cross_validation, identifiability, posterior = "s", [], {}, 1, 0.1, [], [], None
+        name, tests, parameters, forward_runs, wall_time_s, cross_validation, identifiability, posterior, total_time_s = "s", [], {}, 1, 0.1, [], [], None, 0.0
 
     stub = Stub()
     shared = {"determined": True, "bounded": "both", "ci95_method": "linearised"}

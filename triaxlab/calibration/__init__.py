@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -41,8 +42,6 @@ def fit(
     sample: also sample the posterior (the Bayesian route; needs emcee): `result.posterior`.
     steps, walkers: the sampler's steps per walker and number of walkers (default: the fit file's options).
     """
-    import time
-
     clock = time.perf_counter()
     if not isinstance(spec, FitSpec):
         spec = load_fit(spec, starts=starts)
@@ -64,7 +63,6 @@ def fit(
     note = rate_note(result.assumed_rate, result.parameters)
     if note:
         result.identifiability.append(note)
-    result.total_time_s = time.perf_counter() - clock
     if sample:
         from .forward import Q, STRAIN
         from .posterior import sample as sample_posterior

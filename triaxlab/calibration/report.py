@@ -110,7 +110,7 @@ class FitResult:
         }
 
     def summary_lines(self) -> list[str]:
-        whole = getattr(self, "total_time_s", 0.0)
+        whole = self.total_time_s
         lines = [f"{self.name}: {len(self.tests)} test(s), {len(self.parameters)} parameter(s); the optimum: "
                  f"{self.forward_runs} forward runs in {self.wall_time_s:.2f} s"
                  + (f"; the whole fit (with intervals, checks and refits) {whole:.2f} s" if whole > self.wall_time_s else "")]
