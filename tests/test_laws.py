@@ -165,3 +165,19 @@ def test_the_creep_equilibrium_is_the_laws_own(par):
     np.testing.assert_allclose(stiffer.quasi_static_stress(par, many, p), q, rtol=1e-12)
     np.testing.assert_allclose(alone, many, rtol=1e-14)
     assert np.all(many < own)  # a stiffer q^s carries the same q at a smaller strain
+
+
+def test_a_runaway_is_called_backward_only_where_the_flow_is_backward():
+    from triaxlab.laws import SQRT3, UnifiedLaw
+    from triaxlab.materials import load_material_file
+    from triaxlab.resources import shipped_dir
+
+    law = UnifiedLaw()
+    miho = load_material_file(shipped_dir("materials") / "miho.yaml").model()  # mu1 < mu_s
+    p = 10e3
+    # Unloading below q^s with mu_m under mu1: the viscous part carries q^s - q backwards.
+    qs_low = 0.8 * SQRT3 * miho.mu1 * p
+    assert "backward flow" in law.runaway_reason(miho, 0.9 * qs_low, qs_low, p)
+    # Loading with mu_m past mu1: q below q^s is forward flow (the viscous stress opposes the rate).
+    qs_high = 1.02 * SQRT3 * miho.mu1 * p
+    assert "backward" not in law.runaway_reason(miho, 0.99 * qs_high, qs_high, p)

@@ -180,8 +180,9 @@ class UnifiedLaw(ConstitutiveLaw):
 
     def runaway_reason(self, par: ModelParameters, q: float, qs: float, p: float) -> str:
         """Why a stress-controlled state ran away: forward flow at mu1, or backward flow on unloading."""
-        if abs(q) < abs(qs) and (q - qs) * qs < 0:
-            # Unloading: the viscous part would have to carry q^s - q backwards.
+        if abs(q) < abs(qs) and (q - qs) * qs < 0 and SQRT3 * par.mu1 * p > abs(qs):
+            # Unloading: the viscous part would have to carry q^s - q backwards. (With mu_m past mu1 the viscous
+            # stress opposes the rate, so q below q^s is forward flow: that is not a backward runaway.)
             return (
                 f"runaway: backward flow at q = {pressure_text(q)}: q^s - q = {pressure_text(qs - q)} reaches the viscous "
                 f"capacity sqrt(3) p' (mu1 - mu_m) = {pressure_text(SQRT3 * par.mu1 * p - abs(qs))}"
