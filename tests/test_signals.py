@@ -119,3 +119,28 @@ def test_out_of_memory_is_one_line_and_its_own_exit_code(monkeypatch, capsys):
     assert info.value.code == EXIT_OUT_OF_MEMORY == 6
     err = capsys.readouterr().err
     assert err.startswith("error: out of memory") and err.count("\n") == 1 and "internal error" not in err
+
+
+def test_a_signal_raised_where_python_cannot_pass_it_on_prints_no_traceback(monkeypatch):
+    # A finalizer that the signal interrupts: Python would print "Exception ignored ... Terminated".
+    import gc
+    import sys
+
+    from triaxlab import cli
+
+    seen = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda u: seen.append(type(u.exc_value).__name__))
+
+    class Interrupted:
+        def __del__(self):
+            raise cli.Terminated
+
+    class Broken:
+        def __del__(self):
+            raise ValueError("a real fault")
+
+    with cli._Signals():
+        Interrupted()
+        Broken()
+        gc.collect()
+    assert seen == ["ValueError"]  # the signal's own exception is dropped; a fault of the program still shown

@@ -70,12 +70,28 @@ class _Signals:
     def __enter__(self):
         _received.clear()
         self.previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+        self.hook = sys.unraisablehook
+        sys.unraisablehook = _quiet_signals(self.hook)
         return self
 
     def __exit__(self, *exc):
         for sig, handler in self.previous.items():
             signal.signal(sig, handler)
+        sys.unraisablehook = self.hook
         return False
+
+
+def _quiet_signals(hook):
+    """An unraisable-exception hook that drops the signal's own exception (raised where Python cannot pass it
+    on, in a finalizer or a collector callback): the signal is remembered and reported once, as every other
+    (no 'Exception ignored ... Traceback ... Terminated'). Anything else goes to the usual hook."""
+
+    def quiet(unraisable):
+        if isinstance(unraisable.exc_value, (KeyboardInterrupt, Terminated)):
+            return
+        hook(unraisable)
+
+    return quiet
 
 
 def _fail(exc: Exception, debug: bool) -> None:
