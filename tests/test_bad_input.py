@@ -104,6 +104,7 @@ def test_inputs_that_are_the_users_fault_exit_2_not_1(tmp_path):
         assert res.exit_code == 2, (args, res.output)
         assert fragment in res.output and "internal error" not in res.output, (args, res.output)
     assert a_file.read_text() == "mine"
+    assert not (tmp_path / "s").exists()  # the refused sweep leaves no folder it made
     # A NUL in a --set value is refused before the run (argv cannot carry one: the library's overrides can).
     import triaxlab
 

@@ -308,9 +308,33 @@ def sweep(
     index = outdir / "index.csv"
     if index.exists() and not index.is_file():
         raise InputError("is not a file (a study's index is one); remove it, or choose another -o", file=str(index))
+    created = not outdir.exists()
     outdir.mkdir(parents=True, exist_ok=True)
-    with StudyLock(outdir):
-        return _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progress, checkpoint)
+    try:
+        with StudyLock(outdir):
+            return _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progress, checkpoint)
+    except InputError:
+        # Refused before any case ran (an unreachable scheduler): a folder this sweep made is not left behind.
+        if created:
+            _remove_if_untouched(outdir)
+        raise
+
+
+def _remove_if_untouched(outdir: Path) -> None:
+    """Remove a study folder that holds nothing but the lock and an empty shards folder."""
+    from .study_store import SHARDS
+
+    entries = {p.name for p in outdir.iterdir()}
+    if not entries <= {StudyLock.NAME, SHARDS}:
+        return
+    shards = outdir / SHARDS
+    if shards.is_dir() and not shards.is_symlink() and not any(shards.iterdir()):
+        shards.rmdir()
+    lock = outdir / StudyLock.NAME
+    if lock.is_file() and not lock.is_symlink():
+        lock.unlink()
+    if not any(outdir.iterdir()):
+        outdir.rmdir()
 
 
 def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progress, checkpoint) -> SweepSummary:
