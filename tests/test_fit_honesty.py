@@ -239,3 +239,10 @@ def test_given_noise_is_read_with_its_unit(tmp_path):
     path.write_text(path.read_text().replace("2 kPa", "-2 kPa"))
     with pytest.raises(InputError, match="must be positive"):
         load_fit(path)
+
+
+def test_data_past_the_protocols_last_strain_target_is_refused(tmp_path):
+    path = _slow_problem(tmp_path, "  M: {bounds: [1.5, 2.9]}\n")
+    (tmp_path / "slow.yaml").write_text(SLOW.replace("until: {axial_strain: 5 %}", "until: {axial_strain: 2 %}"))
+    out = _fit_error(path)
+    assert "past the protocol's last target 2 %" in out and "window" in out
