@@ -278,6 +278,8 @@ def axial_strain_rate(check: Checker, kind: str, value: Any, where: tuple) -> fl
 def _rate(check: Checker, kind: str, body: dict, where: tuple, dim: units.Dimension, example: str) -> float:
     if "rate" not in body:
         raise check.error(f"missing required key 'rate' (for example rate: {example})", where)
+    if dim == units.RATE:
+        return axial_strain_rate(check, kind, body["rate"], where + ("rate",))  # %/min, or mm/min with a specimen
     rate = check.quantity(body["rate"], dim, where + ("rate",), nonzero=True)
     check.in_range(kind, rate, body["rate"], where + ("rate",))
     return rate
@@ -317,8 +319,6 @@ class StrainRate(StageKind):
 
     @classmethod
     def fields(cls, check, body, where):
-        if "rate" in body and _is_velocity(body["rate"]):
-            return {"rate": axial_strain_rate(check, cls.name, body["rate"], where + ("rate",))}
         return {"rate": _rate(check, cls.name, body, where, units.RATE, "0.0625 %/min")}
 
     @classmethod

@@ -27,7 +27,7 @@ def _column(rows, name) -> np.ndarray:
     return np.array(out)
 
 
-_NAMES = {"cell_pressure": "cell pressure σ3", "I0": "I0", "rate": "rate", "q": "q", "dq": "load step Δq"}
+_NAMES = {"cell_pressure": "cell pressure σ3", "dq": "load step Δq"}
 
 
 def shown(column: str, known: dict[str, str] | None = None, units: str = "lab") -> tuple[str, float]:

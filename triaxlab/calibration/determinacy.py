@@ -12,7 +12,7 @@ both of its bounds is *not determined* by the tests.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -59,7 +59,6 @@ class Profile:
 
     low: float | None
     high: float | None
-    points: list[tuple[float, float]] = field(default_factory=list)  # (unit coordinate, cost above the optimum)
     better: tuple[float, np.ndarray] | None = None  # a point the profile found with a lower cost than the optimum
 
     @property
@@ -69,17 +68,11 @@ class Profile:
 
 @dataclass
 class Determinacy:
-    noise_cost: float  # the rise of the cost that marks the 95 % interval
     residual_variance: float
     covariance_unit: np.ndarray  # linearised, in the unit coordinates (eigenvalues floored, never truncated)
     information: np.ndarray  # J'J / residual variance: the tests' information on the unit coordinates
     weak: list[WeakDirection]
-    linear_half_width: np.ndarray  # 95 % half-width per parameter, unit coordinates
     profiles: dict[int, Profile]
-
-    def determined(self, j: int) -> bool:
-        prof = self.profiles.get(j)
-        return prof.determined if prof is not None else True
 
     def partners(self, j: int, names: list[str]) -> list[str]:
         """The parameters that share a weak direction with parameter j."""
@@ -128,7 +121,7 @@ def analyse(obj: Objective, opt: Optimum, dof: int, progress: Callable[[str], No
             progress(f"profiling {names[j]}: the linearised interval is not trustworthy")
         profiles[j] = profile(obj, opt, j, rise, min(max(float(half[j]) / 4, 0.02), 0.1), [i for i in loose if i != j])
     information = A / variance if variance > 0 else A * 0.0
-    return Determinacy(rise, variance, cov, information, weak, half, profiles)
+    return Determinacy(variance, cov, information, weak, profiles)
 
 
 def profile(obj: Objective, opt: Optimum, j: int, rise: float, step: float, loose: list[int] = ()) -> Profile:
@@ -138,7 +131,6 @@ def profile(obj: Objective, opt: Optimum, j: int, rise: float, step: float, loos
     the last point can stay where their gradient vanishes; they are also started across their bounds.
     """
     limits: list[float | None] = []
-    points: list[tuple[float, float]] = [(float(opt.z[j]), 0.0)]
     better: tuple[float, np.ndarray] | None = None
     for side in (-1.0, 1.0):
         z = np.array(opt.z, dtype=float)
@@ -148,7 +140,6 @@ def profile(obj: Objective, opt: Optimum, j: int, rise: float, step: float, loos
             if t_new == t:
                 break
             z, above = _held_at(obj, opt, z, j, t_new, loose)
-            points.append((t_new, above))
             if above < -BETTER * rise and (better is None or opt.cost + above < better[0]):
                 better = (opt.cost + above, z.copy())
             above = max(above, 0.0)
@@ -162,7 +153,6 @@ def profile(obj: Objective, opt: Optimum, j: int, rise: float, step: float, loos
                     mid = 0.5 * (inner[0] + outer[0])
                     z_mid, a_mid = _held_at(obj, opt, z_in.copy(), j, mid, loose)
                     a_mid = max(a_mid, 0.0)
-                    points.append((mid, a_mid))
                     if a_mid >= rise:
                         outer = (mid, a_mid)
                     else:
@@ -174,8 +164,7 @@ def profile(obj: Objective, opt: Optimum, j: int, rise: float, step: float, loos
                 break
             t, before, h = t_new, above, h * 2
         limits.append(limit)
-    points.sort()
-    return Profile(limits[0], limits[1], points, better)
+    return Profile(limits[0], limits[1], better)
 
 
 def _held_at(obj: Objective, opt: Optimum, z: np.ndarray, j: int, t: float, loose) -> tuple[np.ndarray, float]:

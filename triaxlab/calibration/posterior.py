@@ -183,7 +183,7 @@ def sample(
             progress(f"sampling the posterior: step {k}/{steps} ({nwalkers} walkers)")
     z_chain = sampler.get_chain()
     burn = steps // 2
-    values = np.vectorize(lambda z, j: spec.parameters[j].from_unit(z))(z_chain, np.arange(ndim)[None, None, :])
+    values = np.stack([np.vectorize(p.from_unit)(z_chain[..., j]) for j, p in enumerate(spec.parameters)], axis=-1)
     kept = values[burn:]
     flat = kept.reshape(-1, ndim)
     tau = _autocorr_time(z_chain[burn:])
@@ -199,7 +199,7 @@ def sample(
             "rhat": rhat(kept[:, :, j]),
             "spans_prior": bool(_span_share(flat[:, j], p) > 0.8),
         }
-    noise_out = _noise_summary(obj, log_post, kept, z_chain[burn:], noise)
+    noise_out = _noise_summary(obj, log_post, z_chain[burn:], noise)
     post = Posterior(
         names=[p.name for p in spec.parameters],
         units=[_unit(p.name) for p in spec.parameters],
@@ -260,7 +260,7 @@ def rhat(chains: np.ndarray) -> float:
     return math.sqrt(((n - 1) / n * within + between / n) / within)
 
 
-def _noise_summary(obj, log_post: LogPosterior, kept, z_kept, noise) -> dict[str, dict[str, float]]:
+def _noise_summary(obj, log_post: LogPosterior, z_kept, noise) -> dict[str, dict[str, float]]:
     """The noise's standard deviation per test and quantity, at 200 posterior draws (median), in the data's units."""
     from .forward import QUANTITY_UNITS
 

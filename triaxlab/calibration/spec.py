@@ -21,6 +21,11 @@ from ..yamlsource import Document, load_file
 SCHEMA_VERSION = 1
 #: the most multistart candidates a fit screens (options.starts and --starts alike)
 MAX_STARTS = 4096
+#: the options that are whole numbers, with their ranges
+WHOLE_NUMBER_OPTIONS = (
+    ("starts", 1, MAX_STARTS), ("polish", 1, 64), ("seed", 0, 2**31), ("max_evaluations", 10, 10**6),
+    ("walkers", 4, 10**4), ("steps", 10, 10**7),
+)
 TOP_KEYS = ("triaxlab_fit", "name", "description", "material", "parameters", "tests", "options", "source")
 TEST_KEYS = ("name", "protocol", "data", "material", "columns", "window", "weight", "compare", "time_offset")
 PARAMETER_KEYS = ("bounds", "start", "scale")
@@ -246,7 +251,7 @@ def _options(doc: Document, raw: Any) -> FitOptions:
         if raw["loss"] not in LOSSES:
             raise doc.error(f"loss is one of {', '.join(LOSSES)}, got {raw['loss']!r}", where + ("loss",))
         changes["loss"] = raw["loss"]
-    for key, lo, hi in (("starts", 1, MAX_STARTS), ("polish", 1, 64), ("seed", 0, 2**31), ("max_evaluations", 10, 10**6)):
+    for key, lo, hi in WHOLE_NUMBER_OPTIONS:
         if key in raw:
             value = raw[key]
             if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
@@ -270,12 +275,6 @@ def _options(doc: Document, raw: Any) -> FitOptions:
                 raise doc.error(f"the noise's standard deviation must be positive, got {sd:g}", where + ("noise", key))
             given.append((key, sd))
         changes["noise"] = tuple(given)
-    for key, lo, hi in (("walkers", 4, 10**4), ("steps", 10, 10**7)):
-        if key in raw:
-            value = raw[key]
-            if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-                raise doc.error(f"expected a whole number from {lo} to {hi}, got {value!r}", where + (key,))
-            changes[key] = value
     if "data_tolerance" in raw:
         frac = _quantity(doc, raw["data_tolerance"], units.DIMENSIONLESS, where + ("data_tolerance",))
         if not 0 < frac <= 10:
