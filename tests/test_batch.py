@@ -199,7 +199,7 @@ def test_the_garbage_collector_is_paused_for_a_batch_and_restored(monkeypatch):
 
     seen = []
     advance = sequencer._advance
-    monkeypatch.setattr(sequencer, "_advance", lambda protocols, progress: seen.append(gc.isenabled()) or advance(protocols, progress))
+    monkeypatch.setattr(sequencer, "_advance", lambda *args: seen.append(gc.isenabled()) or advance(*args))
     table = {"material.M": [2.2, 2.3]}
     was = gc.isenabled()
     try:

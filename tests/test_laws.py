@@ -26,10 +26,13 @@ def par():
 
 
 def test_the_registry_names_each_law_by_its_own_name():
-    assert set(LAWS) == {"unified", "rate_independent"}
+    assert {"unified", "rate_independent", "tesra"} <= set(LAWS)
+    for law in (UNIFIED, RATE_INDEPENDENT):
+        assert law_of(law.rate_dependent) is law
     for name, law in LAWS.items():
-        assert law.name == name and law_of(law.rate_dependent) is law
-        assert set(law.parameters) <= {f for f in ModelParameters.__dataclass_fields__}
+        assert law.name == name
+        # Every parameter it reads is the paper's or one it describes itself.
+        assert set(law.parameters) <= set(ModelParameters.__dataclass_fields__) | {q.name for q in law.own_parameters}
     # The rate-independent law reads none of the viscous parameters.
     assert not {"mu1", "I0", "d50", "particle_density"} & set(RATE_INDEPENDENT.parameters)
 
@@ -87,7 +90,7 @@ def test_a_protocol_runs_the_law_it_names():
     stages = "stages:\n  - strain_rate: {rate: 1 %/min, until: {axial_strain: 1 %}}\n"
     for spelling, law in (("", UnifiedLaw), ("model: {law: rate_independent}\n", RateIndependentLaw), ("model: {viscous: false}\n", RateIndependentLaw)):
         proto = protocol_from_text(head + spelling + stages)
-        assert isinstance(context(proto).law, law) and proto.law == law.name
+        assert isinstance(context(proto).law, law) and proto.law is LAWS[law.name]
         r = triaxlab.run(proto)
         assert r.attrs["law"] == law.name
         if law is RateIndependentLaw:

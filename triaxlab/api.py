@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -10,12 +11,12 @@ import numpy as np
 
 from . import model
 from .errors import InputError
-from .laws import law_of
+from .laws import LAWS, ConstitutiveLaw
 from .protocol import Protocol, protocol_from_document
 from .yamlsource import Document, load_file, parse_text
 from .result import Result, StageRecord, run_time, provenance as provenance_of
 from .sequencer import Progress, StageRun, run_stages, stitch
-from .solve.common import Context
+from .solve.common import Context, State
 from .stages import KINDS
 
 
@@ -26,6 +27,7 @@ def run(
     accuracy: str | None = None,
     progress: Progress | None = None,
     verify: bool = False,
+    start: Result | None = None,
 ) -> Result:
     """Run a protocol and return its Result.
 
@@ -38,13 +40,16 @@ def run(
     progress: called as progress(stage_index, n_stages, kind) before each stage.
     verify: also run the protocol at 100x tighter tolerances and compare on this run's samples;
         the estimate is `result.verification` (and the `verify` attribute of its file).
+    start: an earlier run's Result to go on from: the protocol's stages start from its last sample (its time,
+        strain, q, rate and the law's internal state) instead of the isotropic start. The law must be the same.
     """
     if not isinstance(protocol, Protocol):
         protocol = protocol_from_any(protocol, _overrides(overrides), accuracy)
     if progress is not None and not callable(progress):
         raise InputError(f"progress must be a function progress(i, n, kind), got {type(progress).__name__}", file="progress=")
-    runs, ctx = run_stages(protocol, progress)
-    result = result_of(protocol, runs, ctx)
+    state = start_state(start, protocol) if start is not None else None
+    runs, ctx = run_stages(protocol, progress, state)
+    result = result_of(protocol, runs, ctx, start=state)
     if verify:
         from .verify import verify as verify_run
 
@@ -52,19 +57,44 @@ def run(
     return result
 
 
-def result_of(protocol: Protocol, runs: list[StageRun], ctx: Context, data: dict[str, np.ndarray] | None = None, *, provenance: bool = True) -> Result:
+def start_state(result: Result, protocol: Protocol) -> State:
+    """The state a run goes on from: the last sample of an earlier run of the same law."""
+    if not isinstance(result, Result):
+        raise InputError(f"start must be the Result of an earlier run, got {type(result).__name__}", file="start=")
+    ran = result.law.name if result.law is not None else result.attrs.get("law", "unified")
+    if ran != protocol.law.name:
+        raise InputError(f"start is a run of law {ran}, and the protocol runs law {protocol.law.name}; go on with the same law", file="start=")
+    if not result.data["time"].size:
+        raise InputError("start has no samples to go on from", file="start=")
+    last = {name: float(values[-1]) for name, values in result.data.items() if np.ndim(values) == 1 and values.size}
+    p, q = last["mean_effective_stress"], last["deviatoric_stress"]
+    confining = p - q / 3.0 if protocol.path == "drained" else p
+    return State(last["time"], last["shear_strain"], q, last["shear_strain_rate"], confining, tuple(last[d.name] for d in protocol.law.state))
+
+
+def result_of(protocol: Protocol, runs: list[StageRun], ctx: Context, data: dict[str, np.ndarray] | None = None, *, provenance: bool = True, start: State | None = None) -> Result:
     """The Result of a protocol's stage runs; `data` where its datasets are computed already (a batch)."""
     if data is None:
-        data = derive_fields(ctx.par, ctx.path, stitch(runs, protocol.initial_pressure, protocol.confining))
+        raw = stitch(runs, protocol.initial_pressure, protocol.confining, ctx.law.initial_state(ctx.par), start)
+        data = derive_fields(ctx.law, ctx.par, ctx.path, raw)
         if protocol.specimen is not None:
             data.update(specimen_fields(protocol.specimen, data))
     if not protocol.cyclic:
         data = {k: v for k, v in data.items() if k != "cycle"}
+    # A case of a batch that mixes laws: only its own law's datasets.
+    foreign = {d.name for law in LAWS.values() if law is not ctx.law for d in law.datasets + law.state} - {d.name for d in ctx.law.datasets + ctx.law.state}
+    if foreign & data.keys():
+        data = {k: v for k, v in data.items() if k not in foreign}
     rows = _stage_rows(data["stage"], runs)
-    stages = [_record(run, data, ctx.par.I0, sel) for run, sel in zip(runs, rows)]
+    stages = [_record(run, data, ctx.par, sel) for run, sel in zip(runs, rows)]
     # Built when first read (writing the file reads it), stamped with the time of the run.
     attrs = functools.partial(provenance_of, protocol, created=run_time()) if provenance else {}
-    return Result(data, stages, attrs, warnings=list(protocol.warnings))
+    return Result(data, stages, attrs, warnings=list(protocol.warnings), law_datasets=law_datasets(ctx.law), law=ctx.law)
+
+
+def law_datasets(law: ConstitutiveLaw) -> dict[str, tuple[str, str]]:
+    """name -> (unit, meaning) of the datasets a law adds to a result, its internal state's included."""
+    return {d.name: (d.unit, d.meaning) for d in law.datasets + law.state}
 
 
 def document_from_any(source: Protocol | str | Path | Mapping[str, Any]) -> tuple[Document, Path]:
@@ -107,30 +137,35 @@ def _overrides(overrides: str | Sequence[str] | None) -> list[str] | None:
     return items
 
 
-def derive_fields(par: model.ModelParameters, path: model.StressPath, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Every dataset of the result from (time, gamma, q, gamma_dot), in one vectorised evaluation."""
+def derive_fields(law: ConstitutiveLaw, par: model.ModelParameters, path: model.StressPath, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Every dataset of the result from (time, gamma, q, gamma_dot) and the law's internal state, in one
+    vectorised evaluation; the law gives q^s, q^v and the datasets of its own."""
     gamma = raw["shear_strain"]
     q = raw["deviatoric_stress"]
     rate = raw["shear_strain_rate"]
     # Each sample's own confining pressure where the raw data carries it (it differs in consolidate stages).
     p = path.p(q, raw.get("confining"))
-    law = law_of(par.viscous)
-    qs = law.quasi_static_stress(par, gamma, p)
-    qv = law.viscous_stress(par, gamma, rate, p, qs)
-    return {
-        "time": raw["time"],
-        "stage": raw["stage"],
-        "axial_strain": gamma / model.GAMMA_PER_AXIAL,
-        "shear_strain": gamma,
-        "shear_strain_rate": rate,
-        "deviatoric_stress": q,
-        "mean_effective_stress": p,
-        "quasi_static_stress": qs,
-        "viscous_stress": qv,
-        "friction": q / (model.SQRT3 * p),
-        "mobilized_friction": qs / (model.SQRT3 * p),
-        "inertial_number": model.inertial_number(par, rate, p),
-    } | ({"cycle": raw["cycle"]} if "cycle" in raw else {})
+    state = {d.name: raw[d.name] for d in law.state}
+    own = law.derived(par, gamma, rate, p, q, state)
+    qs = own["quasi_static_stress"]
+    return (
+        {
+            "time": raw["time"],
+            "stage": raw["stage"],
+            "axial_strain": gamma / model.GAMMA_PER_AXIAL,
+            "shear_strain": gamma,
+            "shear_strain_rate": rate,
+            "deviatoric_stress": q,
+            "mean_effective_stress": p,
+            "quasi_static_stress": qs,
+            "viscous_stress": own["viscous_stress"],
+            "friction": q / (model.SQRT3 * p),
+            "mobilized_friction": qs / (model.SQRT3 * p),
+        }
+        | {d.name: own[d.name] for d in law.datasets}
+        | state
+        | ({"cycle": raw["cycle"]} if "cycle" in raw else {})
+    )
 
 
 def specimen_fields(specimen: tuple[float, float], data: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -172,9 +207,9 @@ def _stage_rows(stage: np.ndarray, runs: list[StageRun]) -> list[slice]:
     return [slice(a, b) for a, b in zip(starts, stops)]
 
 
-def _record(run: StageRun, data: dict[str, np.ndarray], I0: float, sel: slice) -> StageRecord:
+def _record(run: StageRun, data: dict[str, np.ndarray], par: model.ModelParameters, sel: slice) -> StageRecord:
     out = run.output
-    I = data["inertial_number"][sel]
+    I = data["inertial_number"][sel] if "inertial_number" in data else None
     if out.t.size:
         t_end, gamma, q, _ = out.end
         t_end += run.t_start
@@ -197,7 +232,8 @@ def _record(run: StageRun, data: dict[str, np.ndarray], I0: float, sel: slice) -
         status=str(out.status),
         axial_strain_end=eps,
         q_end=q,
-        max_inertial_ratio=float(I.max() / I0) if I.size else 0.0,
+        # NaN where the law has no inertial number
+        max_inertial_ratio=math.nan if I is None else float(I.max() / par.I0) if I.size else 0.0,
         max_viscous_share=share,
         notes="\n".join(out.notes),
         cycle=run.cycle,

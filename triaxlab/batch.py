@@ -173,7 +173,8 @@ class BatchData(Mapping):
 
     def __init__(self, cases: list):
         valid = [i for i, c in enumerate(cases) if c is not None]
-        self._plan = StitchPlan([(cases[i][1], cases[i][0].initial_pressure, cases[i][0].confining) for i in valid])
+        self._plan = StitchPlan([(cases[i][1], cases[i][0].initial_pressure, cases[i][0].confining, cases[i][2].law.initial_state(cases[i][2].par)) for i in valid])
+        self._raw_names = RAW_FIELDS + self._plan.state_names
         self._run_of = np.full(len(cases), -1, dtype=np.int64)  # each case's place among the runs joined
         self._run_of[valid] = np.arange(len(valid))
         sizes = np.zeros(len(cases), dtype=np.int64)
@@ -181,15 +182,15 @@ class BatchData(Mapping):
         self.offsets = np.concatenate([[0], np.cumsum(sizes)])
         self._cases = cases
         self._cache: dict[str, np.ndarray] = {}
-        # Cases of one model (switches and path) are derived together: (kind, members, stacked parameters).
+        # Cases of one model (law, switches and path) are derived together: (kind, law, members, stacked parameters).
         groups: dict[tuple, list[int]] = {}
         for i, c in enumerate(cases):
             if c is not None:
-                groups.setdefault((c[2].path.kind, c[2].par.viscous, c[2].par.cap_quasi_static), []).append(i)
-        self._groups = [(key[0], members, stack_parameters([cases[i][2].par for i in members])) for key, members in groups.items()]
+                groups.setdefault((c[2].path.kind, c[2].law, c[2].par.cap_quasi_static), []).append(i)
+        self._groups = [(key[0], key[1], members, stack_parameters([cases[i][2].par for i in members])) for key, members in groups.items()]
         self._group_of = np.full(len(cases), -1, dtype=np.int64)
         self._index_in_group = np.zeros(len(cases), dtype=np.int64)
-        for g, (_, members, _) in enumerate(self._groups):
+        for g, (_, _, members, _) in enumerate(self._groups):
             self._group_of[members] = g
             self._index_in_group[members] = np.arange(len(members))
         self._specimen = [i for i, c in enumerate(cases) if c is not None and c[0].specimen is not None]
@@ -225,7 +226,7 @@ class BatchData(Mapping):
         if all(name in self._cache for name in self._names):
             return {name: self._cache[name][sl] for name in self._names}
         rows = np.arange(sl.start, sl.stop)
-        raw = {k: self._cache[k][sl] for k in RAW_FIELDS} if "time" in self._cache else self._plan.join([self._run_of[i]])
+        raw = {k: self._cache[k][sl] for k in self._raw_names} if "time" in self._cache else self._plan.join([self._run_of[i]])
         return self._derive(rows, raw)
 
     def last(self, name: str) -> np.ndarray:
@@ -252,14 +253,14 @@ class BatchData(Mapping):
         rows = np.asarray(rows, dtype=np.int64)
         if raw is None:
             self._join_all()
-            raw = {k: self._cache[k][rows] for k in RAW_FIELDS}
+            raw = {k: self._cache[k][rows] for k in self._raw_names}
         case = self._case_of(rows)
         out: dict[str, np.ndarray] = {}
         groups = self._group_of[case] if rows.size else np.zeros(0, dtype=np.int64)
-        for g, (kind, _, stacked) in enumerate(self._groups):
+        for g, (kind, law, _, stacked) in enumerate(self._groups):
             mine = np.nonzero(groups == g)[0] if len(self._groups) > 1 else slice(None)
             owner = self._index_in_group[case[mine]]
-            part = derive_fields(parameters_at(stacked, owner), StressPath(kind, 0.0), {k: v[mine] for k, v in raw.items()})
+            part = derive_fields(law, parameters_at(stacked, owner), StressPath(kind, 0.0), {k: v[mine] for k, v in raw.items()})
             for name, values in part.items():
                 if name not in out:
                     out[name] = np.full(rows.size, np.nan) if values.dtype.kind == "f" else np.zeros(rows.size, dtype=values.dtype)
@@ -279,9 +280,9 @@ class BatchData(Mapping):
         total = int(self.offsets[-1])
         out: dict[str, np.ndarray] = {}
         for sl in chunks(total):
-            part = self._derive(np.arange(sl.start, sl.stop), {k: self._cache[k][sl] for k in RAW_FIELDS})
+            part = self._derive(np.arange(sl.start, sl.stop), {k: self._cache[k][sl] for k in self._raw_names})
             for name, values in part.items():
-                if name in RAW_FIELDS:
+                if name in self._raw_names:
                     continue
                 if name not in out:
                     out[name] = np.empty(total, dtype=values.dtype)

@@ -1,28 +1,74 @@
-"""Constitutive laws: what the solvers ask of a law, and the two laws a protocol can name.
+"""Constitutive laws: what the solvers ask of a law, the registry of laws, and the paper's two.
 
 A solver never reads a law's equations or parameters directly: it asks the law
 for the stress at a strain and rate, the rate at a stress, their derivatives,
-and the law's own limits with their reasons. `model: {law: ...}` picks the law
-(`viscous: false` is another spelling of rate_independent), and results record
-which one ran.
+and the law's own limits with their reasons. `model: {law: NAME}` picks a law
+registered here (`viscous: false` is another spelling of rate_independent), and
+results record which one ran, with its version.
+
+A law describes itself: the material parameters it reads (`parameters`, and the
+ones of its own with their units, ranges and defaults, `own_parameters`), the
+datasets it adds to a result (`datasets`), the internal state it carries from
+stage to stage (`state`), and its physics notes (`regime_note`).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from enum import StrEnum
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
-from . import model
+from . import model, units
 from .arrays import one_value
 from .model import SQRT3, ModelParameters, ScalarRateLaw, StressPath
 from .units import pressure_text
 
+
+@dataclass(frozen=True)
+class Parameter:
+    """A material parameter a law reads beyond the paper's: its name (the material field), its dimension
+    (a strain is dimensionless and given as `0.1 %`), what it means, the open range it must lie in, and
+    the value it takes where a material does not give it (None: the material must)."""
+
+    name: str
+    dimension: units.Dimension
+    meaning: str
+    low: float = 0.0
+    high: float = math.inf
+    default: float | None = None
+    #: how it is shown: "%" for a strain, else the SI unit of its dimension
+    shown: str = ""
+
+    def check(self, value: float) -> str | None:
+        """Why a value is out of range (a message naming the range), or None where it lies in it."""
+        if not (self.low < value < self.high):
+            high = "" if math.isinf(self.high) else f" and below {self.text(self.high)}"
+            return f"must be above {self.text(self.low)}{high} ({self.meaning}), got {self.text(value)}"
+        return None
+
+    def text(self, value: float) -> str:
+        if self.shown == "%":
+            return f"{value * 100:.4g} %"
+        unit = units.SI_UNIT.get(self.dimension, "")
+        return f"{value:.6g}" + (f" {unit}" if unit else "")
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """A dataset a law adds to a result: its name, unit and meaning."""
+
+    name: str
+    unit: str
+    meaning: str
+
 #: the stress fraction |r| = I/(I0 + I) at which a stress-controlled state counts as running away
 RUNAWAY_R = model.RUNAWAY_R
 RUNAWAY_REASON = "runaway: mu reached mu1"
+#: below this share of q carried by q^v, a stage is said to be quasi-static (the rate-independent law gives it)
+VISCOUS_SHARE_THRESHOLD = 0.01
 
 
 class StageStatus(StrEnum):
@@ -39,10 +85,41 @@ class ConstitutiveLaw:
     """The questions every solver may ask of a law. Arrays broadcast; `par` may be stacked over cases."""
 
     name: ClassVar[str]
+    #: changes whenever the law's results change: it is part of every case id
+    version: ClassVar[str] = "1"
+    #: one line on what the law is
+    summary: ClassVar[str] = ""
     #: whether the strain rate matters: a rate-independent law reaches each state at once
     rate_dependent: ClassVar[bool]
     #: the material parameters (ModelParameters fields) the law reads
     parameters: ClassVar[tuple[str, ...]]
+    #: the parameters of its own, beyond the paper's (material fields it alone reads)
+    own_parameters: ClassVar[tuple[Parameter, ...]] = ()
+    #: the datasets it adds to a result, beyond strain, stress, q^s and q^v
+    datasets: ClassVar[tuple[Dataset, ...]] = ()
+    #: its internal state, carried from stage to stage and stored in the result (a dataset each)
+    state: ClassVar[tuple[Dataset, ...]] = ()
+    #: q follows from the strain and the rate alone (stress_at_rate), so a strain-controlled stage's q is
+    #: known exactly between its samples; False for a law whose stress depends on its history
+    memoryless: ClassVar[bool] = True
+
+    def initial_state(self, par: ModelParameters) -> tuple[float, ...]:
+        """The internal state at the isotropic start, before any shear."""
+        return tuple(0.0 for _ in self.state)
+
+    def stage_solver(self, kind: type) -> Any:
+        """The solver of a stage kind under this law: None for the kind's own (solver(cases, stages, states)
+        where the kind is batched, solver(ctx, stage, state) where not)."""
+        return None
+
+    def derived(self, par: ModelParameters, gamma, rate, p, q, state: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The result's law datasets at each sample: quasi_static_stress, viscous_stress and `datasets`."""
+        qs = self.quasi_static_stress(par, gamma, p)
+        return {"quasi_static_stress": qs, "viscous_stress": self.viscous_stress(par, gamma, rate, p, qs)}
+
+    def regime_note(self, max_inertial_ratio: float, max_viscous_share: float) -> str:
+        """A stage's physics note, from the largest I/I0 and the largest share of q carried by q^v."""
+        return f"q^v up to {max_viscous_share * 100:.3g} % of the stage's largest q"
 
     def quasi_static_stress(self, par: ModelParameters, gamma, p):
         """q^s: the rate-independent part of q at strain gamma and p'."""
@@ -116,8 +193,24 @@ class UnifiedLaw(ConstitutiveLaw):
     """The paper's law: q = q^s (Oztoprak-Bolton) + q^v (mu(I) rheology through the inertial number)."""
 
     name = "unified"
+    summary = "the paper's law: q = q^s (Oztoprak-Bolton) + q^v (mu(I) rheology through the inertial number)"
     rate_dependent = True
     parameters = ("void_ratio", "d50", "particle_density", "M", "A0", "gamma_r1", "gamma_r2", "m0", "m1", "p_ref", "mu1", "I0")
+    datasets = (Dataset("inertial_number", "1", "inertial number I"),)
+
+    def derived(self, par, gamma, rate, p, q, state):
+        return super().derived(par, gamma, rate, p, q, state) | {"inertial_number": model.inertial_number(par, rate, p)}
+
+    def regime_note(self, max_inertial_ratio, max_viscous_share):
+        text = f"I/I0 up to {max_inertial_ratio:.3g}, q^v up to {max_viscous_share * 100:.3g} % of the stage's largest q"
+        if max_viscous_share < VISCOUS_SHARE_THRESHOLD:
+            text += (
+                f"; the viscous part stays under {VISCOUS_SHARE_THRESHOLD * 100:g} % of q, so the rate-independent model "
+                "(model: {law: rate_independent}) gives this stage to within that"
+            )
+        elif max_inertial_ratio > 1:
+            text += "; viscous (I > I0)"
+        return text
 
     def viscous_stress(self, par, gamma, rate, p, qs=None):
         return model.viscous_stress(par, gamma, rate, p, qs)
@@ -195,6 +288,7 @@ class RateIndependentLaw(ConstitutiveLaw):
     """The quasi-static part alone: q = q^s, reached at once whatever the rate (the law of `viscous: false`)."""
 
     name = "rate_independent"
+    summary = "the quasi-static part alone: q = q^s, reached at once whatever the rate"
     rate_dependent = False
     parameters = ("void_ratio", "M", "A0", "gamma_r1", "gamma_r2", "m0", "m1", "p_ref")
 
@@ -225,10 +319,48 @@ class RateIndependentLaw(ConstitutiveLaw):
         self._no_rate()
 
 
-#: the laws a protocol can name (model.law)
-LAWS: dict[str, ConstitutiveLaw] = {law.name: law for law in (UnifiedLaw(), RateIndependentLaw())}
+#: the laws a protocol can name (model.law), by name
+LAWS: dict[str, ConstitutiveLaw] = {}
+
+
+def register_law(law):
+    """Registers a law (a ConstitutiveLaw subclass, or an instance of one) under its name; usable as a
+    class decorator. A name already taken by another law is refused: two laws must never share a case id."""
+    instance = law() if isinstance(law, type) else law
+    if not isinstance(instance, ConstitutiveLaw):
+        raise TypeError(f"a law is a ConstitutiveLaw, got {type(instance).__name__}")
+    name = getattr(type(instance), "name", None)
+    if not isinstance(name, str) or not name.isidentifier():
+        raise TypeError(f"{type(instance).__name__} needs a name (an identifier) to be registered")
+    known = LAWS.get(name)
+    if known is not None and type(known) is not type(instance) and type(known).__qualname__ != type(instance).__qualname__:
+        raise ValueError(f"a law named {name!r} is registered already ({type(known).__qualname__})")
+    for p in instance.own_parameters:
+        _check_own_parameter(instance, p)
+    LAWS[name] = instance
+    return law
+
+
+def _check_own_parameter(law: ConstitutiveLaw, parameter: Parameter) -> None:
+    from .materials import FIELDS
+
+    if parameter.name in FIELDS:
+        raise ValueError(f"law {law.name}: its own parameter {parameter.name!r} is a material field already")
+    for other in LAWS.values():
+        for q in other.own_parameters:
+            if q.name == parameter.name and q != parameter and other.name != law.name:
+                raise ValueError(f"law {law.name}: parameter {parameter.name!r} is law {other.name}'s, with another meaning")
+
+
+def own_parameters() -> dict[str, Parameter]:
+    """Every registered law's own parameters, by name (the material fields beyond the paper's)."""
+    return {p.name: p for law in LAWS.values() for p in law.own_parameters}
 
 
 def law_of(viscous: bool) -> ConstitutiveLaw:
-    """The law a ModelParameters' switch stands for."""
+    """The law the `viscous` switch stands for (its older spelling)."""
     return LAWS["unified"] if viscous else LAWS["rate_independent"]
+
+
+register_law(UnifiedLaw)
+register_law(RateIndependentLaw)

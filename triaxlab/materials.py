@@ -68,6 +68,13 @@ class Material:
     warnings: tuple[str, ...] = field(default=(), compare=False)
     file: str = ""  # the material file it was read from, if any
     file_sha256: str = ""
+    #: parameters of a law's own (laws.Parameter), as (name, SI value) pairs: only the law that reads one needs it
+    law_values: tuple[tuple[str, float], ...] = ()
+
+    def law_values_for(self, law) -> tuple[tuple[str, float], ...]:
+        """The law's own parameters for this material: its value, or the law's default."""
+        given = dict(self.law_values)
+        return tuple((q.name, given[q.name] if q.name in given else q.default) for q in law.own_parameters)
 
     @property
     def void_ratio(self) -> float:
@@ -87,6 +94,9 @@ class Material:
             values["void_ratio_given"] = values.pop("void_ratio")
         if "gamma_r2" in values:
             values["gamma_r2_derived"] = False
+        own = {k: values.pop(k) for k in list(values) if k not in _MATERIAL_FIELDS}
+        if own:
+            values["law_values"] = tuple((dict(self.law_values) | own).items())
         changed = replace(self, **values)
         if self.gamma_r2_derived and "gamma_r2" not in values:
             changed = replace(changed, gamma_r2=eq12_gamma_r2(changed.M, changed.void_ratio, changed.A0))
@@ -110,15 +120,17 @@ class Material:
         """The ratio q^s/p' tends to at large strain with the gamma_r2 in use (m1 = 1)."""
         return SQRT3 * self.A0 * self.gamma_r2 / (1.0 + self.void_ratio) ** 3
 
-    def model(self, *, viscous: bool = True, cap_quasi_static: bool = True) -> ModelParameters:
-        """The numbers the equations need (SI; I0 for p' in Pa), with the law's switches."""
+    def model(self, *, viscous: bool = True, cap_quasi_static: bool = True, own: tuple[tuple[str, float], ...] = ()) -> ModelParameters:
+        """The numbers the equations need (SI; I0 for p' in Pa), with the law's switches and own parameters."""
         values = {name: getattr(self, name) for name in NUMERIC_FIELDS} | {"I0": self.I0_si}
-        return ModelParameters(**values, viscous=viscous, cap_quasi_static=cap_quasi_static)
+        return ModelParameters(**values, viscous=viscous, cap_quasi_static=cap_quasi_static, own=tuple(own))
 
     def as_si_dict(self) -> dict[str, Any]:
         out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("warnings", "void_ratio_given", "file", "file_sha256")}
         out["void_ratio"] = self.void_ratio
         out["I0_si"] = self.I0_si
+        out.pop("law_values", None)
+        out.update(dict(self.law_values))
         return out
 
     def derived(self) -> dict[str, tuple[float, str]]:
@@ -132,6 +144,10 @@ class Material:
             "I0_si": (self.I0_si, "1"),
             "G0_at_100kPa": (small_strain_modulus(self.model(), 100e3), "Pa"),
         }
+
+
+#: the Material's own fields (anything else with_values is given is a law's own parameter)
+_MATERIAL_FIELDS = {f.name for f in fields(Material)}
 
 
 def eq12_gamma_r2(M: float, void_ratio: float, A0: float) -> float:
@@ -150,13 +166,28 @@ def _unknown_key(doc: Document, key: str, allowed, path: tuple) -> InputError:
 
 
 def material_from_mapping(raw: dict, doc: Document, path: tuple, default_name: str = "inline") -> Material:
-    """Build and check a Material from a mapping of field -> value (units allowed)."""
-    allowed = set(FIELDS) | TEXT_FIELDS
+    """Build and check a Material from a mapping of field -> value (units allowed); the fields of a
+    registered law's own parameters are read and checked as that law describes them."""
+    from .laws import own_parameters
+
+    law_fields = own_parameters()
+    allowed = set(FIELDS) | TEXT_FIELDS | set(law_fields)
     values: dict[str, Any] = {}
+    law_values: dict[str, float] = {}
     for key, value in raw.items():
         if key not in allowed:
             raise _unknown_key(doc, key, allowed, path)
         if key in TEXT_FIELDS:
+            continue
+        if key in law_fields:
+            parameter = law_fields[key]
+            try:
+                law_values[key] = units.to_si(value, parameter.dimension)
+            except units.UnitError as exc:
+                raise doc.error(f"{exc}", path + (key,)) from None
+            why = parameter.check(law_values[key])
+            if why:
+                raise doc.error(why, path + (key,))
             continue
         dim = FIELDS[key][0]
         if dim is None:
@@ -209,6 +240,7 @@ def material_from_mapping(raw: dict, doc: Document, path: tuple, default_name: s
         source=raw.get("source"),
         warnings=tuple(warnings),
         void_ratio_given=void_ratio if by_void_ratio else None,
+        law_values=tuple(law_values.items()),
         **values,
     )
 
@@ -372,6 +404,7 @@ def _raw_of(material: Material) -> dict:
     }
     if material.void_ratio_given is not None:
         raw["void_ratio"] = material.void_ratio_given
+    raw.update({k: units.SI(v) for k, v in material.law_values})
     raw["name"] = material.name
     if material.description:
         raw["description"] = material.description

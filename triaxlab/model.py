@@ -71,6 +71,15 @@ class ModelParameters:
     cap_quasi_static: bool = True
     #: the fields that are arrays indexed by case (stack_parameters)
     varying: tuple[str, ...] = ()
+    #: the law's own parameters beyond the paper's, as (name, value) pairs (read as attributes: par.gamma_d)
+    own: tuple[tuple[str, object], ...] = ()
+
+    def __getattr__(self, name: str):
+        # Only for names that are not fields: a law's own parameter.
+        for key, value in object.__getattribute__(self, "own"):
+            if key == name:
+                return value
+        raise AttributeError(name)
 
     @property
     def stiffness_scale(self) -> float:
@@ -107,7 +116,12 @@ def stack_parameters(pars: "list[ModelParameters]") -> ModelParameters:
         column = [getattr(p, name) for p in pars]
         values[name] = column[0] if all(v == column[0] for v in column) else np.array(column, dtype=float)
     varying = tuple(name for name in NUMERIC_FIELDS if isinstance(values[name], np.ndarray))
-    return ModelParameters(**values, viscous=first.viscous, cap_quasi_static=first.cap_quasi_static, varying=varying)
+    own = []
+    for name, _ in first.own:
+        column = [getattr(p, name) for p in pars]
+        own.append((name, column[0] if all(v == column[0] for v in column) else np.array(column, dtype=float)))
+    varying += tuple(name for name, v in own if isinstance(v, np.ndarray))
+    return ModelParameters(**values, viscous=first.viscous, cap_quasi_static=first.cap_quasi_static, varying=varying, own=tuple(own))
 
 
 def parameters_at(par: ModelParameters, owner) -> ModelParameters:
@@ -116,7 +130,8 @@ def parameters_at(par: ModelParameters, owner) -> ModelParameters:
         return par
     from dataclasses import replace
 
-    return replace(par, **{name: getattr(par, name)[owner] for name in par.varying})
+    own = tuple((name, v[owner] if name in par.varying else v) for name, v in par.own)
+    return replace(par, **{name: getattr(par, name)[owner] for name in par.varying if name in NUMERIC_FIELDS}, own=own)
 
 
 # --- quasi-static part, Eqs. (9)-(11), (14) ---------------------------------

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import json
 from dataclasses import dataclass, fields, is_dataclass, replace
@@ -10,56 +9,22 @@ from pathlib import Path
 from typing import Any
 
 from . import units
-from .laws import LAWS, law_of
+from . import tesra  # noqa: F401  (registers the built-in law with memory)
+from .laws import LAWS, ConstitutiveLaw, law_of
+from .suggest import did_you_mean
 from .materials import Material, resolve_material
 from .overrides import apply_overrides
 from .schema import Checker, describe_value
+from .settings import ACCURACY_PRESETS, CREEP_METHODS, OutputSettings, SolverSettings
 from .stages import PRESSURE_PLAUSIBLE, Stage, count_stages, expand_stages
 from .yamlsource import Document, load_file, parse_text
 
 SCHEMA_VERSION = 1
 
-#: how creep at constant q can be solved (solver.creep)
-CREEP_METHODS = ("quadrature", "stepping", "exact")
-ACCURACY_PRESETS: dict[str, dict[str, float]] = {
-    "fast": {"rtol": 1e-5, "atol": 1e-11},
-    "default": {"rtol": 1e-8, "atol": 1e-14},
-    "high": {"rtol": 1e-10, "atol": 1e-16},
-    "reference": {"rtol": 1e-12, "atol": 1e-18},
-}
-
-
-@dataclass(frozen=True)
-class SolverSettings:
-    accuracy: str = "default"
-    rtol: float = ACCURACY_PRESETS["default"]["rtol"]
-    atol: float = ACCURACY_PRESETS["default"]["atol"]
-    #: how creep at constant q is solved: "quadrature" (vectorised Gauss-Legendre, the default),
-    #: "stepping" (the Rosenbrock method, as every other stress-controlled stage) or "exact"
-    #: (adaptive scalar quadrature, the reference route)
-    creep: str = "quadrature"
-
-    @classmethod
-    def preset(cls, name: str) -> "SolverSettings":
-        return cls(name, **ACCURACY_PRESETS[name], creep="exact" if name == "reference" else "quadrature")
-
-    @property
-    def exact_creep(self) -> bool:
-        return self.creep == "exact"
-
-
 #: the longest name or description: it is stored with every result
 MAX_TEXT = 100_000
 #: stages a protocol may expand to unless it raises the limit (limits: {stages: N})
 DEFAULT_MAX_STAGES = 100_000
-
-
-@dataclass(frozen=True)
-class OutputSettings:
-    max_interval: float | None = None  # s
-    max_strain_interval: float = 2e-4  # axial strain between samples under strain control
-    points_per_decade: int = 20
-    max_samples: int = 2_000_000  # per stage (limits.samples)
 
 
 @dataclass(frozen=True)
@@ -71,7 +36,7 @@ class Protocol:
     confining: float  # sigma3 (drained) or p' (constant_p), Pa
     stages: tuple[Stage, ...]
     solver: SolverSettings = SolverSettings()
-    viscous: bool = True
+    law: ConstitutiveLaw = LAWS["unified"]  # model.law: the registered law the protocol runs
     cap_quasi_static: bool = True
     output: OutputSettings = OutputSettings()
     source_file: str | None = None
@@ -88,9 +53,15 @@ class Protocol:
         return tuple(self.material.warnings) + self.notes
 
     @property
-    def law(self) -> str:
-        """The name of the constitutive law this protocol runs (model.law)."""
-        return law_of(self.viscous).name
+    def viscous(self) -> bool:
+        """Whether the law that runs depends on the rate (the older spelling of model.law)."""
+        return self.law.rate_dependent
+
+    def model_parameters(self):
+        """The numbers the law's equations need (SI), its own parameters included (the material's, or
+        their defaults)."""
+        own = self.material.law_values_for(self.law)
+        return self.material.model(viscous=self.law.rate_dependent, cap_quasi_static=self.cap_quasi_static, own=own)
 
     @property
     def cyclic(self) -> bool:
@@ -116,7 +87,7 @@ class Protocol:
             "path": self.path,
             "initial": {"cell_pressure" if self.path == "drained" else "p": self.initial_pressure},
             "solver": _plain(self.solver),
-            "model": {"viscous": self.viscous, "cap_quasi_static": self.cap_quasi_static},
+            "model": {"law": self.law.name, "law_version": self.law.version, "viscous": self.viscous, "cap_quasi_static": self.cap_quasi_static},
             "output": _plain(self.output),
             "stages": [
                 # (cycle 0, outside cycles, is left out: a protocol's identity does not change with the feature)
@@ -132,12 +103,13 @@ class Protocol:
         """What the results depend on, in SI, and nothing else: no names, labels, descriptions, file lines,
         comments, key order or spelling of a unit (`50 kPa` and `50000 Pa` are one value). Numbers are
         kept to 12 significant digits, so that two spellings of one value that round apart are one too."""
-        par = self.material.model(viscous=self.viscous, cap_quasi_static=self.cap_quasi_static)
+        par = self.model_parameters()
         kept = ("kind", "rate", "q", "dq", "duration", "cycle")
+        own = dict(par.own)
         return _rounded({
-            "law": self.law,
+            "law": f"{self.law.name} {self.law.version}",
             "model": {"viscous": self.viscous, "cap_quasi_static": self.cap_quasi_static},
-            "material": {k: v for k, v in _plain(par).items() if k not in ("viscous", "cap_quasi_static")},
+            "material": {k: v for k, v in _plain(par).items() if k not in ("viscous", "cap_quasi_static", "own")} | own,
             "path": self.path,
             "confining": self.confining,
             "initial": self.initial_pressure,
@@ -238,7 +210,11 @@ def protocol_from_document(
     specimen = _specimen(check, data.get("specimen"))
     check.specimen_height = specimen[0] if specimen else None
     solver = _solver(check, data.get("solver"), accuracy)
-    viscous, cap = _model_options(check, data.get("model"))
+    law, cap = _model_options(check, data.get("model"))
+    missing = [q for q in law.own_parameters if q.default is None and q.name not in dict(material.law_values)]
+    if missing:
+        needs = ", ".join(f"{q.name} ({q.meaning}, e.g. {q.name}: {q.text(q.low * 10 if q.low > 0 else 1e-3)})" for q in missing)
+        raise check.error(f"law {law.name} needs the material parameter {needs}; add it to the material", ("material",))
     max_stages, max_samples = _limits(check, data.get("limits"))
     output = replace(_output(check, data.get("output")), max_samples=max_samples)
     count = count_stages(data["stages"])
@@ -262,7 +238,7 @@ def protocol_from_document(
         confining=shear_from,
         stages=stages,
         solver=solver,
-        viscous=viscous,
+        law=law,
         cap_quasi_static=cap,
         output=output,
         source_file=doc.file,
@@ -306,8 +282,7 @@ def _solver(check: Checker, raw: Any, accuracy: str | None) -> SolverSettings:
     name = accuracy or raw.get("accuracy", "default")
     where = ("solver", "accuracy")
     if name not in ACCURACY_PRESETS:
-        hint = difflib.get_close_matches(str(name), list(ACCURACY_PRESETS), n=1)
-        tail = f"; did you mean '{hint[0]}'?" if hint else ""
+        tail = did_you_mean(str(name), ACCURACY_PRESETS)
         raise check.error(f"unknown accuracy {name!r}: expected one of {', '.join(ACCURACY_PRESETS)}{tail}", where)
     settings = dict(ACCURACY_PRESETS[name])
     custom = False
@@ -324,7 +299,8 @@ def _solver(check: Checker, raw: Any, accuracy: str | None) -> SolverSettings:
     return SolverSettings(name if not custom else f"{name}+custom", settings["rtol"], settings["atol"], creep=creep)
 
 
-def _model_options(check: Checker, raw: Any) -> tuple[bool, bool]:
+def _model_options(check: Checker, raw: Any) -> tuple[ConstitutiveLaw, bool]:
+    """The law the protocol names (model.law, or the older viscous switch) and the cap of q^s."""
     raw = {} if raw is None else check.mapping(raw, ("model",), "model options")
     check.keys(raw, ("law", "viscous", "cap_quasi_static"), ("model",))
     out = []
@@ -333,16 +309,15 @@ def _model_options(check: Checker, raw: Any) -> tuple[bool, bool]:
         if not isinstance(value, bool):
             raise check.error(f"expected true or false, got {describe_value(value)}", ("model", key))
         out.append(value)
+    law = law_of(out[0])
     if "law" in raw:
-        law = raw["law"]
-        if law not in LAWS:
-            hint = difflib.get_close_matches(str(law), list(LAWS), n=1)
-            tail = f"; did you mean '{hint[0]}'?" if hint else ""
-            raise check.error(f"unknown law {law!r}{tail}; the laws are {', '.join(LAWS)}", ("model", "law"))
-        if "viscous" in raw and raw["viscous"] != LAWS[law].rate_dependent:
-            raise check.error(f"law {law} and viscous: {str(raw['viscous']).lower()} contradict each other; give one of them", ("model", "viscous"))
-        out[0] = LAWS[law].rate_dependent
-    return out[0], out[1]
+        name = raw["law"]
+        if name not in LAWS:
+            raise check.error(f"unknown law {name!r}{did_you_mean(str(name), LAWS)}; the laws are {', '.join(LAWS)}", ("model", "law"))
+        law = LAWS[name]
+        if "viscous" in raw and raw["viscous"] != law.rate_dependent:
+            raise check.error(f"law {name} and viscous: {str(raw['viscous']).lower()} contradict each other; give one of them", ("model", "viscous"))
+    return law, out[1]
 
 
 def _consolidated(check: Checker, stages: tuple[Stage, ...], confining: float) -> float:

@@ -31,7 +31,6 @@ DATASETS: dict[str, tuple[str, str]] = {
     "viscous_stress": ("Pa", "viscous deviatoric stress q^v"),
     "friction": ("1", "friction coefficient mu = q/(sqrt(3) p')"),
     "mobilized_friction": ("1", "mobilized friction coefficient mu_m"),
-    "inertial_number": ("1", "inertial number I"),
 }
 #: datasets written when the protocol gives the specimen's size
 SPECIMEN_DATASETS: dict[str, tuple[str, str]] = {
@@ -92,6 +91,10 @@ class Result:
     warnings: list[str] = field(default_factory=list)
     #: the error estimate of run(..., verify=True): a verify.Verification
     verification: Any = None
+    #: name -> (unit, meaning) of the datasets the law that ran adds (its internal state's included)
+    law_datasets: dict[str, tuple[str, str]] = field(default_factory=dict)
+    #: the law that ran (None where a file names a law not registered here)
+    law: Any = None
 
     @property
     def status(self) -> str:
@@ -120,7 +123,7 @@ class Result:
 
     def _described(self) -> dict[str, tuple[str, str]]:
         """name -> (unit, description) of every dataset this result has."""
-        return DATASETS | {k: v for k, v in OPTIONAL_DATASETS.items() if k in self.data}
+        return DATASETS | {k: v for k, v in self.law_datasets.items() if k in self.data} | {k: v for k, v in OPTIONAL_DATASETS.items() if k in self.data}
 
     def stage_samples(self, index: int, *, from_start: bool = False) -> np.ndarray:
         """The indices of stage `index`'s samples, in order.
@@ -245,7 +248,7 @@ class Result:
             )
             if s.label or s.cycle:
                 lines.append("      " + ", ".join(([f"label: {s.label}"] if s.label else []) + ([f"cycle {s.cycle}"] if s.cycle else [])))
-            lines.append(f"      regime: {regime(s)}")
+            lines.append(f"      regime: {regime(s, self.law or _unknown_law())}")
             if s.notes:
                 lines.extend(f"      note: {n}" for n in s.notes.split("\n"))
         v = self.verification_summary()
@@ -329,6 +332,12 @@ class Result:
         with h5py.File(path, "r") as f:
             data = {name: f[name][()] for name in DATASETS}
             data.update({name: f[name][()] for name in OPTIONAL_DATASETS if name in f})
+            # The law's own datasets: every other dataset along the samples, with its unit and meaning.
+            law_datasets = {}
+            for name, ds in f.items():
+                if name not in data and name != "sample" and getattr(ds, "ndim", 0) == 1 and "units" in ds.attrs:
+                    data[name] = ds[()]
+                    law_datasets[name] = (_text(ds.attrs["units"]), _text(ds.attrs.get("long_name", "")))
             g = f["stages"]
             old = "name" in g  # a file from before the rename: its `label` is the origin, its `name` the label
             cols = {c: g[_OLD_STAGE_COLUMNS.get(c, c) if old else c][()] for c in STAGE_COLUMNS if (_OLD_STAGE_COLUMNS.get(c, c) if old else c) in g}
@@ -343,7 +352,19 @@ class Result:
             attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
         for k in ("status", "complete", "stopped"):
             attrs.pop(k, None)
-        return cls(data, stages, attrs)
+        from .laws import LAWS
+
+        return cls(data, stages, attrs, law_datasets=law_datasets, law=LAWS.get(attrs.get("law", "unified")))
+
+
+def _unknown_law():
+    from .laws import ConstitutiveLaw
+
+    return ConstitutiveLaw()  # a law not registered here: its notes are the generic ones
+
+
+def _text(value) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
 
 
 def read_result(path: str | Path) -> Result:
@@ -360,21 +381,12 @@ def read_result(path: str | Path) -> Result:
     return Result.read_hdf5(path)
 
 
-#: below this largest q^v/q a stage is quasi-static for practical purposes
-VISCOUS_SHARE_THRESHOLD = 0.01
+def regime(s: StageRecord, law=None) -> str:
+    """A stage's regime, as the law that ran puts it (the paper's, where not given): how far the viscous part
+    matters in it."""
+    from .laws import LAWS
 
-
-def regime(s: StageRecord) -> str:
-    """A stage's regime: how far the viscous part matters in it."""
-    text = f"I/I0 up to {s.max_inertial_ratio:.3g}, q^v up to {s.max_viscous_share * 100:.3g} % of the stage's largest q"
-    if s.max_viscous_share < VISCOUS_SHARE_THRESHOLD:
-        text += (
-            f"; the viscous part stays under {VISCOUS_SHARE_THRESHOLD * 100:g} % of q, so the rate-independent model "
-            "(model: {law: rate_independent}) gives this stage to within that"
-        )
-    elif s.max_inertial_ratio > 1:
-        text += "; viscous (I > I0)"
-    return text
+    return (law or LAWS["unified"]).regime_note(s.max_inertial_ratio, s.max_viscous_share)
 
 
 def check_destination(dest: Path, overwrite: bool) -> None:
@@ -426,8 +438,9 @@ def provenance(protocol, extra: dict[str, Any] | None = None, *, created: str | 
         "material_sha256": protocol.material.file_sha256,
         "stress_path": protocol.path,
         "solver": json.dumps({"accuracy": protocol.solver.accuracy, "rtol": protocol.solver.rtol, "atol": protocol.solver.atol, "method": "Rosenbrock 4(3), scalar", "creep": protocol.solver.creep}),
-        "model": json.dumps({"law": protocol.law, "viscous": protocol.viscous, "cap_quasi_static": protocol.cap_quasi_static}),
-        "law": protocol.law,
+        "model": json.dumps({"law": protocol.law.name, "viscous": protocol.viscous, "cap_quasi_static": protocol.cap_quasi_static}),
+        "law": protocol.law.name,
+        "law_version": protocol.law.version,
         "created": created or run_time(),
         "overrides": json.dumps(list(protocol.overrides)),
         "versions": _versions_json(),

@@ -191,11 +191,19 @@ class StageKind:
         A batched kind's solver takes them all at once; any other is called case by case,
         each case's error its own result.
         """
+        from .solve.common import each
+
+        try:
+            own = cases.law.stage_solver(cls)  # a law may solve a kind its own way (one case at a time)
+        except TypeError as exc:
+            from .solve.common import stage_error
+
+            return [stage_error(ctx, stage, f"{exc}; use another law for this protocol") for ctx, stage in zip(cases.ctxs, stages)]
+        if own is not None:
+            return [each(own, ctx, stage, state) for ctx, stage, state in zip(cases.ctxs, stages, states)]
         solve = cls.solver()
         if cls.batched:
             return solve(cases, stages, states)
-        from .solve.common import each
-
         return [each(solve, ctx, stage, state) for ctx, stage, state in zip(cases.ctxs, stages, states)]
 
     @classmethod

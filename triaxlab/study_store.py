@@ -31,8 +31,13 @@ from .result import DATASETS, OPTIONAL_DATASETS
 
 SHARDS = "shards"
 STUDY_FILE = "study.h5"
-#: the sample datasets of a study, in the order they are written
-SAMPLE_FIELDS = {**DATASETS, **OPTIONAL_DATASETS}
+def sample_fields() -> dict[str, tuple[str, str]]:
+    """The sample datasets a study may hold, in the order they are written, with (unit, meaning): the result's,
+    every registered law's own, and the optional ones."""
+    from .laws import LAWS
+
+    laws = {d.name: (d.unit, d.meaning) for law in LAWS.values() for d in law.datasets + law.state}
+    return {**DATASETS, **laws, **OPTIONAL_DATASETS}
 #: samples in one compressed chunk of a shard
 CHUNK_SAMPLES = 65536
 #: bytes of chunk cache per dataset of the files written a block at a time (HDF5's default is 8 MiB a dataset)
@@ -66,7 +71,7 @@ def write_shard(folder: Path, cases: list[StoredCase]) -> str:
     dest = folder / name
     dest.parent.mkdir(exist_ok=True)
     sizes = np.array([c.data["time"].size if c.data is not None else 0 for c in cases], dtype=np.int64)
-    fields = [k for k in SAMPLE_FIELDS if any(c.data is not None and k in c.data for c in cases)]
+    fields = [k for k in sample_fields() if any(c.data is not None and k in c.data for c in cases)]
     text = h5py.string_dtype("utf-8")
     with atomic_hdf5(dest, overwrite=True) as f:
         case = f.create_dataset("case", data=np.array([c.number for c in cases], dtype=np.int64))
@@ -163,7 +168,7 @@ def _read_stored(path: Path) -> StoredFile | None:
             if int(offsets[-1]) != f["time"].shape[0]:
                 return None
             cases = dict(zip(numbers.tolist(), zip(range(numbers.size), map(str, ids.tolist()))))
-            return StoredFile(cases, offsets, frozenset(key for key in SAMPLE_FIELDS if key in f))
+            return StoredFile(cases, offsets, frozenset(key for key in sample_fields() if key in f))
     except (OSError, KeyError, ValueError):
         return None
 
@@ -302,7 +307,7 @@ def link(
                     layout[at : at + count] = source if count == lengths[name] else source[start : start + count]
                 integer = np.issubdtype(dtype, np.integer)
                 ds = out.create_virtual_dataset(key, layout, fillvalue=-1 if integer else np.nan)
-                unit, long_name = SAMPLE_FIELDS[key]
+                unit, long_name = sample_fields()[key]
                 ds.attrs.update(units=unit, long_name=long_name)
                 ds.dims[0].attach_scale(sample)
             out.attrs.update(attrs)

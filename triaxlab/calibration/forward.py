@@ -151,7 +151,8 @@ class TestModel:
         `_solve_pending`, which evaluates every case's at once."""
         out = run.output
         stage = self.spec.protocol.stages[run.index]
-        rate = GAMMA_PER_AXIAL * stage.rate if run.kind == "strain_rate" else None
+        # q between the samples of a strain-controlled stage is exact where the law has no memory
+        rate = GAMMA_PER_AXIAL * stage.rate if run.kind == "strain_rate" and ctx.law.memoryless else None
         if x == "strain":
             gamma = GAMMA_PER_AXIAL * self.strain[sel]
             if rate is not None:
@@ -217,7 +218,7 @@ def stage_at_times(ctx, run: StageRun, stage, t: np.ndarray) -> tuple[np.ndarray
     """(γ, q) of a stage at times since its start: exact under strain control (the strain is prescribed and
     q algebraic in it), else from the stage's samples (cubic Hermite in γ with the solver's rates)."""
     out = run.output
-    if run.kind == "strain_rate":
+    if run.kind == "strain_rate" and ctx.law.memoryless:
         rate = GAMMA_PER_AXIAL * stage.rate
         gamma = out.gamma[0] + rate * t
         return gamma, q_at_strain(ctx, out, gamma, rate)

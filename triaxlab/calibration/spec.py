@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import math
 from dataclasses import dataclass, replace
@@ -13,6 +12,8 @@ from .. import units
 from ..errors import InputError
 from .datacheck import DEFAULT_TOLERANCE, check_data_against_protocol
 from ..labdata import LabData, parse_columns, read_lab_data
+from ..laws import own_parameters
+from ..suggest import did_you_mean
 from ..materials import FIELDS, Material, derive_material, resolve_material
 from ..protocol import ACCURACY_PRESETS, Protocol, SolverSettings, protocol_from_document
 from ..schema import check_keys
@@ -33,8 +34,13 @@ OPTION_KEYS = ("loss", "outlier_scale", "starts", "polish", "tolerance", "accura
 LOSSES = ("linear", "soft_l1", "huber", "cauchy")
 #: what each test compares; `auto` picks per stage from its kind
 COMPARE = ("auto", "q_vs_axial_strain", "axial_strain_vs_time", "q_vs_time")
-#: material fields that can be fitted (numbers; the density is fixed per specimen)
+#: material fields that can be fitted (numbers; the density is fixed per specimen), besides the laws' own
 FITTABLE = tuple(k for k, (dim, _, _) in FIELDS.items() if dim is not None and k not in ("e_min", "e_max", "relative_density"))
+
+
+def fittable_fields() -> dict[str, Any]:
+    """Every field a fit can vary, with its dimension: the paper's, and every registered law's own."""
+    return {k: FIELDS[k][0] for k in FITTABLE} | {name: q.dimension for name, q in own_parameters().items()}
 #: fields that act only through the viscous part: unconstrained when no test loads the sand viscously
 VISCOUS_FIELDS = ("I0", "mu1", "d50", "particle_density")
 #: lets a test's protocol omit its material: the fit's material replaces it in any case
@@ -194,16 +200,16 @@ def _parameters(doc: Document, raw: Any, material: Material) -> tuple[ParameterS
     out = []
     for name, body in raw.items():
         path = where + (name,)
-        if name not in FITTABLE:
-            hint = difflib.get_close_matches(str(name), FITTABLE, n=1)
-            tail = f"; did you mean '{hint[0]}'?" if hint else f"; fittable fields: {', '.join(FITTABLE)}"
+        fittable = fittable_fields()
+        if name not in fittable:
+            tail = did_you_mean(str(name), fittable) or f"; fittable fields: {', '.join(fittable)}"
             if name in ("e_min", "e_max", "relative_density"):
                 tail = "; the density is fixed per specimen: give each test its own void_ratio under 'material'"
             raise doc.error(f"'{name}' cannot be fitted{tail}", path)
         if not isinstance(body, dict):
             raise doc.error("expected {bounds: [low, high]} with optional start and scale: log", path)
         _keys(doc, body, PARAMETER_KEYS, path, required=("bounds",))
-        dim = FIELDS[name][0]
+        dim = fittable[name]
         bounds = body["bounds"]
         if not isinstance(bounds, list) or len(bounds) != 2:
             raise doc.error(f"bounds are a list of two values, e.g. [{units.describe(dim)}, ...]", path + ("bounds",))
@@ -439,12 +445,13 @@ def _window(doc: Document, raw: Any, where: tuple, data: LabData):
 
 
 def _check_parameters_reach(doc: Document, parameters: tuple[ParameterSpec, ...], tests: tuple[TestSpec, ...]) -> None:
-    viscous_off = [t.name for t in tests if not t.protocol.viscous]
-    if len(viscous_off) == len(tests):
-        for p in parameters:
-            if p.name in VISCOUS_FIELDS:
-                raise doc.error(
-                    f"'{p.name}' acts only through the viscous part, which every test switches off (model: {{viscous: false}}); "
-                    "remove it from the parameters",
-                    ("parameters", p.name),
-                )
+    """Every fitted parameter is read by the law of at least one test (the law says which it reads)."""
+    for p in parameters:
+        laws = {t.protocol.law.name: t.protocol.law for t in tests}
+        if not any(p.name in law.parameters for law in laws.values()):
+            names = ", ".join(laws)
+            raise doc.error(
+                f"'{p.name}' is not read by the law every test runs ({names}); remove it from the parameters, or run a test "
+                "under a law that reads it",
+                ("parameters", p.name),
+            )

@@ -11,7 +11,7 @@ from ..errors import InputError
 from ..units import pressure_text
 from ..laws import ConstitutiveLaw, StageStatus, law_of
 from ..model import GAMMA_PER_AXIAL, ModelParameters, StressPath, parameters_at, stack_parameters
-from ..protocol import OutputSettings, SolverSettings
+from ..settings import OutputSettings, SolverSettings
 from ..stages import Stage
 
 #: Axial strain beyond which a stage stops: far outside what a triaxial specimen can take.
@@ -25,10 +25,11 @@ class Context:
     solver: SolverSettings
     output: OutputSettings
     file: str | None = None
+    law: ConstitutiveLaw = None  # type: ignore[assignment]  # the protocol's; the viscous switch's where not given
 
-    @property
-    def law(self) -> ConstitutiveLaw:
-        return law_of(self.par.viscous)
+    def __post_init__(self):
+        if self.law is None:
+            object.__setattr__(self, "law", law_of(self.par.viscous))
 
 
 class Cases:
@@ -107,6 +108,7 @@ class State:
     q: float = 0.0
     rate: float = 0.0  # shear strain rate at the end of the last stage
     confining: float | None = None  # sigma3 (or p'), where a consolidation has not yet brought it to the path's
+    law_state: tuple[float, ...] = ()  # the law's internal state (law.state), where it has one
 
 
 @dataclass
@@ -120,6 +122,8 @@ class StageOutput:
     notes: list[str] = field(default_factory=list)
     stats: dict[str, float] = field(default_factory=dict)
     confining: np.ndarray | None = None  # the confining pressure per sample, where it changes (consolidation)
+    #: the law's internal state per sample, by name, where the stage changes it (else it carries over)
+    law_state: dict[str, np.ndarray] | None = None
 
     @property
     def end(self) -> tuple[float, float, float, float]:

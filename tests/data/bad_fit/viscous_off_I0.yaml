@@ -1,4 +1,4 @@
-# expect: acts only through the viscous part
+# expect: is not read by the law every test runs
 triaxlab_fit: 1
 name: bad
 material: ../../../examples/synthetic/synthetic_sand.yaml
