@@ -23,6 +23,8 @@ materials_app = typer.Typer(
     help="List the shipped materials, or show one with its derived values.", invoke_without_command=True, rich_markup_mode=None
 )
 app.add_typer(materials_app, name="materials")
+laws_app = typer.Typer(help="List the constitutive laws a protocol can name (model: {law: NAME}), or show one.", invoke_without_command=True, rich_markup_mode=None)
+app.add_typer(laws_app, name="laws")
 
 
 def _version(value: bool) -> None:
@@ -427,6 +429,31 @@ def materials_show(name: str = typer.Argument(..., help="A shipped material name
         _echo(line)
     for w in m.warnings:
         typer.echo(f"warning: {w}", err=True)
+
+
+@laws_app.callback()
+def laws(ctx: typer.Context) -> None:
+    """List the registered laws."""
+    if ctx.invoked_subcommand is not None:
+        return
+    from .law_text import list_lines
+
+    for line in list_lines():
+        _echo(line)
+
+
+@laws_app.command("show")
+def laws_show(name: str = typer.Argument(..., help="A law's name, as model: {law: NAME} gives it."), debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors.")) -> None:
+    """Print a law's parameters with units and meaning, its own parameters' ranges and defaults, and its datasets."""
+    from .errors import InputError
+    from .law_text import law_lines, law_named
+
+    try:
+        law = law_named(name)
+    except InputError as exc:
+        _fail(exc, debug)
+    for line in law_lines(law):
+        _echo(line)
 
 
 @app.command("map")

@@ -435,6 +435,12 @@ def summary_lines(m: Material) -> list[str]:
         if key == "gamma_r2" and m.gamma_r2_derived:
             text += "  (derived by Eq. 12)"
         lines.append(f"  {key:<18} {text:<22} {desc}")
+    from .laws import own_parameters
+
+    described = own_parameters()
+    for key, value in m.law_values:
+        q = described.get(key)
+        lines.append(f"  {key:<18} {(q.text(value) if q else f'{value:.6g}'):<22} {q.meaning if q else ''}  (read by its law only)")
     d = m.derived()
     lines += [
         "derived:",

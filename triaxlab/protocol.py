@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from . import units
-from . import tesra  # noqa: F401  (registers the built-in law with memory)
+from . import builtin_laws  # noqa: F401  (registers the shipped laws of their own files)
 from .laws import LAWS, ConstitutiveLaw, law_of
 from .suggest import did_you_mean
 from .materials import Material, resolve_material
@@ -211,10 +211,9 @@ def protocol_from_document(
     check.specimen_height = specimen[0] if specimen else None
     solver = _solver(check, data.get("solver"), accuracy)
     law, cap = _model_options(check, data.get("model"))
-    missing = [q for q in law.own_parameters if q.default is None and q.name not in dict(material.law_values)]
+    missing = missing_law_parameters(law, material)
     if missing:
-        needs = ", ".join(f"{q.name} ({q.meaning}, e.g. {q.name}: {q.text(q.low * 10 if q.low > 0 else 1e-3)})" for q in missing)
-        raise check.error(f"law {law.name} needs the material parameter {needs}; add it to the material", ("material",))
+        raise check.error(missing, ("material",))
     max_stages, max_samples = _limits(check, data.get("limits"))
     output = replace(_output(check, data.get("output")), max_samples=max_samples)
     count = count_stages(data["stages"])
@@ -249,6 +248,15 @@ def protocol_from_document(
         specimen=specimen,
         initial_confining=confining,
     )
+
+
+def missing_law_parameters(law: ConstitutiveLaw, material: Material) -> str | None:
+    """What the material lacks of the law's own parameters (those without a default), as a message; None if nothing."""
+    missing = [q for q in law.own_parameters if q.default is None and q.name not in dict(material.law_values)]
+    if not missing:
+        return None
+    needs = ", ".join(f"{q.name} ({q.meaning}, e.g. {q.name}: {q.text(0.001)})" for q in missing)
+    return f"law {law.name} needs the material parameter {needs}; add it to the material"
 
 
 def _implausible(confining: float, stages: tuple[Stage, ...]) -> tuple[str, ...]:

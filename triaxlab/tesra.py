@@ -41,7 +41,7 @@ class TesraLaw(IntegratedLaw, UnifiedLaw):
         Parameter("gamma_d", units.DIMENSIONLESS, "decay strain of the viscous stress's memory (a shear strain)", low=0.0, shown="%"),
     )
     datasets = UnifiedLaw.datasets + (Dataset("isotach_viscous_stress", "Pa", "isotach viscous stress q^v_iso: the unified law's q^v at the current rate"),)
-    state = (Dataset("viscous_memory", "Pa", "q^v - q^v_iso: the viscous stress forgotten so far (tesra's internal state)"),)
+    state = (Dataset("viscous_memory", "Pa", "q^v - q^v_iso: the viscous stress forgotten so far "),)
 
     def stress_with_state(self, par, path, gamma, rate, state):
         m = state[0]
@@ -56,8 +56,11 @@ class TesraLaw(IntegratedLaw, UnifiedLaw):
         return float(r) if np.ndim(r) == 0 else r
 
     def state_rate(self, par, gamma, rate, q, p, state):
-        qs = float(model.quasi_static_stress(par, gamma, p))
-        return np.array([-(q - qs) * abs(rate) / par.gamma_d])
+        qs = model.quasi_static_stress(par, gamma, p)
+        return np.array([-(q - qs) * np.abs(rate) / par.gamma_d])
+
+    def stress_carried(self, par, state):
+        return float(state[0])
 
     def limit_margin(self, par, gamma, q, p, state):
         r, _ = model.stress_fraction(par, gamma, q - float(state[0]), p)

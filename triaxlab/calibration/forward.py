@@ -19,6 +19,7 @@ from ..materials import Material
 from ..model import GAMMA_PER_AXIAL
 from ..sequencer import StageRun, run_stages_many
 from .spec import TestSpec
+from ..interpolate import hermite
 
 #: compared quantity codes
 Q, STRAIN = 0, 1
@@ -151,8 +152,15 @@ class TestModel:
         `_solve_pending`, which evaluates every case's at once."""
         out = run.output
         stage = self.spec.protocol.stages[run.index]
+        if run.kind == "strain_rate" and not ctx.law.memoryless:
+            # A law with memory: its state between the samples, and q from it.
+            rate = GAMMA_PER_AXIAL * stage.rate
+            t = (GAMMA_PER_AXIAL * self.strain[sel] - out.gamma[0]) / rate if x == "strain" else self.time[sel] - run.t_start
+            gamma, q = stage_at_times(ctx, run, stage, t)
+            value[sel] = q if what == Q else gamma / GAMMA_PER_AXIAL
+            return
         # q between the samples of a strain-controlled stage is exact where the law has no memory
-        rate = GAMMA_PER_AXIAL * stage.rate if run.kind == "strain_rate" and ctx.law.memoryless else None
+        rate = GAMMA_PER_AXIAL * stage.rate if run.kind == "strain_rate" else None
         if x == "strain":
             gamma = GAMMA_PER_AXIAL * self.strain[sel]
             if rate is not None:
@@ -216,11 +224,14 @@ def _q_guess(out, gamma: np.ndarray) -> np.ndarray:
 
 def stage_at_times(ctx, run: StageRun, stage, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(γ, q) of a stage at times since its start: exact under strain control (the strain is prescribed and
-    q algebraic in it), else from the stage's samples (cubic Hermite in γ with the solver's rates)."""
+    q algebraic in it, or from the law's internal state between the samples), else from the stage's samples
+    (cubic Hermite in γ with the solver's rates)."""
     out = run.output
-    if run.kind == "strain_rate" and ctx.law.memoryless:
+    if run.kind == "strain_rate":
         rate = GAMMA_PER_AXIAL * stage.rate
         gamma = out.gamma[0] + rate * t
+        if not ctx.law.memoryless:
+            return gamma, ctx.law.stress_between_samples(ctx, out, gamma, rate, t)
         return gamma, q_at_strain(ctx, out, gamma, rate)
     t = np.clip(t, out.t[0], out.t[-1])
     return hermite(out.t, out.gamma, out.rate, t), np.interp(t, out.t, out.q)
@@ -229,21 +240,6 @@ def stage_at_times(ctx, run: StageRun, stage, t: np.ndarray) -> tuple[np.ndarray
 def q_at_strain(ctx, out, gamma: np.ndarray, rate: float) -> np.ndarray:
     """q of a strain-controlled stage at given strains, exactly: Newton starts from the stage's own samples."""
     return ctx.law.stress_at_rate(ctx.par, ctx.path, gamma, rate, q_guess=_q_guess(out, gamma))
-
-
-def hermite(t: np.ndarray, y: np.ndarray, dy: np.ndarray, at: np.ndarray) -> np.ndarray:
-    """Cubic Hermite interpolation of samples (t, y) with slopes dy, at the times `at` (within [t0, tn])."""
-    if t.size == 1:
-        return np.full(at.shape, y[0])
-    i = np.clip(np.searchsorted(t, at, side="right") - 1, 0, t.size - 2)
-    h = t[i + 1] - t[i]
-    safe = np.where(h > 0, h, 1.0)
-    s = np.where(h > 0, (at - t[i]) / safe, 0.0)
-    h00 = (1 + 2 * s) * (1 - s) ** 2
-    h10 = s * (1 - s) ** 2
-    h01 = s * s * (3 - 2 * s)
-    h11 = s * s * (s - 1)
-    return h00 * y[i] + h10 * h * dy[i] + h01 * y[i + 1] + h11 * h * dy[i + 1]
 
 
 def _or_nan(values: np.ndarray | None, n: int) -> np.ndarray:

@@ -24,6 +24,7 @@ from ..errors import InputError
 from .forward import Q, QUANTITY_NAMES, STRAIN
 from .objective import Objective
 from .optimize import LOCAL_VARIANCE_POINTS, running_mean
+from .spec import si_unit_of
 
 #: walkers per fitted parameter (emcee needs at least two per dimension; four mix well)
 WALKERS_PER_PARAMETER = 4
@@ -202,7 +203,7 @@ def sample(
     noise_out = _noise_summary(obj, log_post, z_chain[burn:], noise)
     post = Posterior(
         names=[p.name for p in spec.parameters],
-        units=[_unit(p.name) for p in spec.parameters],
+        units=[si_unit_of(p.name) for p in spec.parameters],
         chain=values,
         log_prob=sampler.get_log_prob(),
         burn_in=burn,
@@ -214,13 +215,6 @@ def sample(
     )
     post.predictive = predictive_bands(obj, z_chain[burn:], rng)
     return post
-
-
-def _unit(name: str) -> str:
-    from .. import units
-    from ..materials import FIELDS
-
-    return units.SI_UNIT.get(FIELDS[name][0], "1")
 
 
 def _span_share(x: np.ndarray, p) -> float:

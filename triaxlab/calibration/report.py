@@ -17,7 +17,7 @@ from .determinacy import Determinacy
 from .posterior import RHAT_MIXED
 from .diagnostics import plausibility_notes, runs_test, systematic_notes
 from .optimize import Optimum, Statistics
-from .spec import VISCOUS_FIELDS, FitSpec
+from .spec import VISCOUS_FIELDS, FitSpec, si_unit_of
 
 #: a 95 % interval wider than this share of the bounds means "not constrained"
 WIDE = 0.5
@@ -196,7 +196,7 @@ def build_result(
             "ci95_method": method,
             "determined": determined,
             "bounded": bounded,
-            "unit": _si_unit(p.name),
+            "unit": si_unit_of(p.name),
             "bounds": [p.low, p.high],
             "scale": "log" if p.log else "linear",
             "at_bound": bool(opt.z[j] <= 1e-3 or opt.z[j] >= 1 - 1e-3),
@@ -234,10 +234,6 @@ def build_result(
     )
 
 
-def _si_unit(name: str) -> str:
-    from .. import units
-
-    return units.SI_UNIT.get(FIELDS[name][0], "1")
 
 
 def test_figures(index: int, obj: Objective, pred: Prediction) -> TestFigures:
@@ -397,6 +393,7 @@ def material_mapping(m: Material) -> dict[str, Any]:
             out[key] = _in_unit(value, "Pa", 1.0, dim)
         else:
             out[key] = float(value)
+    out.update({name: value for name, value in m.law_values})  # a law's own parameters (strains as ratios)
     out["source"] = m.source
     return out
 

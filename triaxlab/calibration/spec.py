@@ -15,7 +15,7 @@ from ..labdata import LabData, parse_columns, read_lab_data
 from ..laws import own_parameters
 from ..suggest import did_you_mean
 from ..materials import FIELDS, Material, derive_material, resolve_material
-from ..protocol import ACCURACY_PRESETS, Protocol, SolverSettings, protocol_from_document
+from ..protocol import ACCURACY_PRESETS, Protocol, SolverSettings, missing_law_parameters, protocol_from_document
 from ..schema import check_keys
 from ..yamlsource import Document, load_file
 
@@ -41,6 +41,11 @@ FITTABLE = tuple(k for k, (dim, _, _) in FIELDS.items() if dim is not None and k
 def fittable_fields() -> dict[str, Any]:
     """Every field a fit can vary, with its dimension: the paper's, and every registered law's own."""
     return {k: FIELDS[k][0] for k in FITTABLE} | {name: q.dimension for name, q in own_parameters().items()}
+
+
+def si_unit_of(name: str) -> str:
+    """The SI unit a fitted field's values are given in ("1" for a ratio)."""
+    return units.SI_UNIT.get(fittable_fields()[name], "1")
 #: fields that act only through the viscous part: unconstrained when no test loads the sand viscously
 VISCOUS_FIELDS = ("I0", "mu1", "d50", "particle_density")
 #: lets a test's protocol omit its material: the fit's material replaces it in any case
@@ -350,9 +355,13 @@ def _test(doc: Document, raw: Any, where: tuple, base_dir: Path, material: Mater
     if isinstance(proto_doc.data, dict):
         # The fit's material replaces the protocol's in any case: whatever it names (a placeholder such as
         # `material: MATERIAL`, or none) stands in for validation only.
-        proto_doc = Document(dict(proto_doc.data, material=PLACEHOLDER_MATERIAL), proto_doc.file, proto_doc.lines)
+        placeholder = {"base": PLACEHOLDER_MATERIAL} | {k: units.SI(v) for k, v in test_material.law_values}
+        proto_doc = Document(dict(proto_doc.data, material=placeholder), proto_doc.file, proto_doc.lines)
     protocol = protocol_from_document(proto_doc, base_dir=proto_base)
     protocol = replace(protocol, material=test_material)
+    missing = missing_law_parameters(protocol.law, test_material)
+    if missing:
+        raise doc.error(missing, ("material",))
     if options.accuracy is not None:
         protocol = protocol.with_solver(SolverSettings.preset(options.accuracy))
 

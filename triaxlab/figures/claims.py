@@ -202,6 +202,31 @@ def claims_fig6b(runs: dict[str, Run]) -> list[Claim]:
     ]
 
 
+def claims_fig6b_tesra(runs: dict[str, Run]) -> list[Claim]:
+    """Beyond the paper: under tesra each jump's effect fades over a few gamma_d (TESRA); under the unified
+    law (isotach) it stays."""
+    unified, tesra = runs["fig6b_toyoura_rate_jumps"].result, runs["fig6b_toyoura_tesra"].result
+    gamma_d = runs["fig6b_toyoura_tesra"].protocol.model_parameters().gamma_d
+    out = []
+    for k in range(1, len(tesra.stages)):
+        before, after = jump(tesra, k)
+        u_before, u_after = jump(unified, k)
+        sel = tesra.stage_samples(k)
+        g = tesra["shear_strain"][sel]
+        excess = (tesra["viscous_stress"][sel])  # q - q^s: what the law still remembers of its viscous stress
+        far = g >= g[0] + 5 * gamma_d
+        faded = float(np.max(np.abs(excess[far]))) / abs(after - before) if far.any() else math.nan
+        u_kept = (u_after - u_before)
+        out.append(Claim(
+            f"beyond the paper, jump {k}: under tesra the whole viscous stress q - q^s falls below 5 % of the jump's Δq "
+            "within 5 gamma_d; the unified law (isotach) keeps its Δq",
+            f"tesra Δq = {(after - before) / 1e3:+.3g} kPa, q - q^s after 5 gamma_d up to {faded * 100:.2g} % of it; "
+            f"unified Δq = {u_kept / 1e3:+.3g} kPa",
+            faded < 0.05 and (after - before) * u_kept > 0,
+        ))
+    return out
+
+
 def _relative_jump(run: Run) -> float:
     before, after = jump(run.result, 1)
     return (after - before) / before

@@ -84,3 +84,19 @@ def draw_fig7(kind: str):
         return save(fig, outdir / f"fig7{kind}", pdf, overwrite=True)
 
     return draw
+
+
+def draw_fig6b_tesra(runs, outdir: Path, pdf: bool):
+    """Beyond the paper: Fig. 6b's protocol under the unified law and under tesra, side by side."""
+    from ..plot import pyplot, save
+
+    unified, tesra = runs["fig6b_toyoura_rate_jumps"].result, runs["fig6b_toyoura_tesra"].result
+    gamma_d = runs["fig6b_toyoura_tesra"].protocol.model_parameters().gamma_d
+    plt = pyplot()
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.4))
+    for ax, r, title in ((a, unified, "(a) unified law (isotach)"), (b, tesra, f"(b) tesra law, $\\gamma_d$ = {gamma_d * 100:g} % (TESRA)")):
+        _q_strain(ax, r)
+        ax.set_title(title)
+        ax.legend()
+    fig.suptitle("Beyond the paper: Toyoura, $\\sigma_3$ = 400 kPa, the rate jumps of Fig. 6b")
+    return save(fig, outdir / "fig6b_tesra", pdf, overwrite=True)

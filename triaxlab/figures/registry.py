@@ -6,11 +6,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from .claims import Claim, claims_fig3, claims_fig4, claims_fig6a, claims_fig6b, claims_fig7a, claims_fig7b
-from .drawing import draw_fig3, draw_fig4, draw_fig7, draw_q_strain_single
+from .claims import Claim, claims_fig3, claims_fig4, claims_fig6a, claims_fig6b, claims_fig6b_tesra, claims_fig7a, claims_fig7b
+from .drawing import draw_fig3, draw_fig4, draw_fig6b_tesra, draw_fig7, draw_q_strain_single
 from .runs import Run
 
-FIGURE_KEYS = ("fig3", "fig4", "fig6a", "fig6b", "fig7a", "fig7b")
+FIGURE_KEYS = ("fig3", "fig4", "fig6a", "fig6b", "fig6b_tesra", "fig7a", "fig7b")
+#: the figures that go beyond the paper (an open question it leaves), marked so wherever they are shown
+EXTENSIONS = ("fig6b_tesra",)
 
 
 @dataclass
@@ -34,6 +36,10 @@ FIGURES: dict[str, Figure] = {
     "fig6b": Figure(
         "fig6b", "Rate jumps, Toyoura sand at 400 kPa", ("fig6b_toyoura_rate_jumps",), claims_fig6b,
         draw_q_strain_single("fig6b_toyoura_rate_jumps", "(b) Toyoura, $\\sigma_3$ = 400 kPa, 0.1–20 $\\dot\\varepsilon_0$", "fig6b"),
+    ),
+    "fig6b_tesra": Figure(
+        "fig6b_tesra", "Beyond the paper: Fig. 6b's jumps under the unified and the tesra law, Toyoura at 400 kPa",
+        ("fig6b_toyoura_rate_jumps", "fig6b_toyoura_tesra"), claims_fig6b_tesra, draw_fig6b_tesra,
     ),
     "fig7a": Figure(
         "fig7a", "100x rate jump at two pressures",

@@ -17,8 +17,9 @@ from typing import Callable
 
 import numpy as np
 
-from ..laws import ConstitutiveLaw, StageStatus
+from ..laws import RUNAWAY_REASON, ConstitutiveLaw, StageStatus
 from ..model import GAMMA_PER_AXIAL, ModelParameters, StressPath
+from ..interpolate import hermite
 from ..sampling import SampleClock
 from ..stages import Stage
 from .common import AXIAL_STRAIN_LIMIT, Context, StageOutput, State, condition, stage_error, time_limit, time_reason
@@ -42,9 +43,24 @@ class IntegratedLaw(ConstitutiveLaw):
         arrays of samples as stress_with_state."""
         raise NotImplementedError
 
-    def state_rate(self, par: ModelParameters, gamma: float, rate: float, q: float, p: float, state: np.ndarray) -> np.ndarray:
-        """d state / dt."""
+    def state_rate(self, par: ModelParameters, gamma, rate, q, p, state: np.ndarray) -> np.ndarray:
+        """d state / dt (floats, or arrays of samples as stress_with_state)."""
         return np.zeros(len(self.state))
+
+    def stress_between_samples(self, ctx: Context, out: StageOutput, gamma: np.ndarray, rate: float, t: np.ndarray) -> np.ndarray:
+        """q of a strain-controlled stage at times t since its start (strains gamma), from its samples: the
+        internal state by cubic Hermite with its rates, and q exactly at it."""
+        if not self.state:
+            return self.stress_with_state(ctx.par, ctx.path, gamma, rate, np.zeros((0, np.size(gamma))))
+        states = np.array([out.law_state[d.name] for d in self.state])
+        slopes = self.state_rate(ctx.par, out.gamma, out.rate, out.q, ctx.path.p(out.q), states)
+        t = np.clip(t, out.t[0], out.t[-1])
+        between = np.array([hermite(out.t, states[k], slopes[k], t) for k in range(len(self.state))])
+        return self.stress_with_state(ctx.par, ctx.path, gamma, rate, between)
+
+    def stress_carried(self, par: ModelParameters, state: np.ndarray) -> float:
+        """The part of q the internal state carries by itself (it shifts where the law's limits lie)."""
+        return 0.0
 
     def limit_margin(self, par: ModelParameters, gamma: float, q: float, p: float, state: np.ndarray) -> float:
         """Below zero where the law carries q under stress control; zero at its limit (a runaway)."""
@@ -206,6 +222,14 @@ def solve_stress_controlled(ctx: Context, stage: Stage, state: State) -> StageOu
             if t_hit <= t_cap:
                 t_cap, reason = t_hit, c.reason
     status = StageStatus.OK
+    if stage.kind == "stress_rate":
+        # The ramp cannot pass the law's largest stress ratio (with the stress its memory carries): the
+        # runaway event ends it before that time.
+        from .stress import ramp_horizon
+
+        horizon = ramp_horizon(ctx, state.q - law.stress_carried(par, y_state), stage.rate)
+        if horizon < t_cap:
+            t_cap, reason, status = horizon, RUNAWAY_REASON, StageStatus.RUNAWAY
     if not math.isfinite(t_cap):
         t_cap = HORIZON
         reason = f"limit: {HORIZON:.0e} s passed without meeting the stage's condition; give it a duration"

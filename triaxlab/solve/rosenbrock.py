@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from .roots import illinois
+from ..interpolate import hermite_between
 
 GAM = 0.5
 A21 = 2.0
@@ -277,13 +278,8 @@ class Rosenbrock4:
         for ts in times:
             if exclude_end and ts >= t1:
                 continue
-            s = (ts - t0) / h
-            h00 = (1 + 2 * s) * (1 - s) ** 2
-            h10 = s * (1 - s) ** 2
-            h01 = s * s * (3 - 2 * s)
-            h11 = s * s * (s - 1)
             sol.t.append(ts)
-            y = h00 * y0 + h10 * h * f0 + h01 * y1 + h11 * h * f1
+            y = hermite_between((ts - t0) / h, h, y0, f0, y1, f1)
             # Clipped to the step's ends where the solution is monotone: the interpolant must not overshoot it.
             sol.y.append(min(hi, max(lo, y)) if monotone else y)
 

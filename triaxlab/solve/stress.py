@@ -348,7 +348,7 @@ def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
     if not ctx.law.rate_dependent:
         # mu1 is the viscous law's limit: the rate-independent ramp ends only at its own capacity M p'.
         return _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason_cap)
-    horizon = _ramp_horizon(ctx, q0, rate_q)
+    horizon = ramp_horizon(ctx, q0, rate_q)
     if horizon < t_cap:
         t_cap, reason_cap = horizon, ""
     invalid = ctx.law.limit_at(ctx.par, state.gamma, q0, p_of_t(0.0))
@@ -371,7 +371,7 @@ def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
     return _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, autonomous=False, cap_reason=reason_cap or "end of ramp", jac_and_time_slope=jac_t)
 
 
-def _ramp_horizon(ctx: Context, q0: float, rate_q: float) -> float:
+def ramp_horizon(ctx: Context, q0: float, rate_q: float) -> float:
     """Time at which the ramp would reach the law's largest stress ratio (mu = mu1, or p' = 0): the ODE
     stops before it by the runaway event."""
     k = ctx.law.stress_ratio_limit(ctx.par)
