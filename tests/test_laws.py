@@ -184,3 +184,49 @@ def test_a_runaway_is_called_backward_only_where_the_flow_is_backward():
     # Loading with mu_m past mu1: q below q^s is forward flow (the viscous stress opposes the rate).
     qs_high = 1.02 * SQRT3 * miho.mu1 * p
     assert "backward" not in law.runaway_reason(miho, 0.99 * qs_high, qs_high, p)
+
+
+def test_a_rate_independent_material_needs_no_viscous_parameters(tmp_path):
+    (tmp_path / "dry.yaml").write_text("name: dry\nvoid_ratio: 0.7\nM: 1.3\nA0: 900\ngamma_r1: 0.2 %\nm0: 0.5\nm1: 1.0\np_ref: 100 kPa\n")
+    text = "triaxlab: 1\nmaterial: dry.yaml\nmodel: {law: LAW}\ninitial: {cell_pressure: 100 kPa}\nstages:\n  - strain_rate: {rate: 1 %/min, until: {axial_strain: 2 %}}\n"
+    (tmp_path / "p.yaml").write_text(text.replace("LAW", "rate_independent"))
+    r = triaxlab.run(tmp_path / "p.yaml")
+    assert r.complete and "inertial_number" not in r.data
+    assert r.summary_lines()[1].strip() == "regime: rate-independent law: q = q^s at every rate"
+    (tmp_path / "p.yaml").write_text(text.replace("LAW", "unified"))
+    with pytest.raises(triaxlab.InputError) as info:
+        triaxlab.run(tmp_path / "p.yaml")
+    message = str(info.value)
+    assert "law unified needs the material parameters" in message and info.value.line == 2
+    for name in ("d50", "particle_density", "mu1", "I0"):
+        assert name in message
+
+
+def test_a_law_name_is_taken_once():
+    from triaxlab.laws import register_law
+
+    class Impostor(RateIndependentLaw):
+        name = "unified"
+
+    with pytest.raises(ValueError, match="registered already"):
+        register_law(Impostor)
+    assert isinstance(LAWS["unified"], UnifiedLaw)
+    with pytest.raises(TypeError, match="needs a name"):
+        register_law(type("Nameless", (RateIndependentLaw,), {"name": "not an identifier"}))
+
+
+def test_the_laws_command_lists_and_shows_each_law():
+    from typer.testing import CliRunner
+
+    from triaxlab.cli import app
+
+    runner = CliRunner()
+    listed = runner.invoke(app, ["laws"])
+    assert listed.exit_code == 0
+    assert [line.split()[0] for line in listed.output.splitlines()] == list(LAWS)
+    shown = runner.invoke(app, ["laws", "show", "tesra"])
+    assert shown.exit_code == 0 and "gamma_d" in shown.output and "viscous_memory" in shown.output and "[Pa]" in shown.output
+    ri = runner.invoke(app, ["laws", "show", "rate_independent"])
+    assert "mu1" not in ri.output and "I0" not in ri.output
+    wrong = runner.invoke(app, ["laws", "show", "tesro"])
+    assert wrong.exit_code == 2 and "did you mean 'tesra'" in wrong.output

@@ -73,7 +73,7 @@ def test_verify_under_the_reference_preset_reports_rounding_not_solver_error():
         "triaxlab: 1\nmaterial: yurakucho\ninitial: {cell_pressure: 10 kPa}\nsolver: {accuracy: reference}\n"
         "output: {points_per_decade: 4}\nstages:\n  - creep: {dq: 8 kPa, duration: 100 s}\n"
     )
-    v = verify(p, triaxlab.run(p))
+    v = verify(p, triaxlab.run(p), triaxlab.run)
     assert v.max_axial_strain < 1e-14  # the exact quadrature checked by itself, on the same samples
     assert p.solver.exact_creep
 

@@ -1,12 +1,19 @@
 """triaxlab: a virtual triaxial laboratory for rate- and pressure-dependent sand."""
 
-__version__ = "0.1.0"
 
-__all__ = ["__version__", "run", "run_batch", "BatchResult", "open_study", "load_protocol", "Result", "fit", "load_fit", "read_lab_data", "InputError"]
+__all__ = ["__version__", "run", "run_batch", "BatchResult", "open_study", "load_protocol", "Result", "fit", "load_fit", "read_lab_data", "InputError", "register_law"]
 
 
 def __getattr__(name: str):
-    # Lazy: `triaxlab --help` must not pay for numpy or h5py.
+    # Lazy: `triaxlab --help` must not pay for numpy or h5py (nor for reading the package's metadata).
+    if name == "__version__":
+        from .version import VERSION
+
+        return VERSION
+    if name == "register_law":
+        from .laws import register_law
+
+        return register_law
     if name == "run":
         from .api import run
 

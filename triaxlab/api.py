@@ -53,7 +53,7 @@ def run(
     if verify:
         from .verify import verify as verify_run
 
-        result.verification = verify_run(protocol, result)
+        result.verification = verify_run(protocol, result, functools.partial(run, start=start))
     return result
 
 

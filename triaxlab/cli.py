@@ -29,7 +29,7 @@ app.add_typer(laws_app, name="laws")
 
 def _version(value: bool) -> None:
     if value:
-        from . import __version__
+        from .version import VERSION as __version__
 
         _echo(f"triaxlab {__version__}")
         raise typer.Exit()

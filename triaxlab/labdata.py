@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import array
 import csv
-import difflib
 import io
 import itertools
 import math
@@ -23,6 +22,7 @@ import numpy as np
 
 from . import units
 from .errors import InputError
+from .suggest import did_you_mean
 
 #: quantity -> (dimension, header names recognised without a column map, lower case, units stripped)
 QUANTITIES: dict[str, tuple[units.Dimension, tuple[str, ...]]] = {
@@ -139,8 +139,7 @@ def parse_columns(raw: Any, where: str) -> dict[str, Column]:
     for key, value in raw.items():
         quantity = QUANTITY_ALIASES.get(key, key)
         if quantity not in QUANTITIES:
-            hint = difflib.get_close_matches(key, list(QUANTITIES) + list(QUANTITY_ALIASES), n=1)
-            tail = f"; did you mean '{hint[0]}'?" if hint else f"; known quantities: {', '.join(QUANTITIES)}"
+            tail = did_you_mean(key, list(QUANTITIES) + list(QUANTITY_ALIASES), f"; known quantities: {', '.join(QUANTITIES)}")
             raise InputError(f"unknown quantity '{key}'{tail}", file=where, path=("columns", key))
         if isinstance(value, str):
             out[quantity] = Column(value)
@@ -347,8 +346,8 @@ def _pick_columns(
             else:
                 by_name = [i for i, (name, _) in enumerate(parsed) if name == split_header(col.header)[0]]
                 if not by_name:
-                    hint = difflib.get_close_matches(col.header, [h.strip() for h in header], n=1)
-                    tail = f"; did you mean '{hint[0]}'?" if hint else f"; the columns are: {', '.join(h.strip() for h in header)}"
+                    names = [h.strip() for h in header]
+                    tail = did_you_mean(col.header, names, f"; the columns are: {', '.join(names)}")
                     raise InputError(f"no column '{col.header}' for {quantity}{tail}", file=shown, line=line)
                 index = by_name[0]
             unit = col.unit if col.unit is not None else parsed[index][1]

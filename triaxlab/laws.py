@@ -290,6 +290,9 @@ class RateIndependentLaw(ConstitutiveLaw):
     name = "rate_independent"
     summary = "the quasi-static part alone: q = q^s, reached at once whatever the rate"
     rate_dependent = False
+
+    def regime_note(self, max_inertial_ratio, max_viscous_share):
+        return "rate-independent law: q = q^s at every rate"
     parameters = ("void_ratio", "M", "A0", "gamma_r1", "gamma_r2", "m0", "m1", "p_ref")
 
     def viscous_stress(self, par, gamma, rate, p, qs=None):
@@ -342,10 +345,7 @@ def register_law(law):
 
 
 def _check_own_parameter(law: ConstitutiveLaw, parameter: Parameter) -> None:
-    from .materials import FIELDS
-
-    if parameter.name in FIELDS:
-        raise ValueError(f"law {law.name}: its own parameter {parameter.name!r} is a material field already")
+    # (A name the paper's material fields already take is refused where materials are read: materials.py.)
     for other in LAWS.values():
         for q in other.own_parameters:
             if q.name == parameter.name and q != parameter and other.name != law.name:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import difflib
 import os
 import math
 from dataclasses import dataclass, field, fields, replace
@@ -14,6 +13,7 @@ from .errors import InputError
 from .resources import shipped_dir
 from .model import NUMERIC_FIELDS, SQRT3, ModelParameters, small_strain_modulus
 from .yamlsource import Document, load_file
+from .suggest import closest, did_you_mean
 
 
 #: field -> (dimension, required, description)
@@ -22,8 +22,8 @@ FIELDS: dict[str, tuple[units.Dimension | None, bool, str]] = {
     "e_max": (units.DIMENSIONLESS, True, "maximum void ratio"),
     "relative_density": (units.DIMENSIONLESS, True, "relative density Dr"),
     "void_ratio": (units.DIMENSIONLESS, False, "void ratio e; replaces e_min, e_max and Dr when given"),
-    "d50": (units.LENGTH, True, "mean particle diameter d"),
-    "particle_density": (units.DENSITY, True, "particle density rho_s"),
+    "d50": (units.LENGTH, False, "mean particle diameter d"),
+    "particle_density": (units.DENSITY, False, "particle density rho_s"),
     "M": (units.DIMENSIONLESS, True, "critical stress ratio"),
     "A0": (units.DIMENSIONLESS, True, "stiffness constant of Eq. (10)"),
     "gamma_r1": (units.DIMENSIONLESS, True, "reference strain of Eq. (11)"),
@@ -31,11 +31,14 @@ FIELDS: dict[str, tuple[units.Dimension | None, bool, str]] = {
     "m0": (units.DIMENSIONLESS, True, "small-strain pressure exponent"),
     "m1": (units.DIMENSIONLESS, True, "large-strain pressure exponent"),
     "p_ref": (units.PRESSURE, True, "reference pressure p_a"),
-    "mu1": (units.DIMENSIONLESS, True, "upper-limit friction coefficient"),
-    "I0": (units.DIMENSIONLESS, True, "inertial-number constant, as printed"),
+    "mu1": (units.DIMENSIONLESS, False, "upper-limit friction coefficient"),
+    "I0": (units.DIMENSIONLESS, False, "inertial-number constant, as printed"),
     "I0_pressure_unit": (None, False, "unit p' had in Eq. (4) when I0 was fitted: Pa or kPa"),
 }
 TEXT_FIELDS = {"name", "description", "source"}
+#: fields only the viscous part reads: a material without them runs under a law that does not read them
+#: (rate_independent), and a protocol under a law that does is refused with the field to add
+LAW_ONLY_FIELDS = ("d50", "particle_density", "mu1", "I0")
 #: a sand known only by its void ratio needs none of these
 DENSITY_FIELDS = ("e_min", "e_max", "relative_density")
 I0_UNITS = {"Pa": 1.0, "kPa": 1e3}
@@ -48,17 +51,18 @@ class Material:
     e_min: float | None
     e_max: float | None
     relative_density: float | None
-    d50: float
-    particle_density: float
-    M: float
-    A0: float
-    gamma_r1: float
-    gamma_r2: float
-    m0: float
-    m1: float
-    p_ref: float
-    mu1: float
-    I0: float
+    # NaN where the material does not give it: only a law that reads a field needs it (LAW_ONLY_FIELDS)
+    d50: float = math.nan
+    particle_density: float = math.nan
+    M: float = math.nan
+    A0: float = math.nan
+    gamma_r1: float = math.nan
+    gamma_r2: float = math.nan
+    m0: float = math.nan
+    m1: float = math.nan
+    p_ref: float = math.nan
+    mu1: float = math.nan
+    I0: float = math.nan
     I0_pressure_unit: str = "Pa"
     #: the void ratio given directly; None when it follows from e_min, e_max and Dr
     void_ratio_given: float | None = None
@@ -70,6 +74,10 @@ class Material:
     file_sha256: str = ""
     #: parameters of a law's own (laws.Parameter), as (name, SI value) pairs: only the law that reads one needs it
     law_values: tuple[tuple[str, float], ...] = ()
+
+    def missing_for(self, law) -> list[str]:
+        """The fields a law reads that this material does not give (each with its meaning)."""
+        return [f"{k} ({FIELDS[k][2]})" for k in LAW_ONLY_FIELDS if k in law.parameters and math.isnan(getattr(self, k))]
 
     def law_values_for(self, law) -> tuple[tuple[str, float], ...]:
         """The law's own parameters for this material: its value, or the law's default."""
@@ -160,8 +168,7 @@ def shipped_names() -> list[str]:
 
 
 def _unknown_key(doc: Document, key: str, allowed, path: tuple) -> InputError:
-    hint = difflib.get_close_matches(key, list(allowed), n=1)
-    suggestion = f"; did you mean '{hint[0]}'?" if hint else f"; allowed: {', '.join(sorted(allowed))}"
+    suggestion = did_you_mean(key, allowed, f"; allowed: {', '.join(sorted(allowed))}")
     return doc.error(f"unknown material field '{key}'{suggestion}", path + (key,))
 
 
@@ -171,6 +178,9 @@ def material_from_mapping(raw: dict, doc: Document, path: tuple, default_name: s
     from .laws import own_parameters
 
     law_fields = own_parameters()
+    taken = set(law_fields) & (set(FIELDS) | TEXT_FIELDS)
+    if taken:
+        raise TypeError(f"a registered law names its own parameter {', '.join(sorted(taken))}, a material field already; rename it")
     allowed = set(FIELDS) | TEXT_FIELDS | set(law_fields)
     values: dict[str, Any] = {}
     law_values: dict[str, float] = {}
@@ -382,8 +392,8 @@ def _load_named(name: str, doc: Document, path: tuple, base_dir: Path | None, lo
         return loaded[name]
     file = _shipped_path(name, base_dir)
     if file is None:
-        hint = difflib.get_close_matches(name, shipped_names(), n=1)
-        suggestion = f"did you mean '{hint[0]}'? " if hint else ""
+        hint = closest(name, shipped_names())
+        suggestion = f"did you mean '{hint}'? " if hint else ""
         raise doc.error(
             f"unknown material '{name}'; {suggestion}shipped materials: {', '.join(shipped_names())}, "
             "or give a path to a material file",
@@ -400,7 +410,7 @@ def _raw_of(material: Material) -> dict:
     raw: dict[str, Any] = {
         k: (units.SI(v) if isinstance(v, float) else v)
         for k in FIELDS
-        if k != "void_ratio" and (v := getattr(material, k)) is not None
+        if k != "void_ratio" and (v := getattr(material, k)) is not None and not (isinstance(v, float) and math.isnan(v))
     }
     if material.void_ratio_given is not None:
         raw["void_ratio"] = material.void_ratio_given
@@ -423,7 +433,7 @@ def summary_lines(m: Material) -> list[str]:
     lines = [f"{m.name}: {m.description}"]
     for key, (_, _, desc) in FIELDS.items():
         value = m.void_ratio_given if key == "void_ratio" else getattr(m, key)
-        if value is None:
+        if value is None or (isinstance(value, float) and math.isnan(value)) or (key == "I0_pressure_unit" and math.isnan(m.I0)):
             continue
         if key in SHOW_UNITS:
             unit, k = SHOW_UNITS[key]
@@ -447,8 +457,8 @@ def summary_lines(m: Material) -> list[str]:
         f"  {'void ratio e':<24} {d['void_ratio'][0]:.4f}",
         f"  {'gamma_r2 by Eq. (12)':<24} {d['gamma_r2_eq12'][0] * 100:.4g} %",
         f"  {'implied q^s/p limit':<24} {d['implied_critical_ratio'][0]:.4f}  (M = {m.M:g})",
-        f"  {'mu_s = M/sqrt(3)':<24} {d['mu_s'][0]:.4f}  (mu1 = {m.mu1:g})",
-        f"  {'I0 in SI':<24} {d['I0_si'][0]:.4g}  (printed {m.I0:g}, fitted with p' in {m.I0_pressure_unit})",
+        f"  {'mu_s = M/sqrt(3)':<24} {d['mu_s'][0]:.4f}" + ("" if math.isnan(m.mu1) else f"  (mu1 = {m.mu1:g})"),
+    ] + ([] if math.isnan(m.I0) else [f"  {'I0 in SI':<24} {d['I0_si'][0]:.4g}  (printed {m.I0:g}, fitted with p' in {m.I0_pressure_unit})"]) + [
         f"  {'G0 at 100 kPa':<24} {d['G0_at_100kPa'][0] / 1e6:.2f} MPa",
     ]
     return lines

@@ -8,14 +8,13 @@ gamma = (sqrt(3)/2) * axial strain and mu = q / (sqrt(3) p').
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
 
 import numpy as np
 
 from .arrays import one_value
 
-SQRT3 = math.sqrt(3.0)
-GAMMA_PER_AXIAL = SQRT3 / 2.0
+from .kinematics import GAMMA_PER_AXIAL, SQRT3, StressPath, on_one_side  # noqa: F401  (the model's names too)
+from .parameters import NUMERIC_FIELDS, ModelParameters, parameters_at, stack_parameters  # noqa: F401
 
 #: Runaway threshold on r = I/(I0+I): beyond it the flow is collisional (mu -> mu1).
 RUNAWAY_R = 1.0 - 1e-6
@@ -49,89 +48,6 @@ def _sqrt(x):
 
 def _sign(x):
     return np.sign(x) if _is_array(x) else float(x > 0) - float(x < 0)
-
-
-@dataclass(frozen=True)
-class ModelParameters:
-    """The numbers the equations need, all SI. Built from a Material by `Material.model()`."""
-
-    void_ratio: float
-    d50: float
-    particle_density: float
-    M: float
-    A0: float
-    gamma_r1: float
-    gamma_r2: float
-    m0: float
-    m1: float
-    p_ref: float
-    mu1: float
-    I0: float
-    viscous: bool = True
-    cap_quasi_static: bool = True
-    #: the fields that are arrays indexed by case (stack_parameters)
-    varying: tuple[str, ...] = ()
-    #: the law's own parameters beyond the paper's, as (name, value) pairs (read as attributes: par.gamma_d)
-    own: tuple[tuple[str, object], ...] = ()
-
-    def __getattr__(self, name: str):
-        # Only for names that are not fields: a law's own parameter.
-        for key, value in object.__getattribute__(self, "own"):
-            if key == name:
-                return value
-        raise AttributeError(name)
-
-    @property
-    def stiffness_scale(self) -> float:
-        """p_a / (1+e)^3 of Eq. (9)."""
-        c = 1.0 + self.void_ratio
-        return self.p_ref / (c * c * c)
-
-    @property
-    def mu_s(self) -> float:
-        return self.M / SQRT3
-
-    def with_options(self, **changes) -> "ModelParameters":
-        from dataclasses import replace
-
-        return replace(self, **changes)
-
-
-#: the fields that vary from case to case in a batch (the numbers); the switches must be shared
-NUMERIC_FIELDS = tuple(f.name for f in fields(ModelParameters) if f.type == "float")
-
-
-def stack_parameters(pars: "list[ModelParameters]") -> ModelParameters:
-    """Many cases' parameters as one ModelParameters whose varying fields are arrays indexed by case.
-
-    Every function here broadcasts over them, so one call evaluates the model for
-    all cases at once (with `parameters_at` spreading them over the samples). A
-    field shared by all cases stays a float: one case computes exactly as alone.
-    """
-    first = pars[0]
-    if any(p.viscous != first.viscous or p.cap_quasi_static != first.cap_quasi_static for p in pars):
-        raise ValueError("cases stacked together must share the model's switches (viscous, cap_quasi_static)")
-    values = {}
-    for name in NUMERIC_FIELDS:
-        column = [getattr(p, name) for p in pars]
-        values[name] = column[0] if all(v == column[0] for v in column) else np.array(column, dtype=float)
-    varying = tuple(name for name in NUMERIC_FIELDS if isinstance(values[name], np.ndarray))
-    own = []
-    for name, _ in first.own:
-        column = [getattr(p, name) for p in pars]
-        own.append((name, column[0] if all(v == column[0] for v in column) else np.array(column, dtype=float)))
-    varying += tuple(name for name, v in own if isinstance(v, np.ndarray))
-    return ModelParameters(**values, viscous=first.viscous, cap_quasi_static=first.cap_quasi_static, varying=varying, own=tuple(own))
-
-
-def parameters_at(par: ModelParameters, owner) -> ModelParameters:
-    """Stacked parameters picked per sample (owner[i] is sample i's case), shaped like owner."""
-    if not par.varying:
-        return par
-    from dataclasses import replace
-
-    own = tuple((name, v[owner] if name in par.varying else v) for name, v in par.own)
-    return replace(par, **{name: getattr(par, name)[owner] for name in par.varying if name in NUMERIC_FIELDS}, own=own)
 
 
 # --- quasi-static part, Eqs. (9)-(11), (14) ---------------------------------
@@ -436,12 +352,6 @@ class ScalarRateLaw:
         return self.I0 / (1.0 - abs(r)) ** 2 * math.sqrt(p / self.rho) / self.d * dr
 
 
-def on_one_side(gamma0, gamma_eq):
-    """Where a creep from gamma0 settles at gamma_eq without passing gamma = 0 (floats or arrays). A start
-    within rounding of gamma = 0 on the other side counts as on gamma_eq's: |q^s| there is rounding too."""
-    return (gamma0 * gamma_eq >= 0) | (abs(gamma0) <= 1e-12 * abs(gamma_eq))
-
-
 class RestDistanceRate:
     """The strain rate of creep at held q and p' as a function of the distance d > 0 from rest:
     gamma = gamma_eq - direction * d, where gamma_eq is the quasi-static state (q^s = q).
@@ -516,36 +426,6 @@ class RestDistanceRate:
         # q and p' per sample for one case too, so that numpy computes them the same way alone or among many.
         q, p = (np.broadcast_to(self._at(name, owner), gamma.shape) for name in ("q", "p"))
         return rate_from_stress(par, gamma, q, p)
-
-
-# --- stress paths ----------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class StressPath:
-    """p'(q): drained (sigma3 constant, p' = sigma3 + q/3) or constant p'."""
-
-    kind: str  # "drained" | "constant_p"
-    confining: float  # sigma3 for drained, p' for constant_p
-
-    def p(self, q, confining=None):
-        """p' at q, with the path's confining pressure or the one given (per sample, in consolidation)."""
-        c = self.confining if confining is None else confining
-        if self.kind == "drained":
-            return c + q / 3.0
-        return c + 0.0 * q
-
-    def p_along_ramp(self, q0: float, rate_q: float):
-        """p'(t) as q ramps from q0 at rate_q, as a function of t in floats (`p` for each t, the same
-        bits, without its call: the step-by-step integrator asks for it several times a step)."""
-        c, q0, rate_q = float(self.confining), float(q0), float(rate_q)
-        if self.kind == "drained":
-            return lambda t: c + (q0 + rate_q * t) / 3.0
-        return lambda t: c + 0.0 * (q0 + rate_q * t)
-
-    @property
-    def dp_dq(self) -> float:
-        return 1.0 / 3.0 if self.kind == "drained" else 0.0
 
 
 def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=None):

@@ -253,10 +253,11 @@ def protocol_from_document(
 def missing_law_parameters(law: ConstitutiveLaw, material: Material) -> str | None:
     """What the material lacks of the law's own parameters (those without a default), as a message; None if nothing."""
     missing = [q for q in law.own_parameters if q.default is None and q.name not in dict(material.law_values)]
-    if not missing:
+    needs = material.missing_for(law) + [f"{q.name} ({q.meaning}, e.g. {q.name}: {q.text(0.001)})" for q in missing]
+    if not needs:
         return None
-    needs = ", ".join(f"{q.name} ({q.meaning}, e.g. {q.name}: {q.text(0.001)})" for q in missing)
-    return f"law {law.name} needs the material parameter {needs}; add it to the material"
+    which = "parameter" if len(needs) == 1 else "parameters"
+    return f"law {law.name} needs the material {which} {', '.join(needs)}; add {'it' if len(needs) == 1 else 'them'} to the material"
 
 
 def _implausible(confining: float, stages: tuple[Stage, ...]) -> tuple[str, ...]:

@@ -74,7 +74,7 @@ def rate_map(par: ModelParameters, pressures, rates, mobilized: float = 0.0) -> 
 def write_map(result: RateMap, path, material_name: str, overwrite: bool = False) -> None:
     from pathlib import Path
 
-    from . import __version__
+    from .version import VERSION as __version__
     from .atomic import atomic_hdf5
     from .result import check_destination
 

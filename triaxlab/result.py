@@ -12,7 +12,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from . import __version__
+from .version import VERSION as __version__
 from .atomic import atomic_hdf5
 from .errors import EXIT_MODEL_LIMIT, EXIT_OK, InputError
 from .model import GAMMA_PER_AXIAL

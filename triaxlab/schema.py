@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import difflib
 import re
 from typing import Any
 
 from . import units
 from .errors import InputError
 from .yamlsource import Document
+from .suggest import did_you_mean
 
 #: the physical range of values, checked before any work: outside, a run means nothing or never ends
 RANGES = {
@@ -33,8 +33,7 @@ def check_keys(doc: Document, mapping: dict, allowed, path: tuple, required=()) 
     """Unknown keys refused with the nearest allowed one suggested; required keys present."""
     for key in mapping:
         if key not in allowed:
-            hint = difflib.get_close_matches(str(key), list(allowed), n=1)
-            tail = f"; did you mean '{hint[0]}'?" if hint else f"; allowed: {', '.join(allowed)}"
+            tail = did_you_mean(str(key), allowed, f"; allowed: {', '.join(allowed)}")
             if _DECIMAL_COMMA.match(str(key)):
                 # `{rate: 0,1 %/min}`: the comma ended the value and began a key.
                 tail = f"; a decimal comma? Inside {{...}} a comma separates entries: write the number with a decimal point ('0.5 %/min', not '0,5 %/min')"

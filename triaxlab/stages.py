@@ -9,15 +9,15 @@ ordinary stages. A new kind is one class registered here, plus its solver.
 
 from __future__ import annotations
 
-import difflib
 import importlib
 from dataclasses import dataclass
 from typing import Any, Callable, ClassVar, Iterator
 
 from . import units
-from .errors import format_path
+from .errors import InputError, format_path
 from .model import GAMMA_PER_AXIAL
 from .schema import RANGES, Checker, describe_value
+from .suggest import did_you_mean
 
 
 # --- terminations ------------------------------------------------------------------
@@ -150,6 +150,24 @@ class Stage:
         return None
 
 
+def each(solve, *args):
+    """One case's part of a solver of many: its error is its own result, and the other cases go on."""
+    try:
+        return solve(*args)
+    except Exception as exc:
+        return exc
+
+
+def stage_error(ctx, stage: Stage, message: str, key: tuple = ()) -> InputError:
+    """An input error found once the stage's starting state is known (a condition that can never be met);
+    `ctx` is the case's solve.common.Context (its file)."""
+    label = stage.label + (("." + format_path(key)) if key else "")
+    origin = stage.origin_of(key)
+    if origin is not None:
+        return InputError(message, file=origin, path=(label,))
+    return InputError(message, file=ctx.file, line=stage.line, path=(label,))
+
+
 # --- stage kinds ----------------------------------------------------------------
 
 
@@ -191,13 +209,9 @@ class StageKind:
         A batched kind's solver takes them all at once; any other is called case by case,
         each case's error its own result.
         """
-        from .solve.common import each
-
         try:
             own = cases.law.stage_solver(cls)  # a law may solve a kind its own way (one case at a time)
         except TypeError as exc:
-            from .solve.common import stage_error
-
             return [stage_error(ctx, stage, f"{exc}; use another law for this protocol") for ctx, stage in zip(cases.ctxs, stages)]
         if own is not None:
             return [each(own, ctx, stage, state) for ctx, stage, state in zip(cases.ctxs, stages, states)]
@@ -511,9 +525,7 @@ def expand_stages(check: Checker, raw: Any, path: tuple, tag: str = "") -> Itera
             raise check.error(f"a stage is a mapping with one key, the stage kind ({', '.join(KINDS)})", where)
         (kind, body), = entry.items()
         if kind not in KINDS:
-            hint = difflib.get_close_matches(str(kind), list(KINDS), n=1)
-            tail = f"; did you mean '{hint[0]}'?" if hint else ""
-            raise check.error(f"unknown stage kind '{kind}': expected one of {', '.join(KINDS)}{tail}", where)
+            raise check.error(f"unknown stage kind '{kind}': expected one of {', '.join(KINDS)}{did_you_mean(str(kind), KINDS)}", where)
         yield from KINDS[kind].expand(check, body, where + (kind,), tag)
 
 

@@ -16,7 +16,6 @@ sample: {method: sobol, n: 64, seed: 1}   # optional: every entry a {linear|log:
 
 from __future__ import annotations
 
-import difflib
 import itertools
 import json
 import math
@@ -28,6 +27,7 @@ from . import units
 from .errors import InputError
 from .overrides import parse_path
 from .yamlsource import Document, load_file
+from .suggest import did_you_mean
 
 STUDY_VERSION = 1
 TOP_KEYS = ("triaxlab_study", "name", "description", "protocol", "vary", "sample", "outputs")
@@ -195,8 +195,7 @@ def load_study(path: str | Path) -> Study:
         raise doc.error(f"a study file starts with 'triaxlab_study: {STUDY_VERSION}'", ("triaxlab_study",))
     for key in data:
         if key not in TOP_KEYS:
-            hint = difflib.get_close_matches(key, TOP_KEYS, n=1)
-            raise doc.error(f"unknown key '{key}'" + (f"; did you mean '{hint[0]}'?" if hint else ""), (key,))
+            raise doc.error(f"unknown key '{key}'{did_you_mean(key, TOP_KEYS)}", (key,))
     for key in ("protocol", "vary"):
         if key not in data:
             raise doc.error(f"missing required key '{key}'", ())
@@ -251,8 +250,7 @@ def load_study(path: str | Path) -> Study:
         raise doc.error("expected a mapping, e.g. {quasi_static_rate: 1e-8 1/s, plot: q_jump_1}", ("outputs",))
     for key in outputs:
         if key not in ("quasi_static_rate", "plot"):
-            hint = difflib.get_close_matches(str(key), ("quasi_static_rate", "plot"), n=1)
-            raise doc.error(f"unknown key '{key}'" + (f"; did you mean '{hint[0]}'?" if hint else "; allowed: quasi_static_rate, plot"), ("outputs", key))
+            raise doc.error(f"unknown key '{key}'{did_you_mean(str(key), ('quasi_static_rate', 'plot'), '; allowed: quasi_static_rate, plot')}", ("outputs", key))
     plot_output = outputs.get("plot", "axial_strain_end")
     if not isinstance(plot_output, str):
         raise doc.error("expected the name of an output column, e.g. q_jump_1", ("outputs", "plot"))

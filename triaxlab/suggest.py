@@ -12,7 +12,7 @@ def closest(name: str, known: Iterable[str], cutoff: float = 0.6) -> str | None:
     return hint[0] if hint else None
 
 
-def did_you_mean(name: str, known: Iterable[str], cutoff: float = 0.6) -> str:
-    """"; did you mean 'x'?" for the known name closest to `name`, or "" where none is close."""
+def did_you_mean(name: str, known: Iterable[str], otherwise: str = "", cutoff: float = 0.6) -> str:
+    """"; did you mean 'x'?" for the known name closest to `name`, or `otherwise` where none is close."""
     hint = closest(name, known, cutoff)
-    return f"; did you mean '{hint}'?" if hint else ""
+    return f"; did you mean '{hint}'?" if hint else otherwise

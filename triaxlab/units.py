@@ -7,9 +7,10 @@ against what the field expects. Dimensions are exponents of (mass, length, time)
 from __future__ import annotations
 
 import math
-import difflib
 import re
 from dataclasses import dataclass
+
+from .suggest import closest
 
 Dimension = tuple[int, int, int]
 
@@ -123,14 +124,13 @@ def _canonical(token: str) -> str | None:
 
 
 def _suggest(token: str) -> str:
-    import difflib
-
     names = list(_UNITS) + list(_ALIASES)
-    hint = difflib.get_close_matches(token, names, n=1)
-    if not hint:
+    hint = closest(token, names)
+    if hint is None:
         lower = {n.lower(): n for n in reversed(names)}
-        hint = [lower[h] for h in difflib.get_close_matches(token.lower(), list(lower), n=1)]
-    return f"; did you mean '{hint[0]}'?" if hint else "; known units include kPa, MPa, psi, %, s, min, h, d, mm"
+        near = closest(token.lower(), lower)
+        hint = lower[near] if near is not None else None
+    return f"; did you mean '{hint}'?" if hint else "; known units include kPa, MPa, psi, %, s, min, h, d, mm"
 
 
 def _parse_unit(text: str) -> tuple[float, Dimension]:
@@ -200,8 +200,8 @@ def to_si(value: object, expected: Dimension) -> float:
         name, example = DIMENSION_NAMES.get(expected, ("a value", ""))
         got = DIMENSION_NAMES.get(quantity.dimension, ("a value of another dimension", ""))[0]
         number = _NUMBER.match(str(value))
-        close = difflib.get_close_matches(number.group(2), UNITS_OF.get(expected, ()), n=1, cutoff=0.6) if number else []
-        hint = f"; did you mean '{number.group(1)} {close[0]}'?" if close else ""
+        close = closest(number.group(2), UNITS_OF.get(expected, ())) if number else None
+        hint = f"; did you mean '{number.group(1)} {close}'?" if close else ""
         raise UnitError(f"expected {name} (for example '{example}'), got '{value}', which is {got}{hint}")
     return quantity.value
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Callable
 
 import numpy as np
 
@@ -59,10 +60,9 @@ def tighter(solver: SolverSettings) -> SolverSettings:
     return SolverSettings(f"verify:{solver.accuracy}", max(solver.rtol / TIGHTEN, 1e-14), solver.atol / TIGHTEN, creep=solver.creep)
 
 
-def verify(protocol: Protocol, result) -> Verification:
-    """Rerun `protocol` at tolerances 100x tighter and compare with `result` on its own samples."""
-    from .api import run
-
+def verify(protocol: Protocol, result, run: Callable[[Protocol], object]) -> Verification:
+    """Rerun `protocol` at tolerances 100x tighter (with `run`, as the result was made: from the same start)
+    and compare with `result` on its own samples."""
     settings = tighter(protocol.solver)
     fine = run(replace(protocol, solver=settings))
     diffs = []

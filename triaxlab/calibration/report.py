@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
+from ..version import VERSION as __version__
 from ..materials import FIELDS, Material
 from .forward import Q, QUANTITY_NAMES, QUANTITY_UNITS, STRAIN, Prediction
 from .objective import Objective
@@ -383,7 +383,7 @@ def material_mapping(m: Material) -> dict[str, Any]:
     out: dict[str, Any] = {"name": m.name, "description": m.description}
     for key, (dim, _, _) in FIELDS.items():
         value = m.void_ratio_given if key == "void_ratio" else getattr(m, key)
-        if value is None or (key == "gamma_r2" and m.gamma_r2_derived):
+        if value is None or (isinstance(value, float) and math.isnan(value)) or (key == "gamma_r2" and m.gamma_r2_derived):
             continue
         if dim is None:
             out[key] = value

@@ -10,9 +10,10 @@ import numpy as np
 from ..errors import InputError
 from ..units import pressure_text
 from ..laws import ConstitutiveLaw, StageStatus, law_of
-from ..model import GAMMA_PER_AXIAL, ModelParameters, StressPath, parameters_at, stack_parameters
+from ..kinematics import GAMMA_PER_AXIAL, StressPath
+from ..parameters import ModelParameters, parameters_at, stack_parameters
 from ..settings import OutputSettings, SolverSettings
-from ..stages import Stage
+from ..stages import Stage, each, stage_error  # noqa: F401  (solvers take them from here)
 
 #: Axial strain beyond which a stage stops: far outside what a triaxial specimen can take.
 AXIAL_STRAIN_LIMIT = 1.0
@@ -74,14 +75,6 @@ def chunks(n: int, size: int = CHUNK) -> list[slice]:
     return [slice(k, min(k + size, n)) for k in range(0, n, size)]
 
 
-def each(solve, *args):
-    """One case's part of a solver of many: its error is its own result, and the other cases go on."""
-    try:
-        return solve(*args)
-    except Exception as exc:
-        return exc
-
-
 def ragged(parts: list[np.ndarray], labels=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-case arrays as one flat array, the label of each element's part (its index, or labels[index])
     and the offsets of each part. One part costs no label array (a broadcast view)."""
@@ -128,17 +121,6 @@ class StageOutput:
     @property
     def end(self) -> tuple[float, float, float, float]:
         return float(self.t[-1]), float(self.gamma[-1]), float(self.q[-1]), float(self.rate[-1])
-
-
-def stage_error(ctx: Context, stage: Stage, message: str, key: tuple = ()) -> InputError:
-    """An input error found once the stage's starting state is known (a condition that can never be met)."""
-    from ..errors import format_path
-
-    label = stage.label + (("." + format_path(key)) if key else "")
-    origin = stage.origin_of(key)
-    if origin is not None:
-        return InputError(message, file=origin, path=(label,))
-    return InputError(message, file=ctx.file, line=stage.line, path=(label,))
 
 
 def condition(stage: Stage, kind: str) -> float | None:

@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from ..laws import LAWS, ConstitutiveLaw
-from ..model import ModelParameters, parameters_at
+from ..parameters import ModelParameters, parameters_at
 from .common import AXIAL_STRAIN_LIMIT, CHUNK, Context, chunks, gamma_of_axial
 from .roots import illinois, illinois_many, newton_bracketed, newton_bracketed_many
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..laws import LAWS, ConstitutiveLaw
 from ..arrays import one_value, ragged_arange
-from ..model import ModelParameters
+from ..parameters import ModelParameters
 from .common import CHUNK, chunks
 
 _X8, _W8 = np.polynomial.legendre.leggauss(8)

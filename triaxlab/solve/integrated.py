@@ -18,7 +18,8 @@ from typing import Callable
 import numpy as np
 
 from ..laws import RUNAWAY_REASON, ConstitutiveLaw, StageStatus
-from ..model import GAMMA_PER_AXIAL, ModelParameters, StressPath
+from ..kinematics import GAMMA_PER_AXIAL, StressPath
+from ..parameters import ModelParameters
 from ..interpolate import hermite
 from ..sampling import SampleClock
 from ..stages import Stage
@@ -300,7 +301,8 @@ def solve_stress_controlled(ctx: Context, stage: Stage, state: State) -> StageOu
             status = StageStatus.OK
     elif sol.status == -1:
         status, reason = StageStatus.MODEL_LIMIT, f"model limit: the integration stopped ({sol.message})"
-    tau = abs(rate0) and abs(state.gamma) / abs(rate0) if rate0 else 1.0
+    # The first sample: a small part of the time the starting rate takes to double the strain.
+    tau = abs(state.gamma / rate0) if rate0 else 1.0
     first = min(max(tau * 1e-4, t_end * 1e-9), t_end / 100) if t_end > 0 else 1.0
     times = _clock(ctx, first, ctx.output.max_interval or math.inf).to_end(t_end) if t_end > 0 else np.zeros(1)
     ys = sol.sol(times)

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..laws import UnifiedLaw
-from ..model import GAMMA_PER_AXIAL, SQRT3, mobilized_friction
+from ..kinematics import GAMMA_PER_AXIAL, SQRT3
 from ..stages import Stage, reached, stress_reached
 from ..sampling import SampleClock
 from .common import (
@@ -238,7 +238,7 @@ def _above_mu1(cases: Cases, owner: np.ndarray, gamma: np.ndarray, q: np.ndarray
         p = cases.path_at(owner[sl]).p(q[sl])
         if bounded and not np.any(q[sl] > SQRT3 * at.mu1 * p):
             continue
-        out[sl] = mobilized_friction(at, gamma[sl], p) > at.mu1
+        out[sl] = cases.law.quasi_static_stress(at, gamma[sl], p) / (SQRT3 * p) > at.mu1  # mu_m above mu1
     return out
 
 

@@ -14,7 +14,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ..laws import RUNAWAY_R, RUNAWAY_REASON
-from ..model import GAMMA_PER_AXIAL, on_one_side, parameters_at
+from ..kinematics import GAMMA_PER_AXIAL, on_one_side
+from ..parameters import parameters_at
 from ..arrays import one_value
 from ..stages import Stage, stress_reached
 from ..sampling import SampleClock, times_to_ends
