@@ -36,7 +36,10 @@ import triaxlab
 from triaxlab.protocol import load_protocol
 out = {}
 for path in sorted(Path(sys.argv[1]).glob("*.yaml")):
-    proto = load_protocol(path, accuracy=sys.argv[2] or None)
+    try:
+        proto = load_protocol(path, accuracy=sys.argv[2] or None)
+    except Exception:
+        continue  # a protocol this tree cannot read (a law or a field it does not have)
     triaxlab.run(proto)
     best = 1e9
     for _ in range(int(sys.argv[3])):
@@ -95,7 +98,7 @@ def main() -> None:
     print("| protocol | other tree (ms) | this tree (ms) | this / other |")
     print("|---|---|---|---|")
     total = {k: 0.0 for k in trees}
-    for key in times["other"][0]:
+    for key in [k for k in times["other"][0] if k in times["this"][0]]:
         best = {k: min(x[key] for x in times[k]) for k in trees}
         total = {k: total[k] + best[k] for k in trees}
         print(f"| {key} | {best['other']:.2f} | {best['this']:.2f} | {best['this'] / best['other']:.3f} |")

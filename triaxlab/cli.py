@@ -605,9 +605,16 @@ def export_command(
     units: str = typer.Option("lab", "--units", help="lab (%, kPa, %/min) or si."),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="The CSV file; default beside the result, .csv."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing CSV."),
+    sep: str = typer.Option(",", "--sep", help="Column separator: ',', ';' or a tab ('\\t')."),
+    decimal: str = typer.Option(".", "--decimal", help="Decimal mark: '.' or ',' (with --sep ';')."),
+    time_unit: str = typer.Option("s", "--time-unit", help="Unit of the time column: s, min, h or d."),
+    comments: bool = typer.Option(False, "--comments", help="Write the provenance as '#' lines above the header instead of a RESULT.csv.json sidecar."),
+    sheet: bool = typer.Option(False, "--sheet", help="Write the test sheet (the figures a report quotes) instead of the samples."),
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
-    """Export a result (or a study's index.csv) as one CSV that opens in a spreadsheet, with units in the header."""
+    """Export a result (or a study's index.csv) as one CSV that opens in a spreadsheet, with units in the header.
+
+    The CSV starts with its header row; the provenance goes to a sidecar beside it (RESULT.csv.json)."""
     from .errors import InputError, output_error
 
     try:
@@ -624,9 +631,14 @@ def export_command(
                 return
             from .result import read_result
 
-            dest = output if output is not None else path.with_suffix(".csv")
             result = read_result(path)
-            _echo(f"wrote: {result.write_csv(dest, units=units, overwrite=overwrite)}")
+            if sheet:
+                dest = output if output is not None else path.with_name(f"{path.stem}_sheet.csv")
+                _echo(f"wrote: {result.write_sheet_csv(dest, overwrite=overwrite)}")
+                return
+            dest = output if output is not None else path.with_suffix(".csv")
+            written = result.write_csv(dest, units=units, overwrite=overwrite, sep="\t" if sep in ("\\t", "tab") else sep, decimal=decimal, time_unit=time_unit, comments=comments)
+            _echo(f"wrote: {written}" + ("" if comments else f" (provenance: {written.name}.json)"))
         except OSError as exc:
             raise output_error(exc, dest) from None
     except InputError as exc:

@@ -48,6 +48,9 @@ STAGE_COLUMNS = (
     "kind", "origin", "start_time", "end_time", "reason", "status",
     "axial_strain_end", "q_end", "max_inertial_ratio", "max_viscous_share", "notes", "label", "cycle",
 )
+#: the separators and time units an export may use
+CSV_SEPARATORS = (",", ";", "\t")
+TIME_UNITS = {"s": 1.0, "min": 60.0, "h": 3600.0, "d": 86400.0}
 #: the stages table's columns as files before the rename held them (`label` was the location, `name` the user's text)
 _OLD_STAGE_COLUMNS = {"origin": "label", "label": "name"}
 
@@ -171,7 +174,7 @@ class Result:
         coords = {"time": ("sample", self.data["time"], {"units": "s"}), "stage": ("sample", self.data["stage"])}
         variables = {
             name: ("sample", self.data[name], {"units": unit, "long_name": long_name})
-            for name, (unit, long_name) in DATASETS.items()
+            for name, (unit, long_name) in self._described().items()
             if name not in ("time", "stage")
         }
         return xr.Dataset(variables, coords=coords, attrs={k: v for k, v in self.attrs.items() if isinstance(v, (str, int, float))})
@@ -188,8 +191,22 @@ class Result:
         frame.insert(1, "stage label", [names.get(int(i), "") for i in self.data["stage"]])
         return frame
 
-    def write_csv(self, path: str | Path, *, units: str = "si", overwrite: bool = False) -> Path:
-        """One CSV a spreadsheet opens: a column per dataset with its unit in the header, the stage and its label.
+    def write_csv(
+        self,
+        path: str | Path,
+        *,
+        units: str = "si",
+        overwrite: bool = False,
+        sep: str = ",",
+        decimal: str = ".",
+        time_unit: str = "s",
+        comments: bool = False,
+        sidecar: bool = True,
+    ) -> Path:
+        """One CSV a spreadsheet opens as it is: the header row first (a column per dataset with its unit, the
+        stage, its kind and label), one row a sample. The provenance goes to a sidecar, <file>.json (or, with
+        comments, to '#' lines above the header). sep and decimal for the spreadsheets that want ';' and ',';
+        time_unit: s, min, h or d. Returns the CSV's path (the sidecar is beside it, its name + .json).
 
         The header is what `triaxlab fit` and `--data` read, so an export reads back as lab data.
         """
@@ -197,25 +214,81 @@ class Result:
 
         from .atomic import atomic_output
 
+        if sep not in CSV_SEPARATORS:
+            raise InputError(f"the separator is one of {', '.join(repr(x) for x in CSV_SEPARATORS)}, got {sep!r}", file="--sep")
+        if decimal not in (".", ","):
+            raise InputError(f"the decimal mark is '.' or ',', got {decimal!r}", file="--decimal")
+        if decimal == sep:
+            raise InputError(f"the decimal mark {decimal!r} cannot also separate the columns; give --sep ';'", file="--decimal")
+        if time_unit not in TIME_UNITS:
+            raise InputError(f"the time unit is one of {', '.join(TIME_UNITS)}, got {time_unit!r}", file="--time-unit")
         dest = Path(path)
+        side = dest.with_name(dest.name + ".json")
         check_destination(dest, overwrite)
+        if sidecar and not comments:
+            check_destination(side, overwrite)
         cols = self.columns(units)
+        unit, k = cols["time"][0], 1.0
+        if time_unit != "s":
+            unit, k = time_unit, 1.0 / TIME_UNITS[time_unit]
+        cols["time"] = (unit, self.data["time"] * k)
         names = {s.index: s.label for s in self.stages}
         kinds = {s.index: s.kind for s in self.stages}
+        about = {"name": self.attrs.get("name", ""), "exported_by": f"triaxlab {__version__}", "units": units, "time_unit": time_unit,
+                 "law": self.attrs.get("law", ""), "protocol_sha256": self.attrs.get("protocol_sha256", ""),
+                 "material": self.attrs.get("material", ""), "created": self.attrs.get("created", ""), "columns": {f"{n} [{u}]": self._described().get(n, ("", ""))[1] for n, (u, _) in cols.items()}}
         with atomic_output(dest, overwrite=overwrite) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
-            fh.write(f"# {self.attrs.get('name', '')}: exported by triaxlab {__version__} ({units} units)\n")
-            writer = csv.writer(fh)
+            if comments:
+                for key in ("name", "exported_by", "units", "law", "protocol_sha256", "created"):
+                    fh.write(f"# {key}: {about[key]}\n")
+            writer = csv.writer(fh, delimiter=sep)
             order = ["stage"] + [n for n in cols if n != "stage"]
             writer.writerow(["stage", "stage kind", "stage label"] + [f"{n} [{cols[n][0]}]" for n in order[1:]])
             stage = self.data["stage"]
+            columns = [cols[n][1] for n in order[1:]]
             for i in range(stage.size):
-                k = int(stage[i])
-                writer.writerow([k, kinds.get(k, ""), names.get(k, "")] + [repr(float(cols[n][1][i])) for n in order[1:]])
+                k_ = int(stage[i])
+                cells = [repr(float(c[i])) for c in columns]
+                if decimal == ",":
+                    cells = [c.replace(".", ",") for c in cells]
+                writer.writerow([k_, kinds.get(k_, ""), names.get(k_, "")] + cells)
+        if sidecar and not comments:
+            from .jsonout import dumps
+
+            with atomic_output(side, overwrite=overwrite) as tmp:
+                Path(tmp).write_text(dumps(about, indent=1) + "\n", encoding="utf-8")
+        return dest
+
+    def write_sheet_csv(self, path: str | Path, *, overwrite: bool = False, secant_strain: float | None = None) -> Path:
+        """The test sheet as a CSV: the run's figures, then one row a stage; each column with its unit."""
+        import csv
+
+        from .atomic import atomic_output
+        from .sheet import SHEET_RUN, SHEET_STAGE
+
+        dest = Path(path)
+        check_destination(dest, overwrite)
+        sheet = self.sheet(secant_strain)
+        with atomic_output(dest, overwrite=overwrite) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(["figure", "value", "unit", "meaning"])
+            for name, (unit, meaning) in SHEET_RUN.items():
+                writer.writerow([name, repr(float(sheet["run"].get(name, float("nan")))), unit, meaning])
+            writer.writerow([])
+            writer.writerow(["stage", "kind", "label"] + [f"{n} [{u}]" for n, (u, _) in SHEET_STAGE.items()])
+            for row in sheet["stages"]:
+                writer.writerow([row["index"], row["kind"], row["label"]] + [repr(float(row[n])) for n in SHEET_STAGE])
         return dest
 
     def stage_figures(self) -> list[dict[str, float]]:
         """Per stage, the figures a creep or rate study reports (SI): see STAGE_FIGURES."""
         return [stage_figures(self, s) for s in self.stages]
+
+    def sheet(self, secant_strain: float | None = None) -> dict[str, Any]:
+        """The test sheet (sheet.py): the figures a report quotes per run and per stage, SI (angles in degrees)."""
+        from .sheet import SECANT_STRAIN, sheet_of
+
+        return sheet_of(self, secant_strain=SECANT_STRAIN if secant_strain is None else secant_strain)
 
     def summary_dict(self) -> dict[str, Any]:
         figures = self.stage_figures()
@@ -231,6 +304,7 @@ class Result:
             "stages": [s.as_dict() | f for s, f in zip(self.stages, figures)],
             "warnings": list(self.warnings),
             "verify": self.verification_summary(),
+            "sheet": self.sheet(),
         }
 
     def verification_summary(self) -> dict | None:
@@ -251,6 +325,9 @@ class Result:
             lines.append(f"      regime: {regime(s, self.law or _unknown_law())}")
             if s.notes:
                 lines.extend(f"      note: {n}" for n in s.notes.split("\n"))
+        from .sheet import sheet_lines
+
+        lines.extend(sheet_lines(self.sheet()))
         v = self.verification_summary()
         if v:
             lines.append(

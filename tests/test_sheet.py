@@ -1,0 +1,112 @@
+"""The test sheet (the numbers a report quotes) and exports a spreadsheet opens without options."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+from typer.testing import CliRunner
+
+import triaxlab
+from triaxlab import model
+from triaxlab.cli import app
+from triaxlab.protocol import protocol_from_text
+from triaxlab.sheet import SHEET_RUN, SHEET_STAGE, friction_angle
+
+runner = CliRunner()
+MONOTONIC = """triaxlab: 1
+material: toyoura
+model: {law: rate_independent}
+initial: {cell_pressure: 100 kPa}
+output: {max_strain_interval: 0.005 %}
+stages:
+  - strain_rate: {rate: 0.1 %/min, until: {axial_strain: 4 %}}
+"""
+
+
+def test_friction_angles_of_compression_and_extension():
+    assert friction_angle(1.2) == pytest.approx(30.0, abs=1e-12)  # sin phi = 3.6/7.2
+    assert friction_angle(-6 * 0.5 / 3.5) == pytest.approx(30.0, abs=1e-12)  # extension: 3|eta|/(6 - |eta|)
+    assert friction_angle(0.0) == 0.0 and math.isnan(friction_angle(math.nan))
+
+
+def test_e50_and_the_secant_modulus_against_the_quasi_static_curve_solved_alone():
+    proto = protocol_from_text(MONOTONIC)
+    r = triaxlab.run(proto)
+    sheet = r.sheet()
+    par = proto.model_parameters()
+
+    def q_at(eps):  # q = q^s(gamma, sigma3 + q/3), by bisection
+        g = eps * model.GAMMA_PER_AXIAL
+        return brentq(lambda q: model.quasi_static_stress(par, g, 1e5 + q / 3) - q, 0.0, 1e6, xtol=1e-9)
+
+    q_max = q_at(0.04)
+    assert sheet["run"]["q_max"] == pytest.approx(q_max, rel=1e-9)
+    eps_half = brentq(lambda e: q_at(e) - q_max / 2, 1e-7, 0.04, xtol=1e-14)
+    assert sheet["run"]["E50"] == pytest.approx((q_max / 2) / eps_half, rel=1e-3)
+    assert sheet["run"]["E_secant"] == pytest.approx(q_at(1e-3) / 1e-3, rel=1e-3)
+    eta = np.max(r["deviatoric_stress"] / r["mean_effective_stress"])
+    assert sheet["run"]["phi_peak"] == pytest.approx(friction_angle(eta))
+    assert sheet["run"]["phi_from_M"] == pytest.approx(friction_angle(proto.material.M), rel=1e-12)
+    # A strain the user names.
+    assert r.sheet(secant_strain=0.01)["run"]["E_secant"] == pytest.approx(q_at(0.01) / 0.01, rel=1e-3)
+
+
+def test_creep_and_relaxation_figures():
+    r = triaxlab.run("protocols/quickstart.yaml")
+    sheet = r.sheet()
+    rows = {row["kind"]: row for row in sheet["stages"]}
+    creep = rows["creep"]
+    assert 0 < creep["t50"] < creep["t90"] and creep["delta_axial_strain"] > 0
+    assert all(math.isnan(row["t50"]) for row in sheet["stages"] if row["kind"] != "creep")
+    # A relaxation's change of q is the drop of the viscous part at its start: q^v just before it.
+    k = next(row["index"] for row in sheet["stages"] if row["kind"] == "relaxation")
+    before = r.stage_samples(k - 1)[-1]
+    assert rows["relaxation"]["delta_q"] == pytest.approx(-float(r["viscous_stress"][before]), abs=1e-6)
+    assert set(sheet["run"]) == set(SHEET_RUN) and set(SHEET_STAGE) <= set(creep)
+
+
+def test_the_sheet_is_in_the_summary_and_in_strict_json(tmp_path):
+    res = runner.invoke(app, ["run", "protocols/quickstart.yaml", "-o", str(tmp_path / "q.h5"), "--json"])
+    assert res.exit_code == 0
+    data = json.loads(res.output, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))
+    assert data["sheet"]["run"]["q_max"] > 0 and data["sheet"]["stages"][0]["t50"] is None
+    res = runner.invoke(app, ["run", "protocols/quickstart.yaml", "-o", str(tmp_path / "q.h5"), "--overwrite"])
+    assert "test sheet:" in res.output and "E50 =" in res.output
+
+
+def test_an_export_starts_with_its_header_and_keeps_its_provenance_beside_it(tmp_path):
+    r = triaxlab.run("protocols/quickstart.yaml")
+    h5 = r.write_hdf5(tmp_path / "q.h5")
+    res = runner.invoke(app, ["export", str(h5)])
+    assert res.exit_code == 0, res.output
+    csv = tmp_path / "q.csv"
+    first = csv.read_text(encoding="utf-8").splitlines()[0]
+    assert first.startswith("stage,stage kind,stage label,time [s],axial_strain [%]")
+    about = json.loads((tmp_path / "q.csv.json").read_text())
+    assert about["name"] == "quickstart" and about["law"] == "unified" and about["columns"]["deviatoric_stress [kPa]"]
+    # It reads back as lab data, as a fit or --data reads it.
+    back = triaxlab.read_lab_data(csv)
+    assert np.allclose(back["q"], r["deviatoric_stress"], rtol=1e-12)
+    # European spreadsheets: ';' and ',', time in minutes.
+    res = runner.invoke(app, ["export", str(h5), "-o", str(tmp_path / "eu.csv"), "--sep", ";", "--decimal", ",", "--time-unit", "min"])
+    assert res.exit_code == 0, res.output
+    rows = (tmp_path / "eu.csv").read_text().splitlines()
+    assert rows[0].split(";")[3] == "time [min]"
+    last = rows[-1].split(";")
+    assert float(last[3].replace(",", ".")) == pytest.approx(r["time"][-1] / 60, rel=1e-15)
+    # The provenance above the header where asked, and no sidecar then.
+    res = runner.invoke(app, ["export", str(h5), "-o", str(tmp_path / "c.csv"), "--comments"])
+    text = (tmp_path / "c.csv").read_text().splitlines()
+    assert text[0].startswith("# name: quickstart") and not (tmp_path / "c.csv.json").exists()
+    # A decimal comma cannot also separate the columns; an existing file is not replaced.
+    res = runner.invoke(app, ["export", str(h5), "-o", str(tmp_path / "x.csv"), "--decimal", ","])
+    assert res.exit_code == 2 and "--sep ';'" in res.output and not (tmp_path / "x.csv").exists()
+    res = runner.invoke(app, ["export", str(h5)])
+    assert res.exit_code == 2 and "--overwrite" in res.output
+    # The sheet as its own CSV.
+    res = runner.invoke(app, ["export", str(h5), "--sheet"])
+    assert res.exit_code == 0 and (tmp_path / "q_sheet.csv").read_text().startswith("figure,value,unit,meaning")
