@@ -1,4 +1,8 @@
-"""Work against precision: triaxlab's stress-control solver against scipy's solve_ivp, same RHS, same IVPs.
+"""Work against precision: triaxlab's creep solvers against the peers a careful user would write.
+
+The fair peer is scipy's `odeint` (the Fortran LSODA without solve_ivp's Python layer) with a right-hand
+side written in plain math (`plain_rate`: the model's equations with the math module, as a user writes
+them); solve_ivp's LSODA, Radau, BDF and DOP853 are measured too, with triaxlab's own scalar law.
 
     python benchmarks/work_precision.py          # prints the table, writes docs/figures/work_precision.png
 
@@ -116,6 +120,34 @@ def scipy_solve(ivp: Ivp, method: str, rtol: float, atol: float):
     return y, sol.nfev + getattr(sol, "njev", 0)
 
 
+def plain_rate(par, q: float, p: float):
+    """The creep rate at held q and p' as a user writes it from the paper's equations: plain math, floats."""
+    sqrt3, M, A0, g1, g2, m0, m1, pa, mu1, I0 = math.sqrt(3.0), par.M, par.A0, par.gamma_r1, par.gamma_r2, par.m0, par.m1, par.p_ref, par.mu1, par.I0
+    scale = pa / (1.0 + par.void_ratio) ** 3
+    speed = math.sqrt(p / par.particle_density) / par.d50
+    limit = M * p
+
+    def rate(gamma: float) -> float:
+        g = abs(gamma)
+        m = m0 + (m1 - m0) * g / (g + g1)
+        qs = min(sqrt3 * A0 / (1.0 + g / g2) * scale * (p / pa) ** m * g, limit)
+        r = (q - qs) / (sqrt3 * mu1 * p - qs)
+        return I0 * r / (1.0 - abs(r)) * speed
+
+    return rate
+
+
+def odeint_solve(ivp: Ivp, rtol: float, atol: float):
+    """The fair peer: scipy.integrate.odeint with the plain-math right-hand side, at the same sample times."""
+    from scipy.integrate import odeint
+
+    rate = plain_rate(ivp.par, ivp.q, ivp.p)
+    times = np.concatenate([[0.0], ivp.times]) if ivp.times[0] > 0 else ivp.times
+    y, info = odeint(lambda y, t: rate(float(y[0])), ivp.gamma0, times, rtol=rtol, atol=atol, full_output=True, mxstep=100000)
+    y = y[:, 0][-ivp.times.size :]
+    return y, int(info["nfe"][-1]) + int(info["nje"][-1])
+
+
 def measure(ivps: list[Ivp], solve, repeat: int = 3, min_time: float = 0.02):
     """Best mean wall time of `repeat` rounds, each round as many solves of every IVP as fill
     `min_time` (as timeit's autorange does: a single solve of a few hundred microseconds is at the
@@ -152,6 +184,9 @@ def main() -> None:
         for rtol in (1e-6, 1e-7):
             w, n, e = measure(ivps, lambda ivp: triaxlab_solve(ivp, rtol, rtol * 1e-6))
             rows.append((case, "triaxlab rtol", rtol, w, n, e))
+        for rtol in (1e-4, 1e-6, 1e-8, 1e-10, 1e-12):
+            w, n, e = measure(ivps, lambda ivp: odeint_solve(ivp, rtol, rtol * 1e-6))
+            rows.append((case, "odeint (plain math)", rtol, w, n, e))
         for method in ("LSODA", "Radau", "BDF", "DOP853"):
             for rtol in (1e-4, 1e-6, 1e-8, 1e-10):
                 w, n, e = measure(ivps, lambda ivp: scipy_solve(ivp, method, rtol, rtol * 1e-6), repeat=1 if method == "DOP853" else 3, min_time=0.0 if method == "DOP853" else 0.02)
@@ -161,12 +196,15 @@ def main() -> None:
         lines.append(f"| {case} | {method} | {rtol:.0e} | {w * 1e3:.2f} | {n} | {e:.1e} |")
     summary = []
     for case in cases:
-        ours = [r for r in rows if r[0] == case and r[1].startswith("triaxlab") and r[5] <= 1e-6]
-        lsoda = [r for r in rows if r[0] == case and r[1] == "scipy LSODA" and r[5] <= 1e-6]
-        if ours and lsoda:
-            a = min(ours, key=lambda r: r[3])
-            b = min(lsoda, key=lambda r: r[3])
-            summary.append(f"- {case}: at max error ≤ 1e-6, {a[1]} {a[2]:.0e} takes {a[3] * 1e3:.2f} ms (error {a[5]:.1e}), LSODA at best {b[3] * 1e3:.2f} ms (error {b[5]:.1e}): ratio {a[3] / b[3]:.3f}.")
+        for bound in (1e-6, 1e-9):
+            ours = [r for r in rows if r[0] == case and r[1].startswith("triaxlab-quadrature") and r[5] <= bound]
+            for peer in ("odeint (plain math)", "scipy LSODA"):
+                theirs = [r for r in rows if r[0] == case and r[1] == peer and r[5] <= bound]
+                if ours and theirs:
+                    a, b = min(ours, key=lambda r: r[3]), min(theirs, key=lambda r: r[3])
+                    summary.append(f"- {case}, max error ≤ {bound:.0e}: {a[1]} {a[3] * 1e3:.3f} ms (error {a[5]:.1e}); {peer} at best {b[3] * 1e3:.3f} ms (error {b[5]:.1e}, rtol {b[2]:.0e}): ratio {a[3] / b[3]:.2f}")
+                elif ours:
+                    summary.append(f"- {case}, max error ≤ {bound:.0e}: {peer} reaches it at no tolerance tried")
     table = "\n".join(lines)
     print(table)
     print("\n".join(summary))

@@ -163,7 +163,9 @@ def test_plot_draws_an_existing_result_and_refuses_other_files(tmp_path):
     assert res.exit_code == 0
     res = runner.invoke(app, ["plot", str(out)])
     assert res.exit_code == 0, res.output
-    assert sorted(p.name for p in tmp_path.glob("*.png")) == ["p_creep.png", "p_q_strain.png", "p_q_time.png", "p_rate_time.png", "p_strain_time.png"]
+    from triaxlab.plot import PANELS
+
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == sorted(f"p_{panel}.png" for panel in PANELS)
     junk = tmp_path / "junk.h5"
     junk.write_bytes(b"\x89HDF not really")
     res = runner.invoke(app, ["plot", str(junk)])

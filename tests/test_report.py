@@ -121,7 +121,7 @@ def test_report_pictures_by_their_content(tmp_path):
     csv_path = tmp_path / "m.csv"
     csv_path.write_text("Time since start of test (s),Axial Strain (%),Deviator Stress (kPa)\n0,0,0\n3600,0.2,40\n7200,0.4,60\n")
     figs = report_figures(r, data=read_lab_data(csv_path))
-    assert set(figs) == {"q_strain", "strain_time", "q_time", "rate_time", "creep"}
+    assert set(figs) == {"q_strain", "stress_path", "stress_ratio", "friction_angle", "strain_time", "q_time", "rate_time", "creep"}
     ax = figs["strain_time"].axes[0]
     assert len(_lines_at(ax)) == 3  # a boundary at each of the three stage changes
     labels = [t.get_text() for t in ax.texts]
@@ -133,7 +133,8 @@ def test_report_pictures_by_their_content(tmp_path):
     measured = [line for line in figs["q_strain"].axes[0].get_lines() if "measured" in str(line.get_label())]
     assert len(measured) == 1 and len(measured[0].get_xdata()) == 3
     rates = figs["rate_time"].axes[0]
-    assert rates.get_yscale() == "symlog" and np.nanmin(rates.get_lines()[0].get_ydata()) < 0  # unloading keeps its sign
+    # The rate's size on a log scale, unloading drawn apart from loading.
+    assert rates.get_yscale() == "log" and {"loading", "unloading"} <= {line.get_label() for line in rates.get_lines()}
     assert figs["creep"].axes[0].get_xscale() == "log"
     si = report_figures(r, units="si")
     assert si["q_strain"].axes[0].get_ylabel() == "deviatoric stress q (Pa)"

@@ -110,3 +110,28 @@ def test_an_export_starts_with_its_header_and_keeps_its_provenance_beside_it(tmp
     # The sheet as its own CSV.
     res = runner.invoke(app, ["export", str(h5), "--sheet"])
     assert res.exit_code == 0 and (tmp_path / "q_sheet.csv").read_text().startswith("figure,value,unit,meaning")
+
+
+def test_a_report_is_one_pdf_of_the_run_its_sheet_and_its_pictures(tmp_path):
+    import re
+
+    from triaxlab.plot import PANELS
+    from triaxlab.report import report_lines
+
+    r = triaxlab.run("protocols/quickstart.yaml", verify=True)
+    h5 = r.write_hdf5(tmp_path / "q.h5")
+    res = runner.invoke(app, ["report", str(h5)])
+    assert res.exit_code == 0, res.output
+    pdf = (tmp_path / "q_report.pdf").read_bytes()
+    assert pdf.startswith(b"%PDF") and b"/Type3" not in pdf
+    pages = len(re.findall(rb"/Type /Page[^s]", pdf))
+    assert pages == 5 + len(PANELS)  # run, material, stages, sheet, verify, and every picture
+    text = report_lines(triaxlab.Result.read_hdf5(h5))
+    assert list(text) == ["The run", "The material (SI)", "The stages as run", "The test sheet", "The error estimate (--verify)"]
+    assert any("protocol sha256: " + r.attrs["protocol_sha256"] in line for line in text["The run"])
+    assert any(line.startswith("  E50 = ") for line in text["The test sheet"])
+    assert any("relaxation" in line for line in text["The stages as run"])
+    # An existing report is not replaced, a folder is refused, and neither leaves a file.
+    assert runner.invoke(app, ["report", str(h5)]).exit_code == 2
+    res = runner.invoke(app, ["report", str(tmp_path)])
+    assert res.exit_code == 2 and "a result file" in res.output

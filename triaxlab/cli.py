@@ -164,6 +164,8 @@ def run(
     fmt: str = typer.Option("png", "--format", help="Picture format: png, pdf or svg."),
     units: str = typer.Option("lab", "--units", help="Picture units: lab (kPa, %) or si."),
     style: Optional[Path] = typer.Option(None, "--style", help="A matplotlib style file for the pictures."),
+    size: Optional[str] = typer.Option(None, "--size", help="Picture width, e.g. 85mm (one journal column) or 180mm (two); default: the style's size."),
+    no_title: bool = typer.Option(False, "--no-title", help="Leave the title out of the pictures (a paper's caption carries it)."),
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
     """Run a protocol and write its result to HDF5."""
@@ -187,7 +189,7 @@ def run(
             if plot:
                 from .plot import plot_destinations
 
-                _check_picture_options(fmt, units, style)
+                pictures = _picture_options(fmt, units, style, size, no_title)
                 for picture in plot_destinations(dest.with_suffix(""), fmt):
                     check_destination(picture, overwrite)
             result = run_protocol(proto, progress=progress, verify=verify)
@@ -205,7 +207,7 @@ def run(
                 from .plot import plot_result
 
                 try:
-                    plots = plot_result(result, dest.with_suffix(""), data=measured, overwrite=overwrite, fmt=fmt, units=units, style=style)
+                    plots = plot_result(result, dest.with_suffix(""), data=measured, overwrite=overwrite, options=pictures)
                 except OSError as exc:
                     raise output_error(exc, dest.with_suffix(".png")) from None
                 written.extend(plots)
@@ -256,8 +258,10 @@ def _report_run(result, proto, dest: Path, plots: list, json_out: bool, quiet: b
         typer.echo(f"stopped early: {result.stopped_reason}; the results computed up to there are in {dest}", err=True)
 
 
-def _check_picture_options(fmt: str, units: str, style: Optional[Path]) -> None:
+def _picture_options(fmt: str, units: str, style: Optional[Path], size: Optional[str] = None, no_title: bool = False):
+    """The pictures' options, checked before any work."""
     from .errors import InputError
+    from .plot import PictureOptions, width_from_text
 
     if fmt not in ("png", "pdf", "svg"):
         raise InputError(f"expected png, pdf or svg, got {fmt!r}", file="--format")
@@ -265,6 +269,7 @@ def _check_picture_options(fmt: str, units: str, style: Optional[Path]) -> None:
         raise InputError(f"expected lab or si, got {units!r}", file="--units")
     if style is not None and not style.is_file():
         raise InputError("style file not found; give a matplotlib style file (.mplstyle)", file=str(style))
+    return PictureOptions(fmt, units, style, width_from_text(size) if size is not None else None, not no_title)
 
 
 def _signalled(exc: BaseException, tail: str = "") -> None:
@@ -593,6 +598,15 @@ def sweep(
 
         # The study's own picture in its own folder, redrawn with the index it is drawn from.
         _echo(f"plot: {plot_index(summary.index_csv, spec.plot_output, overwrite=True)}")
+    if summary.sensitivity is not None:
+        _echo(f"sensitivity: {summary.sensitivity} (Sobol' S1 and ST of every output, 95 % intervals)")
+        for note in summary.notes:
+            _echo(f"  note: {note}")
+        if plot:
+            from .sensitivity import plot_sensitivity
+
+            for picture in plot_sensitivity(summary.sensitivity, spec.plot_output, summary.sensitivity.with_suffix("")):
+                _echo(f"plot: {picture}")
     if summary.failed:
         typer.echo(f"{summary.failed} of {summary.total} cases failed; the message column of {summary.index_csv} says why", err=True)
         raise typer.Exit(EXIT_CASES_FAILED)
@@ -645,6 +659,35 @@ def export_command(
         _fail(exc, debug)
 
 
+@app.command("report")
+def report_command(
+    path: Path = typer.Argument(..., help="A result file (RESULT.h5)."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="The PDF; default beside the result, _report.pdf."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing report."),
+    debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
+) -> None:
+    """Write a run's report as one PDF: the run and its provenance, the material, the stages, the test sheet,
+    the --verify figures where computed, and every report picture."""
+    from .errors import InputError, output_error
+
+    try:
+        if path.is_dir():
+            raise InputError("is a folder; give a result file (RESULT.h5): a study's or a fit's folder has no report of its own yet", file=str(path))
+        if not path.is_file():
+            raise InputError("file not found; give a result file written by triaxlab run", file=str(path))
+        from .report import write_report
+        from .result import read_result
+
+        dest = output if output is not None else path.with_name(f"{path.stem}_report.pdf")
+        result = read_result(path)
+        try:
+            _echo(f"wrote: {write_report(result, dest, overwrite=overwrite)}")
+        except OSError as exc:
+            raise output_error(exc, dest) from None
+    except InputError as exc:
+        _fail(exc, debug)
+
+
 @app.command("plot")
 def plot_command(
     path: Path = typer.Argument(..., help="A result file (RESULT.h5) or a study's index.csv."),
@@ -658,6 +701,8 @@ def plot_command(
     fmt: str = typer.Option("png", "--format", help="Picture format: png, pdf or svg."),
     units: str = typer.Option("lab", "--units", help="Result: lab (kPa, %) or si."),
     style: Optional[Path] = typer.Option(None, "--style", help="Result: a matplotlib style file."),
+    size: Optional[str] = typer.Option(None, "--size", help="Result: picture width, e.g. 85mm (one journal column) or 180mm (two)."),
+    no_title: bool = typer.Option(False, "--no-title", help="Result: leave the title out (a paper's caption carries it)."),
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
     """Draw the pictures of a result file, or a study's scalar output against its varied inputs."""
@@ -673,10 +718,10 @@ def plot_command(
             result = read_result(path)
             measured = _read_data(data, column, True) if data is not None else None
             stem = output if output is not None else path.with_suffix("")
-            _check_picture_options(fmt, units, style)
+            pictures = _picture_options(fmt, units, style, size, no_title)
             for picture in plot_destinations(stem, fmt):
                 check_destination(picture, overwrite)
-            for p in plot_result(result, stem, data=measured, overwrite=overwrite, fmt=fmt, units=units, style=style):
+            for p in plot_result(result, stem, data=measured, overwrite=overwrite, options=pictures):
                 _echo(f"plot: {p}")
             return
         from .study_plot import plot_index

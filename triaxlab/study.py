@@ -11,6 +11,7 @@ vary:                                  # a full product over the entries
     material: [miho, toyoura]
     stages[0].strain_rate.rate: [0.0625 %/min, 0.005 %/min]
 sample: {method: sobol, n: 64, seed: 1}   # optional: every entry a {linear|log: [lo, hi]} range
+                                          # (method: saltelli: n (D + 2) cases and sensitivity.csv)
 ```
 """
 
@@ -31,7 +32,8 @@ from .suggest import did_you_mean
 
 STUDY_VERSION = 1
 TOP_KEYS = ("triaxlab_study", "name", "description", "protocol", "vary", "sample", "outputs")
-SAMPLERS = ("sobol", "latin_hypercube")
+#: sobol and latin_hypercube fill the ranges; saltelli is Saltelli's design for Sobol' indices (sensitivity.py)
+SAMPLERS = ("sobol", "latin_hypercube", "saltelli")
 #: the most cases one axis (or a sampled study) may have, and a whole study
 MAX_CASES = 10_000_000
 
@@ -74,8 +76,13 @@ class Study:
     @property
     def size(self) -> int:
         if self.sample:
-            return int(self.sample["n"])
+            return _sample_size(self.sample, len(self.ranges))
         return math.prod(len(values) for _, values in self.axes)
+
+    @property
+    def sensitivity(self) -> bool:
+        """Whether the study is Saltelli's design: its sweep ends with Sobol' indices of every output."""
+        return bool(self.sample) and self.sample["method"] == "saltelli"
 
     def cases(self) -> Iterator[Case]:
         """The cases, one at a time: a study of 100,000 cases is never held in memory."""
@@ -93,11 +100,13 @@ class Study:
 
         d = len(self.ranges)
         seed = self.sample.get("seed", 0)
-        if self.sample["method"] == "sobol":
-            engine = qmc.Sobol(d, scramble=True, seed=seed)
+        if self.sample["method"] == "saltelli":
+            from .sensitivity import saltelli_points
+
+            points = saltelli_points([path for path, *_ in self.ranges], int(self.sample["n"]), seed)
         else:
-            engine = qmc.LatinHypercube(d, seed=seed)
-        points = engine.random(int(self.sample["n"]))
+            engine = qmc.Sobol(d, scramble=True, seed=seed) if self.sample["method"] == "sobol" else qmc.LatinHypercube(d, seed=seed)
+            points = engine.random(int(self.sample["n"]))
         for n, row in enumerate(points):
             pairs = []
             for (path, lo, hi, log), u in zip(self.ranges, row):
@@ -205,7 +214,7 @@ def load_study(path: str | Path) -> Study:
     sample = data.get("sample")
     if sample is not None:
         if not isinstance(sample, dict) or sample.get("method") not in SAMPLERS:
-            raise doc.error("expected {method: sobol or latin_hypercube, n: N, seed: S}", ("sample",))
+            raise doc.error("expected {method: sobol, latin_hypercube or saltelli, n: N, seed: S}", ("sample",))
         n = sample.get("n")
         if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_CASES:
             raise doc.error(f"'n' must be a whole number from 1 to {MAX_CASES:,}", ("sample", "n"))
@@ -259,7 +268,7 @@ def load_study(path: str | Path) -> Study:
             rate = units.to_si(outputs["quasi_static_rate"], units.RATE)
         except units.UnitError as exc:
             raise doc.error(str(exc), ("outputs", "quasi_static_rate")) from None
-    size = int(sample["n"]) if sample is not None else math.prod(len(v) for _, v in axes)
+    size = _sample_size(sample, len(ranges)) if sample is not None else math.prod(len(v) for _, v in axes)
     if size > MAX_CASES:
         raise doc.error(f"expands to {size:,} cases, more than {MAX_CASES:,}; split the study", ("vary",))
     return Study(
@@ -275,6 +284,15 @@ def load_study(path: str | Path) -> Study:
         dimensions=tuple(dims),
         plot_output=plot_output,
     )
+
+
+def _sample_size(sample: dict, d: int) -> int:
+    """The cases a sampled study runs: n, or for Saltelli's design n (D + 2)."""
+    if sample["method"] == "saltelli":
+        from .sensitivity import design_size
+
+        return design_size(int(sample["n"]), d)
+    return int(sample["n"])
 
 
 def check_study(study: Study) -> None:

@@ -19,7 +19,7 @@ import stat
 import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, Executor, wait
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator
 
@@ -248,6 +248,8 @@ class SweepSummary:
     index_csv: Path
     index_h5: Path | None
     changed: int = 0  # cases run again because their inputs or the base protocol changed
+    sensitivity: Path | None = None  # a Saltelli study's sensitivity.csv
+    notes: list[str] = field(default_factory=list)  # what the sensitivity analysis left out, and why
 
 
 def _read_partial(path: Path) -> dict[int, dict]:
@@ -439,7 +441,21 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
         finally:
             bar.close()
     index_h5 = _finish(partial, index_csv, outdir, columns, study)
-    return SweepSummary(study.size, ran, len(finished), failed + sum(r["status"] == "failed" for r in finished.values()), index_csv, index_h5, changed)
+    sensitivity, notes = _sensitivity(study, outdir, index_csv, columns) if study.sensitivity else (None, [])
+    return SweepSummary(
+        study.size, ran, len(finished), failed + sum(r["status"] == "failed" for r in finished.values()), index_csv, index_h5, changed,
+        sensitivity=sensitivity, notes=notes,
+    )
+
+
+def _sensitivity(study: Study, outdir: Path, index_csv: Path, columns: list[str]) -> tuple[Path, list[str]]:
+    """Sobol' indices of every numeric output of a finished Saltelli study (sensitivity.py)."""
+    from .sensitivity import write_sensitivity
+    from .study_plot import read_index
+
+    _, rows = read_index(index_csv)
+    outputs = [c for c in columns if is_output_column(c) and c not in BASE_COLUMNS and not c.startswith("label_")]
+    return write_sensitivity(outdir, [path for path, *_ in study.ranges], rows, outputs, seed=int(study.sample.get("seed", 0)))
 
 
 def _still_done(row: dict, current: str | None, shelf, keep_failed: bool) -> str:

@@ -1,4 +1,5 @@
-"""Draw the report picture sets of the quick-start and the 24 h creep protocol into docs/figures.
+"""Draw the report picture sets of the quick-start and the 24 h creep protocol into docs/figures, and the
+quick-start's set again at one journal column's width without titles, as a paper takes them.
 
     python docs/scripts/report_figures.py
 """
@@ -6,7 +7,7 @@
 from pathlib import Path
 
 import triaxlab
-from triaxlab.plot import plot_result
+from triaxlab.plot import PictureOptions, plot_result
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -14,3 +15,7 @@ for name in ("quickstart", "creep_24h"):
     result = triaxlab.run(ROOT / "protocols" / f"{name}.yaml")
     for path in plot_result(result, ROOT / "docs" / "figures" / f"report_{name}", overwrite=True):
         print(path)
+    if name == "quickstart":
+        column = PictureOptions(width=85 / 25.4, title=False)
+        for path in plot_result(result, ROOT / "docs" / "figures" / f"report_{name}_85mm", overwrite=True, options=column):
+            print(path)
