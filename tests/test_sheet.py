@@ -135,3 +135,25 @@ def test_a_report_is_one_pdf_of_the_run_its_sheet_and_its_pictures(tmp_path):
     assert runner.invoke(app, ["report", str(h5)]).exit_code == 2
     res = runner.invoke(app, ["report", str(tmp_path)])
     assert res.exit_code == 2 and "a result file" in res.output
+
+
+def test_an_ags4_export_passes_the_ags4_checker(tmp_path):
+    from python_ags4 import AGS4
+
+    r = triaxlab.run("protocols/creep_24h.yaml")
+    h5 = r.write_hdf5(tmp_path / "c.h5")
+    res = runner.invoke(app, ["export", str(h5), "--ags4"])
+    assert res.exit_code == 0, res.output
+    path = tmp_path / "c.ags"
+    errors = AGS4.check_file(str(path))
+    assert AGS4.count_errors(errors) == (0, 0, 0), {k: v for k, v in errors.items() if k not in ("Metadata", "Summary of data")}
+    tables, headings = AGS4.AGS4_to_dataframe(str(path))
+    assert {"PROJ", "TRAN", "LOCA", "SAMP", "TREG", "TRET"} <= set(tables)
+    tret = tables["TRET"].iloc[2:]  # after the UNIT and TYPE rows
+    shear = [s for s in r.stages if s.kind in ("strain_rate", "stress_rate", "creep")]
+    assert len(tret) == len(shear)
+    sheet = r.sheet()
+    q_max = max(row["q_max"] for row in sheet["stages"] if row["kind"] in ("strain_rate", "creep"))
+    assert max(float(x) for x in tret["TRET_DEVF"]) == pytest.approx(q_max / 1e3, abs=0.5)  # 0DP, kPa
+    assert float(tables["TREG"].iloc[2]["TREG_PHI"]) == pytest.approx(sheet["run"]["phi_peak"], abs=0.05)
+    assert float(tret.iloc[0]["TRET_SDIA"]) > 0  # this protocol gives its specimen

@@ -624,6 +624,7 @@ def export_command(
     time_unit: str = typer.Option("s", "--time-unit", help="Unit of the time column: s, min, h or d."),
     comments: bool = typer.Option(False, "--comments", help="Write the provenance as '#' lines above the header instead of a RESULT.csv.json sidecar."),
     sheet: bool = typer.Option(False, "--sheet", help="Write the test sheet (the figures a report quotes) instead of the samples."),
+    ags4: bool = typer.Option(False, "--ags4", help="Write an AGS4 file (the triaxial effective-stress groups TREG and TRET) instead of a CSV."),
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
     """Export a result (or a study's index.csv) as one CSV that opens in a spreadsheet, with units in the header.
@@ -646,6 +647,12 @@ def export_command(
             from .result import read_result
 
             result = read_result(path)
+            if ags4:
+                from .ags4 import write_ags4
+
+                dest = output if output is not None else path.with_suffix(".ags")
+                _echo(f"wrote: {write_ags4(result, dest, overwrite=overwrite)}")
+                return
             if sheet:
                 dest = output if output is not None else path.with_name(f"{path.stem}_sheet.csv")
                 _echo(f"wrote: {result.write_sheet_csv(dest, overwrite=overwrite)}")

@@ -89,6 +89,7 @@ class Protocol:
             "solver": _plain(self.solver),
             "model": {"law": self.law.name, "law_version": self.law.version, "viscous": self.viscous, "cap_quasi_static": self.cap_quasi_static},
             "output": _plain(self.output),
+            **({"specimen": {"height": self.specimen[0], "diameter": self.specimen[1]}} if self.specimen else {}),
             "stages": [
                 # (cycle 0, outside cycles, is left out: a protocol's identity does not change with the feature)
                 {k: v for k, v in _plain(s).items() if v not in (None, ()) and not (k == "cycle" and v == 0)} | {"until": [_plain(c) for c in s.until]}
