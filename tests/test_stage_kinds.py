@@ -110,3 +110,16 @@ def test_plausibility_warnings_belong_to_the_kind():
     assert stage_kinds.StrainRate.implausible(p.stages[0]) and not stage_kinds.Creep.implausible(Stage("creep", "s", q=5e4, duration=1.0))
     assert math.isclose(p.stages[0].condition("axial_strain").value, 0.6) and p.stages[0].condition("q") is None
     assert np.isfinite(p.stages[0].rate)
+
+
+def test_a_displacement_target_ends_a_stage_at_displacement_over_height():
+    spec = "specimen: {height: 76 mm, diameter: 38 mm}\n"
+    text = "triaxlab: 1\nmaterial: toyoura\ninitial: {cell_pressure: 100 kPa}\nSPEC" + "stages:\n  - strain_rate: {rate: 0.1 %/min, until: {axial_displacement: 1.5 mm}}\n"
+    r = triaxlab.run(text.replace("SPEC", spec))
+    assert r.stages[0].reason == "until: axial_strain"
+    assert r["axial_displacement"][-1] == pytest.approx(1.5e-3, rel=1e-12)
+    with pytest.raises(triaxlab.InputError, match="needs the specimen's height") as info:
+        protocol_from_text(text.replace("SPEC", ""))
+    assert info.value.line == 5
+    with pytest.raises(triaxlab.InputError, match="not both"):
+        protocol_from_text(text.replace("SPEC", spec).replace("{axial_displacement", "{axial_strain: 1 %, axial_displacement"))

@@ -117,7 +117,7 @@ def test_existing_study_folder_needs_resume(tmp_path):
         ("triaxlab_study: 1\nprotocol: nowhere.yaml\nvary: {a: [1]}\n", "not found"),
         ("triaxlab_study: 1\nprotocol: base.yaml\nvary: {material.I0: {log: [1e-8]}}\n", "takes two end points"),
         ("triaxlab_study: 1\nprotocol: base.yaml\nvary: {zip: {material.I0: [1, 2], material.mu1: [1]}}\n", "equal lengths"),
-        ("triaxlab_study: 1\nprotocol: base.yaml\nvary: {material.I0: [1e-8]}\nsample: {method: halton, n: 3}\n", "sobol or latin_hypercube"),
+        ("triaxlab_study: 1\nprotocol: base.yaml\nvary: {material.I0: [1e-8]}\nsample: {method: halton, n: 3}\n", "sobol, latin_hypercube or saltelli"),
     ],
 )
 def test_malformed_study(tmp_path, text, fragment):

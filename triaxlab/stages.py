@@ -552,13 +552,28 @@ def _is_velocity(value: Any) -> bool:
         return False
 
 
+#: an until key that is another spelling of an axial strain target, where the specimen's height is given
+DISPLACEMENT = "axial_displacement"
+
+
 def _until(check: Checker, kind: type[StageKind], raw: Any, where: tuple) -> tuple[Condition, ...]:
     raw = check.mapping(raw, where, "one or more conditions")
     if not raw:
         raise check.error("'until' is empty; give at least one condition", where)
-    check.keys(raw, tuple(TERMINATIONS), where)
+    check.keys(raw, tuple(TERMINATIONS) + (DISPLACEMENT,), where)
     conditions = []
     for name, value in raw.items():
+        if name == DISPLACEMENT:
+            # A displacement target is the axial strain target displacement / height (the stage reports it so).
+            if "axial_strain" not in kind.conditions:
+                raise check.error(f"'{name}' can never end a {kind.name} stage: {kind.why_never}; use one of {', '.join(kind.conditions)}", where + (name,))
+            if "axial_strain" in raw:
+                raise check.error("give the target as axial_strain or as axial_displacement, not both", where + (name,))
+            if check.specimen_height is None:
+                raise check.error("a displacement target needs the specimen's height: add specimen: {height: 76 mm, diameter: 38 mm}", where + (name,))
+            displacement = check.quantity(value, units.LENGTH, where + (name,), nonzero=True)
+            conditions.append(Condition("axial_strain", displacement / check.specimen_height))
+            continue
         if name not in kind.conditions:
             raise check.error(
                 f"'{name}' can never end a {kind.name} stage: {kind.why_never}; use one of {', '.join(kind.conditions)}",

@@ -96,6 +96,15 @@ def _tolerances(ctx: Context, path: StressPath, n_state: int, with_strain: bool)
     return rtol, np.array(atol + [stress_atol] * max(n_state, 1 if not with_strain else 0))
 
 
+def _q_target(ctx: Context, stage: Stage, path: StressPath, c) -> float:
+    """The q a q- or p-condition asks for (p' maps to q on a drained path; it never moves on a constant_p one)."""
+    if c.kind == "q":
+        return c.value
+    if path.kind != "drained":
+        raise stage_error(ctx, stage, "p' is constant on a constant_p path, so 'p' can never end this stage", ("until", "p"))
+    return 3.0 * (c.value - path.confining)
+
+
 def _clock(ctx: Context, first: float, max_dt: float) -> SampleClock:
     return SampleClock(first=first, per_decade=ctx.output.points_per_decade, max_dt=max_dt, max_samples=ctx.output.max_samples)
 
@@ -151,9 +160,7 @@ def solve_strain_controlled(ctx: Context, stage: Stage, state: State) -> StageOu
         c = stage.condition(kind)
         if c is None:
             continue
-        target = c.value if kind == "q" else 3.0 * (c.value - path.confining) if path.kind == "drained" else None
-        if target is None:
-            raise stage_error(ctx, stage, "p' is constant on a constant_p path, so 'p' can never end this stage", ("until", "p"))
+        target = _q_target(ctx, stage, path, c)
         q_start = q_at(0.0, y0)
         if abs(q_start - target) <= 1e-10 * max(abs(target), path.confining):
             t_cap, reason, status = 0.0, c.reason, StageStatus.OK
@@ -214,9 +221,7 @@ def solve_stress_controlled(ctx: Context, stage: Stage, state: State) -> StageOu
             c = stage.condition(kind)
             if c is None:
                 continue
-            target = c.value if kind == "q" else 3.0 * (c.value - path.confining) if path.kind == "drained" else None
-            if target is None:
-                raise stage_error(ctx, stage, "p' is constant on a constant_p path, so 'p' can never end this stage", ("until", "p"))
+            target = _q_target(ctx, stage, path, c)
             t_hit = (target - state.q) / stage.rate
             if t_hit < 0:
                 raise stage_error(ctx, stage, f"the {kind} target is behind the current state at this stress rate; change the target or the sign of the rate", ("until", kind))
