@@ -58,13 +58,14 @@ def test_a_style_file_s_size_and_dpi_hold(tmp_path, quickstart):
 
 
 def test_pdf_and_svg_keep_their_text_as_text(tmp_path, quickstart):
-    h5 = quickstart.write_hdf5(tmp_path / "q.h5")
-    for fmt in ("pdf", "svg"):
-        res = runner.invoke(app, ["plot", str(h5), "--format", fmt, "-o", str(tmp_path / fmt)])
-        assert res.exit_code == 0, res.output
-    pdf = (tmp_path / "pdf_q_strain.pdf").read_bytes()
+    from triaxlab.plot import save, styled
+
+    with styled(None):
+        for fmt in ("pdf", "svg"):
+            save(report_figures(quickstart)["q_strain"], tmp_path / "q_strain", formats=(fmt,))
+    pdf = (tmp_path / "q_strain.pdf").read_bytes()
     assert b"/FontFile2" in pdf and b"/Type3" not in pdf  # TrueType programs embedded (Type 42), no Type 3
-    svg = (tmp_path / "svg_q_strain.svg").read_text()
+    svg = (tmp_path / "q_strain.svg").read_text()
     assert re.search(r"<text[^>]*>[^<]*deviatoric stress", svg)
 
 
