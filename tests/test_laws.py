@@ -230,3 +230,14 @@ def test_the_laws_command_lists_and_shows_each_law():
     assert "mu1" not in ri.output and "I0" not in ri.output
     wrong = runner.invoke(app, ["laws", "show", "tesro"])
     assert wrong.exit_code == 2 and "did you mean 'tesra'" in wrong.output
+
+
+def test_an_uncapped_rate_independent_ramp_without_a_time_limit_ends_on_its_target(recwarn):
+    text = (
+        "triaxlab: 1\nmaterial: toyoura\nmodel: {law: rate_independent, cap_quasi_static: false}\ninitial: {cell_pressure: 100 kPa}\n"
+        "stages:\n  - stress_rate: {rate: 10 kPa/min, until: {axial_strain: 2 %}}\n"
+    )
+    r = triaxlab.run(text)
+    assert r.complete and r.stages[0].reason == "until: axial_strain"
+    assert r.stages[0].axial_strain_end == pytest.approx(0.02, rel=1e-9)
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]

@@ -509,6 +509,13 @@ def _ramp_quasi_static(ctx, stage, state, q_of_t, p_of_t, t_cap, reason) -> Stag
             horizon = t_full * (1.0 - 1e-12)
             status, reason = StageStatus.MODEL_LIMIT, f"model limit: q reaches the quasi-static capacity M p' at t = {t_full:.4g} s"
 
+    if not math.isfinite(horizon):
+        # No cap and no time limit: the ramp ends where the quasi-static strain reaches the strain limit (q^s
+        # is bounded as gamma grows), found as q = q^s(gamma_limit, p'(q)) by fixed point (a contraction).
+        q_lim = q0
+        for _ in range(100):
+            q_lim = float(ctx.law.quasi_static_stress(ctx.par, math.copysign(GAMMA_LIMIT, rate_q), float(ctx.path.p(q_lim))))
+        horizon = max((q_lim - q0) / rate_q, 0.0)
     # The strain on the grid where the conditions are looked for, solved once; elsewhere next to its strains.
     grid = np.linspace(0.0, horizon, 401)
     grid_q = q0 + rate_q * grid
