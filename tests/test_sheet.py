@@ -157,3 +157,30 @@ def test_an_ags4_export_passes_the_ags4_checker(tmp_path):
     assert max(float(x) for x in tret["TRET_DEVF"]) == pytest.approx(q_max / 1e3, abs=0.5)  # 0DP, kPa
     assert float(tables["TREG"].iloc[2]["TREG_PHI"]) == pytest.approx(sheet["run"]["phi_peak"], abs=0.05)
     assert float(tret.iloc[0]["TRET_SDIA"]) > 0  # this protocol gives its specimen
+
+
+def test_a_study_folder_and_a_fit_folder_have_reports(tmp_path):
+    import re
+
+    (tmp_path / "base.yaml").write_text(
+        "triaxlab: 1\nmaterial: toyoura\ninitial: {cell_pressure: 100 kPa}\nstages:\n  - strain_rate: {rate: 1 %/min, until: {axial_strain: 1 %}}\n"
+    )
+    (tmp_path / "study.yaml").write_text("triaxlab_study: 1\nprotocol: base.yaml\nvary:\n  material.M: [1.2, 1.4, 1.6]\n")
+    assert runner.invoke(app, ["sweep", str(tmp_path / "study.yaml"), "-o", str(tmp_path / "s"), "--plot"]).exit_code == 0
+    res = runner.invoke(app, ["report", str(tmp_path / "s")])
+    assert res.exit_code == 0, res.output
+    pdf = (tmp_path / "s" / "report.pdf").read_bytes()
+    pictures = len(list((tmp_path / "s").glob("*.png")))
+    assert pictures >= 1 and len(re.findall(rb"/Type /Page[^s]", pdf)) == 1 + 3 + pictures  # the study, a page a case, its pictures
+    fit_dir = tmp_path / "f"
+    fit_dir.mkdir()
+    (fit_dir / "fit.json").write_text(json.dumps({"name": "x", "parameters": {"M": {"value": 1.3, "unit": "1", "ci95": [1.2, 1.4], "determined": True},
+                                                                             "mu1": {"value": 2.0, "unit": "1", "ci95": [1.2, 2.8], "determined": False}},
+                                                  "identifiability": ["mu1 is not determined"]}))
+    from triaxlab.report import _fit_pages
+
+    (title, lines), = _fit_pages(fit_dir)[0]
+    assert any("NOT DETERMINED" in line and line.startswith("mu1") for line in lines) and any("[1.2, 1.4]" in line for line in lines)
+    assert runner.invoke(app, ["report", str(fit_dir)]).exit_code == 0 and (fit_dir / "report.pdf").is_file()
+    res = runner.invoke(app, ["report", str(tmp_path)])
+    assert res.exit_code == 2 and "neither a study's index.csv nor a fit's fit.json" in res.output

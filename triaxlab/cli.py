@@ -668,23 +668,28 @@ def export_command(
 
 @app.command("report")
 def report_command(
-    path: Path = typer.Argument(..., help="A result file (RESULT.h5)."),
-    output: Optional[Path] = typer.Option(None, "-o", "--output", help="The PDF; default beside the result, _report.pdf."),
+    path: Path = typer.Argument(..., help="A result file (RESULT.h5), a study folder or a fit folder."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="The PDF; default beside the result (_report.pdf) or report.pdf in the folder."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing report."),
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:
-    """Write a run's report as one PDF: the run and its provenance, the material, the stages, the test sheet,
-    the --verify figures where computed, and every report picture."""
+    """Write a report as one PDF: a run's (its provenance, material, stages, test sheet, --verify figures and
+    pictures), a study folder's (a page a case and its pictures) or a fit folder's (the fit and its pictures)."""
     from .errors import InputError, output_error
 
     try:
-        if path.is_dir():
-            raise InputError("is a folder; give a result file (RESULT.h5): a study's or a fit's folder has no report of its own yet", file=str(path))
-        if not path.is_file():
-            raise InputError("file not found; give a result file written by triaxlab run", file=str(path))
-        from .report import write_report
+        from .report import write_folder_report, write_report
         from .result import read_result
 
+        if path.is_dir():
+            dest = output if output is not None else path / "report.pdf"
+            try:
+                _echo(f"wrote: {write_folder_report(path, dest, overwrite=overwrite)}")
+            except OSError as exc:
+                raise output_error(exc, dest) from None
+            return
+        if not path.is_file():
+            raise InputError("file not found; give a result file written by triaxlab run, a study folder or a fit folder", file=str(path))
         dest = output if output is not None else path.with_name(f"{path.stem}_report.pdf")
         result = read_result(path)
         try:

@@ -1,8 +1,11 @@
-"""`triaxlab report RESULT.h5`: one multi-page PDF of a run, as a lab's report takes it.
+"""`triaxlab report RESULT.h5 | STUDY_DIR | FIT_DIR`: one multi-page PDF, as a lab's report takes it.
 
-Pages: the run (what ran, its provenance: versions, hashes, overrides, the law), the
-material, the stages as run (kinds, labels, how each ended), the test sheet, the
---verify figures where the run computed them, then every report picture.
+A run's report: the run (what ran, its provenance: versions, hashes, overrides, the
+law), the material, the stages as run (kinds, labels, how each ended), the test
+sheet, the --verify figures where the run computed them, then every report picture.
+A study folder's: the study, one page a case (its inputs and outputs from the
+index), and the study's own pictures. A fit folder's: the fitted parameters with
+their intervals and what the tests do not determine, then the fit's pictures.
 """
 
 from __future__ import annotations
@@ -106,3 +109,77 @@ def _value(v) -> str:
     if isinstance(v, float):
         return "n/a" if not math.isfinite(v) else f"{v:.6g}"
     return str(v)
+
+
+#: the cases a study's report gives a page each (a larger study's report says how many it left out)
+MAX_CASE_PAGES = 500
+
+
+def write_folder_report(folder: str | Path, dest: str | Path, *, overwrite: bool = False) -> Path:
+    """The report of a study folder (index.csv) or a fit folder (fit.json), as one PDF."""
+    from .errors import InputError
+
+    folder = Path(folder)
+    if (folder / "index.csv").is_file():
+        pages, pictures = _study_pages(folder)
+    elif (folder / "fit.json").is_file():
+        pages, pictures = _fit_pages(folder)
+    else:
+        raise InputError("holds neither a study's index.csv nor a fit's fit.json; give a result file, a study folder or a fit folder", file=str(folder))
+    return _write_pages(pages, pictures, Path(dest), overwrite, title=folder.name)
+
+
+def _write_pages(pages: list[tuple[str, list[str]]], pictures: list[Path], dest: Path, overwrite: bool, title: str) -> Path:
+    from matplotlib.backends.backend_pdf import PdfPages
+
+    from .atomic import atomic_output
+
+    check_destination(dest, overwrite)
+    plt = pyplot()
+    with styled(None), atomic_output(dest, overwrite=overwrite) as tmp:
+        with PdfPages(tmp, metadata={"Title": f"triaxlab report: {title}", "Creator": "triaxlab"}) as pdf:
+            for heading, lines in pages:
+                for chunk in _chunks(lines):
+                    fig = plt.figure(figsize=PAGE)
+                    fig.text(0.07, 0.95, heading, fontsize=13, weight="bold", va="top")
+                    fig.text(0.07, 0.92, "\n".join(chunk), fontsize=7.5, family="monospace", va="top")
+                    pdf.savefig(fig)
+                    plt.close(fig)
+            for picture in pictures:
+                image = plt.imread(str(picture))
+                fig = plt.figure(figsize=PAGE)
+                ax = fig.add_axes([0.05, 0.25, 0.9, 0.65])
+                ax.imshow(image)
+                ax.set_axis_off()
+                fig.text(0.07, 0.95, picture.name, fontsize=10, va="top")
+                pdf.savefig(fig)
+                plt.close(fig)
+    return dest
+
+
+def _study_pages(folder: Path) -> tuple[list[tuple[str, list[str]]], list[Path]]:
+    from .study_plot import read_index
+
+    header, rows = read_index(folder / "index.csv")
+    failed = sum(r.get("status") == "failed" for r in rows)
+    pages = [("The study", [f"folder: {folder}", f"cases: {len(rows)} ({failed} failed)", "columns:", *(f"  {c}" for c in header)])]
+    for row in rows[:MAX_CASE_PAGES]:
+        pages.append((f"Case {row.get('case', '')}", [f"{k:<32} {v}" for k, v in row.items()]))
+    if len(rows) > MAX_CASE_PAGES:
+        pages.append(("Cases left out", [f"{len(rows) - MAX_CASE_PAGES} more cases: see index.csv"]))
+    return pages, sorted(folder.glob("*.png"))
+
+
+def _fit_pages(folder: Path) -> tuple[list[tuple[str, list[str]]], list[Path]]:
+    report = json.loads((folder / "fit.json").read_text(encoding="utf-8"))
+    lines = [f"fit: {report.get('name', folder.name)}", ""]
+    for name, p in (report.get("parameters") or {}).items():
+        ci = p.get("ci95") or [None, None]
+        shown = "NOT DETERMINED" if p.get("determined") is False else f"95 % interval [{_value(ci[0])}, {_value(ci[1])}]"
+        lines.append(f"{name:<16} {_value(p.get('value'))} {p.get('unit', '')}  {shown}")
+    notes = report.get("identifiability") or []
+    if notes:
+        lines += ["", "what the tests determine:"] + [f"  {n}" for n in notes]
+    rest = {k: v for k, v in report.items() if k not in ("parameters", "identifiability", "correlation", "predictions")}
+    lines += ["", "the fit (fit.json):"] + [f"  {k}: {json.dumps(v)[:200]}" for k, v in rest.items()]
+    return [("The fit", lines)], sorted(folder.glob("*.png"))
