@@ -14,6 +14,7 @@ from triaxlab.errors import format_path
 from triaxlab import stages as stage_kinds
 from triaxlab.model import GAMMA_PER_AXIAL
 from triaxlab.protocol import protocol_from_text
+from triaxlab.solve import kinds as _registered_solvers  # noqa: F401  (the package's solvers, registered)
 from triaxlab.stages import KINDS, TERMINATIONS, Composition, Condition, Stage, stage_kind
 
 HEAD = "triaxlab: 1\nmaterial: toyoura\ninitial: {cell_pressure: 100 kPa}\nstages:\n"

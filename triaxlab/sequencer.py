@@ -13,6 +13,7 @@ from .gcpause import collector_paused
 from .model import StressPath
 from .protocol import Protocol
 from .sampling import SampleLimit
+from .solve import kinds as _kinds  # noqa: F401  (registers the package's stage solvers)
 from .solve.common import Cases, Context, StageOutput, StageStatus, State, stage_error
 
 Progress = Callable[[int, int, str], None]

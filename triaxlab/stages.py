@@ -9,7 +9,6 @@ ordinary stages. A new kind is one class registered here, plus its solver.
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
 from typing import Any, Callable, ClassVar, Iterator
 
@@ -191,16 +190,18 @@ class StageKind:
     batched: ClassVar[bool] = False
     example: ClassVar[str] = ""  # a label's example, for the error message
 
-    #: the function that solves it, as "module:function" inside triaxlab (imported when first needed)
-    solves_with: ClassVar[str] = ""
+    #: the function that solves it, registered by its module with @solves(kind) (the sequencer imports
+    #: solve/kinds.py, which imports the package's solver modules: `triaxlab --help` imports no numpy)
+    solved_by: ClassVar[Callable | None] = None
 
     @classmethod
     def solver(cls) -> Callable:
         """The function that solves this kind."""
-        if not cls.solves_with:
+        if issubclass(cls, Composition):
             raise TypeError(f"{cls.name} expands to other stages and is never solved itself")
-        module, _, function = cls.solves_with.partition(":")
-        return getattr(importlib.import_module(f"{__package__}.{module}"), function)
+        if cls.__dict__.get("solved_by") is None:
+            raise TypeError(f"no solver is registered for {cls.name} stages; register one with @solves({cls.__name__})")
+        return cls.solved_by
 
     @classmethod
     def solve(cls, cases, stages: list[Stage], states: list) -> list:
@@ -274,6 +275,17 @@ def stage_kind(cls: type[StageKind]) -> type[StageKind]:
     return cls
 
 
+def solves(kind: type[StageKind]) -> Callable[[Callable], Callable]:
+    """Registers the decorated function as the solver of a stage kind (solver(cases, stages, states) where the
+    kind is batched, else solver(ctx, stage, state))."""
+
+    def register(function: Callable) -> Callable:
+        kind.solved_by = staticmethod(function)
+        return function
+
+    return register
+
+
 #: beyond these, a value is legal but most likely a unit slip: a warning, not an error
 PRESSURE_PLAUSIBLE = (1.0, 100e6)  # Pa
 STRAIN_TARGET_PLAUSIBLE = 0.5
@@ -315,7 +327,6 @@ class Consolidate(StageKind):
     keys = ("to", "duration")
     prescribes = "pressure"
     needs_end = False
-    solves_with = "solve.consolidation:solve_consolidation"
 
     @classmethod
     def fields(cls, check, body, where):
@@ -337,7 +348,6 @@ class StrainRate(StageKind):
     prescribes = "strain path"
     strain_controlled = True
     batched = True
-    solves_with = "solve.strain:solve_strain_rate_many"
 
     @classmethod
     def fields(cls, check, body, where):
@@ -363,7 +373,6 @@ class Creep(StageKind):
     stress_controlled = True
     batched = True
     example = "creep at 80 %"
-    solves_with = "solve.stress:solve_creep_many"
 
     @classmethod
     def fields(cls, check, body, where):
@@ -396,7 +405,6 @@ class StressRate(StageKind):
     conditions = ("axial_strain", "q", "p", "time", "strain_rate_below", "strain_rate_above")
     prescribes = "stress path"
     stress_controlled = True
-    solves_with = "solve.stress:solve_stress_rate"
 
     @classmethod
     def fields(cls, check, body, where):
@@ -414,7 +422,6 @@ class Relaxation(StageKind):
     prescribes = "strain path"
     strain_controlled = True
     batched = True
-    solves_with = "solve.strain:solve_relaxation_many"
 
 
 class Composition(StageKind):

@@ -450,10 +450,12 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
 
 def _sensitivity(study: Study, outdir: Path, index_csv: Path, columns: list[str]) -> tuple[Path, list[str]]:
     """Sobol' indices of every numeric output of a finished Saltelli study (sensitivity.py)."""
-    from .sensitivity import write_sensitivity
-    from .study_plot import read_index
+    import csv
 
-    _, rows = read_index(index_csv)
+    from .sensitivity import write_sensitivity
+
+    with open(index_csv, newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
     outputs = [c for c in columns if is_output_column(c) and c not in BASE_COLUMNS and not c.startswith("label_")]
     return write_sensitivity(outdir, [path for path, *_ in study.ranges], rows, outputs, seed=int(study.sample.get("seed", 0)))
 

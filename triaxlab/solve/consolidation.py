@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..stages import Stage
+from ..stages import Consolidate, Stage, solves
 from .common import Context, StageOutput, State, fmt_stress
 
 
+@solves(Consolidate)
 def solve_consolidation(ctx: Context, stage: Stage, state: State) -> StageOutput:
     """p' (or sigma3) from the current pressure to the stage's `to`, linearly over its duration."""
     start = state.confining if state.confining is not None else ctx.path.confining

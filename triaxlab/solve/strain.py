@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import InputError
 from ..laws import UnifiedLaw
 from ..kinematics import GAMMA_PER_AXIAL, SQRT3
-from ..stages import Stage, reached, stress_reached
+from ..stages import Relaxation, Stage, StrainRate, reached, solves, stress_reached
 from ..sampling import SampleClock
 from .common import (
     AXIAL_STRAIN_LIMIT,
@@ -156,6 +156,7 @@ def _plans(cases: Cases, stages: list[Stage], states: list[State], members: list
     return plans
 
 
+@solves(StrainRate)
 def solve_strain_rate_many(cases: Cases, stages: list[Stage], states: list[State]) -> list[StageOutput | Exception]:
     """Strain-rate stages of many cases at once: one model evaluation for every case's samples.
 
@@ -427,6 +428,7 @@ def _ending_on(t: np.ndarray, end: float) -> np.ndarray:
     return t if t.size and t[-1] >= end else np.append(t, end)
 
 
+@solves(Relaxation)
 def solve_relaxation_many(cases: Cases, stages: list[Stage], states: list[State]) -> list[StageOutput | Exception]:
     """Strain held: the viscous stress vanishes at t = 0+, q drops to q^s and stays."""
     q_rest = cases.q_at(np.arange(len(cases)), np.array([s.gamma for s in states]), 0.0)

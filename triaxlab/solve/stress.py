@@ -17,7 +17,7 @@ from ..laws import RUNAWAY_R, RUNAWAY_REASON
 from ..kinematics import GAMMA_PER_AXIAL, on_one_side
 from ..parameters import parameters_at
 from ..arrays import one_value
-from ..stages import Stage, stress_reached
+from ..stages import Creep, Stage, StressRate, solves, stress_reached
 from ..sampling import SampleClock, times_to_ends
 from .common import (
     creep_ends,
@@ -82,6 +82,7 @@ def _empty(reason: str, status: StageStatus) -> StageOutput:
     return StageOutput(z, z, z, z, reason, status)
 
 
+@solves(Creep)
 def solve_creep_many(cases: Cases, stages: list[Stage], states: list[State]) -> list[StageOutput | Exception]:
     """Creep stages of many cases: the checks per case, the equilibrium strains and the quadrature together."""
     results: list[StageOutput | Exception | None] = [None] * len(cases)
@@ -318,6 +319,7 @@ def _check_reachable(ctx: Context, stage: Stage, state: State, gamma_eq: float |
     )
 
 
+@solves(StressRate)
 def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
     q0, rate_q = state.q, stage.rate
     t_cap = time_limit(stage)
