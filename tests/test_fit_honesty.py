@@ -78,6 +78,7 @@ def test_a_parameter_the_tests_cannot_determine_gets_no_narrow_interval(tmp_path
     assert all(-1 <= x <= 1 for row in matrix for x in row if x is not None)
     note = next(n for n in result.identifiability if n.startswith("mu1 is not determined"))
     assert "would determine it" in note
+    assert any("method: saltelli" in n and "mu1" in n for n in result.identifiability)  # how to plan the test
     assert any("NOT DETERMINED" in line and "mu1" in line for line in result.summary_lines())
 
 

@@ -184,3 +184,12 @@ def test_a_study_folder_and_a_fit_folder_have_reports(tmp_path):
     assert runner.invoke(app, ["report", str(fit_dir)]).exit_code == 0 and (fit_dir / "report.pdf").is_file()
     res = runner.invoke(app, ["report", str(tmp_path)])
     assert res.exit_code == 2 and "neither a study's index.csv nor a fit's fit.json" in res.output
+
+
+def test_every_sheet_figure_is_documented_once():
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "protocol.md").read_text()
+    section = text[text.index("## The test sheet") :]
+    for name in list(SHEET_RUN) + list(SHEET_STAGE):
+        assert f"| `{name}` |" in section, name

@@ -316,6 +316,12 @@ def identifiability(
         else:
             text += "; none of the further tests tried would determine it: fix it at a measured or published value"
         notes.append(text)
+    if undetermined:
+        # Before the next lab test: which outputs of a planned test depend on these at all.
+        notes.append(
+            "to plan a test that determines " + ", ".join(names[j] for j in undetermined) + ", a study with "
+            "sample: {method: saltelli} ranks every output's dependence on each parameter (Sobol' indices; docs/studies.md)"
+        )
     for j, name in enumerate(names):
         if parameters[name]["determined"] and parameters[name]["ci95_method"] == "linearised":
             width = 2 * stats.t95 * float(stats.stderr_coord[j]) / spec.parameters[j].span
