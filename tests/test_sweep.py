@@ -335,3 +335,26 @@ def test_a_protocol_of_hundreds_of_stages_sweeps(tmp_path):
     assert (out / "index.h5").stat().st_size < 20e6 and (out / "study.h5").stat().st_size < 20e6
     with h5py.File(out / "index.h5") as f:
         assert f["q_jump_200"].shape == (1,) and f["q_jump_200"].attrs["quantity"] == "ratio"
+
+
+def test_the_per_stage_figures_also_come_as_a_long_table(tmp_path):
+    import csv
+
+    from triaxlab.sweep import STAGE_TABLE, sweep
+
+    (tmp_path / "base.yaml").write_text(
+        "triaxlab: 1\nmaterial: toyoura\ninitial: {cell_pressure: 100 kPa}\nstages:\n"
+        "  - strain_rate: {rate: 0.1 %/min, until: {axial_strain: 1 %}, label: shear}\n  - creep: {dq: 5 kPa, duration: 10 min}\n"
+    )
+    (tmp_path / "study.yaml").write_text("triaxlab_study: 1\nprotocol: base.yaml\nvary:\n  material.M: [1.2, 1.4]\n")
+    summary = sweep(load_study(tmp_path / "study.yaml"), tmp_path / "out", progress=False)
+    with open(summary.index_csv, newline="") as fh:
+        wide = list(csv.DictReader(fh))
+    with open(tmp_path / "out" / STAGE_TABLE, newline="") as fh:
+        long = list(csv.DictReader(fh))
+    assert len(long) == 2 * len(wide)
+    for row in long:
+        source = wide[int(row["case"])]
+        i = row["stage"]
+        assert row["q_end"] == source[f"q_end_{i}"] and row["material.M"] == source["material.M"]
+        assert row["label"] == ("shear" if i == "0" else "")

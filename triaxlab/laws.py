@@ -91,7 +91,7 @@ class ConstitutiveLaw:
     summary: ClassVar[str] = ""
     #: whether the strain rate matters: a rate-independent law reaches each state at once
     rate_dependent: ClassVar[bool]
-    #: the material parameters (ModelParameters fields) the law reads
+    #: the material parameters the law reads (ModelParameters fields, and the names of its own_parameters)
     parameters: ClassVar[tuple[str, ...]]
     #: the parameters of its own, beyond the paper's (material fields it alone reads)
     own_parameters: ClassVar[tuple[Parameter, ...]] = ()

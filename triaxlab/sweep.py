@@ -56,6 +56,41 @@ def is_output_column(name: str) -> bool:
     return re.fullmatch(rf"(?:{'|'.join(stems)})_\d+", name) is not None
 
 
+#: the study's per-stage figures in long form: one row per case and stage
+STAGE_TABLE = "stages.csv"
+#: the per-stage stems of the index's wide columns, as the long table names its columns
+_PER_STAGE = ("label", "time_to_quasi_static", "q_jump")
+
+
+def write_stage_table(index_csv: Path, dest: Path, parameters: tuple[str, ...] = ()) -> Path:
+    """The index's per-stage columns (`<figure>_<i>`) as a long table: case, id, status, the varied inputs, stage,
+    then one column per figure, one row per case and stage (a study of many stages stays a narrow table)."""
+    import csv
+    import re
+
+    from .atomic import atomic_output
+    from .result import STAGE_FIGURES
+
+    stems = STAGE_FIGURES + _PER_STAGE
+    pattern = re.compile(rf"({'|'.join(stems)})_(\d+)")
+    with open(index_csv, newline="", encoding="utf-8") as fh:
+        reader = csv.DictReader(fh)
+        header = reader.fieldnames or []
+        per_stage = {c: pattern.fullmatch(c) for c in header}
+        figures = [stem for stem in stems if any(m and m.group(1) == stem for m in per_stage.values())]
+        n = 1 + max((int(m.group(2)) for m in per_stage.values() if m), default=-1)
+        fixed = [c for c in ("case", "id", "status") + tuple(parameters) if c in header]
+        with atomic_output(dest, overwrite=True) as tmp, open(tmp, "w", newline="", encoding="utf-8") as out:
+            writer = csv.writer(out)
+            writer.writerow(fixed + ["stage"] + figures)
+            for row in reader:
+                for i in range(n):
+                    values = [row.get(f"{stem}_{i}", "") for stem in figures]
+                    if any(v not in ("", "nan") for v in values):
+                        writer.writerow([row[c] for c in fixed] + [i] + values)
+    return dest
+
+
 def output_columns(n_stages: int) -> list[str]:
     from .result import STAGE_FIGURES
 
@@ -441,6 +476,7 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
         finally:
             bar.close()
     index_h5 = _finish(partial, index_csv, outdir, columns, study)
+    write_stage_table(index_csv, outdir / STAGE_TABLE, study.parameters)
     sensitivity, notes = _sensitivity(study, outdir, index_csv, columns) if study.sensitivity else (None, [])
     return SweepSummary(
         study.size, ran, len(finished), failed + sum(r["status"] == "failed" for r in finished.values()), index_csv, index_h5, changed,
