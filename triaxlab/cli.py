@@ -403,7 +403,7 @@ def validate(
             _signalled(exc)
     for w in proto.warnings:
         typer.echo(f"warning: {w}", err=True)
-    _echo(f"ok: {protocol}: {len(proto.stages)} stages, material {proto.material.name}, {proto.path} path")
+    _echo(f"ok: {protocol}: {len(proto.stages)} stages, material {proto.material.name}, {proto.path} path, law {proto.law.name}")
 
 
 @materials_app.callback()
