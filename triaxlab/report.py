@@ -26,27 +26,8 @@ LINES_PER_PAGE = 62
 
 def write_report(result: Result, dest: str | Path, *, overwrite: bool = False) -> Path:
     """Write the report of a run to dest (a PDF), atomically; an existing file is replaced only with overwrite."""
-    from matplotlib.backends.backend_pdf import PdfPages
-
-    from .atomic import atomic_output
-
-    dest = Path(dest)
-    check_destination(dest, overwrite)
-    plt = pyplot()
-    with styled(None), atomic_output(dest, overwrite=overwrite) as tmp:
-        with PdfPages(tmp, metadata={"Title": f"triaxlab report: {result.attrs.get('name', '')}", "Creator": "triaxlab"}) as pdf:
-            for title, lines in _text_pages(result):
-                for chunk in _chunks(lines):
-                    fig = plt.figure(figsize=PAGE)
-                    fig.text(0.07, 0.95, title, fontsize=13, weight="bold", va="top")
-                    fig.text(0.07, 0.92, "\n".join(chunk), fontsize=7.5, family="monospace", va="top")
-                    pdf.savefig(fig)
-                    plt.close(fig)
-            for name, fig in report_figures(result, options=PictureOptions()).items():
-                fig.set_size_inches(PAGE[0] - 1.0, (PAGE[0] - 1.0) * 2 / 3)
-                pdf.savefig(fig)
-                plt.close(fig)
-    return dest
+    figures = list(report_figures(result, options=PictureOptions()).values())
+    return _write_pages(_text_pages(result), figures, Path(dest), overwrite, title=str(result.attrs.get("name", "")))
 
 
 def report_lines(result: Result) -> dict[str, list[str]]:
@@ -129,7 +110,8 @@ def write_folder_report(folder: str | Path, dest: str | Path, *, overwrite: bool
     return _write_pages(pages, pictures, Path(dest), overwrite, title=folder.name)
 
 
-def _write_pages(pages: list[tuple[str, list[str]]], pictures: list[Path], dest: Path, overwrite: bool, title: str) -> Path:
+def _write_pages(pages: list[tuple[str, list[str]]], pictures: list, dest: Path, overwrite: bool, title: str) -> Path:
+    """The text pages, then a page per picture (a matplotlib Figure, or a PNG file), as one PDF."""
     from matplotlib.backends.backend_pdf import PdfPages
 
     from .atomic import atomic_output
@@ -146,12 +128,15 @@ def _write_pages(pages: list[tuple[str, list[str]]], pictures: list[Path], dest:
                     pdf.savefig(fig)
                     plt.close(fig)
             for picture in pictures:
-                image = plt.imread(str(picture))
-                fig = plt.figure(figsize=PAGE)
-                ax = fig.add_axes([0.05, 0.25, 0.9, 0.65])
-                ax.imshow(image)
-                ax.set_axis_off()
-                fig.text(0.07, 0.95, picture.name, fontsize=10, va="top")
+                if isinstance(picture, Path):
+                    fig = plt.figure(figsize=PAGE)
+                    ax = fig.add_axes([0.05, 0.25, 0.9, 0.65])
+                    ax.imshow(plt.imread(str(picture)))
+                    ax.set_axis_off()
+                    fig.text(0.07, 0.95, picture.name, fontsize=10, va="top")
+                else:
+                    fig = picture
+                    fig.set_size_inches(PAGE[0] - 1.0, (PAGE[0] - 1.0) * 2 / 3)
                 pdf.savefig(fig)
                 plt.close(fig)
     return dest
