@@ -16,6 +16,8 @@ import numpy as np
 
 #: the secant modulus is quoted at this axial strain from the start of shear, unless the user names another
 SECANT_STRAIN = 1e-3
+#: an axial strain rate below this (1/s, about 1e-10 %/min) is shown as at rest in the sheet's lines (the value is kept)
+AT_REST = 1e-14
 
 #: run figures: name -> (unit, meaning)
 SHEET_RUN: dict[str, tuple[str, str]] = {
@@ -134,7 +136,10 @@ def sheet_lines(sheet: dict[str, Any]) -> list[str]:
         f"  E50 = {_mpa(r['E50'])}; E_secant at {r['secant_strain'] * 100:g} % = {_mpa(r['E_secant'])}",
     ]
     for s in sheet["stages"]:
-        parts = [f"q_max {s['q_max'] / 1e3:.4g} kPa", f"phi'_peak {_deg(s['phi_peak'])}", f"rate at end {s['axial_strain_rate_end'] * 100 * 60:.3g} %/min"]
+        rate = s["axial_strain_rate_end"]
+        # A creep that settled ends at a rate far below anything a load frame resolves: shown as at rest.
+        shown = "at rest" if abs(rate) < AT_REST else f"{rate * 100 * 60:.3g} %/min"
+        parts = [f"q_max {s['q_max'] / 1e3:.4g} kPa", f"phi'_peak {_deg(s['phi_peak'])}", f"rate at end {shown}"]
         if s["kind"] == "creep":
             parts += [f"creep {s['delta_axial_strain'] * 100:.4g} %", f"t50 {_s(s['t50'])}", f"t90 {_s(s['t90'])}"]
         if s["kind"] == "relaxation":
