@@ -158,8 +158,8 @@ def test_resume_after_a_kill_runs_every_case_once(tmp_path):
     assert [int(r["case"]) for r in final] == list(range(60))
     assert len({r["id"] for r in final}) == 60
     assert all(r["status"] == "ok" and r["file"].startswith("shards/") for r in final)
-    # A few files in the end: the index, the study file, and the shards it reads (none left over).
-    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == ["index.csv", "index.h5", "shards", "study.h5"]
+    # A few files in the end: the index (and its stages in long form), the study file, and the shards it reads (none left over).
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == ["index.csv", "index.h5", "shards", "stages.csv", "study.h5"]
     assert {p.name for p in (out / "shards").iterdir()} == {r["file"].split("/")[1] for r in final}
     with h5py.File(out / "study.h5") as f:
         assert list(f["id"].asstr()[()]) == [r["id"] for r in final]

@@ -476,8 +476,14 @@ def _sweep_locked(study, outdir, workers, scheduler, resume, keep_failed, progre
         finally:
             bar.close()
     index_h5 = _finish(partial, index_csv, outdir, columns, study)
-    write_stage_table(index_csv, outdir / STAGE_TABLE, study.parameters)
-    sensitivity, notes = _sensitivity(study, outdir, index_csv, columns) if study.sensitivity else (None, [])
+    try:
+        # Made from the index alone: lost to a full disk, they are made again by --resume (every case is done).
+        write_stage_table(index_csv, outdir / STAGE_TABLE, study.parameters)
+        sensitivity, notes = _sensitivity(study, outdir, index_csv, columns) if study.sensitivity else (None, [])
+    except OSError as exc:
+        from .errors import output_error
+
+        raise output_error(exc, outdir) from None
     return SweepSummary(
         study.size, ran, len(finished), failed + sum(r["status"] == "failed" for r in finished.values()), index_csv, index_h5, changed,
         sensitivity=sensitivity, notes=notes,
