@@ -207,3 +207,15 @@ def test_tesra_needs_its_decay_strain_and_checks_it():
     c = protocol_from_text(bad.replace("material: toyoura", "material: {base: toyoura, gamma_d: 1 %}"))
     assert c.identity() != b.identity() and "tesra" in str(c.identity())
     assert LAWS["tesra"].version in str(c.identity())
+
+
+def test_creep_past_the_law_s_domain_ends_with_its_reason_and_only_physical_samples():
+    # Near failure on Yurakucho at 10 kPa, a short decay strain leaves no rate that carries the held q (or makes the
+    # creep run away): the stage ends with the law's reason, every sample written is finite, and nothing raises.
+    path = PROTOCOLS / "fig3_yurakucho_multistage_creep.yaml"
+    for gamma_d, status in (("0.1 %", "model_limit"), ("0.01 %", "runaway")):
+        r = triaxlab.run(path, overrides=["model.law=tesra", f"material.gamma_d={gamma_d}"])
+        assert r.status == status, (gamma_d, r.stopped_reason)
+        for name in ("shear_strain", "shear_strain_rate", "viscous_memory", "deviatoric_stress"):
+            assert np.all(np.isfinite(r[name])), name
+    assert "remembered viscous stress m" in r.stopped_reason

@@ -23,11 +23,14 @@ law still remembers). gamma_d -> infinity gives the unified law.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import model, units
-from .laws import RUNAWAY_R, Dataset, Parameter, UnifiedLaw, register_law
+from .laws import RUNAWAY_R, Dataset, Parameter, StageStatus, UnifiedLaw, register_law
 from .model import StressPath
+from .units import pressure_text
 from .solve.integrated import IntegratedLaw
 
 
@@ -63,11 +66,26 @@ class TesraLaw(IntegratedLaw, UnifiedLaw):
         return float(state[0])
 
     def limit_margin(self, par, gamma, q, p, state):
-        r, _ = model.stress_fraction(par, gamma, q - float(state[0]), p)
-        return abs(float(r)) - RUNAWAY_R
+        r, qs = model.stress_fraction(par, gamma, q - float(state[0]), p)
+        # Past zero at the runaway (|r| -> 1), and where mu_m reaches mu1 (no rate carries any q^v there).
+        reach = (abs(float(qs)) - model.SQRT3 * par.mu1 * p) / (model.SQRT3 * par.mu1 * p)
+        return max(abs(float(r)) - RUNAWAY_R, reach) if math.isfinite(float(r)) else 1.0
 
     def limit_with_state(self, par, gamma, q, p, state):
-        return self.limit_at(par, gamma, q - float(state[0]), p)
+        m = float(state[0])
+        found = self.limit_at(par, gamma, q - m, p)
+        if found is None and self.limit_margin(par, gamma, q, p, state) >= -1e-9:
+            # On the limit itself (where the solver located it), to rounding: which of the two it is.
+            qs = float(model.quasi_static_stress(par, gamma, p))
+            if abs(qs) >= model.SQRT3 * par.mu1 * p * (1 - 1e-9):
+                found = (StageStatus.MODEL_LIMIT, f"model limit: mu_m = {abs(qs) / (model.SQRT3 * p):.4g} reaches mu1 = {par.mu1:.4g}")
+            else:
+                found = (StageStatus.RUNAWAY, self.runaway_reason(par, q - m, qs, p))
+        if found is None:
+            return None
+        # The law's limits are those of the unified law at q - m: say what the memory carries.
+        status, reason = found
+        return status, f"{reason} (tesra: q - m with the remembered viscous stress m = {pressure_text(m)}, at the held q = {pressure_text(q)})"
 
     def derived(self, par, gamma, rate, p, q, state):
         qs = model.quasi_static_stress(par, gamma, p)

@@ -23,7 +23,7 @@ from ..parameters import ModelParameters
 from ..interpolate import hermite
 from ..sampling import SampleClock
 from ..stages import Stage
-from .common import AXIAL_STRAIN_LIMIT, Context, StageOutput, State, condition, stage_error, time_limit, time_reason
+from .common import AXIAL_STRAIN_LIMIT, Context, StageOutput, State, condition, fmt_stress, stage_error, time_limit, time_reason
 
 #: the integration horizon of a stage with no time limit: its condition must come first
 HORIZON = 1e15
@@ -289,7 +289,13 @@ def solve_stress_controlled(ctx: Context, stage: Stage, state: State) -> StageOu
     strain_limit.terminal, strain_limit.direction, strain_limit.reason = True, 1, "strain limit"
     events.append(strain_limit)
     rtol, atol = _tolerances(ctx, path, n, with_strain=True)
-    sol = solve_ivp(rhs, (0.0, t_cap), y0, method="LSODA", rtol=rtol, atol=atol[: n + 1], dense_output=True, events=events)
+    try:
+        sol = solve_ivp(rhs, (0.0, t_cap), y0, method="LSODA", rtol=rtol, atol=atol[: n + 1], dense_output=True, events=events)
+    except ValueError:
+        # The limit's event could not be located (a step ended past the law's domain, where the margin has no
+        # value): solved again without it; the samples past the domain are then cut below, with the law's reason.
+        events = [e for e in events if e is not runaway]
+        sol = solve_ivp(rhs, (0.0, t_cap), y0, method="LSODA", rtol=rtol, atol=atol[: n + 1], dense_output=True, events=events)
     t_end = float(sol.t[-1])
     notes: list[str] = []
     if sol.status == 1:
@@ -299,7 +305,7 @@ def solve_stress_controlled(ctx: Context, stage: Stage, state: State) -> StageOu
         if reason == "runaway":
             q_end = q_of_t(t_end)
             y_end = sol.sol(t_end)
-            status, reason = law.limit_with_state(par, float(y_end[0]), q_end, p_of(q_end), y_end[1:]) or (StageStatus.RUNAWAY, "runaway")
+            status, reason = law.limit_with_state(par, float(y_end[0]), q_end, p_of(q_end), y_end[1:]) or (StageStatus.RUNAWAY, f"{RUNAWAY_REASON} at q = {fmt_stress(q_end)}")
         elif reason == "strain limit":
             status, reason = StageStatus.LIMIT, f"limit: axial strain reached {AXIAL_STRAIN_LIMIT * 100:.0f} %"
         else:
@@ -316,6 +322,14 @@ def solve_stress_controlled(ctx: Context, stage: Stage, state: State) -> StageOu
         ys[0, -1] = condition(stage, "axial_strain") * GAMMA_PER_AXIAL
     q = np.array([q_of_t(t) for t in times])
     rate = law.rate_with_state(par, ys[0], q, path.p(q), ys[1:])
+    finite = np.isfinite(rate) & np.all(np.isfinite(ys), axis=0)
+    if not finite.all():
+        # The integration stepped past the law's domain (no rate carries q there): only the samples with a
+        # physical state are kept, and the stage ends at the last of them with the law's reason.
+        keep = max(int(np.argmax(~finite)), 1)
+        times, ys, q, rate = times[:keep], ys[:, :keep], q[:keep], rate[:keep]
+        last = law.limit_with_state(par, float(ys[0, -1]), float(q[-1]), p_of(float(q[-1])), ys[1:, -1])
+        status, reason = last or (StageStatus.MODEL_LIMIT, f"model limit: the law has no strain rate that carries q = {fmt_stress(float(q[-1]))} past t = {times[-1]:.4g} s")
     return _output(times, ys[0], q, rate, ys[1:], law, reason, status, notes)
 
 
