@@ -115,15 +115,8 @@ def ags4_text(result: Result, *, project: str = "triaxlab") -> str:
 
 def _specimen(result: Result) -> tuple[float, float]:
     """(height, diameter) in mm from the resolved protocol, NaN where the protocol gives no specimen."""
-    import json
-
-    resolved = json.loads(result.attrs["protocol_resolved"]) if result.attrs.get("protocol_resolved") else {}
-    spec = resolved.get("specimen") or None
-    if isinstance(spec, dict) and "height" in spec:
-        return float(spec["height"]) * 1e3, float(spec["diameter"]) * 1e3
-    if isinstance(spec, (list, tuple)) and len(spec) == 2:
-        return float(spec[0]) * 1e3, float(spec[1]) * 1e3
-    return math.nan, math.nan
+    spec = result.resolved_protocol().get("specimen")
+    return (float(spec["height"]) * 1e3, float(spec["diameter"]) * 1e3) if spec else (math.nan, math.nan)
 
 
 def _half_strain(run: dict) -> float:

@@ -11,7 +11,7 @@ import numpy as np
 
 from . import model
 from .errors import InputError
-from .laws import LAWS, ConstitutiveLaw
+from .laws import ConstitutiveLaw
 from .protocol import Protocol, protocol_from_document
 from .yamlsource import Document, load_file, parse_text
 from .result import Result, StageRecord, run_time, provenance as provenance_of
@@ -81,15 +81,11 @@ def result_of(protocol: Protocol, runs: list[StageRun], ctx: Context, data: dict
             data.update(specimen_fields(protocol.specimen, data))
     if not protocol.cyclic:
         data = {k: v for k, v in data.items() if k != "cycle"}
-    # A case of a batch that mixes laws: only its own law's datasets.
-    foreign = {d.name for law in LAWS.values() if law is not ctx.law for d in law.datasets + law.state} - {d.name for d in ctx.law.datasets + ctx.law.state}
-    if foreign & data.keys():
-        data = {k: v for k, v in data.items() if k not in foreign}
     rows = _stage_rows(data["stage"], runs)
     stages = [_record(run, data, ctx.par, sel) for run, sel in zip(runs, rows)]
     # Built when first read (writing the file reads it), stamped with the time of the run.
     attrs = functools.partial(provenance_of, protocol, created=run_time()) if provenance else {}
-    return Result(data, stages, attrs, warnings=list(protocol.warnings), law_datasets=law_datasets(ctx.law), law=ctx.law)
+    return Result(data, stages, attrs, warnings=list(protocol.warnings), law_datasets=law_datasets(ctx.law), law=ctx.law, protocol=protocol)
 
 
 def law_datasets(law: ConstitutiveLaw) -> dict[str, tuple[str, str]]:

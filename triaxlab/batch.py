@@ -193,6 +193,10 @@ class BatchData(Mapping):
         for g, (_, _, members, _) in enumerate(self._groups):
             self._group_of[members] = g
             self._index_in_group[members] = np.arange(len(members))
+        # Per group, the datasets of the other groups' laws that its own law does not have.
+        own = [{d.name for d in law.datasets + law.state} for _, law, _, _ in self._groups]
+        every = set().union(*own) if own else set()
+        self._foreign = [every - mine for mine in own]
         self._specimen = [i for i, c in enumerate(cases) if c is not None and c[0].specimen is not None]
         probe = self._derive(np.zeros(0, dtype=np.int64), self._plan.join([])) if self._groups else {}
         # The cycle dataset exists for protocols with cycles, as in a single run's result.
@@ -223,11 +227,13 @@ class BatchData(Mapping):
     def case(self, i: int) -> dict[str, np.ndarray]:
         """Case i's datasets (only its own rows evaluated, unless everything was already)."""
         sl = slice(int(self.offsets[i]), int(self.offsets[i + 1]))
-        if all(name in self._cache for name in self._names):
-            return {name: self._cache[name][sl] for name in self._names}
+        # A batch that mixes laws holds every law's datasets; a case has its own law's only.
+        names = [name for name in self._names if name not in self._foreign[self._group_of[i]]]
+        if all(name in self._cache for name in names):
+            return {name: self._cache[name][sl] for name in names}
         rows = np.arange(sl.start, sl.stop)
         raw = {k: self._cache[k][sl] for k in self._raw_names} if "time" in self._cache else self._plan.join([self._run_of[i]])
-        return self._derive(rows, raw)
+        return {name: values for name, values in self._derive(rows, raw).items() if name not in self._foreign[self._group_of[i]]}
 
     def last(self, name: str) -> np.ndarray:
         """Each case's last sample of `name`, NaN for a case without samples."""

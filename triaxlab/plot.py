@@ -199,7 +199,8 @@ def _report_figures(result: Result, data, options: PictureOptions) -> dict:
         # the stress path, with the critical state line q = M p' and each stage's end
         ax = axes("stress_path", f"mean effective stress p' ({s_unit})", f"deviatoric stress q ({s_unit})")
         ax.plot(p, q, color=COLOURS[0], ls=LINESTYLES[0], lw=1.3, label="stress path")
-        ends = [int(result.stage_samples(s.index, from_start=True)[-1]) for s in result.stages if result.stage_samples(s.index, from_start=True).size]
+        samples = (result.stage_samples(s.index, from_start=True) for s in result.stages)
+        ends = [int(sel[-1]) for sel in samples if sel.size]
         ax.plot(p[ends], q[ends], "s", ms=4, color=COLOURS[2], ls="none", label="stage ends")
         if M is not None:
             top = float(np.max(p)) * 1.05 if p.size else 1.0

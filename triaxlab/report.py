@@ -41,7 +41,7 @@ def _chunks(lines: list[str]) -> list[list[str]]:
 
 def _text_pages(result: Result) -> list[tuple[str, list[str]]]:
     a = result.attrs
-    resolved = json.loads(a["protocol_resolved"]) if a.get("protocol_resolved") else {}
+    resolved = result.resolved_protocol()
     versions = json.loads(a["versions"]) if a.get("versions") else {}
     run = [
         f"name: {a.get('name', '')}",

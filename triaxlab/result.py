@@ -98,6 +98,8 @@ class Result:
     law_datasets: dict[str, tuple[str, str]] = field(default_factory=dict)
     #: the law that ran (None where a file names a law not registered here)
     law: Any = None
+    #: the Protocol that ran, for a run kept in memory (a result read from a file has only its attrs)
+    protocol: Any = None
 
     @property
     def status(self) -> str:
@@ -234,9 +236,10 @@ class Result:
         cols["time"] = (unit, self.data["time"] * k)
         names = {s.index: s.label for s in self.stages}
         kinds = {s.index: s.kind for s in self.stages}
+        described = self._described()
         about = {"name": self.attrs.get("name", ""), "exported_by": f"triaxlab {__version__}", "units": units, "time_unit": time_unit,
                  "law": self.attrs.get("law", ""), "protocol_sha256": self.attrs.get("protocol_sha256", ""),
-                 "material": self.attrs.get("material", ""), "created": self.attrs.get("created", ""), "columns": {f"{n} [{u}]": self._described().get(n, ("", ""))[1] for n, (u, _) in cols.items()}}
+                 "material": self.attrs.get("material", ""), "created": self.attrs.get("created", ""), "columns": {f"{n} [{u}]": described.get(n, ("", ""))[1] for n, (u, _) in cols.items()}}
         with atomic_output(dest, overwrite=overwrite) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
             if comments:
                 for key in ("name", "exported_by", "units", "law", "protocol_sha256", "created"):
@@ -283,6 +286,14 @@ class Result:
     def stage_figures(self) -> list[dict[str, float]]:
         """Per stage, the figures a creep or rate study reports (SI): see STAGE_FIGURES."""
         return [stage_figures(self, s) for s in self.stages]
+
+    def resolved_protocol(self) -> dict[str, Any]:
+        """The protocol as resolved (SI): from the Protocol that ran, where the run is in memory (no provenance
+        is built for it), else from the file's attributes; {} where neither is there."""
+        if self.protocol is not None:
+            return self.protocol.resolved()
+        text = self.attrs.get("protocol_resolved") if self.attrs else None
+        return json.loads(text) if text else {}
 
     def sheet(self, secant_strain: float | None = None) -> dict[str, Any]:
         """The test sheet (sheet.py): the figures a report quotes per run and per stage, SI (angles in degrees)."""

@@ -54,12 +54,7 @@ def friction_angle(stress_ratio: float) -> float:
 
 def material_M(result) -> float | None:
     """The critical stress ratio M of the material a result ran with (from its resolved protocol)."""
-    import json
-
-    resolved = result.attrs.get("protocol_resolved") if result.attrs else None
-    if not resolved:
-        return None
-    value = json.loads(resolved).get("material", {}).get("M")
+    value = result.resolved_protocol().get("material", {}).get("M")
     return float(value) if value is not None else None
 
 
@@ -72,7 +67,8 @@ def sheet_of(result, M: float | None = None, secant_strain: float = SECANT_STRAI
     d = result.data
     q, eps, p = d["deviatoric_stress"], d["axial_strain"], d["mean_effective_stress"]
     shear = [s for s in result.stages if s.kind != "consolidate"]
-    start = int(result.stage_samples(shear[0].index, from_start=True)[0]) if shear and result.stage_samples(shear[0].index, from_start=True).size else 0
+    first = result.stage_samples(shear[0].index, from_start=True) if shear else np.zeros(0, dtype=int)
+    start = int(first[0]) if first.size else 0
     q0, e0 = float(q[start]), float(eps[start])
     run: dict[str, float] = {}
     if q.size:
