@@ -334,8 +334,6 @@ def test_semicolons_and_decimal_commas_read(tmp_path):
 
 
 def test_material_file_numbers_read_back_as_the_fitted_values():
-    from dataclasses import replace
-
     from triaxlab import units
     from triaxlab.calibration import material_mapping
     from triaxlab.materials import material_from_mapping
@@ -345,8 +343,7 @@ def test_material_file_numbers_read_back_as_the_fitted_values():
     rng = np.random.default_rng(3)
     for _ in range(200):
         # Values as an optimiser leaves them (numpy floats among them), in SI.
-        m = replace(
-            base,
+        m = base.with_values(
             d50=np.float64(10 ** rng.uniform(-5, -2)),
             p_ref=float(10 ** rng.uniform(3, 6)),
             gamma_r1=np.float64(10 ** rng.uniform(-4, -1)),
@@ -360,7 +357,7 @@ def test_material_file_numbers_read_back_as_the_fitted_values():
             assert getattr(back, key) == pytest.approx(float(getattr(m, key)), rel=4e-16, abs=0)
     # The shortest number that reads back exactly: what a person would write.
     d50 = units.to_si("0.45 mm", units.LENGTH)
-    assert material_mapping(replace(base, d50=d50))["d50"] == "0.45 mm"
+    assert material_mapping(base.with_values(d50=d50))["d50"] == "0.45 mm"
 
 
 def load_material_file_of(name: str):

@@ -62,3 +62,18 @@ def test_inline_overrides_of_a_named_material_keep_the_rest():
     m = p.material
     assert m.mu1 == 1.3 and m.I0_si == pytest.approx(4e-7)
     assert m.A0 == 1105 and m.gamma_r2 == pytest.approx(0.0051)
+
+
+def test_each_parameter_is_declared_once_and_a_material_reads_it():
+    """A parameter of the equations is a ModelParameters field; the material schema and reading follow from it."""
+    from triaxlab.materials import FIELDS, PARAMETER_FIELDS, Material
+    from triaxlab.model import NUMERIC_FIELDS
+
+    assert PARAMETER_FIELDS == set(NUMERIC_FIELDS) - {"void_ratio"}
+    assert PARAMETER_FIELDS <= set(FIELDS), "every parameter has its place in the material file"
+    m = Material("x", 0.6, 0.9, 0.5, values=(("M", 1.3),))
+    assert m.M == 1.3 and math.isnan(m.A0)
+    with pytest.raises(AttributeError, match="no field 'Mu'"):
+        m.Mu
+    changed = m.with_values(A0=900.0, gamma_d=0.01, description="y")
+    assert (changed.M, changed.A0, changed.description, changed.law_values) == (1.3, 900.0, "y", (("gamma_d", 0.01),))

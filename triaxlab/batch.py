@@ -9,7 +9,8 @@ of running it alone.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
+from functools import cached_property
 from pathlib import Path
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -23,15 +24,14 @@ from .model import GAMMA_PER_AXIAL, StressPath, parameters_at, stack_parameters
 from .overrides import parse_path, with_values
 from .protocol import Protocol, protocol_from_document
 from .result import SPECIMEN_DATASETS, Result
-from .sequencer import RAW_FIELDS, StitchPlan, run_stages_many
-from .solve.common import chunks
+from .sequencer import RAW_FIELDS, StageRun, StitchPlan, run_stages_many
+from .solve.common import Context, chunks
 from .yamlsource import Document
 
 #: the fields of the per-stage table of a batch, (cases, stages) arrays
 STAGE_TABLE = ("start_time", "end_time", "axial_strain_end", "q_end")
 
 
-@dataclass
 class BatchResult:
     """The results of many cases of one protocol, as arrays indexed by case.
 
@@ -40,16 +40,55 @@ class BatchResult:
     whose each sample is. `status[i]` is a run's status ("complete", "runaway",
     "model_limit", "limit", "unreachable") or "failed" for a case whose inputs were
     refused, with `message[i]` saying why. `batch[i]` is case i's full Result, the
-    same as `triaxlab.run` gives for it.
+    same as `triaxlab.run` gives for it; `solution(i)` is its stages as solved.
+    The datasets and the stage table are built when first read: a caller that
+    reads only the stages (a fit's forward model) pays nothing for them.
     """
 
-    table: dict[str, np.ndarray]
-    status: np.ndarray
-    message: list[str]
-    offsets: np.ndarray
-    data: "BatchData"  # a read-only mapping of dataset name to every case's samples, end to end
-    stage_table: dict[str, np.ndarray]  # STAGE_TABLE field -> (cases, stages), NaN where a stage did not run
-    _cases: list[Any] = field(default_factory=list, repr=False)  # per case: (protocol, runs, ctx) or None
+    def __init__(self, table: dict[str, np.ndarray], status: np.ndarray, message: list[str], cases: list[Any], errors: list[Exception | None]):
+        self.table = table
+        self.status = status
+        self.message = message
+        self._cases = cases  # per case: (protocol, runs, ctx), or None where it failed
+        self._errors = errors  # per case: why it failed (validation or solve), or None
+
+    @cached_property
+    def data(self) -> "BatchData":
+        """A read-only mapping of dataset name to every case's samples, end to end."""
+        return BatchData(self._cases)
+
+    @property
+    def offsets(self) -> np.ndarray:
+        return self.data.offsets
+
+    @cached_property
+    def stage_table(self) -> dict[str, np.ndarray]:
+        """STAGE_TABLE field -> (cases, stages), NaN where a stage did not run."""
+        n = len(self._cases)
+        n_stages = max((len(c[0].stages) for c in self._cases if c is not None), default=0)
+        table = {name: np.full((n, n_stages), np.nan) for name in STAGE_TABLE}
+        for i, c in enumerate(self._cases):
+            if c is None:
+                continue
+            for r in c[1]:
+                table["start_time"][i, r.index] = r.t_start
+                if r.output.t.size:
+                    t_end, gamma, q, _ = r.output.end
+                    table["end_time"][i, r.index] = r.t_start + t_end
+                    table["axial_strain_end"][i, r.index] = gamma / GAMMA_PER_AXIAL
+                    table["q_end"][i, r.index] = q
+        return table
+
+    def solution(self, i: int) -> "tuple[list[StageRun], Context]":
+        """Case i's stages as solved and the context they were solved in; raises why the case failed.
+
+        An InputError is a case that was refused or cannot run (the message `triaxlab run`
+        would give); any other exception is a fault, raised as it was.
+        """
+        if self._cases[i] is None:
+            raise self._errors[i]
+        _, runs, ctx = self._cases[i]
+        return runs, ctx
 
     def __len__(self) -> int:
         return self.status.size
@@ -132,33 +171,21 @@ def solve_protocols(protocols: list[Protocol | Exception], columns: dict[str, np
     outcomes = run_stages_many([protocols[i] for i in valid])
     n = len(protocols)
     cases: list[Any] = [None] * n
+    errors: list[Exception | None] = [p if isinstance(p, Exception) else None for p in protocols]
     message = [str(p) if isinstance(p, Exception) else "" for p in protocols]
+    status = np.array(["failed"] * n, dtype=object)
     for i, outcome in zip(valid, outcomes):
         if isinstance(outcome, Exception):
+            errors[i] = outcome
             message[i] = str(outcome) if isinstance(outcome, InputError) else f"{type(outcome).__name__}: {outcome}"
-        else:
-            cases[i] = (protocols[i],) + tuple(outcome)
-    data = BatchData(cases)
-    offsets = data.offsets
-    status = np.array(["failed"] * n, dtype=object)
-    n_stages = max((len(c[0].stages) for c in cases if c is not None), default=0)
-    stage_table = {name: np.full((n, n_stages), np.nan) for name in STAGE_TABLE}
-    for i, c in enumerate(cases):
-        if c is None:
             continue
-        _, runs, _ = c
-        status[i] = next((str(r.output.status) for r in runs if r.output.status != "ok"), "complete")
+        runs, _ = outcome
+        cases[i] = (protocols[i],) + tuple(outcome)
         stopped = next((r for r in runs if r.output.status != "ok"), None)
+        status[i] = "complete" if stopped is None else str(stopped.output.status)
         if stopped is not None:
             message[i] = f"stage {stopped.index} ({stopped.label}): {stopped.output.reason}"
-        for r in runs:
-            stage_table["start_time"][i, r.index] = r.t_start
-            if r.output.t.size:
-                t_end, gamma, q, _ = r.output.end
-                stage_table["end_time"][i, r.index] = r.t_start + t_end
-                stage_table["axial_strain_end"][i, r.index] = gamma / GAMMA_PER_AXIAL
-                stage_table["q_end"][i, r.index] = q
-    return BatchResult(dict(columns or {}), status.astype(str), message, offsets, data, stage_table, cases)
+    return BatchResult(dict(columns or {}), status.astype(str), message, cases, errors)
 
 
 class BatchData(Mapping):

@@ -42,27 +42,26 @@ LAW_ONLY_FIELDS = ("d50", "particle_density", "mu1", "I0")
 #: a sand known only by its void ratio needs none of these
 DENSITY_FIELDS = ("e_min", "e_max", "relative_density")
 I0_UNITS = {"Pa": 1.0, "kPa": 1e3}
+#: the paper's parameters a material gives values to: the equations' numbers, less the void ratio that follows from the density
+PARAMETER_FIELDS = frozenset(NUMERIC_FIELDS) - {"void_ratio"}
 EQ12_TOLERANCE = 0.02
 
 
 @dataclass(frozen=True)
 class Material:
+    """A sand: how dense it is, and the values it gives the laws' parameters.
+
+    The values are one mapping, `values` (SI; I0 as printed, with I0_pressure_unit),
+    so a parameter is declared once, on ModelParameters or on its law, and a
+    material reads it as an attribute (`material.M`), NaN where it gives none.
+    """
+
     name: str
     e_min: float | None
     e_max: float | None
     relative_density: float | None
-    # NaN where the material does not give it: only a law that reads a field needs it (LAW_ONLY_FIELDS)
-    d50: float = math.nan
-    particle_density: float = math.nan
-    M: float = math.nan
-    A0: float = math.nan
-    gamma_r1: float = math.nan
-    gamma_r2: float = math.nan
-    m0: float = math.nan
-    m1: float = math.nan
-    p_ref: float = math.nan
-    mu1: float = math.nan
-    I0: float = math.nan
+    #: (name, value) of every parameter the material gives, sorted by name: the paper's and a law's own
+    values: tuple[tuple[str, float], ...] = ()
     I0_pressure_unit: str = "Pa"
     #: the void ratio given directly; None when it follows from e_min, e_max and Dr
     void_ratio_given: float | None = None
@@ -72,8 +71,26 @@ class Material:
     warnings: tuple[str, ...] = field(default=(), compare=False)
     file: str = ""  # the material file it was read from, if any
     file_sha256: str = ""
-    #: parameters of a law's own (laws.Parameter), as (name, SI value) pairs: only the law that reads one needs it
-    law_values: tuple[tuple[str, float], ...] = ()
+
+    def __getattr__(self, name: str) -> float:
+        # Only for names that are not fields: a parameter's value. Unpickling asks before `values` exists.
+        if name.startswith("__"):
+            raise AttributeError(name)
+        try:
+            given = object.__getattribute__(self, "values")
+        except AttributeError:
+            raise AttributeError(name) from None
+        for key, value in given:
+            if key == name:
+                return value
+        if name in PARAMETER_FIELDS:
+            return math.nan
+        raise AttributeError(f"a material has no field '{name}'")
+
+    @property
+    def law_values(self) -> tuple[tuple[str, float], ...]:
+        """The values of a law's own parameters (those beyond the paper's)."""
+        return tuple((k, v) for k, v in self.values if k not in PARAMETER_FIELDS)
 
     def missing_for(self, law) -> list[str]:
         """The fields a law reads that this material does not give (each with its meaning)."""
@@ -98,17 +115,18 @@ class Material:
         """
         from dataclasses import replace
 
+        changes: dict[str, Any] = {}
         if "void_ratio" in values:
-            values["void_ratio_given"] = values.pop("void_ratio")
+            changes["void_ratio_given"] = values.pop("void_ratio")
         if "gamma_r2" in values:
-            values["gamma_r2_derived"] = False
-        own = {k: values.pop(k) for k in list(values) if k not in _MATERIAL_FIELDS}
-        if own:
-            values["law_values"] = tuple((dict(self.law_values) | own).items())
-        changed = replace(self, **values)
+            changes["gamma_r2_derived"] = False
+        for name in _MATERIAL_FIELDS & set(values):
+            changes[name] = values.pop(name)
+        merged = dict(self.values) | values
+        changed = replace(self, **changes)
         if self.gamma_r2_derived and "gamma_r2" not in values:
-            changed = replace(changed, gamma_r2=eq12_gamma_r2(changed.M, changed.void_ratio, changed.A0))
-        return changed
+            merged["gamma_r2"] = eq12_gamma_r2(merged["M"], changed.void_ratio, merged["A0"])
+        return replace(changed, values=tuple(sorted(merged.items())))
 
     @property
     def mu_s(self) -> float:
@@ -134,10 +152,10 @@ class Material:
         return ModelParameters(**values, viscous=viscous, cap_quasi_static=cap_quasi_static, own=tuple(own))
 
     def as_si_dict(self) -> dict[str, Any]:
-        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("warnings", "void_ratio_given", "file", "file_sha256")}
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("warnings", "void_ratio_given", "file", "file_sha256", "values")}
+        out.update({name: getattr(self, name) for name in PARAMETER_FIELDS})
         out["void_ratio"] = self.void_ratio
         out["I0_si"] = self.I0_si
-        out.pop("law_values", None)
         out.update(dict(self.law_values))
         return out
 
@@ -154,8 +172,8 @@ class Material:
         }
 
 
-#: the Material's own fields (anything else with_values is given is a law's own parameter)
-_MATERIAL_FIELDS = {f.name for f in fields(Material)}
+#: the Material's own fields, which with_values replaces as they are (anything else is a parameter's value)
+_MATERIAL_FIELDS = {f.name for f in fields(Material)} - {"values"}
 
 
 def eq12_gamma_r2(M: float, void_ratio: float, A0: float) -> float:
@@ -243,15 +261,19 @@ def material_from_mapping(raw: dict, doc: Document, path: tuple, default_name: s
             )
     warnings.extend(_implausible(values, default_name))
     name = raw.get("name", default_name)
+    pressure_unit = values.pop("I0_pressure_unit", "Pa")
     return Material(
         name=str(name),
+        e_min=values.pop("e_min"),
+        e_max=values.pop("e_max"),
+        relative_density=values.pop("relative_density"),
+        values=tuple(sorted((values | law_values).items())),
+        I0_pressure_unit=pressure_unit,
         gamma_r2_derived=derived,
         description=str(raw.get("description", "")),
         source=raw.get("source"),
         warnings=tuple(warnings),
         void_ratio_given=void_ratio if by_void_ratio else None,
-        law_values=tuple(law_values.items()),
-        **values,
     )
 
 

@@ -17,7 +17,8 @@ import numpy as np
 from ..errors import InputError
 from ..materials import Material
 from ..model import GAMMA_PER_AXIAL
-from ..sequencer import StageRun, run_stages_many
+from ..batch import solve_protocols
+from ..sequencer import StageRun
 from .spec import TestSpec
 from ..interpolate import hermite
 
@@ -70,23 +71,22 @@ class TestModel:
         """predict for several materials, their protocols solved together (one evaluation per stage for all), and
         q under strain control at the measured points of every case in one evaluation too."""
         self.runs += len(materials)
-        protocols = [replace(self.spec.protocol, material=m) for m in materials]
+        batch = solve_protocols([replace(self.spec.protocol, material=m) for m in materials])
         pending: list[_Pending] = []
-        preds = [self._prediction(outcome, viscous_share, pending) for outcome in run_stages_many(protocols)]
+        preds = [self._prediction(batch, i, viscous_share, pending) for i in range(len(materials))]
         if pending:
             _solve_pending(pending)
         for pred in preds:
             pred.compared &= np.isfinite(pred.value)
         return preds
 
-    def _prediction(self, outcome, viscous_share: bool, pending: list["_Pending"]) -> Prediction:
+    def _prediction(self, batch, i: int, viscous_share: bool, pending: list["_Pending"]) -> Prediction:
         n = self.n
-        if isinstance(outcome, Exception):
-            if not isinstance(outcome, InputError):
-                raise outcome
+        try:
+            runs, ctx = batch.solution(i)
+        except InputError as exc:
             # A trial parameter set for which the protocol cannot run (a q target out of reach).
-            return Prediction(np.full(n, np.nan), np.full(n, Q), np.zeros(n, bool), np.zeros(n, int), failure=outcome.message)
-        runs, ctx = outcome
+            return Prediction(np.full(n, np.nan), np.full(n, Q), np.zeros(n, bool), np.zeros(n, int), failure=exc.message)
         runs = [r for r in runs if r.output.t.size]
         failure = next((r.output.reason for r in runs if r.output.status != "ok"), "")
         if not runs:

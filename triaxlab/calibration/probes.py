@@ -19,7 +19,7 @@ import numpy as np
 
 from ..model import GAMMA_PER_AXIAL
 from ..protocol import Protocol, protocol_from_document
-from ..sequencer import run_stages_many
+from ..batch import solve_protocols
 from ..yamlsource import Document
 from .determinacy import CHI2_95, WEAK_HALF_WIDTH, Determinacy
 from .objective import Objective
@@ -116,11 +116,20 @@ def _probe_jacobian(obj: Objective, z: np.ndarray, base: Protocol, probe: Probe)
     steps = np.where(z + PROBE_STEP <= 1.0, PROBE_STEP, -PROBE_STEP)
     points = [z] + [z + np.eye(z.size)[k] * steps[k] for k in range(z.size)]
     materials = [obj.materials_at(p)[0] for p in points]
-    outcomes = run_stages_many([replace(protocol, material=m) for m in materials])
+    batch = solve_protocols([replace(protocol, material=m) for m in materials])
+    outcomes = [_solution(batch, i) for i in range(len(materials))]
     readings = [_readings(o, outcomes[0]) for o in outcomes]
     if any(r is None for r in readings) or readings[0].size == 0:
         return None
     return np.column_stack([(readings[k + 1] - readings[0]) / steps[k] for k in range(z.size)])
+
+
+def _solution(batch, i: int):
+    """A case's (runs, ctx), or why it could not run: a probe that fails on the fitted material is not offered."""
+    try:
+        return batch.solution(i)
+    except Exception as exc:  # noqa: BLE001 - the probe is a suggestion; the fit's own numbers do not depend on it
+        return exc
 
 
 def _readings(outcome, reference) -> np.ndarray | None:

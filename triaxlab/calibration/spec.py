@@ -190,7 +190,7 @@ def fit_from_document(doc: Document, base_dir: Path) -> FitSpec:
 def _start_material(material: Material) -> Material:
     # The fit works on I0 read with p' in Pa, so that fitted values and bounds are SI.
     if material.I0_pressure_unit != "Pa":
-        material = replace(material, I0=material.I0_si, I0_pressure_unit="Pa")
+        material = material.with_values(I0=material.I0_si, I0_pressure_unit="Pa")
     return material
 
 

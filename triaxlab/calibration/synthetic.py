@@ -14,7 +14,7 @@ import numpy as np
 
 from ..model import GAMMA_PER_AXIAL
 from ..protocol import Protocol
-from ..sequencer import run_stages
+from ..batch import solve_protocols
 from .forward import stage_at_times
 
 
@@ -24,7 +24,7 @@ def logger_readings(protocol: Protocol, every: float) -> dict[str, np.ndarray]:
     A reading at the instant of a stage change takes the new stage's value, as a
     logger that samples just after the change would.
     """
-    runs, ctx = run_stages(protocol)
+    runs, ctx = solve_protocols([protocol]).solution(0)
     runs = [r for r in runs if r.output.t.size]
     t_end = runs[-1].t_start + float(runs[-1].output.t[-1])
     times = np.arange(0.0, t_end * (1 + 1e-12), every)
