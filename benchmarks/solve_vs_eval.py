@@ -4,8 +4,8 @@
 
 For each shipped protocol at the `default` preset: the in-process solve time
 (triaxlab.run, no file written) against one vectorised evaluation of the model
-(triaxlab.api.derive_fields) at all of its output samples, and, for the creep
-protocols, the same solve with `model.viscous: false` (algebraic, no ODE).
+(triaxlab.api.derive_fields) at all of its output samples, and the same solve
+under `model: {law: rate_independent}` (algebraic, no ODE).
 
 Then the same ratio at calibration scale: `triaxlab.run_batch` of CASES cases
 (A0 varied by 2 %, inputs validated and results assembled, as `fit` and `sweep`
@@ -24,6 +24,7 @@ import numpy as np
 import triaxlab
 from triaxlab.api import derive_fields
 from triaxlab.model import StressPath
+from triaxlab.laws import LAWS
 from triaxlab.protocol import load_protocol
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,17 +49,17 @@ def best(fn, repeat: int = 5, min_time: float = 0.02) -> float:
 
 
 def main() -> None:
-    print("| protocol | samples | solve (ms) | one model evaluation (ms) | ratio | solve with viscous: false (ms) |")
+    print("| protocol | samples | solve (ms) | one model evaluation (ms) | ratio | solve under rate_independent (ms) |")
     print("|---|---|---|---|---|---|")
     protocols = [load_protocol(path) for path in sorted((ROOT / "protocols").glob("*.yaml"))]
     for path, proto in zip(sorted((ROOT / "protocols").glob("*.yaml")), protocols):
         result = triaxlab.run(proto)
-        par = proto.material.model()
+        par = proto.model_parameters()
         sp = StressPath(proto.path, proto.confining)
-        raw = {k: result[k] for k in ("time", "stage", "shear_strain", "deviatoric_stress", "shear_strain_rate")}
+        raw = {k: result[k] for k in ("time", "stage", "shear_strain", "deviatoric_stress", "shear_strain_rate") + tuple(d.name for d in proto.law.state)}
         t_solve = best(lambda: triaxlab.run(proto))
-        t_eval = best(lambda: derive_fields(par, sp, raw))
-        t_qs = best(lambda: triaxlab.run(replace(proto, viscous=False)))
+        t_eval = best(lambda: derive_fields(proto.law, par, sp, raw))
+        t_qs = best(lambda: triaxlab.run(replace(proto, law=LAWS['rate_independent'])))
         print(f"| {path.stem} | {result['time'].size} | {t_solve * 1e3:.1f} | {t_eval * 1e3:.2f} | {t_solve / t_eval:.0f} | {t_qs * 1e3:.1f} |")
     print()
     print(f"| protocol | {CASES} cases: solve (ms a case) | one model evaluation (ms a case) | ratio |")
@@ -69,11 +70,11 @@ def main() -> None:
         A0 = proto.material.model().A0
         table = {"material.A0": A0 * (1.0 + 0.02 * np.random.default_rng(1).standard_normal(CASES))}
         result = triaxlab.run(proto)
-        par = proto.material.model()
+        par = proto.model_parameters()
         sp = StressPath(proto.path, proto.confining)
-        raw = {k: np.tile(result[k], CASES) for k in ("time", "stage", "shear_strain", "deviatoric_stress", "shear_strain_rate")}
+        raw = {k: np.tile(result[k], CASES) for k in ("time", "stage", "shear_strain", "deviatoric_stress", "shear_strain_rate") + tuple(d.name for d in proto.law.state)}
         t_solve = best(lambda: triaxlab.run_batch(proto, table), repeat=3, min_time=0.0)
-        t_eval = best(lambda: derive_fields(par, sp, raw))
+        t_eval = best(lambda: derive_fields(proto.law, par, sp, raw))
         print(f"| {path.stem} | {t_solve / CASES * 1e3:.3f} | {t_eval / CASES * 1e3:.4f} | {t_solve / t_eval:.1f} |")
 
 

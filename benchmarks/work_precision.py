@@ -6,6 +6,9 @@ them); solve_ivp's LSODA, Radau, BDF and DOP853 are measured too, with triaxlab'
 
     python benchmarks/work_precision.py          # prints the table, writes docs/figures/work_precision.png
 
+With numba installed (`triaxlab[fast]`), the quadrature is also timed on the compiled kernels
+(`triaxlab-compiled`), in the same process, after a warm-up that compiles or loads them.
+
 Each case is a list of creep IVPs (gamma0, q, p', duration, sample times) taken from a
 protocol: every stress-controlled stage, started from the state the reference run
 reaches. Every method solves the same IVPs with the same right-hand side
@@ -25,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 import triaxlab
-from triaxlab import model
+from triaxlab import kernels, model
 from triaxlab.laws import LAWS
 from triaxlab.protocol import ACCURACY_PRESETS, load_protocol, protocol_from_text
 from triaxlab.sampling import SampleClock
@@ -181,6 +184,10 @@ def main() -> None:
             rows.append((case, f"triaxlab {preset}", tol["rtol"], w, n, e))
             w, n, e = measure(ivps, lambda ivp: triaxlab_quadrature(ivp, tol["rtol"]))
             rows.append((case, f"triaxlab-quadrature {preset}", tol["rtol"], w, n, e))
+            if kernels.available():
+                with kernels.using("compiled"):
+                    w, n, e = measure(ivps, lambda ivp: triaxlab_quadrature(ivp, tol["rtol"]))
+                rows.append((case, f"triaxlab-compiled {preset}", tol["rtol"], w, n, e))
         for rtol in (1e-6, 1e-7):
             w, n, e = measure(ivps, lambda ivp: triaxlab_solve(ivp, rtol, rtol * 1e-6))
             rows.append((case, "triaxlab rtol", rtol, w, n, e))
@@ -197,14 +204,15 @@ def main() -> None:
     summary = []
     for case in cases:
         for bound in (1e-6, 1e-9):
-            ours = [r for r in rows if r[0] == case and r[1].startswith("triaxlab-quadrature") and r[5] <= bound]
-            for peer in ("odeint (plain math)", "scipy LSODA"):
-                theirs = [r for r in rows if r[0] == case and r[1] == peer and r[5] <= bound]
-                if ours and theirs:
-                    a, b = min(ours, key=lambda r: r[3]), min(theirs, key=lambda r: r[3])
-                    summary.append(f"- {case}, max error ≤ {bound:.0e}: {a[1]} {a[3] * 1e3:.3f} ms (error {a[5]:.1e}); {peer} at best {b[3] * 1e3:.3f} ms (error {b[5]:.1e}, rtol {b[2]:.0e}): ratio {a[3] / b[3]:.2f}")
-                elif ours:
-                    summary.append(f"- {case}, max error ≤ {bound:.0e}: {peer} reaches it at no tolerance tried")
+            for route in ("triaxlab-quadrature", "triaxlab-compiled"):
+                ours = [r for r in rows if r[0] == case and r[1].startswith(route) and r[5] <= bound]
+                for peer in ("odeint (plain math)", "scipy LSODA"):
+                    theirs = [r for r in rows if r[0] == case and r[1] == peer and r[5] <= bound]
+                    if ours and theirs:
+                        a, b = min(ours, key=lambda r: r[3]), min(theirs, key=lambda r: r[3])
+                        summary.append(f"- {case}, max error ≤ {bound:.0e}: {a[1]} {a[3] * 1e3:.3f} ms (error {a[5]:.1e}); {peer} at best {b[3] * 1e3:.3f} ms (error {b[5]:.1e}, rtol {b[2]:.0e}): ratio {a[3] / b[3]:.2f}")
+                    elif ours:
+                        summary.append(f"- {case}, max error ≤ {bound:.0e}: {peer} reaches it at no tolerance tried")
     table = "\n".join(lines)
     print(table)
     print("\n".join(summary))

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from . import kernels
 from .arrays import one_value
 
 from .kinematics import GAMMA_PER_AXIAL, SQRT3, StressPath, on_one_side  # noqa: F401  (the model's names too)
@@ -384,6 +385,15 @@ class RestDistanceRate:
         below_cap = (SQRT3 * shear_modulus(par, far, p) * far < par.M * p) if par.cap_quasi_static else True
         self.exact = on_one_side(gamma0, gamma_eq) & (gamma_eq != 0) & below_cap
 
+    def kernel_constants(self) -> tuple[np.ndarray, np.ndarray]:
+        """The constants of the compiled form of `_exact` (kernels.unified.rest_rate), a row per case, and
+        where (per case) the form covers the creep."""
+        names = ("G", "gr1", "gr2", "lnp", "toward", "dm", "K", "m0", "k_mu1p", "sigma", "q", "scale")
+        values = [getattr(self, name) for name in names]
+        n = max([np.size(v) for v in values] + [np.size(self.exact)])
+        rows = np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in values])
+        return np.ascontiguousarray(rows), np.broadcast_to(np.asarray(self.exact, dtype=bool), (n,)).copy()
+
     def _at(self, name: str, owner):
         value = getattr(self, name)
         return value if self.single or np.ndim(value) == 0 else value[owner]
@@ -437,6 +447,8 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
     NEWTON_RTOL, or where, converging quadratically, the next step would be.
     """
     gamma = np.asarray(gamma, dtype=float)
+    if path.kind == "drained" and kernels.compiled():
+        return _drained_stress_compiled(par, path.confining, gamma, rate, q_guess)
     if gamma.size == 1 and path.kind == "drained" and not par.varying and np.size(path.confining) == 1 and np.size(rate) == 1:
         # One sample: the same iteration in floats (numpy's cost per call on one value is most of it).
         guess = None if q_guess is None else one_value(q_guess)
@@ -493,6 +505,23 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
         return q
     out[active] = q
     return out
+
+
+def _drained_stress_compiled(par: ModelParameters, sigma3, gamma: np.ndarray, rate, q_guess) -> np.ndarray:
+    """stress_at_rate's drained Newton iteration by the compiled kernel (the same steps, sample by sample)."""
+    from .kernels.unified import drained_stress
+
+    columns = (sigma3, SQRT3 * par.A0 * par.stiffness_scale, par.gamma_r2, par.m0, par.m1 - par.m0, par.gamma_r1,
+               par.d50 * np.sqrt(par.particle_density), SQRT3 * par.mu1, par.M, par.I0, par.p_ref)
+    flat = gamma.reshape(-1)
+    if any(np.ndim(x) for x in columns):  # per sample (a stacked batch's parameters, spread over its samples)
+        c = np.column_stack([np.broadcast_to(np.asarray(x, dtype=float), gamma.shape).reshape(-1) for x in columns])
+    else:
+        c = np.array([columns], dtype=float)
+    rates = np.ascontiguousarray(np.broadcast_to(np.asarray(rate, dtype=float), gamma.shape).reshape(-1))
+    guess = np.full(flat.shape, np.nan) if q_guess is None else np.ascontiguousarray(np.broadcast_to(np.asarray(q_guess, dtype=float), gamma.shape).reshape(-1))
+    q = drained_stress(np.ascontiguousarray(flat), rates, guess, np.ascontiguousarray(c), bool(par.cap_quasi_static), bool(par.viscous), NEWTON_RTOL)
+    return q.reshape(gamma.shape)
 
 
 def _drained_stress_of_one(par: ModelParameters, sigma3: float, gamma: float, rate: float, q_guess: float | None) -> float:

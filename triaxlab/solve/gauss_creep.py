@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from .. import kernels
 from ..laws import LAWS, ConstitutiveLaw
 from ..arrays import one_value, ragged_arange
 from ..parameters import ModelParameters
@@ -75,6 +76,7 @@ class GaussCreep:
         if _is_one(q) and _is_one(rtol) and not par.varying:
             self._state_of_one(one_value(q), one_value(p), one_value(gamma0), one_value(gamma_eq), one_value(rtol))
             self.single = True
+            self._compiled_form()
             self._panels()
             return
         self.q, self.p, self.gamma0, self.gamma_eq = _arr(q), _arr(p), _arr(gamma0), _arr(gamma_eq)
@@ -88,7 +90,20 @@ class GaussCreep:
         self.ok = (self.u_tail < self.u0) & (self.k > 0) & np.isfinite(self.k)
         self.rate = law.rate_near_rest(par, self.q, self.p, self.gamma0, self.gamma_eq, self.sign)
         self.single = False
+        self._compiled_form()
         self._panels()
+
+    def _compiled_form(self) -> None:
+        """The compiled kernels, where they run and the law's rate has a compiled form: its constants a row per
+        case (`_kernel`) and the cases it covers (`_compiled`), which then take the kernels' steps, alone or
+        among many (the same bits); the other cases take numpy's."""
+        self._kernel, self._compiled = None, np.zeros(self.ok.shape, bool)
+        constants = getattr(self.rate, "kernel_constants", None)
+        if constants is None or not kernels.compiled():
+            return
+        rows, covered = constants()
+        if covered.any():
+            self._kernel, self._compiled = rows, covered
 
     def _state_of_one(self, q: float, p: float, gamma0: float, gamma_eq: float, rtol: float) -> None:
         """__init__'s state for one case, in floats (the same bits as for many: numpy's log, and arithmetic),
@@ -140,10 +155,12 @@ class GaussCreep:
         if self.single:
             self._panels_of_one()
             return
-        # Edges from u0 down to the tail, a first width in u a panel to start with.
-        a, b, owner = _initial_panels(self.u0, self.u_tail, np.nonzero(self.ok)[0], self._wide())
-        empty = np.zeros(0)
         finished: list[tuple[np.ndarray, ...]] = []
+        if self._kernel is not None:
+            self._panels_compiled(finished)
+        # Edges from u0 down to the tail, a first width in u a panel to start with.
+        a, b, owner = _initial_panels(self.u0, self.u_tail, np.nonzero(self.ok & ~self._compiled)[0], self._wide())
+        empty = np.zeros(0)
         for _ in range(MAX_LEVELS):
             if not a.size:
                 break
@@ -199,6 +216,22 @@ class GaussCreep:
         self._span = float(np.max((self.u0 - self.u_tail)[has])) + 2.0 if np.any(has) else 2.0
         self._u_keys = edge_owner * self._span + np.where(valid, self.u0[edge_owner] - np.nan_to_num(edges, nan=0.0), 0.0)
 
+    def _panels_compiled(self, finished: list) -> None:
+        """The panels of the cases the compiled kernel covers, each case's as alone (its own initial edges)."""
+        from ..kernels.unified import creep_panels_many
+
+        cases = np.nonzero(self.ok & self._compiled)[0]
+        if not cases.size:
+            return
+        wide = self._wide()
+        parts = [_initial_edges(float(self.u0[k]), float(self.u_tail[k]), bool(wide[k])) for k in cases.tolist()]
+        offsets = np.concatenate([[0], np.cumsum([e.size for e in parts])]).astype(np.int64)
+        self.evaluations += 1
+        A, B, O, I, H, ok = creep_panels_many(np.concatenate(parts), offsets, np.ascontiguousarray(self.tol[cases]), np.ascontiguousarray(self._kernel[cases]),
+                                              MAX_LEVELS, _X8, _W8, _X16_DOWN, _W16, _START_CUTS)
+        self.ok[cases[~ok]] = False
+        finished.append((A, B, cases[O], I, H))
+
     def _panels_of_one(self) -> None:
         """_panels for one case: the same panels, halved by the same test, without per-panel case indices."""
         if not self.ok[0]:
@@ -206,6 +239,17 @@ class GaussCreep:
             return
         u0, u_tail, tol = float(self.u0[0]), float(self.u_tail[0]), float(self.tol[0])
         edges = _initial_edges(u0, u_tail, bool(self._wide()[0]))
+        if self._compiled[0]:
+            from ..kernels.unified import creep_panels
+
+            self.evaluations += 1
+            edges, total, i16, h16, ok = creep_panels(edges, tol, self._kernel[0], MAX_LEVELS, _X8, _W8, _X16_DOWN, _W16, _START_CUTS)
+            if ok:
+                self._one_case(edges, total, i16, h16)
+                return
+            self.ok[0] = False
+            self._one_case(np.zeros(1), np.zeros(0), np.zeros(0), np.zeros((0, _X16.size)))
+            return
         for _ in range(MAX_LEVELS):
             a, b = edges[:-1], edges[1:]
             i8, i16, h16 = self._panel_sums(a, b, 0)
@@ -310,6 +354,18 @@ class GaussCreep:
         if self.single:
             return self._strain_and_distance_of_one(times)
         owner = self._owner(owner, times.shape)
+        if self._kernel is not None and times.ndim == 1:
+            covered = self._compiled[owner]
+            if covered.any():
+                if covered.all():
+                    return self._invert_compiled(times, owner, self.edge_offsets)
+                gamma, distance = np.empty(times.shape), np.empty(times.shape)
+                gamma[~covered], distance[~covered] = self._numpy_strain_and_distance(times[~covered], owner[~covered])
+                gamma[covered], distance[covered] = self._invert_compiled(times[covered], owner[covered], self.edge_offsets)
+                return gamma, distance
+        return self._numpy_strain_and_distance(times, owner)
+
+    def _numpy_strain_and_distance(self, times: np.ndarray, owner: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         u = np.empty(times.shape)
         tail = times >= self.t_tail[owner]
         ot = _sub(owner, tail)
@@ -333,6 +389,8 @@ class GaussCreep:
         """strain_and_distance_at for one case: the same steps on the same values, without per-sample case
         lookups (one short creep is dominated by numpy's cost per call)."""
         t_tail = self.t_tail[0]
+        if self._compiled[0]:
+            return self._invert_compiled(times, np.zeros(times.size, np.int64), np.array([0, self.cumulative.size]))
         body = times < t_tail
         n_body = int(np.count_nonzero(body))
         # The tail's closed form everywhere, the body's samples then overwritten.
@@ -356,7 +414,27 @@ class GaussCreep:
 
     def rate_at(self, distance: np.ndarray, owner=None) -> np.ndarray:
         """The rate at each distance from rest (as `strain_and_distance_at` gives it) of case owner."""
-        return self.rate(distance, self._owner(owner, np.shape(distance)))
+        owner = self._owner(owner, np.shape(distance))
+        if self._kernel is None:
+            return self.rate(distance, owner)
+        from ..kernels.unified import rest_rates_many
+
+        d = np.ascontiguousarray(distance, dtype=float).reshape(-1)
+        o = np.broadcast_to(np.asarray(owner, dtype=np.int64), np.shape(distance)).reshape(-1)
+        covered = self._compiled[o]
+        if covered.all():
+            return rest_rates_many(d, o, self._kernel).reshape(np.shape(distance))
+        out = np.asarray(self.rate(distance, owner), dtype=float).reshape(-1).copy()
+        out[covered] = rest_rates_many(d[covered], np.ascontiguousarray(o[covered]), self._kernel)
+        return out.reshape(np.shape(distance))
+
+    def _invert_compiled(self, times: np.ndarray, owner: np.ndarray, edge_offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """strain_and_distance_at by the compiled kernel, for samples of cases it covers."""
+        from ..kernels.unified import creep_invert
+
+        return creep_invert(np.ascontiguousarray(times, dtype=float), np.ascontiguousarray(owner, dtype=np.int64), self.cumulative, edge_offsets,
+                            self.mid, self.half, np.ascontiguousarray(self.node_t), np.ascontiguousarray(self.node_h), self.u_tail, self.k,
+                            np.ascontiguousarray(self.t_tail, dtype=float), self.gamma_eq, self.sign, self.gamma0, _XS, _BW_XS, _BW_T, NEWTON_STEPS)
 
     def _invert(self, tau: np.ndarray, panel: np.ndarray) -> np.ndarray:
         """x in [-1, 1] where each panel's t reaches tau (from its upper edge), by Newton's method from the

@@ -1,0 +1,92 @@
+"""Which arithmetic runs the inner loops: numpy (the default and the reference) or compiled kernels.
+
+The compiled kernels (`pip install "triaxlab[fast]"`, numba) do the same steps as
+the numpy code, sample by sample in machine code, and agree with it to rounding
+(1e-13 relative, tested). They pay where numpy's cost per call dominates: many
+short stages, batches, sweeps and fits. Compiling is cached on disk, but loading
+numba and its cache costs about a second, so a single quick run is faster on numpy.
+
+The choice is the process's: `use("compiled")`, or the environment variable
+TRIAXLAB_KERNELS=compiled (which pool workers inherit). `auto` takes the compiled
+kernels where numba is installed, numpy where not. Nothing here imports numba
+until the compiled kernels are first asked for.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib.util
+import os
+from contextlib import contextmanager
+from typing import Iterator
+
+#: the choices, as `use` and TRIAXLAB_KERNELS take them
+MODES = ("numpy", "compiled", "auto")
+ENVIRONMENT = "TRIAXLAB_KERNELS"
+
+_mode: str | None = None
+
+
+class KernelsUnavailable(RuntimeError):
+    """The compiled kernels were asked for, but numba is not installed."""
+
+
+@functools.cache
+def available() -> bool:
+    """Whether numba is installed (without importing it)."""
+    return importlib.util.find_spec("numba") is not None
+
+
+def mode() -> str:
+    """The mode in force: `use`'s, else TRIAXLAB_KERNELS's, else numpy."""
+    if _mode is not None:
+        return _mode
+    value = os.environ.get(ENVIRONMENT, "numpy").strip().lower() or "numpy"
+    if value not in MODES:
+        raise ValueError(f"{ENVIRONMENT}={value!r}: expected one of {', '.join(MODES)}")
+    return value
+
+
+def compiled() -> bool:
+    """Whether the compiled kernels run (a `compiled` mode without numba raises KernelsUnavailable)."""
+    chosen = mode()
+    if chosen == "numpy":
+        return False
+    if available():
+        return True
+    if chosen == "compiled":
+        raise KernelsUnavailable('the compiled kernels need numba: pip install "triaxlab[fast]"')
+    return False
+
+
+def in_use() -> str:
+    """The kernels that run: "compiled" or "numpy" (for provenance and reports)."""
+    return "compiled" if compiled() else "numpy"
+
+
+def use(choice: str) -> None:
+    """Run the inner loops on `choice` ("numpy", "compiled" or "auto") from now on, in this process and
+    in the worker processes it starts."""
+    global _mode
+    if choice not in MODES:
+        raise ValueError(f"kernels: expected one of {', '.join(MODES)}, got {choice!r}")
+    if choice == "compiled" and not available():
+        raise KernelsUnavailable('the compiled kernels need numba: pip install "triaxlab[fast]"')
+    _mode = choice
+    os.environ[ENVIRONMENT] = choice
+
+
+@contextmanager
+def using(choice: str) -> Iterator[None]:
+    """`use(choice)` for the duration of a with-block."""
+    global _mode
+    before_mode, before_env = _mode, os.environ.get(ENVIRONMENT)
+    use(choice)
+    try:
+        yield
+    finally:
+        _mode = before_mode
+        if before_env is None:
+            os.environ.pop(ENVIRONMENT, None)
+        else:
+            os.environ[ENVIRONMENT] = before_env

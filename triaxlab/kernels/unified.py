@@ -1,0 +1,325 @@
+"""The unified law's compiled kernels: creep by quadrature at held q, and the drained Newton of strain control.
+
+Each is the numpy route's own algorithm (solve/gauss_creep.py and model.py), step
+for step, sample by sample: the same panels halved by the same test, the same
+Newton iterations stopped by the same tests. Sums run in a different order than
+numpy's, so results agree to rounding, not bit for bit (1e-13 relative, tested).
+The law's rate is compiled into the quadrature (a kernel passed as an argument
+would be compiled anew in every process instead of read from the cache).
+
+Importing this module imports numba: only `triaxlab.kernels` decides to.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: the rest-distance rate's constants, in the order of RestDistanceRate.kernel_constants
+G, GR1, GR2, LNP, TOWARD, DM, K, M0, K_MU1P, SIGMA, Q, SCALE = range(12)
+
+
+@njit(cache=True, fastmath=False)
+def rest_rate(d: float, c: np.ndarray) -> float:
+    """RestDistanceRate._exact at one distance d > 0 from rest (NaN where the form gives no rate)."""
+    big_g = c[G]
+    delta = c[TOWARD] * d
+    g = big_g - delta
+    g_gr1 = g + c[GR1]
+    log_ratio = -math.log1p(-delta / big_g) + c[DM] * c[GR1] * delta / ((big_g + c[GR1]) * g_gr1) * c[LNP] - math.log1p(delta / (c[GR2] + g))
+    aqs = c[K] * g / (1.0 + g / c[GR2]) * math.exp((c[M0] + c[DM] * g / g_gr1) * c[LNP])
+    capacity = c[K_MU1P] - aqs
+    if d <= 0.5 * big_g:
+        excess = c[SIGMA] * aqs * math.expm1(log_ratio)
+    else:
+        excess = c[Q] - c[SIGMA] * aqs
+    r = excess / capacity
+    a = abs(r)
+    if a < 1.0 and capacity > 0.0:
+        return c[SCALE] * r / (1.0 - a)
+    return math.nan
+
+
+@njit(cache=True)
+def rest_rates(d: np.ndarray, c: np.ndarray) -> np.ndarray:
+    out = np.empty(d.size)
+    for i in range(d.size):
+        out[i] = rest_rate(d[i], c)
+    return out
+
+
+@njit(cache=True)
+def _panels_one(edges: np.ndarray, tol: float, c: np.ndarray, max_levels: int, x8: np.ndarray, w8: np.ndarray,
+                x16_down: np.ndarray, w16: np.ndarray, start_cuts: np.ndarray):
+    """One creep's panels (GaussCreep._panels_of_one): (edges, running total of t, the panels' 16-node
+    sums, h at their 16 nodes, ok), each bad panel halved (the first cut towards u0) until every panel's
+    two sums agree. A case's panels are this function's alone or among many: the same bits."""
+    for _ in range(max_levels):
+        n = edges.size - 1
+        i8 = np.empty(n)
+        i16 = np.empty(n)
+        h16 = np.empty((n, x16_down.size))
+        for j in range(n):
+            a, b = edges[j], edges[j + 1]
+            half = 0.5 * (a - b)
+            mid = 0.5 * (a + b)
+            s8 = 0.0
+            for k in range(x8.size):
+                d = math.exp(mid + half * x8[k])
+                s8 += d / abs(rest_rate(d, c)) * w8[k]
+            s16 = 0.0
+            for k in range(x16_down.size):
+                d = math.exp(mid + half * x16_down[k])
+                h = d / abs(rest_rate(d, c))
+                h16[j, k] = h
+                s16 += h * w16[k]
+            i8[j] = half * s8
+            i16[j] = half * s16
+        total = np.cumsum(i16)
+        fine = math.isfinite(total[-1])
+        for j in range(n):
+            if not i16[j] > 0.0:
+                fine = False
+        if not fine:
+            return edges, total, i16, h16, False
+        floor = total[-1] * 1e-300
+        bad = np.zeros(n, dtype=np.bool_)
+        any_bad = False
+        for j in range(n):
+            if abs(i16[j] - i8[j]) > 0.1 * tol * max(total[j], floor):
+                bad[j] = True
+                any_bad = True
+        if not any_bad:
+            return edges, total, i16, h16, True
+        count = n + 1
+        for j in range(n):
+            if bad[j]:
+                count += start_cuts.size if j == 0 else 1
+        refined = np.empty(count)
+        at = 0
+        for j in range(n):
+            a, b = edges[j], edges[j + 1]
+            refined[at] = a
+            at += 1
+            if bad[j]:
+                if j == 0:  # the creep's first panel: cut geometrically towards u0
+                    for f in start_cuts:
+                        refined[at] = a - (a - b) * f
+                        at += 1
+                else:
+                    refined[at] = 0.5 * (a + b)
+                    at += 1
+        refined[at] = edges[n]
+        edges = refined
+    return edges, np.zeros(0), np.zeros(0), np.zeros((0, x16_down.size)), False
+
+
+@njit(cache=True)
+def creep_panels(edges, tol, c, max_levels, x8, w8, x16_down, w16, start_cuts):
+    """One creep's panels: see _panels_one."""
+    return _panels_one(edges, tol, c, max_levels, x8, w8, x16_down, w16, start_cuts)
+
+
+@njit(cache=True)
+def creep_panels_many(edges: np.ndarray, offsets: np.ndarray, tol: np.ndarray, c: np.ndarray, max_levels: int, x8, w8, x16_down, w16, start_cuts):
+    """Many creeps' panels, each case's by _panels_one (its own initial edges edges[offsets[k]:offsets[k + 1]],
+    tolerance and constants c[k]): (upper edges, lower edges, case, 16-node sums, h at the nodes) of
+    every panel in case order, and ok per case (a case that fails has no panels)."""
+    n = offsets.size - 1
+    ok = np.zeros(n, dtype=np.bool_)
+    found_edges = []
+    found_sums = []
+    found_h = []
+    for k in range(n):
+        e, _, i16, h16, good = _panels_one(edges[offsets[k]:offsets[k + 1]].copy(), tol[k], c[k], max_levels, x8, w8, x16_down, w16, start_cuts)
+        ok[k] = good
+        if good:
+            found_edges.append(e)
+            found_sums.append(i16)
+            found_h.append(h16)
+        else:
+            found_edges.append(np.zeros(1))
+            found_sums.append(np.zeros(0))
+            found_h.append(np.zeros((0, x16_down.size)))
+    size = 0
+    for k in range(n):
+        size += found_sums[k].size
+    upper = np.empty(size)
+    lower = np.empty(size)
+    owner = np.empty(size, dtype=np.int64)
+    sums = np.empty(size)
+    h = np.empty((size, x16_down.size))
+    at = 0
+    for k in range(n):
+        m = found_sums[k].size
+        for j in range(m):
+            upper[at + j] = found_edges[k][j]
+            lower[at + j] = found_edges[k][j + 1]
+            owner[at + j] = k
+            sums[at + j] = found_sums[k][j]
+            h[at + j, :] = found_h[k][j, :]
+        at += m
+    return upper, lower, owner, sums, h, ok
+
+
+@njit(cache=True)
+def _fclip(x: float) -> float:
+    """np.fmin(np.fmax(x, -1), 1): a NaN goes to -1, the lower edge."""
+    if not x >= -1.0:
+        return -1.0
+    return 1.0 if x > 1.0 else x
+
+
+@njit(cache=True)
+def _u_at(t: float, cumulative: np.ndarray, first_edge: int, last_edge: int, first_panel: int, mid: np.ndarray, half: np.ndarray,
+          node_t: np.ndarray, node_h: np.ndarray, xs: np.ndarray, bw_xs: np.ndarray, bw_t: np.ndarray, newton_steps: int) -> float:
+    """u where one case's t(u) reaches t (0 < t < its tail's time), its edges' times cumulative[first_edge:last_edge]
+    and its panels the columns from first_panel: Newton's method on the panel's t(u) from the inverse
+    interpolant's guess (GaussCreep._invert)."""
+    i = np.searchsorted(cumulative[first_edge:last_edge], t, side="right") - 1
+    if i < 0:
+        i = 0
+    tau = t - cumulative[first_edge + i]
+    col = first_panel + i
+    m = xs.size  # the upper edge, the 16 nodes and the lower edge
+    top = 0.0
+    bottom = 0.0
+    for j in range(m):
+        dj = tau - node_t[j, col]
+        if dj == 0.0:
+            dj = 1e-200
+        r = bw_xs[j] / dj
+        top += r * xs[j]
+        bottom += r
+    x = _fclip(top / bottom) if bottom != 0.0 else 0.0
+    for _ in range(newton_steps):
+        value = 0.0
+        slope = 0.0
+        bottom = 0.0
+        for j in range(m - 1):
+            dj = x - xs[j]
+            if dj == 0.0:
+                dj = 1e-200
+            r = bw_t[j] / dj
+            bottom += r
+            value += r * node_t[j, col]
+            slope += r * node_h[j, col]
+        x_new = _fclip(x + (value / bottom - tau) / (half[col] * (slope / bottom)))
+        going = abs(x_new - x) > 1e-6
+        x = x_new
+        if not going:
+            break
+    return mid[col] + half[col] * x
+
+
+@njit(cache=True)
+def creep_invert(times: np.ndarray, owner: np.ndarray, cumulative: np.ndarray, edge_offsets: np.ndarray, mid: np.ndarray, half: np.ndarray,
+                 node_t: np.ndarray, node_h: np.ndarray, u_tail: np.ndarray, k: np.ndarray, t_tail: np.ndarray, gamma_eq: np.ndarray,
+                 sign: np.ndarray, gamma0: np.ndarray, xs: np.ndarray, bw_xs: np.ndarray, bw_t: np.ndarray, newton_steps: int):
+    """GaussCreep.strain_and_distance_at: (γ, |γ_eq − γ|) at each time of case owner[s] (its edges'
+    times cumulative[edge_offsets[o]:edge_offsets[o + 1]], its panels from column edge_offsets[o] - o);
+    the closed-form tail past the last panel, the start's state at t <= 0."""
+    n = times.size
+    gamma = np.empty(n)
+    distance = np.empty(n)
+    for s in range(n):
+        o = owner[s]
+        t = times[s]
+        if t <= 0.0:
+            gamma[s] = gamma0[o]
+            distance[s] = abs(gamma_eq[o] - gamma0[o])
+            continue
+        if t >= t_tail[o]:
+            u = u_tail[o] - k[o] * (t - t_tail[o])
+        else:
+            u = _u_at(t, cumulative, edge_offsets[o], edge_offsets[o + 1], edge_offsets[o] - o, mid, half, node_t, node_h, xs, bw_xs, bw_t, newton_steps)
+        d = math.exp(u)
+        distance[s] = d
+        gamma[s] = gamma_eq[o] - sign[o] * d
+    return gamma, distance
+
+
+@njit(cache=True)
+def rest_rates_many(d: np.ndarray, owner: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """rest_rate at each distance d[s] of case owner[s] (constants c[owner[s]])."""
+    out = np.empty(d.size)
+    for i in range(d.size):
+        out[i] = rest_rate(d[i], c[owner[i]])
+    return out
+
+
+@njit(cache=True)
+def _sign(x: float) -> float:
+    """-1, 0 or 1 (0 for NaN), as float(x > 0) - float(x < 0)."""
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return 0.0
+
+
+@njit(cache=True)
+def drained_stress(gamma: np.ndarray, rate: np.ndarray, q_guess: np.ndarray, c: np.ndarray, cap: bool, viscous: bool,
+                   rtol: float) -> np.ndarray:
+    """model._drained_stress_of_one for every sample: q on a drained path (p' = sigma3 + q/3) at each
+    strain and rate, by the same Newton iteration and stopping tests. Row s of c (or its one row, for
+    all) is (sigma3, sqrt(3) A0 stiffness scale, gamma_r2, m0, m1 - m0, gamma_r1, d50 sqrt(rho_s),
+    sqrt(3) mu1, M, I0, p_ref); q_guess is NaN where q^s at sigma3 is the start."""
+    out = np.empty(gamma.size)
+    per_sample = c.shape[0] > 1
+    for s in range(gamma.size):
+        row = s if per_sample else 0
+        sigma3, k_qs, gr2, m0, dm, gr1 = c[row, 0], c[row, 1], c[row, 2], c[row, 3], c[row, 4], c[row, 5]
+        i_scale, k_mu1, big_m, i0, p_ref = c[row, 6], c[row, 7], c[row, 8], c[row, 9], c[row, 10]
+        q_floor = -3.0 * sigma3 * (1.0 - 1e-12)
+        scale = max(sigma3, 1e-300)
+        g = abs(gamma[s])
+        sign_g = _sign(gamma[s])
+        qs_factor = k_qs / (1.0 + g / gr2) * g
+        m = m0 + dm * g / (g + gr1)
+        sign_r = _sign(rate[s])
+        i_factor = abs(rate[s]) * i_scale
+        q = q_guess[s]
+        if q != q:  # no guess: q^s at sigma3, capped as the law caps it
+            aqs = qs_factor * math.exp(m * math.log(sigma3 / p_ref))
+            if cap and aqs >= big_m * sigma3:
+                aqs = big_m * sigma3
+            q = sign_g * aqs
+        q = max(q, 0.5 * q_floor)
+        last_step = math.nan
+        for _ in range(100):
+            p = sigma3 + q / 3.0
+            qs_free = qs_factor * math.exp(m * math.log(p / p_ref))
+            d_aqs = qs_free * m / p
+            aqs = qs_free
+            if cap:
+                limit = big_m * p
+                if qs_free >= limit:
+                    aqs, d_aqs = limit, big_m
+            h = q - sign_g * aqs
+            dh_dp = sign_g * d_aqs
+            if viscous:
+                inertial = i_factor / math.sqrt(p)
+                i0_plus_i = i0 + inertial
+                r = inertial / i0_plus_i if i0_plus_i != 0.0 else math.nan
+                capacity = k_mu1 * p - aqs
+                h = h - capacity * r * sign_r
+                dr_dp = r * (r - 1.0) / (2.0 * p)
+                dh_dp = dh_dp + sign_r * ((k_mu1 - d_aqs) * r + capacity * dr_dp)
+            dh = 1.0 - dh_dp / 3.0
+            dh = dh if dh > 1e-3 else 1e-3
+            q_new = q - h / dh
+            if q_new <= q_floor:
+                q_new = 0.5 * (q + q_floor)
+            step = abs(q_new - q)
+            tol = rtol * (abs(q_new) + scale)
+            cr = step / last_step
+            done = step <= tol or (step * cr * cr <= tol and cr <= 1e-3 and last_step <= 1e12 * tol)
+            last_step = step + 1e-300
+            q = q_new
+            if done:
+                break
+        out[s] = q
+    return out
