@@ -36,8 +36,25 @@ def _version(value: bool) -> None:
 
 
 @app.callback()
-def _main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version and exit.")) -> None:
+def _main(
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version and exit."),
+    kernels: Optional[str] = typer.Option(
+        None, "--kernels", help="Inner loops on numpy (the default), compiled (needs triaxlab[fast]) or auto; also TRIAXLAB_KERNELS."
+    ),
+) -> None:
     """A virtual triaxial laboratory: rate- and pressure-dependent sand, from YAML protocols to HDF5."""
+    from . import kernels as choice
+
+    try:
+        if kernels is not None:
+            try:
+                choice.use(kernels.strip().lower())
+            except (ValueError, choice.KernelsUnavailable) as exc:
+                raise ValueError(f"--kernels: {exc}") from None
+        choice.compiled()  # a bad TRIAXLAB_KERNELS, or compiled without numba, is told before any work
+    except (ValueError, choice.KernelsUnavailable) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
 
 
 class Terminated(BaseException):

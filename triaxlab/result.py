@@ -525,7 +525,7 @@ def provenance(protocol, extra: dict[str, Any] | None = None, *, created: str | 
         "material_file": protocol.material.file,
         "material_sha256": protocol.material.file_sha256,
         "stress_path": protocol.path,
-        "solver": json.dumps({"accuracy": protocol.solver.accuracy, "rtol": protocol.solver.rtol, "atol": protocol.solver.atol, "method": "Rosenbrock 4(3), scalar", "creep": protocol.solver.creep}),
+        "solver": json.dumps({"accuracy": protocol.solver.accuracy, "rtol": protocol.solver.rtol, "atol": protocol.solver.atol, "method": "Rosenbrock 4(3), scalar", "creep": protocol.solver.creep} | _kernels_in_use()),
         "model": json.dumps({"law": protocol.law.name, "viscous": protocol.viscous, "cap_quasi_static": protocol.cap_quasi_static}),
         "law": protocol.law.name,
         "law_version": protocol.law.version,
@@ -601,6 +601,17 @@ LAB_UNITS: dict[str, tuple[str, float]] = {
     "axial_force": ("kN", 1e-3),
     "deviator_force": ("kN", 1e-3),
 }
+
+
+def _kernels_in_use() -> dict[str, str]:
+    """Which arithmetic ran the inner loops (and numba's version where it was compiled)."""
+    from . import kernels
+
+    if kernels.in_use() == "numpy":
+        return {"kernels": "numpy"}
+    import numba
+
+    return {"kernels": "compiled", "numba": numba.__version__}
 
 
 @functools.lru_cache(maxsize=1)

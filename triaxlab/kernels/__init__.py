@@ -43,7 +43,7 @@ def mode() -> str:
         return _mode
     value = os.environ.get(ENVIRONMENT, "numpy").strip().lower() or "numpy"
     if value not in MODES:
-        raise ValueError(f"{ENVIRONMENT}={value!r}: expected one of {', '.join(MODES)}")
+        raise ValueError(f"{ENVIRONMENT}={value!r}: expected one of {', '.join(MODES)}; set it to one of them or unset it")
     return value
 
 
@@ -69,7 +69,7 @@ def use(choice: str) -> None:
     in the worker processes it starts."""
     global _mode
     if choice not in MODES:
-        raise ValueError(f"kernels: expected one of {', '.join(MODES)}, got {choice!r}")
+        raise ValueError(f"expected one of {', '.join(MODES)}, got {choice!r}")
     if choice == "compiled" and not available():
         raise KernelsUnavailable('the compiled kernels need numba: pip install "triaxlab[fast]"')
     _mode = choice
