@@ -2,6 +2,7 @@
 
     python benchmarks/batch.py                     # 10,000 Fig. 6a cases, and the cost curve
     python benchmarks/batch.py --cases 2000 --curve 1,10,100,1000
+    python benchmarks/batch.py --kernels compiled   # on the compiled kernels (triaxlab[fast])
 
 - Fig. 6a: the rate-jump protocol with M, A0, gamma_r1 and I0 drawn at random for
   each case (one core). The batch's time per case (then the time to read every
@@ -77,7 +78,13 @@ def main() -> None:
     ap.add_argument("--single", type=int, default=200)
     ap.add_argument("--curve", default="1,10,100,1000,10000")
     ap.add_argument("--creep-curve", default="1,10,100,1000,10000,100000")
+    ap.add_argument("--kernels", default="numpy", help="numpy or compiled")
     args = ap.parse_args()
+    from triaxlab import kernels
+
+    kernels.use(args.kernels)
+    if args.kernels == "compiled":  # the kernels compiled (or loaded from the cache) before the clock starts
+        triaxlab.run_batch(FIG6A, fig6a_table(2, seed=9))
 
     table = fig6a_table(args.cases)
     t_batch, batch = batch_seconds(FIG6A, table)
@@ -88,6 +95,7 @@ def main() -> None:
     t_read = time.perf_counter() - t0
     t_single, singles = single_seconds(FIG6A, table, args.single)
     out = {
+        "kernels": args.kernels,
         "fig6a": {
             "cases": args.cases,
             "batch_ms_per_case": t_batch / args.cases * 1e3,

@@ -72,17 +72,13 @@ class Material:
     file: str = ""  # the material file it was read from, if any
     file_sha256: str = ""
 
+    def __post_init__(self) -> None:
+        # Each value an attribute of its own: read as quickly as a field (the fit reads them thousands of times).
+        for key, value in self.values:
+            object.__setattr__(self, key, value)
+
     def __getattr__(self, name: str) -> float:
-        # Only for names that are not fields: a parameter's value. Unpickling asks before `values` exists.
-        if name.startswith("__"):
-            raise AttributeError(name)
-        try:
-            given = object.__getattribute__(self, "values")
-        except AttributeError:
-            raise AttributeError(name) from None
-        for key, value in given:
-            if key == name:
-                return value
+        # Only for names that are neither fields nor given values: a parameter the material does not give.
         if name in PARAMETER_FIELDS:
             return math.nan
         raise AttributeError(f"a material has no field '{name}'")

@@ -390,6 +390,8 @@ class RestDistanceRate:
         where (per case) the form covers the creep."""
         names = ("G", "gr1", "gr2", "lnp", "toward", "dm", "K", "m0", "k_mu1p", "sigma", "q", "scale")
         values = [getattr(self, name) for name in names]
+        if self.single:
+            return np.array([values], dtype=float), np.array([bool(self.exact)])
         n = max([np.size(v) for v in values] + [np.size(self.exact)])
         rows = np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in values])
         return np.ascontiguousarray(rows), np.broadcast_to(np.asarray(self.exact, dtype=bool), (n,)).copy()
@@ -511,16 +513,18 @@ def _drained_stress_compiled(par: ModelParameters, sigma3, gamma: np.ndarray, ra
     """stress_at_rate's drained Newton iteration by the compiled kernel (the same steps, sample by sample)."""
     from .kernels.unified import drained_stress
 
-    columns = (sigma3, SQRT3 * par.A0 * par.stiffness_scale, par.gamma_r2, par.m0, par.m1 - par.m0, par.gamma_r1,
+    columns = (SQRT3 * par.A0 * par.stiffness_scale, par.gamma_r2, par.m0, par.m1 - par.m0, par.gamma_r1,
                par.d50 * np.sqrt(par.particle_density), SQRT3 * par.mu1, par.M, par.I0, par.p_ref)
-    flat = gamma.reshape(-1)
-    if any(np.ndim(x) for x in columns):  # per sample (a stacked batch's parameters, spread over its samples)
+    if par.varying:  # a stacked batch's parameters, spread over its samples
         c = np.column_stack([np.broadcast_to(np.asarray(x, dtype=float), gamma.shape).reshape(-1) for x in columns])
     else:
         c = np.array([columns], dtype=float)
-    rates = np.ascontiguousarray(np.broadcast_to(np.asarray(rate, dtype=float), gamma.shape).reshape(-1))
-    guess = np.full(flat.shape, np.nan) if q_guess is None else np.ascontiguousarray(np.broadcast_to(np.asarray(q_guess, dtype=float), gamma.shape).reshape(-1))
-    q = drained_stress(np.ascontiguousarray(flat), rates, guess, np.ascontiguousarray(c), bool(par.cap_quasi_static), bool(par.viscous), NEWTON_RTOL)
+    confining = np.asarray(sigma3, dtype=float)
+    confining = confining.reshape(1) if confining.ndim == 0 else np.ascontiguousarray(np.broadcast_to(confining, gamma.shape).reshape(-1))
+    rates = np.asarray(rate, dtype=float)
+    rates = np.full(gamma.size, float(rates)) if rates.ndim == 0 else np.ascontiguousarray(np.broadcast_to(rates, gamma.shape).reshape(-1))
+    guess = np.full(gamma.size, np.nan) if q_guess is None else np.ascontiguousarray(np.broadcast_to(np.asarray(q_guess, dtype=float), gamma.shape).reshape(-1))
+    q = drained_stress(np.ascontiguousarray(gamma.reshape(-1)), rates, guess, confining, c, bool(par.cap_quasi_static), bool(par.viscous), NEWTON_RTOL)
     return q.reshape(gamma.shape)
 
 

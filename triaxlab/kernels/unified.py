@@ -261,18 +261,20 @@ def _sign(x: float) -> float:
 
 
 @njit(cache=True)
-def drained_stress(gamma: np.ndarray, rate: np.ndarray, q_guess: np.ndarray, c: np.ndarray, cap: bool, viscous: bool,
-                   rtol: float) -> np.ndarray:
+def drained_stress(gamma: np.ndarray, rate: np.ndarray, q_guess: np.ndarray, confining: np.ndarray, c: np.ndarray, cap: bool,
+                   viscous: bool, rtol: float) -> np.ndarray:
     """model._drained_stress_of_one for every sample: q on a drained path (p' = sigma3 + q/3) at each
-    strain and rate, by the same Newton iteration and stopping tests. Row s of c (or its one row, for
-    all) is (sigma3, sqrt(3) A0 stiffness scale, gamma_r2, m0, m1 - m0, gamma_r1, d50 sqrt(rho_s),
-    sqrt(3) mu1, M, I0, p_ref); q_guess is NaN where q^s at sigma3 is the start."""
+    strain and rate, by the same Newton iteration and stopping tests. confining is sigma3 per sample (or
+    one for all); row s of c (or its one row) is (sqrt(3) A0 stiffness scale, gamma_r2, m0, m1 - m0,
+    gamma_r1, d50 sqrt(rho_s), sqrt(3) mu1, M, I0, p_ref); q_guess is NaN where q^s at sigma3 is the start."""
     out = np.empty(gamma.size)
     per_sample = c.shape[0] > 1
+    each_confining = confining.size > 1
     for s in range(gamma.size):
         row = s if per_sample else 0
-        sigma3, k_qs, gr2, m0, dm, gr1 = c[row, 0], c[row, 1], c[row, 2], c[row, 3], c[row, 4], c[row, 5]
-        i_scale, k_mu1, big_m, i0, p_ref = c[row, 6], c[row, 7], c[row, 8], c[row, 9], c[row, 10]
+        sigma3 = confining[s] if each_confining else confining[0]
+        k_qs, gr2, m0, dm, gr1 = c[row, 0], c[row, 1], c[row, 2], c[row, 3], c[row, 4]
+        i_scale, k_mu1, big_m, i0, p_ref = c[row, 5], c[row, 6], c[row, 7], c[row, 8], c[row, 9]
         q_floor = -3.0 * sigma3 * (1.0 - 1e-12)
         scale = max(sigma3, 1e-300)
         g = abs(gamma[s])
