@@ -9,6 +9,7 @@ benchmarks/fit_grainlearning.py --setup makes), GrainLearning's filter runs on t
 first seed in the same process, and both wall times and errors are printed side by side.
 
     python benchmarks/fit_posterior.py --seeds 20 --steps 300
+    python benchmarks/fit_posterior.py --seeds 3 --kernels compiled
     benchmarks/.venv-grainlearning/bin/python benchmarks/fit_posterior.py --seeds 1   # with emcee installed there
 """
 
@@ -34,7 +35,11 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--steps", type=int, default=300, help="sampler steps per walker (the first half is burn-in)")
     ap.add_argument("--json", type=Path, help="write the figures to this file too")
+    ap.add_argument("--kernels", default="numpy", help="numpy or compiled (triaxlab[fast]): the forward runs' inner loops")
     args = ap.parse_args()
+    from triaxlab import kernels
+
+    kernels.use(args.kernels)
     inside = {k: 0 for k in TRUTH}
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -54,7 +59,7 @@ def main() -> None:
                          "median_relative_error": errors(medians), "inside": hit, "rhat": {k: post.summary[k]["rhat"] for k in TRUTH}})
             print(f"seed {seed}: {wall:.1f} s in all ({post.wall_time_s:.1f} s sampling, {post.forward_runs} forward runs); "
                   + ", ".join(f"{k} {'in' if hit[k] else 'OUT'} ({errors(medians)[k]:.1e})" for k in TRUTH), flush=True)
-        report = {"seeds": args.seeds, "steps": args.steps, "coverage": {k: inside[k] / args.seeds for k in TRUTH}, "runs": rows}
+        report = {"kernels": args.kernels, "seeds": args.seeds, "steps": args.steps, "coverage": {k: inside[k] / args.seeds for k in TRUTH}, "runs": rows}
         print(f"coverage of the 95 % credible intervals over {args.seeds} seeds: "
               + ", ".join(f"{k} {inside[k] / args.seeds * 100:.0f} %" for k in TRUTH))
         walls = sorted(r["wall_time_s"] for r in rows)

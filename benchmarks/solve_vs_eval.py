@@ -4,7 +4,8 @@
 
 For each shipped protocol at the `default` preset: the in-process solve time
 (triaxlab.run, no file written) against one vectorised evaluation of the model
-(triaxlab.api.derive_fields) at all of its output samples, and the same solve
+(triaxlab.api.derive_fields) at all of its output samples, the same solve on the
+compiled kernels (where numba is installed, `triaxlab[fast]`), and the same solve
 under `model: {law: rate_independent}` (algebraic, no ODE).
 
 Then the same ratio at calibration scale: `triaxlab.run_batch` of CASES cases
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 import triaxlab
+from triaxlab import kernels
 from triaxlab.api import derive_fields
 from triaxlab.model import StressPath
 from triaxlab.laws import LAWS
@@ -49,8 +51,12 @@ def best(fn, repeat: int = 5, min_time: float = 0.02) -> float:
 
 
 def main() -> None:
-    print("| protocol | samples | solve (ms) | one model evaluation (ms) | ratio | solve under rate_independent (ms) |")
-    print("|---|---|---|---|---|---|")
+    compiled = kernels.available()
+    if compiled:
+        with kernels.using("compiled"):  # compiled, or loaded from the cache, before any clock starts
+            triaxlab.run(load_protocol(ROOT / "protocols" / "quickstart.yaml"))
+    print("| protocol | samples | solve (ms) | one model evaluation (ms) | ratio | solve, compiled kernels (ms) | ratio, compiled | solve under rate_independent (ms) |")
+    print("|---|---|---|---|---|---|---|---|")
     protocols = [load_protocol(path) for path in sorted((ROOT / "protocols").glob("*.yaml"))]
     for path, proto in zip(sorted((ROOT / "protocols").glob("*.yaml")), protocols):
         result = triaxlab.run(proto)
@@ -60,7 +66,13 @@ def main() -> None:
         t_solve = best(lambda: triaxlab.run(proto))
         t_eval = best(lambda: derive_fields(proto.law, par, sp, raw))
         t_qs = best(lambda: triaxlab.run(replace(proto, law=LAWS['rate_independent'])))
-        print(f"| {path.stem} | {result['time'].size} | {t_solve * 1e3:.1f} | {t_eval * 1e3:.2f} | {t_solve / t_eval:.0f} | {t_qs * 1e3:.1f} |")
+        if compiled:
+            with kernels.using("compiled"):
+                t_fast = best(lambda: triaxlab.run(proto))
+            fast = f"{t_fast * 1e3:.1f} | {t_fast / t_eval:.0f}"
+        else:
+            fast = "(numba not installed) | "
+        print(f"| {path.stem} | {result['time'].size} | {t_solve * 1e3:.1f} | {t_eval * 1e3:.2f} | {t_solve / t_eval:.0f} | {fast} | {t_qs * 1e3:.1f} |")
     print()
     print(f"| protocol | {CASES} cases: solve (ms a case) | one model evaluation (ms a case) | ratio |")
     print("|---|---|---|---|")

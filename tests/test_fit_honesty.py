@@ -213,9 +213,16 @@ def test_posterior_covers_the_truth_and_spans_the_prior_of_an_undetermined_param
     # in the data constrains mu1.
     path = _slow_problem(tmp_path, params, "{starts: 4, steps: 300, walkers: 12}", slower=100.0)
     out = tmp_path / "out"
+    from triaxlab import kernels
+
+    chosen_before = kernels.chosen()
     res = runner.invoke(app, ["fit", str(path), "-o", str(out), "--sample", "--plot"])
     assert res.exit_code == 0, res.output
     report = json.loads((out / "fit.json").read_text())
+    # The sampler's forward runs take the compiled kernels where numba is installed and no choice was made.
+    expected = kernels.in_use() if chosen_before else ("compiled" if kernels.available() else "numpy")
+    assert report["posterior"]["kernels"] == expected
+    assert kernels.chosen() == chosen_before  # for the sampling only
     post = report["posterior"]["parameters"]
     for name in ("M", "A0"):
         low, high = post[name]["ci95"]

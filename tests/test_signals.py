@@ -5,6 +5,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 from helpers import read_terminal, start_on_terminal
@@ -144,3 +145,49 @@ def test_a_signal_raised_where_python_cannot_pass_it_on_prints_no_traceback(monk
         Broken()
         gc.collect()
     assert seen == ["ValueError"]  # the signal's own exception is dropped; a fault of the program still shown
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="an address-space limit (ulimit -v) as Linux sets it")
+def test_a_tight_address_space_limit_is_one_line_before_the_libraries_fail_in_c(tmp_path):
+    """Under ulimit -v the libraries fail as they load (OpenBLAS exits from C with its own message, a shared
+    object cannot be mapped): the shortfall is told first, with the limit to set, and nothing is written."""
+    import resource
+    import subprocess
+
+    from triaxlab.memory import MIB, NEEDS
+
+    root = Path(__file__).resolve().parents[1]
+    limit = NEEDS - 30 * MIB
+
+    def tight():
+        resource.setrlimit(resource.RLIMIT_AS, (limit, resource.getrlimit(resource.RLIMIT_AS)[1]))
+
+    out = tmp_path / "q.h5"
+    done = subprocess.run([sys.executable, "-m", "triaxlab.cli", "run", str(root / "protocols" / "quickstart.yaml"), "-o", str(out)],
+                          capture_output=True, text=True, preexec_fn=tight, cwd=tmp_path, env=dict(os.environ, TRIAXLAB_KERNELS="numpy"))
+    assert done.returncode == 6, done.stderr
+    assert done.stderr.startswith("error: out of memory") and done.stderr.count("\n") == 1
+    assert f"{limit // MIB} MB" in done.stderr and f"ulimit -v {NEEDS // 1024}" in done.stderr
+    assert not out.exists()
+
+
+def test_a_library_that_cannot_be_mapped_under_a_limit_is_out_of_memory(monkeypatch, capsys):
+    import sys
+
+    from triaxlab import cli, memory
+
+    def unmappable():
+        raise ImportError("libhdf5-9e18f0c6.so.320.0.0: failed to map segment from shared object")
+
+    monkeypatch.setattr(cli, "app", unmappable)
+    monkeypatch.setattr(sys, "argv", ["triaxlab", "run", "p.yaml"])
+    monkeypatch.setattr(memory, "address_space_limit", lambda: 150 * memory.MIB)
+    with pytest.raises(SystemExit) as info:
+        cli.main()
+    assert info.value.code == 6
+    assert capsys.readouterr().err.startswith("error: out of memory")
+    # Without a limit the same error is a fault of the installation: an internal error, exit 1.
+    monkeypatch.setattr(memory, "address_space_limit", lambda: None)
+    with pytest.raises(SystemExit) as info:
+        cli.main()
+    assert info.value.code == 1

@@ -51,10 +51,18 @@ def _main(
                 choice.use(kernels.strip().lower())
             except (ValueError, choice.KernelsUnavailable) as exc:
                 raise ValueError(f"--kernels: {exc}") from None
-        choice.compiled()  # a bad TRIAXLAB_KERNELS, or compiled without numba, is told before any work
+        compiled = choice.compiled()  # a bad TRIAXLAB_KERNELS, or compiled without numba, is told before any work
     except (ValueError, choice.KernelsUnavailable) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
+    # Under a tight ulimit -v the libraries fail as they load, from C: say so first, in one line.
+    from .errors import EXIT_OUT_OF_MEMORY
+    from .memory import NEEDS, NEEDS_COMPILED, shortfall
+
+    short = shortfall(NEEDS_COMPILED if compiled else NEEDS)
+    if short and not {"--help", "-h"} & set(sys.argv[1:]):
+        typer.echo(f"error: {short}", err=True)
+        raise typer.Exit(EXIT_OUT_OF_MEMORY)
 
 
 class Terminated(BaseException):
@@ -798,8 +806,11 @@ def main() -> None:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # Python's own flush at exit must not fail again
         sys.exit(0)
-    except MemoryError:
+    except (MemoryError, ImportError, OSError) as exc:
         # Not a fault of the program nor of the input: the machine (or the process's limit) has no more memory.
+        # (A shared library that cannot be mapped is the same shortage, met while it loads.)
+        if not isinstance(exc, MemoryError) and not _out_of_memory(exc):
+            _internal_error(exc)
         from .errors import EXIT_OUT_OF_MEMORY
 
         if "--debug" in sys.argv[1:]:
@@ -811,14 +822,31 @@ def main() -> None:
         )
         sys.exit(EXIT_OUT_OF_MEMORY)
     except Exception as exc:
-        # A fault of the program, not of the input: one line, and the traceback only when asked for.
-        if "--debug" in sys.argv[1:]:
-            raise
-        from .errors import EXIT_INTERNAL
+        _internal_error(exc)
 
-        detail = f": {exc}" if str(exc) else ""
-        typer.echo(f"error: internal error ({type(exc).__name__}{detail}); the input is not at fault. --debug shows where it arose", err=True)
-        sys.exit(EXIT_INTERNAL)
+
+def _internal_error(exc: BaseException) -> None:
+    """A fault of the program, not of the input: one line, and the traceback only when asked for."""
+    if "--debug" in sys.argv[1:]:
+        raise exc
+    from .errors import EXIT_INTERNAL
+
+    detail = f": {exc}" if str(exc) else ""
+    typer.echo(f"error: internal error ({type(exc).__name__}{detail}); the input is not at fault. --debug shows where it arose", err=True)
+    sys.exit(EXIT_INTERNAL)
+
+
+def _out_of_memory(exc: BaseException) -> bool:
+    """Whether an error met while loading a library is the address-space limit's (ulimit -v), not a fault."""
+    import errno
+
+    from .memory import address_space_limit
+
+    if getattr(exc, "errno", None) == errno.ENOMEM:
+        return True
+    text = str(exc)
+    loading = "failed to map segment" in text or "cannot allocate memory" in text.lower() or "could not find/load shared object" in text.lower()
+    return loading and address_space_limit() is not None
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ from dataclasses import replace
 from pathlib import Path
 
 
+from .. import kernels
 from .determinacy import analyse
 from .diagnostics import assumed_rate_shifts, rate_note
 from .objective import Objective
@@ -68,17 +69,19 @@ def fit(
         from .posterior import sample as sample_posterior
 
         codes = {"q": Q, "axial_strain": STRAIN}
-        result.posterior = sample_posterior(
-            obj,
-            opt.z,
-            [j for j, p in enumerate(spec.parameters) if not result.parameters[p.name]["determined"]],
-            steps=steps or spec.options.steps,
-            walkers=walkers or spec.options.walkers,
-            seed=spec.options.seed,
-            noise={codes[k]: v for k, v in spec.options.noise},
-            progress=progress,
-            covariance=det.covariance_unit,
-        )
+        # Tens of thousands of forward runs: the compiled kernels pay for their loading many times over.
+        with kernels.where_it_pays():
+            result.posterior = sample_posterior(
+                obj,
+                opt.z,
+                [j for j, p in enumerate(spec.parameters) if not result.parameters[p.name]["determined"]],
+                steps=steps or spec.options.steps,
+                walkers=walkers or spec.options.walkers,
+                seed=spec.options.seed,
+                noise={codes[k]: v for k, v in spec.options.noise},
+                progress=progress,
+                covariance=det.covariance_unit,
+            )
     result.total_time_s = time.perf_counter() - clock
     return result
 

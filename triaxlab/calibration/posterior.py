@@ -20,6 +20,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .. import kernels
 from ..errors import InputError
 from .forward import Q, QUANTITY_NAMES, STRAIN
 from .objective import Objective
@@ -47,6 +48,7 @@ class Posterior:
     acceptance: float
     forward_runs: int
     wall_time_s: float
+    kernels: str = "numpy"  # the inner loops the forward runs took (triaxlab.kernels)
     predictive: list[dict[str, np.ndarray]] = field(default_factory=list)  # per test: x, low, median, high
 
     def as_dict(self) -> dict[str, Any]:
@@ -58,6 +60,7 @@ class Posterior:
             "acceptance_fraction": self.acceptance,
             "forward_runs": self.forward_runs,
             "wall_time_s": self.wall_time_s,
+            "kernels": self.kernels,
             "parameters": self.summary,
             "noise": self.noise,
             "file": "posterior.h5",
@@ -212,6 +215,7 @@ def sample(
         acceptance=float(np.mean(sampler.acceptance_fraction)),
         forward_runs=obj.forward_runs - runs_before,
         wall_time_s=time.perf_counter() - clock,
+        kernels=kernels.in_use(),
     )
     post.predictive = predictive_bands(obj, z_chain[burn:], rng)
     return post

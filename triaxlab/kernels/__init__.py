@@ -48,15 +48,22 @@ def mode() -> str:
 
 
 def compiled() -> bool:
-    """Whether the compiled kernels run (a `compiled` mode without numba raises KernelsUnavailable)."""
+    """Whether the compiled kernels run (a `compiled` mode without numba raises KernelsUnavailable; `auto`
+    takes numpy where numba is missing or the process's address space is too small for LLVM)."""
     chosen = mode()
     if chosen == "numpy":
         return False
-    if available():
-        return True
     if chosen == "compiled":
-        raise KernelsUnavailable('the compiled kernels need numba: pip install "triaxlab[fast]"')
-    return False
+        if not available():
+            raise KernelsUnavailable('the compiled kernels need numba: pip install "triaxlab[fast]"')
+        return True
+    return available() and _room()
+
+
+def _room() -> bool:
+    from ..memory import NEEDS_COMPILED, fits
+
+    return fits(NEEDS_COMPILED)
 
 
 def in_use() -> str:
@@ -74,6 +81,22 @@ def use(choice: str) -> None:
         raise KernelsUnavailable('the compiled kernels need numba: pip install "triaxlab[fast]"')
     _mode = choice
     os.environ[ENVIRONMENT] = choice
+
+
+def chosen() -> bool:
+    """Whether the kernels were chosen (by `use` or TRIAXLAB_KERNELS), not left to their default."""
+    return _mode is not None or bool(os.environ.get(ENVIRONMENT, "").strip())
+
+
+@contextmanager
+def where_it_pays() -> Iterator[None]:
+    """The compiled kernels for a with-block of long work (a posterior's tens of thousands of forward runs),
+    where numba is installed and no choice was made; the choice made, or numpy without numba, otherwise."""
+    if chosen() or not available() or not _room():
+        yield
+        return
+    with using("compiled"):
+        yield
 
 
 @contextmanager
