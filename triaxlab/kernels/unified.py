@@ -325,3 +325,103 @@ def drained_stress(gamma: np.ndarray, rate: np.ndarray, q_guess: np.ndarray, con
                 break
         out[s] = q
     return out
+
+
+SQRT3 = math.sqrt(3.0)
+
+
+@njit(cache=True)
+def _qs_excess_and_slope(x: float, q: float, p: float, c: np.ndarray, cap: bool):
+    """(q^s - q, d q^s / d gamma) at strain x and p' (model.quasi_static_stress_and_slope for a float).
+    c = (A0, stiffness scale, gamma_r2, m0, m1, gamma_r1, p_ref, M)."""
+    a0, scale, gr2, m0, m1, gr1, p_ref, big_m = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
+    g = abs(x)
+    m = m0 + (m1 - m0) * g / (g + gr1)
+    modulus = a0 / (1.0 + g / gr2) * scale * (p / p_ref) ** m
+    g_r1 = g + gr1
+    dm = (m1 - m0) * gr1 / (g_r1 * g_r1)
+    slope = SQRT3 * modulus * (gr2 / (gr2 + g) + g * dm * math.log(p / p_ref))
+    qs = SQRT3 * modulus * x
+    if cap:
+        limit = big_m * p
+        qs = _sign(x) * min(abs(qs), limit)
+        if SQRT3 * modulus * g >= limit:
+            slope = 0.0
+    return qs - q, slope
+
+
+@njit(cache=True)
+def _halfway(lo: float, hi: float) -> float:
+    small, large = min(abs(lo), abs(hi)), max(abs(lo), abs(hi))
+    if lo * hi > 0.0 and large > 4.0 * small:
+        return math.copysign(math.sqrt(small) * math.sqrt(large), lo)
+    return 0.5 * (lo + hi)
+
+
+@njit(cache=True)
+def settling_strains(a: np.ndarray, b: np.ndarray, fa: np.ndarray, fb: np.ndarray, q: np.ndarray, p: np.ndarray, c: np.ndarray,
+                     cap: bool, xtol: float, maxiter: int) -> np.ndarray:
+    """Where q^s = q in each bracket [a, b] (roots.newton_bracketed, step for step, with the model's q^s and
+    its slope inline): the strain each creep settles at. Row k of c is case k's (see _qs_excess_and_slope)."""
+    out = np.empty(a.size)
+    for k in range(a.size):
+        if fa[k] == 0.0:
+            out[k] = a[k]
+            continue
+        if fb[k] == 0.0:
+            out[k] = b[k]
+            continue
+        lo, hi, f_lo = a[k], b[k], fa[k]
+        x = a[k]
+        fx, slope = _qs_excess_and_slope(x, q[k], p[k], c[k], cap)
+        root = math.nan
+        found = False
+        for _ in range(maxiter):
+            if slope != 0.0 and math.isfinite(slope):
+                x_new = x - fx / slope
+            else:
+                x_new = math.nan
+            if not (min(lo, hi) < x_new < max(lo, hi)):
+                x_new = _halfway(lo, hi)
+            elif abs(x_new - x) <= xtol * abs(x_new):
+                root, found = x_new, True
+                break
+            f_new, slope = _qs_excess_and_slope(x_new, q[k], p[k], c[k], cap)
+            if f_new == 0.0:
+                root, found = x_new, True
+                break
+            if (f_new > 0.0) == (f_lo > 0.0):
+                lo, f_lo = x_new, f_new
+            else:
+                hi = x_new
+            if abs(hi - lo) <= xtol * max(abs(lo), abs(hi)):
+                root, found = x_new, True
+                break
+            x, fx = x_new, f_new
+        out[k] = root if found else x
+    return out
+
+
+@njit(cache=True)
+def creep_tables(upper: np.ndarray, lower: np.ndarray, sums: np.ndarray, h: np.ndarray, s: np.ndarray, l1: np.ndarray):
+    """GaussCreep._interpolants: each panel's midpoint and half-width, h at its upper edge and nodes, and t from
+    its upper edge at its nodes and lower edge (one panel a column), from its 16-node sums and h at the nodes."""
+    n, nodes = h.shape[0], h.shape[1]
+    mid = 0.5 * (upper + lower)
+    half = 0.5 * (upper - lower)
+    node_h = np.empty((nodes + 1, n))
+    node_t = np.empty((nodes + 2, n))
+    for i in range(n):
+        edge = 0.0
+        for k in range(nodes):
+            edge += h[i, k] * l1[k]
+            node_h[k + 1, i] = h[i, k]
+        node_h[0, i] = edge
+        node_t[0, i] = 0.0
+        for j in range(nodes):
+            t = 0.0
+            for k in range(nodes):
+                t += s[j, k] * h[i, k]
+            node_t[j + 1, i] = t * half[i]
+        node_t[nodes + 1, i] = sums[i]
+    return mid, half, node_h, node_t

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from .. import kernels
 from ..laws import LAWS, ConstitutiveLaw
 from ..parameters import ModelParameters, parameters_at
 from .common import AXIAL_STRAIN_LIMIT, CHUNK, Context, chunks, gamma_of_axial
@@ -81,7 +82,11 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
             qs, slope = law.quasi_static_stress_and_slope(parameters_at(par, r), x, p[r])
             return qs - q[r], slope
 
-        out[rows] = newton_bracketed_many(residual_and_slope, lo[rows, 0], hi[rows, 0], lo[rows, 1], hi[rows, 1], xtol=1e-15)
+        constants = _compiled_constants(law, par, n)
+        if constants is not None:  # each case the compiled steps it takes alone
+            out[rows] = _settle_compiled(lo[rows, 0], hi[rows, 0], lo[rows, 1], hi[rows, 1], q[rows], p[rows], constants[rows], par)
+        else:
+            out[rows] = newton_bracketed_many(residual_and_slope, lo[rows, 0], hi[rows, 0], lo[rows, 1], hi[rows, 1], xtol=1e-15)
     rows = np.nonzero((lo[:, 2] > 0) & ~plateau & on_grid)[0]
     if rows.size:
 
@@ -93,6 +98,24 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
 
         out[rows] = illinois_many(residual, lo[rows, 0], hi[rows, 0], lo[rows, 1], hi[rows, 1], xtol=1e-15)
     return out
+
+
+def _compiled_constants(law: ConstitutiveLaw, par: ModelParameters, n: int = 1) -> np.ndarray | None:
+    """The model's q^s constants a row per case, for the compiled Newton (kernels.unified.settling_strains);
+    None where the compiled kernels do not run or the law's q^s is its own."""
+    if type(law).quasi_static_stress is not ConstitutiveLaw.quasi_static_stress or not kernels.compiled():
+        return None
+    columns = (par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.p_ref, par.M)
+    if not par.varying:
+        return np.array([columns], dtype=float).repeat(n, axis=0)
+    return np.ascontiguousarray(np.column_stack([np.broadcast_to(np.asarray(x, dtype=float), (n,)) for x in columns]))
+
+
+def _settle_compiled(a, b, fa, fb, q, p, constants: np.ndarray, par: ModelParameters) -> np.ndarray:
+    from ..kernels.unified import settling_strains
+
+    as_array = lambda x: np.ascontiguousarray(x, dtype=float)  # noqa: E731
+    return settling_strains(as_array(a), as_array(b), as_array(fa), as_array(fb), as_array(q), as_array(p), constants, bool(par.cap_quasi_static), 1e-15, 200)
 
 
 def _first_crossing_pieces_many(law, par, gamma0, q, p, direction, excess0, turns, owner, first_reach) -> tuple[np.ndarray, np.ndarray]:
@@ -157,7 +180,14 @@ def _equilibrium_strain_alone(law: ConstitutiveLaw, par: ModelParameters, gamma0
             qs, slope = law.quasi_static_stress_and_slope(par, x, p)
             return qs - q, slope
 
-        return _first_crossing_on_pieces(lambda x: quasi_static_stress(par, x, p) - q, gamma0, direction, qs0 - q, turns, excess_and_slope=excess_and_slope)
+        newton = None
+        constants = _compiled_constants(law, par)
+        if constants is not None:
+
+            def newton(a: float, b: float, fa: float, fb: float) -> float:
+                return float(_settle_compiled(np.array([a]), np.array([b]), np.array([fa]), np.array([fb]), np.array([q]), np.array([p]), constants, par)[0])
+
+        return _first_crossing_on_pieces(lambda x: quasi_static_stress(par, x, p) - q, gamma0, direction, qs0 - q, turns, excess_and_slope=excess_and_slope, newton=newton)
     # Without the turns: the first sign change on a grid of distances from the start.
     grid = gamma0 + direction * _EQUILIBRIUM_STEPS
     g = quasi_static_stress(par, grid, p) - q
@@ -168,7 +198,7 @@ def _equilibrium_strain_alone(law: ConstitutiveLaw, par: ModelParameters, gamma0
     return illinois(lambda x: float(quasi_static_stress(par, x, p)) - q, float(grid[k - 1]), float(grid[k]), float(g[k - 1]), float(g[k]), xtol=1e-15)
 
 
-def _first_crossing_on_pieces(excess, gamma0: float, direction: float, excess0: float, turns, first_reach: bool = False, excess_and_slope=None) -> float:
+def _first_crossing_on_pieces(excess, gamma0: float, direction: float, excess0: float, turns, first_reach: bool = False, excess_and_slope=None, newton=None) -> float:
     """The first root of excess(gamma) = q^s - q from gamma0 in `direction`, up to the grid's reach,
     where q^s is monotone between 0 and the turns of |q^s| (at +-turns): one sign change a piece at
     most, so the first piece whose end changes sign holds the root, which Newton's method finds
@@ -187,6 +217,8 @@ def _first_crossing_on_pieces(excess, gamma0: float, direction: float, excess0: 
         fb = excess(b)
         if not fb * start_sign > 0:  # the other sign, zero, or no number
             if not first_reach:
+                if newton is not None:  # the same steps, compiled
+                    return newton(a, b, fa, fb)
                 return newton_bracketed(excess_and_slope, a, b, fa, fb, xtol=1e-15)
             # The first strain that reaches q: the piece narrowed, then halved, as among many (in arrays of one).
             sign = np.array([start_sign])
