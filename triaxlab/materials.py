@@ -76,6 +76,7 @@ class Material:
         # Each value an attribute of its own: read as quickly as a field (the fit reads them thousands of times).
         for key, value in self.values:
             object.__setattr__(self, key, value)
+        object.__setattr__(self, "_law_values", tuple((k, v) for k, v in self.values if k not in PARAMETER_FIELDS))
 
     def __getattr__(self, name: str) -> float:
         # Only for names that are neither fields nor given values: a parameter the material does not give.
@@ -86,7 +87,7 @@ class Material:
     @property
     def law_values(self) -> tuple[tuple[str, float], ...]:
         """The values of a law's own parameters (those beyond the paper's)."""
-        return tuple((k, v) for k, v in self.values if k not in PARAMETER_FIELDS)
+        return self._law_values
 
     def missing_for(self, law) -> list[str]:
         """The fields a law reads that this material does not give (each with its meaning)."""

@@ -2,9 +2,11 @@
 
 The compiled kernels (`pip install "triaxlab[fast]"`, numba) do the same steps as
 the numpy code, sample by sample in machine code, and agree with it to rounding
-(1e-13 relative, tested). They pay where numpy's cost per call dominates: many
-short stages, batches, sweeps and fits. Compiling is cached on disk, but loading
-numba and its cache costs about a second, so a single quick run is faster on numpy.
+(1e-13 relative, tested). They pay where numpy's cost per call dominates: one case's
+stages, run after run (a single run takes about 0.6 of its numpy time); a batch's
+long arrays gain little, numpy's own loops being as quick there. Compiling is cached
+on disk, but loading numba and its cache costs about a second a process, so a single
+quick run from the command line is faster on numpy.
 
 The choice is the process's: `use("compiled")`, or the environment variable
 TRIAXLAB_KERNELS=compiled (which pool workers inherit). `auto` takes the compiled
@@ -25,6 +27,8 @@ MODES = ("numpy", "compiled", "auto")
 ENVIRONMENT = "TRIAXLAB_KERNELS"
 
 _mode: str | None = None
+#: the decision `compiled` made, kept until `use` changes the mode (it is asked for on every evaluation)
+_decision: bool | None = None
 
 
 class KernelsUnavailable(RuntimeError):
@@ -49,7 +53,15 @@ def mode() -> str:
 
 def compiled() -> bool:
     """Whether the compiled kernels run (a `compiled` mode without numba raises KernelsUnavailable; `auto`
-    takes numpy where numba is missing or the process's address space is too small for LLVM)."""
+    takes numpy where numba is missing or the process's address space is too small for LLVM).
+    TRIAXLAB_KERNELS is read the first time this is asked; `use` decides again."""
+    global _decision
+    if _decision is None:
+        _decision = _decide()
+    return _decision
+
+
+def _decide() -> bool:
     chosen = mode()
     if chosen == "numpy":
         return False
@@ -74,13 +86,17 @@ def in_use() -> str:
 def use(choice: str) -> None:
     """Run the inner loops on `choice` ("numpy", "compiled" or "auto") from now on, in this process and
     in the worker processes it starts."""
-    global _mode
     if choice not in MODES:
         raise ValueError(f"expected one of {', '.join(MODES)}, got {choice!r}")
     if choice == "compiled" and not available():
         raise KernelsUnavailable('the compiled kernels need numba: pip install "triaxlab[fast]"')
-    _mode = choice
+    _set(choice)
     os.environ[ENVIRONMENT] = choice
+
+
+def _set(choice: str | None) -> None:
+    global _mode, _decision
+    _mode, _decision = choice, None
 
 
 def chosen() -> bool:
@@ -102,13 +118,12 @@ def where_it_pays() -> Iterator[None]:
 @contextmanager
 def using(choice: str) -> Iterator[None]:
     """`use(choice)` for the duration of a with-block."""
-    global _mode
     before_mode, before_env = _mode, os.environ.get(ENVIRONMENT)
     use(choice)
     try:
         yield
     finally:
-        _mode = before_mode
+        _set(before_mode)
         if before_env is None:
             os.environ.pop(ENVIRONMENT, None)
         else:

@@ -97,13 +97,13 @@ class GaussCreep:
         """The compiled kernels, where they run and the law's rate has a compiled form: its constants a row per
         case (`_kernel`) and the cases it covers (`_compiled`), which then take the kernels' steps, alone or
         among many (the same bits); the other cases take numpy's."""
-        self._kernel, self._compiled = None, np.zeros(self.ok.shape, bool)
+        self._rate_constants, self._compiled = None, np.zeros(self.ok.shape, bool)
         constants = getattr(self.rate, "kernel_constants", None)
         if constants is None or not kernels.compiled():
             return
         rows, covered = constants()
         if covered.any():
-            self._kernel, self._compiled = rows, covered
+            self._rate_constants, self._compiled = rows, covered
 
     def _state_of_one(self, q: float, p: float, gamma0: float, gamma_eq: float, rtol: float) -> None:
         """__init__'s state for one case, in floats (the same bits as for many: numpy's log, and arithmetic),
@@ -156,7 +156,7 @@ class GaussCreep:
             self._panels_of_one()
             return
         finished: list[tuple[np.ndarray, ...]] = []
-        if self._kernel is not None:
+        if self._rate_constants is not None:
             self._panels_compiled(finished)
         # Edges from u0 down to the tail, a first width in u a panel to start with.
         a, b, owner = _initial_panels(self.u0, self.u_tail, np.nonzero(self.ok & ~self._compiled)[0], self._wide())
@@ -207,7 +207,7 @@ class GaussCreep:
         cumulative[self.edge_offsets[:-1]] = 0.0
         self.edges, self.cumulative, self.edge_owner = edges, cumulative, edge_owner
         self.t_tail = np.where(has, cumulative[tail_pos], np.nan)
-        self._interpolants(A, B, I, H, self._compiled[O] if self._kernel is not None else None)
+        self._interpolants(A, B, I, H, self._compiled[O] if self._rate_constants is not None else None)
         total = np.nan_to_num(self.t_tail, nan=1.0)
         self._t_total = np.where(total > 0, total, 1.0)
         self._t_keys = edge_owner * 4.0 + cumulative / self._t_total[edge_owner]
@@ -227,7 +227,7 @@ class GaussCreep:
         parts = [_initial_edges(float(self.u0[k]), float(self.u_tail[k]), bool(wide[k])) for k in cases.tolist()]
         offsets = np.concatenate([[0], np.cumsum([e.size for e in parts])]).astype(np.int64)
         self.evaluations += 1
-        A, B, O, I, H, ok = creep_panels_many(np.concatenate(parts), offsets, np.ascontiguousarray(self.tol[cases]), np.ascontiguousarray(self._kernel[cases]),
+        A, B, O, I, H, ok = creep_panels_many(np.concatenate(parts), offsets, np.ascontiguousarray(self.tol[cases]), np.ascontiguousarray(self._rate_constants[cases]),
                                               MAX_LEVELS, _X8, _W8, _X16_DOWN, _W16, _START_CUTS)
         self.ok[cases[~ok]] = False
         finished.append((A, B, cases[O], I, H))
@@ -243,7 +243,7 @@ class GaussCreep:
             from ..kernels.unified import creep_panels
 
             self.evaluations += 1
-            edges, total, i16, h16, ok = creep_panels(edges, tol, self._kernel[0], MAX_LEVELS, _X8, _W8, _X16_DOWN, _W16, _START_CUTS)
+            edges, total, i16, h16, ok = creep_panels(edges, tol, self._rate_constants[0], MAX_LEVELS, _X8, _W8, _X16_DOWN, _W16, _START_CUTS)
             if ok:
                 self._one_case(edges, total, i16, h16)
                 return
@@ -362,7 +362,7 @@ class GaussCreep:
         if self.single:
             return self._strain_and_distance_of_one(times)
         owner = self._owner(owner, times.shape)
-        if self._kernel is not None and times.ndim == 1:
+        if self._rate_constants is not None and times.ndim == 1:
             covered = self._compiled[owner]
             if covered.any():
                 if covered.all():
@@ -423,7 +423,7 @@ class GaussCreep:
     def rate_at(self, distance: np.ndarray, owner=None) -> np.ndarray:
         """The rate at each distance from rest (as `strain_and_distance_at` gives it) of case owner."""
         owner = self._owner(owner, np.shape(distance))
-        if self._kernel is None:
+        if self._rate_constants is None:
             return self.rate(distance, owner)
         from ..kernels.unified import rest_rates_many
 
@@ -431,9 +431,9 @@ class GaussCreep:
         o = np.broadcast_to(np.asarray(owner, dtype=np.int64), np.shape(distance)).reshape(-1)
         covered = self._compiled[o]
         if covered.all():
-            return rest_rates_many(d, o, self._kernel).reshape(np.shape(distance))
+            return rest_rates_many(d, o, self._rate_constants).reshape(np.shape(distance))
         out = np.asarray(self.rate(distance, owner), dtype=float).reshape(-1).copy()
-        out[covered] = rest_rates_many(d[covered], np.ascontiguousarray(o[covered]), self._kernel)
+        out[covered] = rest_rates_many(d[covered], np.ascontiguousarray(o[covered]), self._rate_constants)
         return out.reshape(np.shape(distance))
 
     def _invert_compiled(self, times: np.ndarray, owner: np.ndarray, edge_offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
