@@ -510,11 +510,11 @@ def stress_at_rate(par: ModelParameters, path: StressPath, gamma, rate, q_guess=
 
 
 def _drained_stress_compiled(par: ModelParameters, sigma3, gamma: np.ndarray, rate, q_guess) -> np.ndarray:
-    """stress_at_rate's drained Newton iteration by the compiled kernel (the same steps, sample by sample)."""
+    """stress_at_rate's drained Newton iteration by the compiled kernel (drained_newton, sample by sample)."""
     from .kernels.unified import drained_stress
 
-    columns = (SQRT3 * par.A0 * par.stiffness_scale, par.gamma_r2, par.m0, par.m1 - par.m0, par.gamma_r1,
-               par.d50 * np.sqrt(par.particle_density), SQRT3 * par.mu1, par.M, par.I0, par.p_ref)
+    columns = (par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.d50, par.particle_density,
+               par.mu1, par.M, par.I0, par.p_ref)
     if par.varying:  # a stacked batch's parameters, spread over its samples
         c = np.column_stack([np.broadcast_to(np.asarray(x, dtype=float), gamma.shape).reshape(-1) for x in columns])
     else:
@@ -524,22 +524,30 @@ def _drained_stress_compiled(par: ModelParameters, sigma3, gamma: np.ndarray, ra
     rates = np.asarray(rate, dtype=float)
     rates = np.full(gamma.size, float(rates)) if rates.ndim == 0 else np.ascontiguousarray(np.broadcast_to(rates, gamma.shape).reshape(-1))
     guess = np.full(gamma.size, np.nan) if q_guess is None else np.ascontiguousarray(np.broadcast_to(np.asarray(q_guess, dtype=float), gamma.shape).reshape(-1))
-    q = drained_stress(np.ascontiguousarray(gamma.reshape(-1)), rates, guess, confining, c, bool(par.cap_quasi_static), bool(par.viscous), NEWTON_RTOL)
+    q = drained_stress(np.ascontiguousarray(gamma.reshape(-1)), rates, guess, confining, c, bool(par.cap_quasi_static), bool(par.viscous))
     return q.reshape(gamma.shape)
 
 
 def _drained_stress_of_one(par: ModelParameters, sigma3: float, gamma: float, rate: float, q_guess: float | None) -> float:
-    """stress_at_rate's drained Newton iteration for one float sample: the operations of
-    _DrainedResidual and of the loop, in the same order (the same bits, tested)."""
-    g = abs(gamma)
-    sign_g = float(gamma > 0) - float(gamma < 0)
-    qs_factor = SQRT3 * par.A0 / (1.0 + g / par.gamma_r2) * par.stiffness_scale * g
-    m = par.m0 + (par.m1 - par.m0) * g / (g + par.gamma_r1)
-    sign_r = float(rate > 0) - float(rate < 0)
-    I_factor = abs(rate) * par.d50 * par.particle_density**0.5
-    k_mu1, M, I0, p_ref = SQRT3 * par.mu1, par.M, par.I0, par.p_ref
-    cap, viscous = par.cap_quasi_static, par.viscous
+    """stress_at_rate's drained Newton iteration for one float sample (the same bits as the arrays', tested)."""
     q = float(quasi_static_stress(par, gamma, sigma3 + 0.0 * gamma)) if q_guess is None else q_guess
+    return drained_newton(q, sigma3, gamma, rate, par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1,
+                          par.d50, par.particle_density, par.mu1, par.M, par.I0, par.p_ref, par.cap_quasi_static, par.viscous)
+
+
+def drained_newton(q: float, sigma3: float, gamma: float, rate: float, A0: float, stiffness_scale: float, gamma_r2: float, m0: float,
+                   m1: float, gamma_r1: float, d50: float, particle_density: float, mu1: float, M: float, I0: float, p_ref: float,
+                   cap: bool, viscous: bool) -> float:
+    """q on a drained path (p' = sigma3 + q/3) at one strain and rate, from q: the operations of
+    _DrainedResidual and of stress_at_rate's loop, in the same order. Plain floats and operations that
+    Python and numba both have: kernels.unified compiles this very function for the compiled route."""
+    g = abs(gamma)
+    sign_g = (1.0 if gamma > 0 else 0.0) - (1.0 if gamma < 0 else 0.0)
+    qs_factor = SQRT3 * A0 / (1.0 + g / gamma_r2) * stiffness_scale * g
+    m = m0 + (m1 - m0) * g / (g + gamma_r1)
+    sign_r = (1.0 if rate > 0 else 0.0) - (1.0 if rate < 0 else 0.0)
+    I_factor = abs(rate) * d50 * particle_density**0.5
+    k_mu1 = SQRT3 * mu1
     q_floor = -3.0 * sigma3 * (1.0 - 1e-12)
     q = max(q, 0.5 * q_floor)
     scale = max(sigma3, 1e-300)

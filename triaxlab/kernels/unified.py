@@ -17,6 +17,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .. import model
+
 #: the rest-distance rate's constants, in the order of RestDistanceRate.kernel_constants
 G, GR1, GR2, LNP, TOWARD, DM, K, M0, K_MU1P, SIGMA, Q, SCALE = range(12)
 
@@ -250,6 +252,9 @@ def rest_rates_many(d: np.ndarray, owner: np.ndarray, c: np.ndarray) -> np.ndarr
     return out
 
 
+SQRT3 = math.sqrt(3.0)
+
+
 @njit(cache=True)
 def _sign(x: float) -> float:
     """-1, 0 or 1 (0 for NaN), as float(x > 0) - float(x < 0)."""
@@ -260,74 +265,32 @@ def _sign(x: float) -> float:
     return 0.0
 
 
+#: the drained Newton of one sample: model.drained_newton itself, compiled (one source for both routes)
+_drained_newton = njit(cache=True)(model.drained_newton)
+
+
 @njit(cache=True)
 def drained_stress(gamma: np.ndarray, rate: np.ndarray, q_guess: np.ndarray, confining: np.ndarray, c: np.ndarray, cap: bool,
-                   viscous: bool, rtol: float) -> np.ndarray:
-    """model._drained_stress_of_one for every sample: q on a drained path (p' = sigma3 + q/3) at each
-    strain and rate, by the same Newton iteration and stopping tests. confining is sigma3 per sample (or
-    one for all); row s of c (or its one row) is (sqrt(3) A0 stiffness scale, gamma_r2, m0, m1 - m0,
-    gamma_r1, d50 sqrt(rho_s), sqrt(3) mu1, M, I0, p_ref); q_guess is NaN where q^s at sigma3 is the start."""
+                   viscous: bool) -> np.ndarray:
+    """q on a drained path at each strain and rate (model.stress_at_rate): model.drained_newton for every
+    sample. confining is sigma3 per sample (or one for all); row s of c (or its one row) is (A0, stiffness
+    scale, gamma_r2, m0, m1, gamma_r1, d50, rho_s, mu1, M, I0, p_ref); q_guess is NaN where q^s at sigma3,
+    capped as the law caps it, is the start."""
     out = np.empty(gamma.size)
     per_sample = c.shape[0] > 1
     each_confining = confining.size > 1
     for s in range(gamma.size):
-        row = s if per_sample else 0
+        k = c[s] if per_sample else c[0]
         sigma3 = confining[s] if each_confining else confining[0]
-        k_qs, gr2, m0, dm, gr1 = c[row, 0], c[row, 1], c[row, 2], c[row, 3], c[row, 4]
-        i_scale, k_mu1, big_m, i0, p_ref = c[row, 5], c[row, 6], c[row, 7], c[row, 8], c[row, 9]
-        q_floor = -3.0 * sigma3 * (1.0 - 1e-12)
-        scale = max(sigma3, 1e-300)
-        g = abs(gamma[s])
-        sign_g = _sign(gamma[s])
-        qs_factor = k_qs / (1.0 + g / gr2) * g
-        m = m0 + dm * g / (g + gr1)
-        sign_r = _sign(rate[s])
-        i_factor = abs(rate[s]) * i_scale
         q = q_guess[s]
-        if q != q:  # no guess: q^s at sigma3, capped as the law caps it
-            aqs = qs_factor * math.exp(m * math.log(sigma3 / p_ref))
-            if cap and aqs >= big_m * sigma3:
-                aqs = big_m * sigma3
-            q = sign_g * aqs
-        q = max(q, 0.5 * q_floor)
-        last_step = math.nan
-        for _ in range(100):
-            p = sigma3 + q / 3.0
-            qs_free = qs_factor * math.exp(m * math.log(p / p_ref))
-            d_aqs = qs_free * m / p
-            aqs = qs_free
-            if cap:
-                limit = big_m * p
-                if qs_free >= limit:
-                    aqs, d_aqs = limit, big_m
-            h = q - sign_g * aqs
-            dh_dp = sign_g * d_aqs
-            if viscous:
-                inertial = i_factor / math.sqrt(p)
-                i0_plus_i = i0 + inertial
-                r = inertial / i0_plus_i if i0_plus_i != 0.0 else math.nan
-                capacity = k_mu1 * p - aqs
-                h = h - capacity * r * sign_r
-                dr_dp = r * (r - 1.0) / (2.0 * p)
-                dh_dp = dh_dp + sign_r * ((k_mu1 - d_aqs) * r + capacity * dr_dp)
-            dh = 1.0 - dh_dp / 3.0
-            dh = dh if dh > 1e-3 else 1e-3
-            q_new = q - h / dh
-            if q_new <= q_floor:
-                q_new = 0.5 * (q + q_floor)
-            step = abs(q_new - q)
-            tol = rtol * (abs(q_new) + scale)
-            cr = step / last_step
-            done = step <= tol or (step * cr * cr <= tol and cr <= 1e-3 and last_step <= 1e12 * tol)
-            last_step = step + 1e-300
-            q = q_new
-            if done:
-                break
-        out[s] = q
+        if q != q:
+            g = abs(gamma[s])
+            m = k[3] + (k[4] - k[3]) * g / (g + k[5])
+            qs = SQRT3 * (k[0] / (1.0 + g / k[2]) * k[1] * (sigma3 / k[11]) ** m) * gamma[s]
+            q = _sign(gamma[s]) * min(abs(qs), k[9] * sigma3) if cap else qs
+        out[s] = _drained_newton(q, sigma3, gamma[s], rate[s], k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7], k[8], k[9], k[10], k[11], cap, viscous)
     return out
 
-
-SQRT3 = math.sqrt(3.0)
 
 
 @njit(cache=True)
