@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .. import model
+from ..drained import drained_newton
 
 #: the rest-distance rate's constants, in the order of RestDistanceRate.kernel_constants
 G, GR1, GR2, LNP, TOWARD, DM, K, M0, K_MU1P, SIGMA, Q, SCALE = range(12)
@@ -265,14 +265,14 @@ def _sign(x: float) -> float:
     return 0.0
 
 
-#: the drained Newton of one sample: model.drained_newton itself, compiled (one source for both routes)
-_drained_newton = njit(cache=True)(model.drained_newton)
+#: the drained Newton of one sample: drained.drained_newton itself, compiled (one source for both routes)
+_drained_newton = njit(cache=True)(drained_newton)
 
 
 @njit(cache=True)
 def drained_stress(gamma: np.ndarray, rate: np.ndarray, q_guess: np.ndarray, confining: np.ndarray, c: np.ndarray, cap: bool,
                    viscous: bool) -> np.ndarray:
-    """q on a drained path at each strain and rate (model.stress_at_rate): model.drained_newton for every
+    """q on a drained path at each strain and rate (model.stress_at_rate): drained.drained_newton for every
     sample. confining is sigma3 per sample (or one for all); row s of c (or its one row) is (A0, stiffness
     scale, gamma_r2, m0, m1, gamma_r1, d50, rho_s, mu1, M, I0, p_ref); q_guess is NaN where q^s at sigma3,
     capped as the law caps it, is the start."""
