@@ -142,6 +142,19 @@ class ConstitutiveLaw:
         qs = self.quasi_static_stress(par, gamma, p)
         return qs, (self.quasi_static_stress(par, gamma + h, p) - self.quasi_static_stress(par, gamma - h, p)) / (2.0 * h)
 
+    def quasi_static_kernel_constants(self, par: ModelParameters, n: int = 1) -> np.ndarray | None:
+        """The constants of the model's q^s a row per case (A0, stiffness scale, gamma_r2, m0, m1, gamma_r1,
+        p_ref, M), for the compiled Newton that finds where creep settles; None where the compiled kernels
+        do not run or the law's q^s is its own."""
+        from . import kernels
+
+        if type(self).quasi_static_stress is not ConstitutiveLaw.quasi_static_stress or not kernels.compiled():
+            return None
+        columns = (par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.p_ref, par.M)
+        if not par.varying:
+            return np.array([columns], dtype=float).repeat(n, axis=0)
+        return np.ascontiguousarray(np.column_stack([np.broadcast_to(np.asarray(x, dtype=float), (n,)) for x in columns]))
+
     def viscous_stress(self, par: ModelParameters, gamma, rate, p, qs=None):
         """q^v: the part of q carried by the strain rate."""
         raise NotImplementedError

@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 
-from .. import kernels
 from ..laws import LAWS, ConstitutiveLaw
 from ..parameters import ModelParameters, parameters_at
 from .common import AXIAL_STRAIN_LIMIT, CHUNK, Context, chunks, gamma_of_axial
@@ -82,7 +81,7 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
             qs, slope = law.quasi_static_stress_and_slope(parameters_at(par, r), x, p[r])
             return qs - q[r], slope
 
-        constants = _compiled_constants(law, par, n)
+        constants = law.quasi_static_kernel_constants(par, n)
         if constants is not None:  # each case the compiled steps it takes alone
             out[rows] = _settle_compiled(lo[rows, 0], hi[rows, 0], lo[rows, 1], hi[rows, 1], q[rows], p[rows], constants[rows], par)
         else:
@@ -98,17 +97,6 @@ def equilibrium_strains(par: ModelParameters, gamma0: np.ndarray, q: np.ndarray,
 
         out[rows] = illinois_many(residual, lo[rows, 0], hi[rows, 0], lo[rows, 1], hi[rows, 1], xtol=1e-15)
     return out
-
-
-def _compiled_constants(law: ConstitutiveLaw, par: ModelParameters, n: int = 1) -> np.ndarray | None:
-    """The model's q^s constants a row per case, for the compiled Newton (kernels.unified.settling_strains);
-    None where the compiled kernels do not run or the law's q^s is its own."""
-    if type(law).quasi_static_stress is not ConstitutiveLaw.quasi_static_stress or not kernels.compiled():
-        return None
-    columns = (par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.p_ref, par.M)
-    if not par.varying:
-        return np.array([columns], dtype=float).repeat(n, axis=0)
-    return np.ascontiguousarray(np.column_stack([np.broadcast_to(np.asarray(x, dtype=float), (n,)) for x in columns]))
 
 
 def _settle_compiled(a, b, fa, fb, q, p, constants: np.ndarray, par: ModelParameters) -> np.ndarray:
@@ -181,7 +169,7 @@ def _equilibrium_strain_alone(law: ConstitutiveLaw, par: ModelParameters, gamma0
             return qs - q, slope
 
         newton = None
-        constants = _compiled_constants(law, par)
+        constants = law.quasi_static_kernel_constants(par)
         if constants is not None:
 
             def newton(a: float, b: float, fa: float, fb: float) -> float:
