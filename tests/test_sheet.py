@@ -67,6 +67,18 @@ def test_creep_and_relaxation_figures():
     before = r.stage_samples(k - 1)[-1]
     assert rows["relaxation"]["delta_q"] == pytest.approx(-float(r["viscous_stress"][before]), abs=1e-6)
     assert set(sheet["run"]) == set(SHEET_RUN) and set(SHEET_STAGE) <= set(creep)
+    # Here the creep before it settled, so the relaxation holds q: its line says so, not a rounding's -1.7e-13 kPa.
+    from triaxlab.sheet import sheet_lines
+
+    line = next(text for text in sheet_lines(sheet) if " relaxation " in text)
+    assert line.endswith("delta q 0 kPa"), line
+    # A relaxation straight after loading drops by its viscous part, and says how much.
+    loaded = triaxlab.run(protocol_from_text(
+        "triaxlab: 1\nmaterial: miho\ninitial: {cell_pressure: 50 kPa}\nstages:\n"
+        "  - strain_rate: {rate: 1 %/min, until: {axial_strain: 1 %}}\n  - relaxation: {duration: 1 min}\n"
+    ))
+    drop = loaded.sheet()["stages"][1]["delta_q"]
+    assert drop < -1e3 and f"delta q {drop / 1e3:.4g} kPa" in sheet_lines(loaded.sheet())[-1]
 
 
 def test_the_sheet_is_in_the_summary_and_in_strict_json(tmp_path):

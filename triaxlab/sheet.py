@@ -18,6 +18,8 @@ import numpy as np
 SECANT_STRAIN = 1e-3
 #: an axial strain rate below this (1/s, about 1e-10 %/min) is shown as at rest in the sheet's lines (the value is kept)
 AT_REST = 1e-14
+#: a change of q within this share of q is the rounding of its arithmetic, not a change
+ROUNDING = 1e-12
 
 #: run figures: name -> (unit, meaning)
 SHEET_RUN: dict[str, tuple[str, str]] = {
@@ -139,7 +141,9 @@ def sheet_lines(sheet: dict[str, Any]) -> list[str]:
         if s["kind"] == "creep":
             parts += [f"creep {s['delta_axial_strain'] * 100:.4g} %", f"t50 {_s(s['t50'])}", f"t90 {_s(s['t90'])}"]
         if s["kind"] == "relaxation":
-            parts.append(f"delta q {s['delta_q'] / 1e3:.4g} kPa")
+            # A relaxation from rest holds q: a change at the rounding of q itself is shown as none.
+            dq = 0.0 if abs(s["delta_q"]) <= ROUNDING * abs(s["q_max"]) else s["delta_q"]
+            parts.append(f"delta q {dq / 1e3:.4g} kPa")
         lines.append(f"  {s['index']:3d} {s['kind']:<12} " + ", ".join(parts))
     return lines
 
