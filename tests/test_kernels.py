@@ -176,3 +176,18 @@ def test_help_imports_neither_numpy_nor_numba():
     env = dict(os.environ, TRIAXLAB_KERNELS="compiled")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert done.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_a_numba_that_does_not_load_is_told_or_passed_over(monkeypatch):
+    """An installed but broken numba: `compiled` says what failed and what to do; `auto` and the fit's
+    preference run on numpy instead of failing in the middle of the work."""
+    monkeypatch.setattr(kernels, "available", lambda: True)
+    monkeypatch.setattr(kernels, "_load_error", lambda: "ImportError: libllvmlite.so: cannot open shared object file")
+    with kernels.using("auto"):
+        assert kernels.in_use() == "numpy"
+    with pytest.raises(kernels.KernelsUnavailable, match="numba is installed but does not load .*libllvmlite.*reinstall"):
+        with kernels.using("compiled"):
+            kernels.compiled()
+    monkeypatch.setattr(kernels, "chosen", lambda: False)
+    with kernels.where_it_pays():
+        assert kernels.in_use() == "numpy"

@@ -68,8 +68,21 @@ def _decide() -> bool:
     if chosen == "compiled":
         if not available():
             raise KernelsUnavailable('the compiled kernels need numba: pip install "triaxlab[fast]"')
+        broken = _load_error()
+        if broken:
+            raise KernelsUnavailable(f"numba is installed but does not load ({broken}); reinstall it (pip install --force-reinstall numba) or run on numpy")
         return True
-    return available() and _room()
+    return available() and _room() and not _load_error()
+
+
+@functools.cache
+def _load_error() -> str:
+    """Why numba does not load ("" where it does): an installed but broken numba or llvmlite."""
+    try:
+        import numba  # noqa: F401
+    except Exception as exc:  # noqa: BLE001 - any failure to load is the same for us: no compiled kernels
+        return f"{type(exc).__name__}: {exc}"
+    return ""
 
 
 def _room() -> bool:
@@ -108,7 +121,7 @@ def chosen() -> bool:
 def where_it_pays() -> Iterator[None]:
     """The compiled kernels for a with-block of long work (a posterior's tens of thousands of forward runs),
     where numba is installed and no choice was made; the choice made, or numpy without numba, otherwise."""
-    if chosen() or not available() or not _room():
+    if chosen() or not available() or not _room() or _load_error():
         yield
         return
     with using("compiled"):
