@@ -21,7 +21,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from . import model, units
+from . import kernels, model, units
 from .arrays import one_value
 from .model import SQRT3, ModelParameters, ScalarRateLaw, StressPath
 from .units import pressure_text
@@ -146,9 +146,7 @@ class ConstitutiveLaw:
         """The constants of the model's q^s a row per case (A0, stiffness scale, gamma_r2, m0, m1, gamma_r1,
         p_ref, M), for the compiled Newton that finds where creep settles; None where the compiled kernels
         do not run or the law's q^s is its own."""
-        from . import kernels
-
-        if type(self).quasi_static_stress is not ConstitutiveLaw.quasi_static_stress or not kernels.compiled():
+        if not kernels.compiled() or type(self).quasi_static_stress is not ConstitutiveLaw.quasi_static_stress:
             return None
         columns = (par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.p_ref, par.M)
         if not par.varying:

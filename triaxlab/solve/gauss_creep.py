@@ -207,7 +207,7 @@ class GaussCreep:
         cumulative[self.edge_offsets[:-1]] = 0.0
         self.edges, self.cumulative, self.edge_owner = edges, cumulative, edge_owner
         self.t_tail = np.where(has, cumulative[tail_pos], np.nan)
-        self._interpolants(A, B, I, H, self._compiled[O] if self._rate_constants is not None else None)
+        self._interpolants(A, B, I, H, self._compiled[O] if self._rate_constants is not None else False)
         total = np.nan_to_num(self.t_tail, nan=1.0)
         self._t_total = np.where(total > 0, total, 1.0)
         self._t_keys = edge_owner * 4.0 + cumulative / self._t_total[edge_owner]
@@ -278,16 +278,16 @@ class GaussCreep:
         self.edges = edges
         self.cumulative = np.concatenate((_ZERO, total))
         self.t_tail = total[-1:]
-        self._interpolants(edges[:-1], edges[1:], I, H, np.full(I.size, bool(self._compiled[0])))
+        self._interpolants(edges[:-1], edges[1:], I, H, bool(self._compiled[0]))
 
-    def _interpolants(self, A: np.ndarray, B: np.ndarray, I: np.ndarray, H: np.ndarray, compiled: np.ndarray | None = None) -> None:
+    def _interpolants(self, A: np.ndarray, B: np.ndarray, I: np.ndarray, H: np.ndarray, compiled: np.ndarray | bool = False) -> None:
         """Each panel's t(u) between its edges: the antiderivative of the polynomial through h at its
         16 nodes (exact at the panel's end, where it is the panel's Gauss sum), as its values at the
         upper edge, the nodes and the lower edge, in the order of time, and h at the upper edge and the
         nodes (the polynomial's value at the edge), one column a panel: the inversion's operations then run
         along long rows, many times quicker than along a panel's 17 values. The panels `compiled` marks (of
-        the cases the compiled kernels cover) get the same tables from the compiled kernel."""
-        if compiled is not None and compiled.size and compiled.all():
+        the cases the compiled kernels cover; True for all) get the same tables from the compiled kernel."""
+        if compiled is True or (isinstance(compiled, np.ndarray) and compiled.size and compiled.all()):
             self.mid, self.half, self.node_h, self.node_t = _compiled_tables(A, B, I, H)
             return
         self.mid, self.half = 0.5 * (A + B), 0.5 * (A - B)
@@ -300,7 +300,7 @@ class GaussCreep:
         t[1:-1] = np.einsum("jk,ik->ji", _S, H) * self.half
         t[-1] = I
         self.node_t = t
-        if compiled is not None and compiled.any():
+        if isinstance(compiled, np.ndarray) and compiled.any():
             mid, half, node_h, node_t = _compiled_tables(A[compiled], B[compiled], I[compiled], H[compiled])
             self.mid[compiled], self.half[compiled] = mid, half
             self.node_h[:, compiled], self.node_t[:, compiled] = node_h, node_t
