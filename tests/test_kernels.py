@@ -188,6 +188,8 @@ def test_a_numba_that_does_not_load_is_told_or_passed_over(monkeypatch):
     with pytest.raises(kernels.KernelsUnavailable, match="numba is installed but does not load .*libllvmlite.*reinstall"):
         with kernels.using("compiled"):
             kernels.compiled()
-    monkeypatch.setattr(kernels, "chosen", lambda: False)
-    with kernels.where_it_pays():
-        assert kernels.in_use() == "numpy"
+    # The fit's preference, where nothing was chosen (the default, numpy, in force):
+    with kernels.using("numpy"):
+        monkeypatch.setattr(kernels, "chosen", lambda: False)
+        with kernels.where_it_pays():
+            assert kernels.in_use() == "numpy"
