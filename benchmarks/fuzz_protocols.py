@@ -3,6 +3,7 @@
     python benchmarks/fuzz_protocols.py                     # 300 protocols from seed 0
     python benchmarks/fuzz_protocols.py --seed 5000 --count 1000
     python benchmarks/fuzz_protocols.py --batch --count 200  # random material tables instead
+    python benchmarks/fuzz_protocols.py --kernels --count 400  # numpy against the compiled kernels
 
 Each protocol mixes the stage kinds (strain rate to a strain, q, p' or a time; creep to
 a q, a step or the current q, with strain and rate conditions; stress ramps; relaxation;
@@ -18,7 +19,11 @@ rate-independent law or no cap. For each:
 
 With --batch, each protocol runs as a batch over a table of random M, A0, I0 and
 γr1 (and sometimes the confining pressure), each case against itself as a batch of
-one. A line is printed for each disagreement, and a summary of the outcomes.
+one. With --kernels, each protocol runs on numpy and on the compiled kernels: the
+same outcome, the same stage statuses, and εa and q within KERNEL_AGREEMENT of the
+run's largest (stepped stages carry a rounding difference to their tolerance); the
+largest difference is printed. A line is printed for each disagreement, and a summary
+of the outcomes.
 """
 
 from __future__ import annotations
@@ -188,6 +193,42 @@ class _Timeout(Exception):
     pass
 
 
+#: numpy against the compiled kernels: rounding where the steps are the same, up to the tolerance where a
+#: stepped stage's step choices take another path
+KERNEL_AGREEMENT = 1e-6
+
+
+def check_kernels(text: str, report, worst: list[float]) -> str:
+    """One protocol on numpy and on the compiled kernels: the same outcome, statuses and samples."""
+    from triaxlab import kernels
+
+    outcomes = []
+    for choice in ("numpy", "compiled"):
+        with kernels.using(choice):
+            try:
+                outcomes.append(triaxlab.run(protocol_from_text(text)))
+            except InputError as exc:
+                outcomes.append(exc)
+    a, b = outcomes
+    if isinstance(a, InputError) or isinstance(b, InputError):
+        if not (isinstance(a, InputError) and isinstance(b, InputError) and str(a) == str(b)):
+            report(f"numpy gives {a!r:.200}, compiled {b!r:.200}")
+        return "input error"
+    if [s.status for s in a.stages] != [s.status for s in b.stages]:
+        report(f"statuses differ: {[str(s.status) for s in a.stages]} against {[str(s.status) for s in b.stages]}")
+        return outcome(a)
+    for name in ("axial_strain", "deviatoric_stress"):
+        x, y = a[name], b[name]
+        if x.shape != y.shape:
+            report(f"{name}: {x.size} samples against {y.size}")
+            continue
+        d = float(np.max(np.abs(x - y))) / max(float(np.max(np.abs(x))), 1e-300)
+        worst[0] = max(worst[0], d)
+        if d > KERNEL_AGREEMENT:
+            report(f"{name} differs by {d:.2e} of its largest value")
+    return outcome(a)
+
+
 def _alarm(signum, frame):
     raise _Timeout
 
@@ -197,7 +238,9 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0, help="the first protocol's seed")
     ap.add_argument("--count", type=int, default=300)
     ap.add_argument("--batch", action="store_true", help="random material tables as batches, each case against itself alone")
+    ap.add_argument("--kernels", action="store_true", help="each protocol on numpy and on the compiled kernels (needs numba)")
     args = ap.parse_args()
+    worst = [0.0]
     signal.signal(signal.SIGALRM, _alarm)
     outcomes: dict[str, int] = {}
     findings = 0
@@ -213,7 +256,10 @@ def main() -> None:
 
         signal.alarm(TIMEOUT_S)
         try:
-            key = check_table(rng, text, report) if args.batch else check_one(text, report)
+            if args.kernels:
+                key = check_kernels(text, report, worst)
+            else:
+                key = check_table(rng, text, report) if args.batch else check_one(text, report)
         except _Timeout:
             report(f"took more than {TIMEOUT_S} s")
             key = "timeout"
@@ -225,6 +271,8 @@ def main() -> None:
         outcomes[key] = outcomes.get(key, 0) + 1
     print(f"{args.count} protocols in {time.perf_counter() - started:.0f} s: " + ", ".join(f"{k} {v}" for k, v in sorted(outcomes.items())))
     print(f"{findings} findings")
+    if args.kernels:
+        print(f"largest difference between numpy and the compiled kernels: {worst[0]:.2e} of a run's largest value")
 
 
 if __name__ == "__main__":
