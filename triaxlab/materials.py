@@ -150,7 +150,7 @@ class Material:
 
     def as_si_dict(self) -> dict[str, Any]:
         out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("warnings", "void_ratio_given", "file", "file_sha256", "values")}
-        out.update({name: getattr(self, name) for name in PARAMETER_FIELDS})
+        out.update({name: getattr(self, name) for name in NUMERIC_FIELDS if name in PARAMETER_FIELDS})  # in a fixed order
         out["void_ratio"] = self.void_ratio
         out["I0_si"] = self.I0_si
         out.update(dict(self.law_values))
