@@ -7,6 +7,9 @@ numpy's, so results agree to rounding, not bit for bit (1e-13 relative, tested).
 The law's rate is compiled into the quadrature (a kernel passed as an argument
 would be compiled anew in every process instead of read from the cache).
 
+Every kernel follows numpy's error model: a division by zero gives inf or NaN, as in
+the numpy route, never an exception.
+
 Importing this module imports numba: only `triaxlab.kernels` decides to.
 """
 
@@ -23,7 +26,7 @@ from ..drained import drained_newton
 G, GR1, GR2, LNP, TOWARD, DM, K, M0, K_MU1P, SIGMA, Q, SCALE = range(12)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, error_model="numpy")
 def rest_rate(d: float, c: np.ndarray) -> float:
     """RestDistanceRate._exact at one distance d > 0 from rest (NaN where the form gives no rate)."""
     big_g = c[G]
@@ -44,7 +47,7 @@ def rest_rate(d: float, c: np.ndarray) -> float:
     return math.nan
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rest_rates(d: np.ndarray, c: np.ndarray) -> np.ndarray:
     out = np.empty(d.size)
     for i in range(d.size):
@@ -52,7 +55,7 @@ def rest_rates(d: np.ndarray, c: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _panels_one(edges: np.ndarray, tol: float, c: np.ndarray, max_levels: int, x8: np.ndarray, w8: np.ndarray,
                 x16_down: np.ndarray, w16: np.ndarray, start_cuts: np.ndarray):
     """One creep's panels (GaussCreep._panels_of_one): (edges, running total of t, the panels' 16-node
@@ -118,13 +121,13 @@ def _panels_one(edges: np.ndarray, tol: float, c: np.ndarray, max_levels: int, x
     return edges, np.zeros(0), np.zeros(0), np.zeros((0, x16_down.size)), False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def creep_panels(edges, tol, c, max_levels, x8, w8, x16_down, w16, start_cuts):
     """One creep's panels: see _panels_one."""
     return _panels_one(edges, tol, c, max_levels, x8, w8, x16_down, w16, start_cuts)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def creep_panels_many(edges: np.ndarray, offsets: np.ndarray, tol: np.ndarray, c: np.ndarray, max_levels: int, x8, w8, x16_down, w16, start_cuts):
     """Many creeps' panels, each case's by _panels_one (its own initial edges edges[offsets[k]:offsets[k + 1]],
     tolerance and constants c[k]): (upper edges, lower edges, case, 16-node sums, h at the nodes) of
@@ -166,7 +169,7 @@ def creep_panels_many(edges: np.ndarray, offsets: np.ndarray, tol: np.ndarray, c
     return upper, lower, owner, sums, h, ok
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _fclip(x: float) -> float:
     """np.fmin(np.fmax(x, -1), 1): a NaN goes to -1, the lower edge."""
     if not x >= -1.0:
@@ -174,7 +177,7 @@ def _fclip(x: float) -> float:
     return 1.0 if x > 1.0 else x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _u_at(t: float, cumulative: np.ndarray, first_edge: int, last_edge: int, first_panel: int, mid: np.ndarray, half: np.ndarray,
           node_t: np.ndarray, node_h: np.ndarray, xs: np.ndarray, bw_xs: np.ndarray, bw_t: np.ndarray, newton_steps: int) -> float:
     """u where one case's t(u) reaches t (0 < t < its tail's time), its edges' times cumulative[first_edge:last_edge]
@@ -216,7 +219,7 @@ def _u_at(t: float, cumulative: np.ndarray, first_edge: int, last_edge: int, fir
     return mid[col] + half[col] * x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def creep_invert(times: np.ndarray, owner: np.ndarray, cumulative: np.ndarray, edge_offsets: np.ndarray, mid: np.ndarray, half: np.ndarray,
                  node_t: np.ndarray, node_h: np.ndarray, u_tail: np.ndarray, k: np.ndarray, t_tail: np.ndarray, gamma_eq: np.ndarray,
                  sign: np.ndarray, gamma0: np.ndarray, xs: np.ndarray, bw_xs: np.ndarray, bw_t: np.ndarray, newton_steps: int):
@@ -243,7 +246,7 @@ def creep_invert(times: np.ndarray, owner: np.ndarray, cumulative: np.ndarray, e
     return gamma, distance
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rest_rates_many(d: np.ndarray, owner: np.ndarray, c: np.ndarray) -> np.ndarray:
     """rest_rate at each distance d[s] of case owner[s] (constants c[owner[s]])."""
     out = np.empty(d.size)
@@ -255,7 +258,7 @@ def rest_rates_many(d: np.ndarray, owner: np.ndarray, c: np.ndarray) -> np.ndarr
 SQRT3 = math.sqrt(3.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sign(x: float) -> float:
     """-1, 0 or 1 (0 for NaN), as float(x > 0) - float(x < 0)."""
     if x > 0.0:
@@ -266,10 +269,10 @@ def _sign(x: float) -> float:
 
 
 #: the drained Newton of one sample: drained.drained_newton itself, compiled (one source for both routes)
-_drained_newton = njit(cache=True)(drained_newton)
+_drained_newton = njit(cache=True, error_model="numpy")(drained_newton)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def drained_stress(gamma: np.ndarray, rate: np.ndarray, q_guess: np.ndarray, confining: np.ndarray, c: np.ndarray, cap: bool,
                    viscous: bool) -> np.ndarray:
     """q on a drained path at each strain and rate (model.stress_at_rate): drained.drained_newton for every
@@ -293,7 +296,7 @@ def drained_stress(gamma: np.ndarray, rate: np.ndarray, q_guess: np.ndarray, con
 
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _qs_excess_and_slope(x: float, q: float, p: float, c: np.ndarray, cap: bool):
     """(q^s - q, d q^s / d gamma) at strain x and p' (model.quasi_static_stress_and_slope for a float).
     c = (A0, stiffness scale, gamma_r2, m0, m1, gamma_r1, p_ref, M)."""
@@ -313,7 +316,7 @@ def _qs_excess_and_slope(x: float, q: float, p: float, c: np.ndarray, cap: bool)
     return qs - q, slope
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _halfway(lo: float, hi: float) -> float:
     small, large = min(abs(lo), abs(hi)), max(abs(lo), abs(hi))
     if lo * hi > 0.0 and large > 4.0 * small:
@@ -321,7 +324,7 @@ def _halfway(lo: float, hi: float) -> float:
     return 0.5 * (lo + hi)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def settling_strains(a: np.ndarray, b: np.ndarray, fa: np.ndarray, fb: np.ndarray, q: np.ndarray, p: np.ndarray, c: np.ndarray,
                      cap: bool, xtol: float, maxiter: int) -> np.ndarray:
     """Where q^s = q in each bracket [a, b] (roots.newton_bracketed, step for step, with the model's q^s and
@@ -365,7 +368,7 @@ def settling_strains(a: np.ndarray, b: np.ndarray, fa: np.ndarray, fb: np.ndarra
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def creep_tables(upper: np.ndarray, lower: np.ndarray, sums: np.ndarray, h: np.ndarray, s: np.ndarray, l1: np.ndarray):
     """GaussCreep._interpolants: each panel's midpoint and half-width, h at its upper edge and nodes, and t from
     its upper edge at its nodes and lower edge (one panel a column), from its 16-node sums and h at the nodes."""
