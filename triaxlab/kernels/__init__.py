@@ -2,7 +2,8 @@
 
 The compiled kernels (`pip install "triaxlab[fast]"`, numba) do the same steps as
 the numpy code, sample by sample in machine code, and agree with it to rounding
-(1e-13 relative, tested). They pay where numpy's cost per call dominates: one case's
+(1e-13 relative on the shipped protocols, tested; a stage solved by adaptive steps
+may choose other steps after a difference of rounding, and agrees to its tolerance). They pay where numpy's cost per call dominates: one case's
 stages, run after run (a single run takes about 0.6 of its numpy time); a batch's
 long arrays gain little, numpy's own loops being as quick there. Compiling is cached
 on disk, but loading numba and its cache costs about a second a process, so a single
