@@ -13,7 +13,7 @@ import numpy as np
 
 from . import kernels
 from .arrays import one_value
-from .drained import NEWTON_RTOL, drained_newton
+from .scalar import NEWTON_RTOL, drained_newton, quasi_static_stress_and_slope_of, quasi_static_stress_of
 
 from .kinematics import GAMMA_PER_AXIAL, SQRT3, StressPath, on_one_side  # noqa: F401  (the model's names too)
 from .parameters import NUMERIC_FIELDS, ModelParameters, parameters_at, stack_parameters  # noqa: F401
@@ -87,16 +87,7 @@ def quasi_static_stress(par: ModelParameters, gamma, p):
 def _quasi_static_stress_of_one(par: ModelParameters, gamma: float, p: float) -> float:
     """quasi_static_stress of one float state, inline: the same operations in the same order (the same
     bits, tested), without the calls that cost more than the arithmetic (root finders call it often)."""
-    qs = SQRT3 * _shear_modulus_of_one(par, abs(gamma), p) * gamma
-    if not par.cap_quasi_static:
-        return qs
-    return (float(gamma > 0) - float(gamma < 0)) * min(abs(qs), par.M * p)
-
-
-def _shear_modulus_of_one(par: ModelParameters, g: float, p: float) -> float:
-    """shear_modulus at |gamma| = g for one float state, its operations in its order."""
-    m = par.m0 + (par.m1 - par.m0) * g / (g + par.gamma_r1)
-    return par.A0 / (1.0 + g / par.gamma_r2) * par.stiffness_scale * float(np.power(p / par.p_ref, m))
+    return quasi_static_stress_of(gamma, p, par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.p_ref, par.M, par.cap_quasi_static)
 
 
 def quasi_static_slope(par: ModelParameters, gamma, p):
@@ -119,16 +110,7 @@ def quasi_static_stress_and_slope(par: ModelParameters, gamma, p):
     quasi_static_stress and quasi_static_slope, computed inline for one float state."""
     if not (isinstance(gamma, float) and isinstance(p, float) and not par.varying):
         return quasi_static_stress(par, gamma, p), quasi_static_slope(par, gamma, p)
-    g = abs(gamma)
-    G = _shear_modulus_of_one(par, g, p)
-    g_r1 = g + par.gamma_r1
-    dm = (par.m1 - par.m0) * par.gamma_r1 / (g_r1 * g_r1)
-    slope = SQRT3 * G * (par.gamma_r2 / (par.gamma_r2 + g) + g * dm * float(np.log(p / par.p_ref)))
-    qs = SQRT3 * G * gamma
-    if not par.cap_quasi_static:
-        return qs, slope
-    limit = par.M * p
-    return (float(gamma > 0) - float(gamma < 0)) * min(abs(qs), limit), (0.0 if SQRT3 * G * g >= limit else slope)
+    return quasi_static_stress_and_slope_of(gamma, p, par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.p_ref, par.M, par.cap_quasi_static)
 
 
 def quasi_static_turns(par: ModelParameters, p) -> np.ndarray | tuple[float, ...]:

@@ -1,7 +1,8 @@
 """The unified law's compiled kernels: creep by quadrature at held q, and the drained Newton of strain control.
 
 Each is the numpy route's own algorithm (solve/gauss_creep.py and model.py), step
-for step, sample by sample: the same panels halved by the same test, the same
+for step, sample by sample; one state's pieces (q^s and its slope, the drained Newton,
+a bracket's middle) are the numpy route's own functions, compiled as they are: the same panels halved by the same test, the same
 Newton iterations stopped by the same tests. Sums run in a different order than
 numpy's, so results agree to rounding, not bit for bit (1e-13 relative, tested).
 The law's rate is compiled into the quadrature (a kernel passed as an argument
@@ -20,7 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..drained import drained_newton
+from .. import scalar
 
 #: the rest-distance rate's constants, in the order of RestDistanceRate.kernel_constants
 G, GR1, GR2, LNP, TOWARD, DM, K, M0, K_MU1P, SIGMA, Q, SCALE = range(12)
@@ -48,16 +49,8 @@ def rest_rate(d: float, c: np.ndarray) -> float:
 
 
 @njit(cache=True, error_model="numpy")
-def rest_rates(d: np.ndarray, c: np.ndarray) -> np.ndarray:
-    out = np.empty(d.size)
-    for i in range(d.size):
-        out[i] = rest_rate(d[i], c)
-    return out
-
-
-@njit(cache=True, error_model="numpy")
-def _panels_one(edges: np.ndarray, tol: float, c: np.ndarray, max_levels: int, x8: np.ndarray, w8: np.ndarray,
-                x16_down: np.ndarray, w16: np.ndarray, start_cuts: np.ndarray):
+def creep_panels(edges: np.ndarray, tol: float, c: np.ndarray, max_levels: int, x8: np.ndarray, w8: np.ndarray,
+                 x16_down: np.ndarray, w16: np.ndarray, start_cuts: np.ndarray):
     """One creep's panels (GaussCreep._panels_of_one): (edges, running total of t, the panels' 16-node
     sums, h at their 16 nodes, ok), each bad panel halved (the first cut towards u0) until every panel's
     two sums agree. A case's panels are this function's alone or among many: the same bits."""
@@ -122,14 +115,8 @@ def _panels_one(edges: np.ndarray, tol: float, c: np.ndarray, max_levels: int, x
 
 
 @njit(cache=True, error_model="numpy")
-def creep_panels(edges, tol, c, max_levels, x8, w8, x16_down, w16, start_cuts):
-    """One creep's panels: see _panels_one."""
-    return _panels_one(edges, tol, c, max_levels, x8, w8, x16_down, w16, start_cuts)
-
-
-@njit(cache=True, error_model="numpy")
 def creep_panels_many(edges: np.ndarray, offsets: np.ndarray, tol: np.ndarray, c: np.ndarray, max_levels: int, x8, w8, x16_down, w16, start_cuts):
-    """Many creeps' panels, each case's by _panels_one (its own initial edges edges[offsets[k]:offsets[k + 1]],
+    """Many creeps' panels, each case's by creep_panels (its own initial edges edges[offsets[k]:offsets[k + 1]],
     tolerance and constants c[k]): (upper edges, lower edges, case, 16-node sums, h at the nodes) of
     every panel in case order, and ok per case (a case that fails has no panels)."""
     n = offsets.size - 1
@@ -138,7 +125,7 @@ def creep_panels_many(edges: np.ndarray, offsets: np.ndarray, tol: np.ndarray, c
     found_sums = []
     found_h = []
     for k in range(n):
-        e, _, i16, h16, good = _panels_one(edges[offsets[k]:offsets[k + 1]].copy(), tol[k], c[k], max_levels, x8, w8, x16_down, w16, start_cuts)
+        e, _, i16, h16, good = creep_panels(edges[offsets[k]:offsets[k + 1]].copy(), tol[k], c[k], max_levels, x8, w8, x16_down, w16, start_cuts)
         ok[k] = good
         if good:
             found_edges.append(e)
@@ -255,27 +242,17 @@ def rest_rates_many(d: np.ndarray, owner: np.ndarray, c: np.ndarray) -> np.ndarr
     return out
 
 
-SQRT3 = math.sqrt(3.0)
-
-
-@njit(cache=True, error_model="numpy")
-def _sign(x: float) -> float:
-    """-1, 0 or 1 (0 for NaN), as float(x > 0) - float(x < 0)."""
-    if x > 0.0:
-        return 1.0
-    if x < 0.0:
-        return -1.0
-    return 0.0
-
-
-#: the drained Newton of one sample: drained.drained_newton itself, compiled (one source for both routes)
-_drained_newton = njit(cache=True, error_model="numpy")(drained_newton)
+#: one state's pieces of the unified law, compiled as they are (scalar.py: one source for both routes)
+_quasi_static_stress_of = njit(cache=True, error_model="numpy")(scalar.quasi_static_stress_of)
+_quasi_static_stress_and_slope_of = njit(cache=True, error_model="numpy")(scalar.quasi_static_stress_and_slope_of)
+_drained_newton = njit(cache=True, error_model="numpy")(scalar.drained_newton)
+_halfway = njit(cache=True, error_model="numpy")(scalar.halfway)
 
 
 @njit(cache=True, error_model="numpy")
 def drained_stress(gamma: np.ndarray, rate: np.ndarray, q_guess: np.ndarray, confining: np.ndarray, c: np.ndarray, cap: bool,
                    viscous: bool) -> np.ndarray:
-    """q on a drained path at each strain and rate (model.stress_at_rate): drained.drained_newton for every
+    """q on a drained path at each strain and rate (model.stress_at_rate): scalar.drained_newton for every
     sample. confining is sigma3 per sample (or one for all); row s of c (or its one row) is (A0, stiffness
     scale, gamma_r2, m0, m1, gamma_r1, d50, rho_s, mu1, M, I0, p_ref); q_guess is NaN where q^s at sigma3,
     capped as the law caps it, is the start."""
@@ -287,10 +264,7 @@ def drained_stress(gamma: np.ndarray, rate: np.ndarray, q_guess: np.ndarray, con
         sigma3 = confining[s] if each_confining else confining[0]
         q = q_guess[s]
         if q != q:
-            g = abs(gamma[s])
-            m = k[3] + (k[4] - k[3]) * g / (g + k[5])
-            qs = SQRT3 * (k[0] / (1.0 + g / k[2]) * k[1] * (sigma3 / k[11]) ** m) * gamma[s]
-            q = _sign(gamma[s]) * min(abs(qs), k[9] * sigma3) if cap else qs
+            q = _quasi_static_stress_of(gamma[s], sigma3, k[0], k[1], k[2], k[3], k[4], k[5], k[11], k[9], cap)
         out[s] = _drained_newton(q, sigma3, gamma[s], rate[s], k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7], k[8], k[9], k[10], k[11], cap, viscous)
     return out
 
@@ -298,30 +272,9 @@ def drained_stress(gamma: np.ndarray, rate: np.ndarray, q_guess: np.ndarray, con
 
 @njit(cache=True, error_model="numpy")
 def _qs_excess_and_slope(x: float, q: float, p: float, c: np.ndarray, cap: bool):
-    """(q^s - q, d q^s / d gamma) at strain x and p' (model.quasi_static_stress_and_slope for a float).
-    c = (A0, stiffness scale, gamma_r2, m0, m1, gamma_r1, p_ref, M)."""
-    a0, scale, gr2, m0, m1, gr1, p_ref, big_m = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]
-    g = abs(x)
-    m = m0 + (m1 - m0) * g / (g + gr1)
-    modulus = a0 / (1.0 + g / gr2) * scale * (p / p_ref) ** m
-    g_r1 = g + gr1
-    dm = (m1 - m0) * gr1 / (g_r1 * g_r1)
-    slope = SQRT3 * modulus * (gr2 / (gr2 + g) + g * dm * math.log(p / p_ref))
-    qs = SQRT3 * modulus * x
-    if cap:
-        limit = big_m * p
-        qs = _sign(x) * min(abs(qs), limit)
-        if SQRT3 * modulus * g >= limit:
-            slope = 0.0
+    """(q^s - q, d q^s / d gamma) at strain x and p'. c = (A0, stiffness scale, gamma_r2, m0, m1, gamma_r1, p_ref, M)."""
+    qs, slope = _quasi_static_stress_and_slope_of(x, p, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], cap)
     return qs - q, slope
-
-
-@njit(cache=True, error_model="numpy")
-def _halfway(lo: float, hi: float) -> float:
-    small, large = min(abs(lo), abs(hi)), max(abs(lo), abs(hi))
-    if lo * hi > 0.0 and large > 4.0 * small:
-        return math.copysign(math.sqrt(small) * math.sqrt(large), lo)
-    return 0.5 * (lo + hi)
 
 
 @njit(cache=True, error_model="numpy")

@@ -8,6 +8,7 @@ from typing import Callable
 import numpy as np
 
 from ..arrays import one_value
+from ..scalar import halfway
 
 
 def illinois(fn: Callable[[float], float], a: float, b: float, fa: float, fb: float, *, xtol: float = 1e-13, ftol: float = 0.0, maxiter: int = 100) -> float:
@@ -109,7 +110,7 @@ def newton_bracketed(fn: Callable[[float], tuple[float, float]], a: float, b: fl
     for _ in range(maxiter):
         x_new = x - fx / slope if slope != 0.0 and math.isfinite(slope) else math.nan
         if not min(lo, hi) < x_new < max(lo, hi):
-            x_new = _halfway(lo, hi)
+            x_new = halfway(lo, hi)
         elif abs(x_new - x) <= xtol * abs(x_new):
             return x_new
         f_new, slope = fn(x_new)
@@ -123,13 +124,6 @@ def newton_bracketed(fn: Callable[[float], tuple[float, float]], a: float, b: fl
             return x_new
         x, fx = x_new, f_new
     return x
-
-
-def _halfway(lo: float, hi: float) -> float:
-    small, large = sorted((abs(lo), abs(hi)))
-    if lo * hi > 0.0 and large > 4.0 * small:
-        return math.copysign(math.sqrt(small) * math.sqrt(large), lo)  # (a product of two tiny ones would underflow)
-    return 0.5 * (lo + hi)
 
 
 def newton_bracketed_many(
@@ -167,8 +161,8 @@ def newton_bracketed_many(
         inside = (np.minimum(LO, HI) < x_new) & (x_new < np.maximum(LO, HI))
         small, large = np.minimum(np.abs(LO), np.abs(HI)), np.maximum(np.abs(LO), np.abs(HI))
         geometric = (LO * HI > 0.0) & (large > 4.0 * small)
-        halfway = np.where(geometric, np.copysign(np.sqrt(small) * np.sqrt(large), LO), 0.5 * (LO + HI))
-        x_new = np.where(inside, x_new, halfway)
+        middle = np.where(geometric, np.copysign(np.sqrt(small) * np.sqrt(large), LO), 0.5 * (LO + HI))
+        x_new = np.where(inside, x_new, middle)
         converged = inside & (np.abs(x_new - X) <= xtol * np.abs(x_new))
         root[live[converged]] = x_new[converged]
         go = ~converged
