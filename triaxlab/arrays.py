@@ -20,3 +20,9 @@ def ragged_arange(counts: np.ndarray) -> np.ndarray:
     counts = np.asarray(counts, dtype=np.int64)
     starts = np.repeat(np.cumsum(counts) - counts, counts)
     return np.arange(int(counts.sum()), dtype=np.int64) - starts
+
+
+def constant_rows(values, shape) -> np.ndarray:
+    """Each value (a float, or an array that broadcasts to `shape`) as a column, a row per element of shape:
+    the per-case constants the compiled kernels read, C-contiguous."""
+    return np.ascontiguousarray(np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), shape).reshape(-1) for v in values]))

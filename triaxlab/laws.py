@@ -22,7 +22,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from . import kernels, model, units
-from .arrays import one_value
+from .arrays import constant_rows, one_value
 from .model import SQRT3, ModelParameters, ScalarRateLaw, StressPath
 from .units import pressure_text
 
@@ -148,10 +148,7 @@ class ConstitutiveLaw:
         do not run or the law's q^s is its own."""
         if not kernels.compiled() or type(self).quasi_static_stress is not ConstitutiveLaw.quasi_static_stress:
             return None
-        columns = (par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.p_ref, par.M)
-        if not par.varying:
-            return np.array([columns], dtype=float).repeat(n, axis=0)
-        return np.ascontiguousarray(np.column_stack([np.broadcast_to(np.asarray(x, dtype=float), (n,)) for x in columns]))
+        return constant_rows((par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.p_ref, par.M), (n,))
 
     def viscous_stress(self, par: ModelParameters, gamma, rate, p, qs=None):
         """q^v: the part of q carried by the strain rate."""

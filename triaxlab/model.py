@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from . import kernels
-from .arrays import one_value
+from .arrays import constant_rows, one_value
 from .scalar import NEWTON_RTOL, drained_newton, quasi_static_stress_and_slope_of, quasi_static_stress_of
 
 from .kinematics import GAMMA_PER_AXIAL, SQRT3, StressPath, on_one_side  # noqa: F401  (the model's names too)
@@ -376,8 +376,7 @@ class RestDistanceRate:
         if self.single:
             return np.array([values], dtype=float), np.array([bool(self.exact)])
         n = max([np.size(v) for v in values] + [np.size(self.exact)])
-        rows = np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in values])
-        return np.ascontiguousarray(rows), np.broadcast_to(np.asarray(self.exact, dtype=bool), (n,)).copy()
+        return constant_rows(values, (n,)), np.broadcast_to(np.asarray(self.exact, dtype=bool), (n,)).copy()
 
     def _at(self, name: str, owner):
         value = getattr(self, name)
@@ -499,7 +498,7 @@ def _drained_stress_compiled(par: ModelParameters, sigma3, gamma: np.ndarray, ra
     columns = (par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.d50, par.particle_density,
                par.mu1, par.M, par.I0, par.p_ref)
     if par.varying:  # a stacked batch's parameters, spread over its samples
-        c = np.column_stack([np.broadcast_to(np.asarray(x, dtype=float), gamma.shape).reshape(-1) for x in columns])
+        c = constant_rows(columns, gamma.shape)
     else:
         c = np.array([columns], dtype=float)
     confining = np.asarray(sigma3, dtype=float)

@@ -120,12 +120,12 @@ def chosen() -> bool:
 
 @contextmanager
 def where_it_pays() -> Iterator[None]:
-    """The compiled kernels for a with-block of long work (a posterior's tens of thousands of forward runs),
-    where numba is installed and no choice was made; the choice made, or numpy without numba, otherwise."""
-    if chosen() or not available() or not _room() or _load_error():
+    """`auto` for a with-block of long work (a posterior's tens of thousands of forward runs) where no choice was
+    made: the compiled kernels where they can run, numpy where not; the choice made, otherwise."""
+    if chosen():
         yield
         return
-    with using("compiled"):
+    with using("auto"):
         yield
 
 
