@@ -8,7 +8,8 @@ With GrainLearning importable (run this script with the interpreter that
 benchmarks/fit_grainlearning.py --setup makes), GrainLearning's filter runs on the
 first seed in the same process, and both wall times and errors are printed side by side.
 
-    python benchmarks/fit_posterior.py --seeds 20 --steps 300
+    python benchmarks/fit_posterior.py --seeds 20                 # 64 walkers x 75 steps, one process
+    python benchmarks/fit_posterior.py --seeds 20 --workers 2     # the walkers on two processes
     python benchmarks/fit_posterior.py --seeds 3 --kernels compiled
     benchmarks/.venv-grainlearning/bin/python benchmarks/fit_posterior.py --seeds 1   # with emcee installed there
 """
@@ -33,7 +34,9 @@ from triaxlab.calibration import fit, load_fit  # noqa: E402
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=20)
-    ap.add_argument("--steps", type=int, default=300, help="sampler steps per walker (the first half is burn-in)")
+    ap.add_argument("--steps", type=int, default=75, help="sampler steps per walker (the first half is burn-in)")
+    ap.add_argument("--walkers", type=int, help="sampler walkers (default: the package's, 16 per parameter and at least 32)")
+    ap.add_argument("--workers", type=int, default=1, help="processes for the walkers (triaxlab fit --workers)")
     ap.add_argument("--json", type=Path, help="write the figures to this file too")
     ap.add_argument("--kernels", default="numpy", help="numpy or compiled (triaxlab[fast]): the forward runs' inner loops")
     args = ap.parse_args()
@@ -48,7 +51,7 @@ def main() -> None:
             sub.mkdir()
             spec = load_fit(make_problem(sub, seed))
             clock = time.perf_counter()
-            result = fit(spec, sample=True, steps=args.steps)
+            result = fit(spec, sample=True, steps=args.steps, walkers=args.walkers, workers=args.workers)
             wall = time.perf_counter() - clock
             post = result.posterior
             medians = {k: post.summary[k]["median"] for k in TRUTH}
@@ -59,7 +62,7 @@ def main() -> None:
                          "median_relative_error": errors(medians), "inside": hit, "rhat": {k: post.summary[k]["rhat"] for k in TRUTH}})
             print(f"seed {seed}: {wall:.1f} s in all ({post.wall_time_s:.1f} s sampling, {post.forward_runs} forward runs); "
                   + ", ".join(f"{k} {'in' if hit[k] else 'OUT'} ({errors(medians)[k]:.1e})" for k in TRUTH), flush=True)
-        report = {"kernels": args.kernels, "seeds": args.seeds, "steps": args.steps, "coverage": {k: inside[k] / args.seeds for k in TRUTH}, "runs": rows}
+        report = {"kernels": args.kernels, "seeds": args.seeds, "steps": args.steps, "walkers": args.walkers, "workers": args.workers, "coverage": {k: inside[k] / args.seeds for k in TRUTH}, "runs": rows}
         print(f"coverage of the 95 % credible intervals over {args.seeds} seeds: "
               + ", ".join(f"{k} {inside[k] / args.seeds * 100:.0f} %" for k in TRUTH))
         walls = sorted(r["wall_time_s"] for r in rows)

@@ -240,6 +240,24 @@ def test_posterior_covers_the_truth_and_spans_the_prior_of_an_undetermined_param
     assert (out / "posterior_slow.png").exists()
 
 
+def test_the_walkers_on_two_processes_give_the_same_chain(tmp_path):
+    from triaxlab.calibration.objective import Objective
+    from triaxlab.calibration.posterior import sample
+
+    spec = load_fit(_slow_problem(tmp_path, "  M: {bounds: [1.5, 2.9]}\n  A0: {bounds: [300, 5000], scale: log}\n", "{starts: 2}"))
+    z = np.array([p.to_unit(v) for p, v in zip(spec.parameters, fit(spec).values.values())])
+    alone = Objective(spec)
+    one = sample(alone, z, [], steps=12, walkers=8)
+    spread = Objective(spec)
+    two = sample(spread, z, [], steps=12, walkers=8, workers=2)
+    # Each walker's value depends on its own parameters only (a batch case is the same bits as alone), so
+    # splitting the walkers over processes changes nothing; the workers' runs are counted.
+    np.testing.assert_array_equal(one.log_prob, two.log_prob)
+    np.testing.assert_array_equal(one.chain, two.chain)
+    assert two.forward_runs == one.forward_runs > 12 * 8
+    assert spread.forward_runs == alone.forward_runs
+
+
 def test_given_noise_is_read_with_its_unit(tmp_path):
     path = _slow_problem(tmp_path, "  M: {bounds: [1.5, 2.9]}\n", "{starts: 2, noise: {q: 2 kPa, axial_strain: 0.01 %}}")
     spec = load_fit(path)

@@ -10,14 +10,15 @@ import os
 import time
 
 
-def worker_pool(workers: int):
-    """A ProcessPoolExecutor whose workers follow the discipline above."""
+def worker_pool(workers: int, setup=None, setup_args: tuple = ()):
+    """A ProcessPoolExecutor whose workers follow the discipline above; each then runs setup(*setup_args) once
+    (the state its tasks share, built once a worker rather than sent with every task)."""
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(max_workers=workers, initializer=worker_init, initargs=(os.getpid(),))
+    return ProcessPoolExecutor(max_workers=workers, initializer=worker_init, initargs=(os.getpid(), setup, setup_args))
 
 
-def worker_init(parent: int) -> None:
+def worker_init(parent: int, setup=None, setup_args: tuple = ()) -> None:
     """A pool worker: deaf to Ctrl-C (the coordinator handles it), killed by SIGTERM, and gone with its parent."""
     import signal
     import threading
@@ -39,3 +40,5 @@ def worker_init(parent: int) -> None:
         os._exit(1)
 
     threading.Thread(target=watch, daemon=True).start()
+    if setup is not None:
+        setup(*setup_args)

@@ -39,7 +39,7 @@ def fit(
     spec: the fit file, or a FitSpec from `load_fit`.
     starts: the number of multistart candidates (overrides `options.starts`).
     progress: called with a short message as the fit advances.
-    workers: processes for refining several starts at once.
+    workers: processes for refining several starts at once, and for the posterior's walkers.
     sample: also sample the posterior (the Bayesian route; needs emcee): `result.posterior`.
     steps, walkers: the sampler's steps per walker and number of walkers (default: the fit file's options).
     """
@@ -81,6 +81,7 @@ def fit(
                 noise={codes[k]: v for k, v in spec.options.noise},
                 progress=progress,
                 covariance=det.covariance_unit,
+                workers=workers,
             )
     result.total_time_s = time.perf_counter() - clock
     return result

@@ -20,7 +20,7 @@ from ..model import GAMMA_PER_AXIAL
 from ..batch import solve_protocols
 from ..sequencer import StageRun
 from .spec import TestSpec
-from ..interpolate import hermite
+from ..interpolate import hermite, hermite_many
 
 #: compared quantity codes
 Q, STRAIN = 0, 1
@@ -73,37 +73,70 @@ class TestModel:
         self.runs += len(materials)
         batch = solve_protocols([replace(self.spec.protocol, material=m) for m in materials])
         pending: list[_Pending] = []
-        preds = [self._prediction(batch, i, viscous_share, pending) for i in range(len(materials))]
+        preds: list[Prediction | None] = [None] * len(materials)
+        alike: dict[tuple, list[tuple[int, list[StageRun], object, str]]] = {}
+        for i in range(len(materials)):
+            try:
+                runs, ctx = batch.solution(i)
+            except InputError as exc:
+                # A trial parameter set for which the protocol cannot run (a q target out of reach).
+                preds[i] = self._failed(exc.message)
+                continue
+            runs = [r for r in runs if r.output.t.size]
+            failure = next((r.output.reason for r in runs if r.output.status != "ok"), "")
+            if not runs:
+                preds[i] = self._failed(failure or "no stage ran")
+            elif viscous_share or self.time is None:
+                preds[i] = self._prediction([(runs, ctx, failure)], viscous_share, pending)[0]
+            else:
+                # Readings by the clock: cases whose stages start at the same instants share which reading
+                # belongs to which stage, and are read together.
+                alike.setdefault(tuple((r.index, r.kind, r.t_start) for r in runs), []).append((i, runs, ctx, failure))
+        for members in alike.values():
+            for (i, *_), pred in zip(members, self._prediction([m[1:] for m in members], False, pending)):
+                preds[i] = pred
         if pending:
             _solve_pending(pending)
         for pred in preds:
             pred.compared &= np.isfinite(pred.value)
         return preds
 
-    def _prediction(self, batch, i: int, viscous_share: bool, pending: list["_Pending"]) -> Prediction:
+    def _failed(self, why: str) -> Prediction:
         n = self.n
-        try:
-            runs, ctx = batch.solution(i)
-        except InputError as exc:
-            # A trial parameter set for which the protocol cannot run (a q target out of reach).
-            return Prediction(np.full(n, np.nan), np.full(n, Q), np.zeros(n, bool), np.zeros(n, int), failure=exc.message)
-        runs = [r for r in runs if r.output.t.size]
-        failure = next((r.output.reason for r in runs if r.output.status != "ok"), "")
-        if not runs:
-            return Prediction(np.full(n, np.nan), np.full(n, Q), np.zeros(n, bool), np.zeros(n, int), failure=failure or "no stage ran")
+        return Prediction(np.full(n, np.nan), np.full(n, Q), np.zeros(n, bool), np.zeros(n, int), failure=why)
+
+    def _prediction(self, cases: list[tuple[list[StageRun], object, str]], viscous_share: bool, pending: list["_Pending"]) -> list[Prediction]:
+        """The predictions of cases whose readings fall into the same stages (a single case, or cases alike)."""
+        runs = cases[0][0]
         stage = self._stage_of_points(runs)
-        value = np.empty(self.n)
+        values = np.empty((len(cases), self.n))
         quantity = np.empty(self.n, dtype=int)
         for k in np.unique(stage):
             sel = np.nonzero(stage == k)[0]
-            run = runs[k]
-            kind, what = self._comparison(run)
+            kind, what = self._comparison(runs[k])
             quantity[sel] = what
-            self._stage_values(ctx, run, kind, what, sel, value, pending)
+            if kind == "time" and runs[k].kind != "strain_rate" and len(cases) > 1:
+                values[:, sel] = self._sampled_stage_values([c[0][k] for c in cases], what, sel)
+                continue
+            for value, (case_runs, ctx, _) in zip(values, cases):
+                self._stage_values(ctx, case_runs[k], kind, what, sel, value, pending)
         jumps = self._at_stage_change(runs)
-        share = _viscous_share(ctx, runs) if viscous_share else 0.0
         stages = np.array([r.index for r in runs])[stage]
-        return Prediction(value, quantity, ~jumps, stages, failure, share, int(np.count_nonzero(jumps)))
+        preds = []
+        for value, (case_runs, ctx, failure) in zip(values, cases):
+            share = _viscous_share(ctx, case_runs) if viscous_share else 0.0
+            preds.append(Prediction(value, quantity.copy(), ~jumps, stages.copy(), failure, share, int(np.count_nonzero(jumps))))
+        return preds
+
+    def _sampled_stage_values(self, runs: list[StageRun], what: int, sel: np.ndarray) -> np.ndarray:
+        """A stage read from its samples by the clock (creep, stress ramps, relaxation), for several cases at
+        once: the values of stage_at_times case by case."""
+        outs = [r.output for r in runs]
+        t = self.time[sel][None, :] - np.array([r.t_start for r in runs])[:, None]
+        t = np.clip(t, np.array([o.t[0] for o in outs])[:, None], np.array([o.t[-1] for o in outs])[:, None])
+        if what == Q:
+            return np.array([np.interp(tc, o.t, o.q) for tc, o in zip(t, outs)])
+        return hermite_many([o.t for o in outs], [o.gamma for o in outs], [o.rate for o in outs], t) / GAMMA_PER_AXIAL
 
     # --- which stage, and what to compare ---------------------------------------
 

@@ -27,9 +27,12 @@ from .objective import Objective
 from .optimize import LOCAL_VARIANCE_POINTS, running_mean
 from .spec import si_unit_of
 
-#: walkers per fitted parameter (emcee needs at least two per dimension; four mix well)
-WALKERS_PER_PARAMETER = 4
-DEFAULT_STEPS = 800
+#: walkers per fitted parameter (emcee needs at least two per dimension). Many walkers and fewer steps: each
+#: move evaluates half the walkers together, and a batch's cost per case falls with its size (on the synthetic
+#: problem, 64 walkers x 75 steps cover the truth as often as 16 x 300 did, in 0.6 of the time).
+WALKERS_PER_PARAMETER = 16
+MIN_WALKERS = 32
+DEFAULT_STEPS = 200
 #: chains whose R-hat exceeds this have not mixed
 RHAT_MIXED = 1.1
 #: spread of the starting walkers around the least-squares optimum, in the unit coordinates
@@ -98,9 +101,30 @@ class LogPosterior:
                         local = np.sqrt(running_mean(err[sel] ** 2, LOCAL_VARIANCE_POINTS))
                         shape[sel] = local / max(float(np.sqrt(np.mean(err[sel] ** 2))), 1e-300)
                 self.shape[t] = np.maximum(shape, 1e-3)
+        self._pool = None
+        self._workers = 1
+
+    def spread_over(self, workers: int):
+        """Evaluate the walkers on `workers` processes from now on (close the returned pool when done). Each walker's
+        value depends on its own parameters only, so the chain is the same on any number of processes."""
+        from ..pool import worker_pool
+
+        self._workers = workers
+        self._pool = worker_pool(workers, _start_worker, (self.obj, self.noise, self.shape, kernels.in_use()))
+        return self._pool
 
     def group_sse(self, zs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per z and group: the sum of squared errors in SI (inf where a run failed), and the number of compared points."""
+        if self._pool is None or len(zs) < 2:
+            return self._group_sse_here(zs)
+        parts = list(self._pool.map(_worker_group_sse, np.array_split(np.asarray(zs), min(self._workers, len(zs)))))
+        self.obj.evaluations += len(zs)
+        for _, _, runs in parts:
+            for model, n in zip(self.obj.models, runs):
+                model.runs += n
+        return np.concatenate([sse for sse, _, _ in parts]), np.concatenate([count for _, count, _ in parts])
+
+    def _group_sse_here(self, zs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         per_test = self.obj.predictions_many(list(zs))
         sse = np.zeros((len(zs), len(self.groups)))
         count = np.zeros((len(zs), len(self.groups)), dtype=int)
@@ -136,6 +160,25 @@ class LogPosterior:
         return out
 
 
+#: a pool worker's own copy of the posterior (set once by _start_worker)
+_IN_WORKER: LogPosterior | None = None
+
+
+def _start_worker(obj: Objective, noise: dict[int, float], shape: list, kernel_mode: str) -> None:
+    global _IN_WORKER
+    kernels.use(kernel_mode)
+    _IN_WORKER = LogPosterior(obj, noise)
+    _IN_WORKER.shape = shape
+
+
+def _worker_group_sse(zs: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """In a worker: group_sse for some walkers, and the forward runs it took per test (the coordinator counts them)."""
+    models = _IN_WORKER.obj.models
+    before = [m.runs for m in models]
+    sse, count = _IN_WORKER.group_sse(zs)
+    return sse, count, [m.runs - b for m, b in zip(models, before)]
+
+
 def sample(
     obj: Objective,
     z_opt: np.ndarray,
@@ -147,18 +190,20 @@ def sample(
     noise: dict[int, float] | None = None,
     progress: Callable[[str], None] | None = None,
     covariance: np.ndarray | None = None,
+    workers: int = 1,
 ) -> Posterior:
     """Sample the posterior from the least-squares optimum.
 
     The walkers start from the Laplace approximation (the optimum and the linearised covariance, in the
     unit coordinates), so that little of the chain is burn-in; undetermined parameters start across
-    their whole bounds, so that the chain cannot mistake the start for the answer.
+    their whole bounds, so that the chain cannot mistake the start for the answer. With workers > 1 each
+    step's walkers are split over that many processes (the same chain, sooner).
     """
-    emcee = require_emcee()
+    require_emcee()
     clock = time.perf_counter()
     spec = obj.spec
     ndim = len(spec.parameters)
-    nwalkers = walkers or max(WALKERS_PER_PARAMETER * ndim, 16)
+    nwalkers = walkers or max(WALKERS_PER_PARAMETER * ndim, MIN_WALKERS)
     if nwalkers < 2 * ndim or nwalkers % 2:
         raise InputError(f"--walkers must be even and at least {2 * ndim} (twice the fitted parameters), got {nwalkers}", file="--walkers")
     rng = np.random.default_rng(seed)
@@ -175,6 +220,18 @@ def sample(
     for j in undetermined:
         p0[:, j] = rng.uniform(0.0, 1.0, nwalkers)
     log_post = LogPosterior(obj, noise, z_opt)
+    pool = log_post.spread_over(workers) if workers > 1 else None
+    try:
+        return _sample(obj, log_post, p0, steps, seed, noise, progress, rng, clock)
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+
+
+def _sample(obj, log_post, p0, steps, seed, noise, progress, rng, clock) -> Posterior:
+    emcee = require_emcee()
+    spec = obj.spec
+    nwalkers, ndim = p0.shape
     runs_before = obj.forward_runs
     # Differential-evolution moves (with a snooker share), as emcee's documentation recommends for correlated
     # posteriors: on the synthetic problem R-hat 1.10 against the stretch move's 1.42 at the same cost.
