@@ -266,8 +266,11 @@ def test_workers_give_the_same_optimum(tmp_path):
     spec = load_fit(_problem(tmp_path, 11))
     one = fit(spec, starts=4)
     two = fit(spec, starts=4, workers=2)
+    # Refined side by side, the starts are judged as in turn (a start ending next to an earlier optimum joins
+    # it): the same optimum, not merely one within the optimiser's tolerance of it.
     for name in TRUTH:
-        assert two.values[name] == pytest.approx(one.values[name], rel=1e-4)
+        assert two.values[name] == pytest.approx(one.values[name], rel=1e-12)
+    assert [s["refined"] for s in two.as_dict()["starts"]] == [s["refined"] for s in one.as_dict()["starts"]]
 
 
 def _one_test_fit(folder: Path) -> Path:

@@ -117,10 +117,11 @@ def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objecti
 
         say(f"refining {len(chosen)} starts on {workers} processes")
         with worker_pool(min(workers, len(chosen))) as pool:
-            for start, (z, cost, evaluations, runs, message) in zip(chosen, pool.map(_refine_alone, [spec] * len(chosen), [s.z0 for s in chosen])):
+            for start, (z, cost, evaluations, runs, message) in zip(chosen, pool.map(_refine_alone, [spec] * len(chosen), [s.z0 for s in chosen], [coarse if obj is not final else None] * len(chosen), [search_tol] * len(chosen))):
                 start.z, start.cost, start.evaluations, start.message = z, cost, evaluations, message
                 extra_evaluations += evaluations
                 extra_runs += runs
+        _as_in_turn(chosen, spec.options.tolerance)
     else:
         found: list[np.ndarray] = []
         for k, start in enumerate(chosen):
@@ -211,11 +212,25 @@ def _refine(
     return z, str(res.message), np.asarray(res.jac), obj.residuals(z)
 
 
-def _refine_alone(spec: FitSpec, z0: np.ndarray):
-    """One refinement in a worker process."""
-    obj = Objective(spec, accuracy=spec.options.search_accuracy)
-    z, message, _, _ = _refine(obj, z0, tolerance=max(spec.options.tolerance, SEARCH_TOLERANCE))
+def _refine_alone(spec: FitSpec, z0: np.ndarray, accuracy: str | None, tolerance: float):
+    """One refinement in a worker process, at the accuracy and tolerance the search chose."""
+    obj = Objective(spec, accuracy=accuracy)
+    z, message, _, _ = _refine(obj, z0, tolerance=tolerance)
     return z, obj.cost(z), obj.evaluations, obj.forward_runs, message
+
+
+def _as_in_turn(chosen: list[Start], tolerance: float) -> None:
+    """Starts refined side by side, given the outcome of refining them in turn: a start that ends next to an
+    optimum found before it joins that one, and after two that agree the others count as not refined. So the
+    fit's answer does not depend on the number of processes (where a start's path ends next to where it passed)."""
+    for k, start in enumerate(chosen):
+        earlier = next((i for i, other in enumerate(chosen[:k]) if float(np.max(np.abs(start.z - other.z))) < JOIN_DISTANCE), None)
+        if earlier is not None:
+            start.z, start.cost, start.message = chosen[earlier].z, chosen[earlier].cost, f"joined the optimum of start {earlier + 1}"
+        if k >= 1 and _same_optimum(chosen[: k + 1], tolerance):
+            for later in chosen[k + 1 :]:
+                later.z, later.cost = None, math.nan
+            return
 
 
 def _same_residuals(a: np.ndarray, b: np.ndarray) -> bool:
