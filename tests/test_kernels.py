@@ -91,6 +91,47 @@ def test_the_compiled_route_is_the_one_that_ran():
     assert calls == {"panels": 0, "drained": 0}
 
 
+STEPPED = {
+    # stress ramps on both paths, each ending on another condition: a strain target, a rate, the runaway
+    "ramp to a strain": "path: drained\ninitial: {cell_pressure: 100 kPa}\nstages:\n  - stress_rate: {rate: 20 kPa/min, until: {axial_strain: 0.5 %}}\n",
+    "ramp at constant p": "path: constant_p\ninitial: {p: 100 kPa}\nstages:\n  - stress_rate: {rate: 10 kPa/min, until: {strain_rate_above: 1e-4 /s}}\n",
+    "ramp to runaway": "path: drained\ninitial: {cell_pressure: 100 kPa}\nstages:\n  - stress_rate: {rate: 50 kPa/min, until: {q: 600 kPa}}\n",
+    # creeps the quadrature leaves to the steps: through gamma = 0, and one watching for a rising rate
+    "creep through gamma = 0": (
+        "path: drained\ninitial: {cell_pressure: 100 kPa}\nstages:\n  - strain_rate: {rate: -0.1 %/min, until: {q: -20 kPa}}\n"
+        "  - creep: {q: 60 kPa, duration: 1 h}\n"
+    ),
+    "creep watching a rate": "path: drained\ninitial: {cell_pressure: 100 kPa}\nstages:\n  - creep: {q: 140 kPa, until: {strain_rate_above: 1e-3 /s}, duration: 1 d}\n",
+}
+
+
+@needs_numba
+@pytest.mark.parametrize("name", list(STEPPED))
+def test_stepped_stages_agree_and_run_compiled(name):
+    """Stress ramps and the creeps the quadrature does not cover take the compiled Rosenbrock step: the same
+    steps as numpy's (the same floats in the same order), to rounding, with the same ends."""
+    import triaxlab.kernels.unified as compiled_kernels
+    from triaxlab.protocol import protocol_from_text
+
+    protocol = protocol_from_text(f"triaxlab: 1\nmaterial: toyoura\n{STEPPED[name]}")
+    calls = {"steps": 0}
+    original = compiled_kernels.stress_step
+
+    def counted(*args):
+        calls["steps"] += 1
+        return original(*args)
+
+    with kernels.using("numpy"):
+        reference = triaxlab.run(protocol)
+    with pytest.MonkeyPatch.context() as mp, kernels.using("compiled"):
+        mp.setattr(compiled_kernels, "stress_step", counted)
+        compiled = triaxlab.run(protocol)
+    assert calls["steps"] > 10
+    assert [(s.status, s.reason) for s in compiled.stages] == [(s.status, s.reason) for s in reference.stages]
+    worst, where = _largest_difference(reference, compiled)
+    assert worst <= AGREEMENT, f"{name}: {where} differs by {worst:.1e} of its largest value"
+
+
 @needs_numba
 @pytest.mark.parametrize("name", ["fig3_yurakucho_multistage_creep", "fig6a_miho_rate_jumps", "creep_24h"])
 def test_a_batch_case_is_the_same_bits_as_alone_under_the_compiled_kernels(name):

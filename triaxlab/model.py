@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from . import kernels
+from . import kernels, scalar
 from .arrays import constant_rows, one_value
 from .scalar import NEWTON_RTOL, drained_newton, quasi_static_stress_and_slope_of, quasi_static_stress_of
 
@@ -247,93 +247,59 @@ class ScalarRateLaw:
     """The rate inverse and its derivative for one float state: the stress-control ODE's right-hand side.
 
     The same equations as `rate_from_stress` and `rate_jacobian`, with the
-    constants folded once and plain `math` calls: the integrator calls these
+    constants folded once and plain `math` calls (scalar.py): the integrator calls these
     hundreds of times a stage, where numpy's dispatch would dominate. The
     agreement of the two forms is a test (`tests/test_model.py`).
     """
 
-    __slots__ = ("A0C", "gr1", "gr2", "m0", "dm", "M", "cap", "k_mu1", "I0", "d", "rho", "p_ref")
+    __slots__ = ("constants",)
 
     def __init__(self, par: ModelParameters):
-        self.A0C = SQRT3 * par.A0 * par.stiffness_scale
-        self.gr1, self.gr2 = par.gamma_r1, par.gamma_r2
-        self.m0, self.dm = par.m0, par.m1 - par.m0
-        self.M, self.cap = par.M, par.cap_quasi_static
-        self.k_mu1 = SQRT3 * par.mu1
-        self.I0, self.d, self.rho, self.p_ref = par.I0, par.d50, par.particle_density, par.p_ref
-
-    def _qs(self, gamma: float, lnp: float, p: float) -> tuple[float, float]:
-        """(|q^s|, d|q^s|/d|gamma|) at |gamma|."""
-        g = abs(gamma)
-        m = self.m0 + self.dm * g / (g + self.gr1)
-        G3 = self.A0C / (1.0 + g / self.gr2) * math.exp(m * lnp)  # sqrt(3) G
-        qs = G3 * g
-        if self.cap and qs >= self.M * p:
-            return self.M * p, 0.0
-        slope = G3 * (self.gr2 / (self.gr2 + g) + g * self.dm * self.gr1 / (g + self.gr1) ** 2 * lnp)
-        return qs, slope
+        self.constants = scalar_rate_constants(par)
 
     def fraction(self, gamma: float, q: float, p: float) -> float:
         """r = (q - q^s)/(sqrt(3) mu1 p' - |q^s|): |r| >= 1 is runaway (inf where mu_m >= mu1 or p' <= 0)."""
-        if not p > 0.0:
-            return math.inf
-        aqs, _ = self._qs(gamma, math.log(p / self.p_ref), p)
-        capacity = self.k_mu1 * p - aqs
-        if capacity <= 0.0:
-            return math.inf
-        return (q - (aqs if gamma >= 0 else -aqs)) / capacity
+        return scalar.fraction_of(gamma, q, p, self.constants)
 
     def rate(self, gamma: float, q: float, p: float) -> float:
         """gamma_dot at which q is carried at strain gamma; NaN where no physical rate exists."""
-        if not p > 0.0:
-            return math.nan
-        lnp = math.log(p / self.p_ref)
-        aqs, _ = self._qs(gamma, lnp, p)
-        qs = aqs if gamma >= 0 else -aqs
-        if q == qs:
-            return 0.0
-        capacity = self.k_mu1 * p - aqs
-        if capacity <= 0.0:
-            return math.nan
-        r = (q - qs) / capacity
-        a = abs(r)
-        if a >= 1.0:
-            return math.nan
-        rate = self.I0 * a / (1.0 - a) * math.sqrt(p / self.rho) / self.d
-        return rate if r >= 0 else -rate
+        return scalar.rate_of(gamma, q, p, self.constants)
 
     def jacobian_and_time_slope(self, gamma: float, q: float, p: float, dq_dt: float, dp_dt: float) -> tuple[float, float]:
         """d gamma_dot / d gamma at fixed q and p', and d gamma_dot / dt at fixed gamma while q and p'
         change at dq_dt and dp_dt (a stress ramp): the derivatives the step-by-step integrator needs."""
-        state = self._state(gamma, q, p)
-        aqs, _, sign, _, capacity, r = state
-        a = abs(r)
-        scale = self.I0 * math.sqrt(p / self.rho) / self.d
-        g = abs(gamma)
-        capped = self.cap and aqs >= self.M * p
-        d_aqs_dp = self.M if capped else (self.m0 + self.dm * g / (g + self.gr1)) * aqs / p  # d|q^s|/dp' at fixed gamma
-        dr_dp = (-sign * d_aqs_dp - r * (self.k_mu1 - d_aqs_dp)) / capacity
-        rate = math.copysign(scale * a / (1.0 - a), r)
-        # d gamma_dot / d r = scale / (1 - |r|)^2, and the scale itself grows as sqrt(p')
-        slope_t = scale / (1.0 - a) ** 2 * (dq_dt / capacity + dr_dp * dp_dt) + rate * dp_dt / (2.0 * p)
-        return self._jacobian_of(state, p), slope_t
+        return scalar.jacobian_and_time_slope_of(gamma, q, p, dq_dt, dp_dt, self.constants)
 
     def jacobian(self, gamma: float, q: float, p: float) -> float:
         """d gamma_dot / d gamma at fixed q and p'."""
-        return self._jacobian_of(self._state(gamma, q, p), p)
+        return scalar.jacobian_of(gamma, q, p, self.constants)
 
-    def _state(self, gamma: float, q: float, p: float) -> tuple[float, float, float, float, float, float]:
-        """|q^s|, d|q^s|/d|gamma|, the sign of gamma, q - q^s, the viscous capacity and r at a state."""
-        aqs, slope = self._qs(gamma, math.log(p / self.p_ref), p)
-        sign = 1.0 if gamma >= 0 else -1.0
-        excess = q - sign * aqs
-        capacity = self.k_mu1 * p - aqs
-        return aqs, slope, sign, excess, capacity, excess / capacity
+    def stepping(self, q0: float, rate_q: float, path: "StressPath", p: float | None = None):
+        """The step-by-step integrator's right-hand side and Rosenbrock step, compiled (kernels.unified), along
+        q = q0 + rate_q t on the path (p' held at p where given: a creep); None where the compiled kernels
+        do not run."""
+        if not kernels.compiled():
+            return None
+        from .kernels.unified import StressSteps
 
-    def _jacobian_of(self, state: tuple, p: float) -> float:
-        _, slope, sign, excess, capacity, r = state
-        dr = slope * (-capacity + sign * excess) / capacity**2
-        return self.I0 / (1.0 - abs(r)) ** 2 * math.sqrt(p / self.rho) / self.d * dr
+        return StressSteps(self.constants, q0, rate_q, path, p)
+
+
+def scalar_rate_constants(par: ModelParameters) -> tuple[float, ...]:
+    """The constants of scalar.py's rate law, folded once, in its order (scalar.A0C ...)."""
+    return (
+        SQRT3 * par.A0 * par.stiffness_scale,
+        par.gamma_r1,
+        par.gamma_r2,
+        par.m0,
+        par.m1 - par.m0,
+        par.M if par.cap_quasi_static else math.inf,
+        SQRT3 * par.mu1,
+        par.I0,
+        par.d50,
+        par.particle_density,
+        par.p_ref,
+    )
 
 
 class RestDistanceRate:

@@ -1,11 +1,12 @@
-"""The unified law's pieces for one float state: q^s, its slope, the drained Newton of strain control, and
-a bracket's middle for the Newton that finds where creep settles.
+"""The unified law's pieces for one float state: q^s, its slope, the drained Newton of strain control, a
+bracket's middle for the Newton that finds where creep settles, and the rate law of stress control that the
+step-by-step integrator solves.
 
 One source for both routes: model.py runs these in Python for a single state, and the
 compiled kernels (kernels.unified) compile these very functions. So they use only
-plain floats and operations that Python and numba share (numpy's power, log and exp
-on floats, the same bits as on arrays in Python), and call no other Python function
-(numba compiles only the function it is given).
+plain floats, tuples and indexing, and operations that Python and numba share (numpy's
+power, log and exp on floats, the same bits as on arrays in Python; math's elsewhere),
+and call no Python function but one another (the kernels register each for compiled code).
 """
 
 from __future__ import annotations
@@ -107,3 +108,89 @@ def drained_newton(q: float, sigma3: float, gamma: float, rate: float, A0: float
         if done:
             break
     return q
+
+
+# --- the rate law of stress control (model.ScalarRateLaw) ------------------------------------------------------------
+# Its constants folded once, in this order (model.scalar_rate_constants): a tuple of floats in Python, an array compiled.
+A0C, GR1, GR2, M0, DM, CAP_M, K_MU1, I0, D50, RHO, P_REF = range(11)  # CAP_M: M where q^s is capped at M p', else inf
+
+
+def quasi_static_abs(gamma: float, lnp: float, p: float, c) -> tuple[float, float]:
+    """(|q^s|, d|q^s|/d|gamma|) at |gamma|, ln(p'/p_ref) = lnp."""
+    g = abs(gamma)
+    m = c[M0] + c[DM] * g / (g + c[GR1])
+    G3 = c[A0C] / (1.0 + g / c[GR2]) * math.exp(m * lnp)  # sqrt(3) G
+    qs = G3 * g
+    if qs >= c[CAP_M] * p:
+        return c[CAP_M] * p, 0.0
+    slope = G3 * (c[GR2] / (c[GR2] + g) + g * c[DM] * c[GR1] / (g + c[GR1]) ** 2 * lnp)
+    return qs, slope
+
+
+def rate_of(gamma: float, q: float, p: float, c) -> float:
+    """gamma_dot at which q is carried at strain gamma; NaN where no physical rate exists."""
+    if not p > 0.0:
+        return math.nan
+    lnp = math.log(p / c[P_REF])
+    aqs, _ = quasi_static_abs(gamma, lnp, p, c)
+    qs = aqs if gamma >= 0 else -aqs
+    if q == qs:
+        return 0.0
+    capacity = c[K_MU1] * p - aqs
+    if capacity <= 0.0:
+        return math.nan
+    r = (q - qs) / capacity
+    a = abs(r)
+    if a >= 1.0:
+        return math.nan
+    rate = c[I0] * a / (1.0 - a) * math.sqrt(p / c[RHO]) / c[D50]
+    return rate if r >= 0 else -rate
+
+
+def fraction_of(gamma: float, q: float, p: float, c) -> float:
+    """r = (q - q^s)/(sqrt(3) mu1 p' - |q^s|): |r| >= 1 is runaway (inf where mu_m >= mu1 or p' <= 0)."""
+    if not p > 0.0:
+        return math.inf
+    aqs, _ = quasi_static_abs(gamma, math.log(p / c[P_REF]), p, c)
+    capacity = c[K_MU1] * p - aqs
+    if capacity <= 0.0:
+        return math.inf
+    return (q - (aqs if gamma >= 0 else -aqs)) / capacity
+
+
+def rate_state(gamma: float, q: float, p: float, c) -> tuple[float, float, float, float, float, float]:
+    """|q^s|, d|q^s|/d|gamma|, the sign of gamma, q - q^s, the viscous capacity and r at a state."""
+    aqs, slope = quasi_static_abs(gamma, math.log(p / c[P_REF]), p, c)
+    sign = 1.0 if gamma >= 0 else -1.0
+    excess = q - sign * aqs
+    capacity = c[K_MU1] * p - aqs
+    return aqs, slope, sign, excess, capacity, excess / capacity
+
+
+def jacobian_at(state: tuple[float, float, float, float, float, float], p: float, c) -> float:
+    """d gamma_dot / d gamma at fixed q and p', from rate_state."""
+    _, slope, sign, excess, capacity, r = state
+    dr = slope * (-capacity + sign * excess) / capacity**2
+    return c[I0] / (1.0 - abs(r)) ** 2 * math.sqrt(p / c[RHO]) / c[D50] * dr
+
+
+def jacobian_of(gamma: float, q: float, p: float, c) -> float:
+    """d gamma_dot / d gamma at fixed q and p'."""
+    return jacobian_at(rate_state(gamma, q, p, c), p, c)
+
+
+def jacobian_and_time_slope_of(gamma: float, q: float, p: float, dq_dt: float, dp_dt: float, c) -> tuple[float, float]:
+    """d gamma_dot / d gamma at fixed q and p', and d gamma_dot / dt at fixed gamma while q and p' change at
+    dq_dt and dp_dt (a stress ramp)."""
+    state = rate_state(gamma, q, p, c)
+    aqs, _, sign, _, capacity, r = state
+    a = abs(r)
+    scale = c[I0] * math.sqrt(p / c[RHO]) / c[D50]
+    g = abs(gamma)
+    capped = aqs >= c[CAP_M] * p
+    d_aqs_dp = c[CAP_M] if capped else (c[M0] + c[DM] * g / (g + c[GR1])) * aqs / p  # d|q^s|/dp' at fixed gamma
+    dr_dp = (-sign * d_aqs_dp - r * (c[K_MU1] - d_aqs_dp)) / capacity
+    rate = math.copysign(scale * a / (1.0 - a), r)
+    # d gamma_dot / d r = scale / (1 - |r|)^2, and the scale itself grows as sqrt(p')
+    slope_t = scale / (1.0 - a) ** 2 * (dq_dt / capacity + dr_dp * dp_dt) + rate * dp_dt / (2.0 * p)
+    return jacobian_at(state, p, c), slope_t

@@ -20,8 +20,10 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.extending import register_jitable
 
 from .. import scalar
+from ..solve import rosenbrock
 
 #: the rest-distance rate's constants, in the order of RestDistanceRate.kernel_constants
 G, GR1, GR2, LNP, TOWARD, DM, K, M0, K_MU1P, SIGMA, Q, SCALE = range(12)
@@ -344,3 +346,87 @@ def creep_tables(upper: np.ndarray, lower: np.ndarray, sums: np.ndarray, h: np.n
             node_t[j + 1, i] = t * half[i]
         node_t[nodes + 1, i] = sums[i]
     return mid, half, node_h, node_t
+
+
+# --- stress control step by step (solve/rosenbrock.py, with the rate law of scalar.py) ----------------------------
+# The rate law's pieces and a Rosenbrock step's arithmetic, registered for compiled code as they are: the Python
+# route runs the same functions.
+for _piece in (scalar.quasi_static_abs, scalar.rate_of, scalar.fraction_of, scalar.rate_state, scalar.jacobian_at, scalar.jacobian_of,
+               scalar.jacobian_and_time_slope_of, rosenbrock.step_shift, rosenbrock.first_stage, rosenbrock.second_stage, rosenbrock.last_stage):
+    register_jitable(_piece)
+
+#: after the rate law's constants (scalar.A0C ...), the stress history's: q = Q0 + RATE_Q t, p' held at P_HELD or
+#: on the path (DRAINED: CONFINING + q / 3; else CONFINING + 0 q), and dp'/dt
+Q0, RATE_Q, CONFINING, P_HELD, PATH, DP_DT = range(11, 17)
+HELD, DRAINED, CONSTANT_P = 0.0, 1.0, 2.0
+
+
+@njit(cache=True, error_model="numpy")
+def _stress_at(t: float, c: np.ndarray) -> tuple[float, float]:
+    """(q, p') at time t of the stress history (as the Python route's q_of_t and p_of_t give them)."""
+    if c[PATH] == HELD:
+        return c[Q0], c[P_HELD]
+    q = c[Q0] + c[RATE_Q] * t
+    if c[PATH] == DRAINED:
+        return q, c[CONFINING] + (c[Q0] + c[RATE_Q] * t) / 3.0
+    return q, c[CONFINING] + 0.0 * (c[Q0] + c[RATE_Q] * t)
+
+
+@njit(cache=True, error_model="numpy")
+def stress_rate(t: float, y: float, c: np.ndarray) -> float:
+    """The strain rate at strain y and time t of the stress history (the integrator's right-hand side)."""
+    q, p = _stress_at(t, c)
+    return scalar.rate_of(y, q, p, c)
+
+
+@njit(cache=True, error_model="numpy")
+def stress_fraction(t: float, y: float, c: np.ndarray) -> float:
+    """The viscous fraction r at strain y and time t (the runaway event's)."""
+    q, p = _stress_at(t, c)
+    return scalar.fraction_of(y, q, p, c)
+
+
+@njit(cache=True, error_model="numpy")
+def stress_step(t: float, y: float, f0: float, h: float, c: np.ndarray) -> tuple[float, float, int, bool]:
+    """Rosenbrock4.step from (t, y) with slope f0: (y at t + h, error estimate, rate evaluations made, whether
+    the step stands; False where the Python route raises StepFailure)."""
+    q, p = _stress_at(t, c)
+    if c[PATH] == HELD:
+        J, dfdt = scalar.jacobian_of(y, q, p, c), 0.0
+    else:
+        J, dfdt = scalar.jacobian_and_time_slope_of(y, q, p, c[RATE_Q], c[DP_DT], c)
+    a = rosenbrock.step_shift(h, J)
+    if a == 0.0 or not math.isfinite(a):
+        return math.nan, math.nan, 0, False
+    g1, y1 = rosenbrock.first_stage(y, f0, h, dfdt, a)
+    f1 = stress_rate(t + rosenbrock.A2X * h, y1, c)
+    if not math.isfinite(f1):
+        return math.nan, math.nan, 1, False
+    g2, y2 = rosenbrock.second_stage(y, h, dfdt, a, g1, f1)
+    f2 = stress_rate(t + rosenbrock.A3X * h, y2, c)
+    if not math.isfinite(f2):
+        return math.nan, math.nan, 2, False
+    y_new, err = rosenbrock.last_stage(y, h, dfdt, a, g1, g2, f2)
+    return y_new, err, 2, math.isfinite(y_new)
+
+
+class StressSteps:
+    """The step-by-step integrator's right-hand side, runaway fraction and Rosenbrock step along one stress
+    history, compiled: ScalarRateLaw.stepping gives it to the integrator where the compiled kernels run."""
+
+    def __init__(self, constants: tuple[float, ...], q0: float, rate_q: float, path, p: float | None = None):
+        if p is not None:
+            history = (float(q0), 0.0, 0.0, float(p), HELD, 0.0)
+        else:
+            kind = DRAINED if path.kind == "drained" else CONSTANT_P
+            history = (float(q0), float(rate_q), float(path.confining), 0.0, kind, path.dp_dq * rate_q)
+        self.c = np.array(constants + history, dtype=float)
+
+    def rate(self, t: float, y: float) -> float:
+        return stress_rate(t, y, self.c)
+
+    def fraction(self, t: float, y: float) -> float:
+        return stress_fraction(t, y, self.c)
+
+    def step(self, t: float, y: float, f0: float, h: float) -> tuple[float, float, int, bool]:
+        return stress_step(t, y, f0, h, self.c)

@@ -67,6 +67,34 @@ class StepFailure(Exception):
     pass
 
 
+# A step's arithmetic between its evaluations of the rate (at t + A2X h and t + A3X h), in plain floats: the
+# method below runs it, and the compiled kernels (kernels.unified.stress_step) compile it as it is.
+
+
+def step_shift(h: float, J: float) -> float:
+    """1 / (gamma h) - J: the step's one-by-one "matrix"."""
+    return 1.0 / (GAM * h) - J
+
+
+def first_stage(y: float, f0: float, h: float, dfdt: float, a: float) -> tuple[float, float]:
+    """g1, and the state at which the second stage evaluates the rate."""
+    g1 = (f0 + h * C1X * dfdt) / a
+    return g1, y + A21 * g1
+
+
+def second_stage(y: float, h: float, dfdt: float, a: float, g1: float, f1: float) -> tuple[float, float]:
+    """g2, and the state at which the third stage evaluates the rate."""
+    g2 = (f1 + C21 * g1 / h + h * C2X * dfdt) / a
+    return g2, y + A31 * g1 + A32 * g2
+
+
+def last_stage(y: float, h: float, dfdt: float, a: float, g1: float, g2: float, f2: float) -> tuple[float, float]:
+    """The order-4 solution at the step's end and the embedded error estimate."""
+    g3 = (f2 + (C31 * g1 + C32 * g2) / h + h * C3X * dfdt) / a
+    g4 = (f2 + (C41 * g1 + C42 * g2 + C43 * g3) / h + h * C4X * dfdt) / a
+    return y + B1 * g1 + B2 * g2 + B3 * g3 + B4 * g4, E1 * g1 + E2 * g2 + E3 * g3 + E4 * g4
+
+
 class Rosenbrock4:
     def __init__(
         self,
@@ -77,6 +105,7 @@ class Rosenbrock4:
         atol: float,
         autonomous: bool = True,
         jac_and_time_slope: Callable[[float, float], tuple[float, float]] | None = None,
+        compiled=None,
     ) -> None:
         self.fun = fun
         self.jac = jac
@@ -85,6 +114,10 @@ class Rosenbrock4:
         self.autonomous = autonomous
         #: (df/dy, df/dt) at once, for a problem that is not autonomous; without it df/dt is a forward difference
         self.jac_and_time_slope = jac_and_time_slope
+        #: the same right-hand side and step, compiled (kernels.unified.StressSteps: `rate` and `step`), or None
+        self.compiled = compiled
+        if compiled is not None:
+            self.fun = compiled.rate
         self.nfev = 0
         self.njev = 0
 
@@ -98,6 +131,12 @@ class Rosenbrock4:
     def step(self, t: float, y: float, f0: float, h: float) -> tuple[float, float]:
         """One step of size h from (t, y) with slope f0: returns (y_new, error estimate)."""
         self.njev += 1
+        if self.compiled is not None:
+            y_new, err, evaluations, ok = self.compiled.step(t, y, f0, h)
+            self.nfev += evaluations
+            if not ok:
+                raise StepFailure
+            return y_new, err
         if self.autonomous:
             J, dfdt = self.jac(t, y), 0.0
         elif self.jac_and_time_slope is not None:
@@ -106,17 +145,14 @@ class Rosenbrock4:
             J = self.jac(t, y)
             dt = 1e-7 * (abs(t) + abs(h)) + 1e-300
             dfdt = (self._f(t + dt, y) - f0) / dt
-        a = 1.0 / (GAM * h) - J
+        a = step_shift(h, J)
         if a == 0.0 or not math.isfinite(a):
             raise StepFailure
-        g1 = (f0 + h * C1X * dfdt) / a
-        f1 = self._f(t + A2X * h, y + A21 * g1)
-        g2 = (f1 + C21 * g1 / h + h * C2X * dfdt) / a
-        f2 = self._f(t + A3X * h, y + A31 * g1 + A32 * g2)
-        g3 = (f2 + (C31 * g1 + C32 * g2) / h + h * C3X * dfdt) / a
-        g4 = (f2 + (C41 * g1 + C42 * g2 + C43 * g3) / h + h * C4X * dfdt) / a
-        y_new = y + B1 * g1 + B2 * g2 + B3 * g3 + B4 * g4
-        err = E1 * g1 + E2 * g2 + E3 * g3 + E4 * g4
+        g1, y1 = first_stage(y, f0, h, dfdt, a)
+        f1 = self._f(t + A2X * h, y1)
+        g2, y2 = second_stage(y, h, dfdt, a, g1, f1)
+        f2 = self._f(t + A3X * h, y2)
+        y_new, err = last_stage(y, h, dfdt, a, g1, g2, f2)
         if not math.isfinite(y_new):
             raise StepFailure
         return y_new, err

@@ -55,14 +55,18 @@ def _watched(c, gamma, rate):
     return gamma if c.termination.watches == "shear_strain" else rate
 
 
-def _events(ctx: Context, stage: Stage, q_of_t, p_of_t) -> list[Event]:
+def _events(ctx: Context, stage: Stage, q_of_t, p_of_t, compiled=None) -> list[Event]:
     par = ctx.par
     events = [Event(c.reason, lambda t, y, f, c=c: c.event(_watched(c, y, f)), direction=c.direction) for c in _state_conditions(stage)]
 
     law = ctx.law.scalar(par)
 
-    def runaway(t, y, f):
-        return abs(law.fraction(y, q_of_t(t), p_of_t(t))) - RUNAWAY_R
+    if compiled is not None:
+        def runaway(t, y, f):
+            return abs(compiled.fraction(t, y)) - RUNAWAY_R
+    else:
+        def runaway(t, y, f):
+            return abs(law.fraction(y, q_of_t(t), p_of_t(t))) - RUNAWAY_R
 
     events.append(Event(RUNAWAY_REASON, runaway, direction=+1))
     events.append(Event("strain limit", lambda t, y, f: abs(y) - GAMMA_LIMIT, direction=+1))
@@ -152,7 +156,7 @@ def _creep_stepping(ctx: Context, stage: Stage, state: State, q: float, p: float
     law = ctx.law.scalar(ctx.par)
     fun = lambda t, y: law.rate(y, q, p)  # noqa: E731
     jac = lambda t, y: law.jacobian(y, q, p)  # noqa: E731
-    out = _integrate(ctx, stage, state, fun, jac, t_cap, lambda t: q, lambda t: p, autonomous=True, q_fixed=q)
+    out = _integrate(ctx, stage, state, fun, jac, t_cap, lambda t: q, lambda t: p, autonomous=True, q_fixed=q, compiled=law.stepping(q, 0.0, ctx.path, p=p))
     if gamma_eq is None:
         qs_end = float(ctx.law.quasi_static_stress(ctx.par, out.gamma[-1], p))
         out.notes.append(
@@ -371,7 +375,9 @@ def solve_stress_rate(ctx: Context, stage: Stage, state: State) -> StageOutput:
     slopes = getattr(law, "jacobian_and_time_slope", None)
     dp_dt = ctx.path.dp_dq * rate_q
     jac_t = None if slopes is None else (lambda t, y: slopes(y, q_of_t(t), p_of_t(t), rate_q, dp_dt))  # noqa: E731
-    return _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, autonomous=False, cap_reason=reason_cap or "end of ramp", jac_and_time_slope=jac_t)
+    compiled = law.stepping(q0, rate_q, ctx.path) if slopes is not None else None
+    return _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, autonomous=False, cap_reason=reason_cap or "end of ramp", jac_and_time_slope=jac_t,
+                      compiled=compiled)
 
 
 def ramp_horizon(ctx: Context, q0: float, rate_q: float) -> float:
@@ -390,20 +396,23 @@ def ramp_horizon(ctx: Context, q0: float, rate_q: float) -> float:
     return abs((end - q0) / rate_q) * 1.0000001 if math.isfinite(end) else 1e15
 
 
-def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous: bool, q_fixed: float | None = None, cap_reason: str | None = None, jac_and_time_slope=None) -> StageOutput:
+def _integrate(ctx, stage, state, fun, jac, t_cap, q_of_t, p_of_t, *, autonomous: bool, q_fixed: float | None = None, cap_reason: str | None = None, jac_and_time_slope=None,
+               compiled=None) -> StageOutput:
+    """The stage step by step (Rosenbrock4); `compiled` is the same right-hand side and step compiled
+    (ScalarRateLaw.stepping), where the compiled kernels run."""
     par = ctx.par
     if q_fixed is not None and ctx.solver.exact_creep:
         ref = creep_reference(ctx, stage, state, q_fixed, p_of_t(0.0), t_cap)
         if ref is not None:
             return ref
-    solver = Rosenbrock4(fun, jac, rtol=ctx.solver.rtol, atol=ctx.solver.atol, autonomous=autonomous, jac_and_time_slope=jac_and_time_slope)
+    solver = Rosenbrock4(fun, jac, rtol=ctx.solver.rtol, atol=ctx.solver.atol, autonomous=autonomous, jac_and_time_slope=jac_and_time_slope, compiled=compiled)
     J0 = abs(jac(0.0, state.gamma))
     tau = 1.0 / J0 if J0 > 0 else 1.0
     first = tau * 1e-2
     if math.isfinite(t_cap):
         first = min(first, t_cap * 1e-3)
     clock = SampleClock(first=first, per_decade=ctx.output.points_per_decade, max_dt=ctx.output.max_interval or math.inf, max_samples=ctx.output.max_samples)
-    events = _events(ctx, stage, q_of_t, p_of_t)
+    events = _events(ctx, stage, q_of_t, p_of_t, compiled)
     horizon = t_cap if math.isfinite(t_cap) else 1e15
     clock.check(0.0, t_cap)
     sol = solver.solve(0.0, state.gamma, horizon, clock.between, events, next_sample=clock.next_after)
