@@ -8,7 +8,7 @@ With GrainLearning importable (run this script with the interpreter that
 benchmarks/fit_grainlearning.py --setup makes), GrainLearning's filter runs on the
 first seed in the same process, and both wall times and errors are printed side by side.
 
-    python benchmarks/fit_posterior.py --seeds 20                 # 64 walkers x 75 steps, one process
+    python benchmarks/fit_posterior.py --seeds 20                 # 16 walkers x 300 steps, one process
     python benchmarks/fit_posterior.py --seeds 20 --workers 2     # the walkers on two processes
     python benchmarks/fit_posterior.py --seeds 3 --kernels compiled
     benchmarks/.venv-grainlearning/bin/python benchmarks/fit_posterior.py --seeds 1   # with emcee installed there
@@ -34,8 +34,8 @@ from triaxlab.calibration import fit, load_fit  # noqa: E402
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=20)
-    ap.add_argument("--steps", type=int, default=75, help="sampler steps per walker (the first half is burn-in)")
-    ap.add_argument("--walkers", type=int, help="sampler walkers (default: the package's, 16 per parameter and at least 32)")
+    ap.add_argument("--steps", type=int, default=300, help="sampler steps per walker (the first half is burn-in)")
+    ap.add_argument("--walkers", type=int, default=16, help="sampler walkers (the package's default is 8 per parameter and at least 32)")
     ap.add_argument("--workers", type=int, default=1, help="processes for the walkers (triaxlab fit --workers)")
     ap.add_argument("--json", type=Path, help="write the figures to this file too")
     ap.add_argument("--kernels", default="numpy", help="numpy or compiled (triaxlab[fast]): the forward runs' inner loops")
@@ -65,6 +65,8 @@ def main() -> None:
         report = {"kernels": args.kernels, "seeds": args.seeds, "steps": args.steps, "walkers": args.walkers, "workers": args.workers, "coverage": {k: inside[k] / args.seeds for k in TRUTH}, "runs": rows}
         print(f"coverage of the 95 % credible intervals over {args.seeds} seeds: "
               + ", ".join(f"{k} {inside[k] / args.seeds * 100:.0f} %" for k in TRUTH))
+        rhats = {k: sorted(r["rhat"][k] for r in rows) for k in TRUTH}
+        print("split R-hat over the walkers (median, largest): " + ", ".join(f"{k} {v[len(v) // 2]:.2f}, {v[-1]:.2f}" for k, v in rhats.items()))
         walls = sorted(r["wall_time_s"] for r in rows)
         print(f"wall time per fit with sampling: median {walls[len(walls) // 2]:.1f} s (min {walls[0]:.1f}, max {walls[-1]:.1f})")
         try:

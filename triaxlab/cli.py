@@ -339,8 +339,8 @@ def fit(
     json_out: bool = typer.Option(False, "--json", help="Print fit.json instead of the summary."),
     workers: int = typer.Option(1, "--workers", help="Processes for the refinements of different starts, and for the posterior's walkers (--sample)."),
     sample: bool = typer.Option(False, "--sample", help="Also sample the posterior (Bayesian route; needs the extra triaxlab[bayes]): posterior.h5."),
-    steps: Optional[int] = typer.Option(None, "--steps", help="Sampler steps per walker (default: the fit file's options.steps, else 200)."),
-    walkers: Optional[int] = typer.Option(None, "--walkers", help="Sampler walkers (default: 16 per parameter, at least 32)."),
+    steps: Optional[int] = typer.Option(None, "--steps", help="Sampler steps per walker (default: the fit file's options.steps, else 400)."),
+    walkers: Optional[int] = typer.Option(None, "--walkers", help="Sampler walkers (default: 8 per parameter, at least 32)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors."),
     debug: bool = typer.Option(False, "--debug", help="Show a traceback on errors."),
 ) -> None:

@@ -39,3 +39,37 @@ def shortfall(need: int) -> str | None:
         f"out of memory: the process may use {limit / MIB:.0f} MB of address space (ulimit -v) and triaxlab needs "
         f"at least {need / MIB:.0f} MB to load its libraries; raise the limit (ulimit -v {need // 1024}) and run again"
     )
+
+
+#: allocations up to this size come from the heap (glibc's default sends those above 128 kB to mmap, at first)
+HEAP_ALLOCATIONS_UP_TO = 32 * MIB
+#: ... and the heap keeps this much freed memory before it gives any back
+HEAP_KEEPS = 64 * MIB
+_heap_kept = False
+
+
+def keep_freed_memory() -> None:
+    """Let the C library keep the memory a batch frees for the batch's next arrays.
+
+    glibc maps an allocation above its threshold (128 kB, then as large as the largest
+    block freed so far) afresh and returns it to the system when freed, so the next array
+    of that size faults in new pages, each zeroed by the kernel. A posterior's thousands
+    of batches of a few dozen cases make and free arrays of 10^4 to 10^5 values stage
+    after stage; kept in the heap, they cost 30 times fewer page faults and 0.85 of the
+    time. (A batch of 10,000 cases, whose arrays are larger than the heap keeps, gains
+    nothing, and is left to glibc's own rule.) The process then holds up to HEAP_KEEPS
+    of freed memory. Once a process, where glibc is the C library (elsewhere nothing changes).
+    """
+    global _heap_kept
+    if _heap_kept:
+        return
+    _heap_kept = True
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+        M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters (malloc.h)
+        libc.mallopt(M_MMAP_THRESHOLD, HEAP_ALLOCATIONS_UP_TO)
+        libc.mallopt(M_TRIM_THRESHOLD, HEAP_KEEPS)
+    except (OSError, AttributeError):  # not glibc
+        pass

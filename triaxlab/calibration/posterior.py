@@ -22,17 +22,20 @@ import numpy as np
 
 from .. import kernels
 from ..errors import InputError
+from ..memory import keep_freed_memory
 from .forward import Q, QUANTITY_NAMES, STRAIN
 from .objective import Objective
 from .optimize import LOCAL_VARIANCE_POINTS, running_mean
 from .spec import si_unit_of
 
-#: walkers per fitted parameter (emcee needs at least two per dimension). Many walkers and fewer steps: each
-#: move evaluates half the walkers together, and a batch's cost per case falls with its size (on the synthetic
-#: problem, 64 walkers x 75 steps cover the truth as often as 16 x 300 did, in 0.6 of the time).
-WALKERS_PER_PARAMETER = 16
+#: walkers per fitted parameter (emcee needs at least two per dimension). More walkers and fewer steps for the
+#: same forward runs: each move evaluates half the walkers together, and a batch's cost per case falls with its
+#: size. Fewer steps leave each walker a shorter chain, which split R-hat (over the walkers) holds against: on the
+#: synthetic problem, 32 x 400 gives R-hat 1.06-1.12 in 0.61 of the time of 16 x 800 (1.02-1.05); 64 x 200 takes
+#: 0.50 of it, but leaves R-hat at 1.15-1.18.
+WALKERS_PER_PARAMETER = 8
 MIN_WALKERS = 32
-DEFAULT_STEPS = 200
+DEFAULT_STEPS = 400
 #: chains whose R-hat exceeds this have not mixed
 RHAT_MIXED = 1.1
 #: spread of the starting walkers around the least-squares optimum, in the unit coordinates
@@ -166,6 +169,7 @@ _IN_WORKER: LogPosterior | None = None
 
 def _start_worker(obj: Objective, noise: dict[int, float], shape: list, kernel_mode: str) -> None:
     global _IN_WORKER
+    keep_freed_memory()
     kernels.use(kernel_mode)
     _IN_WORKER = LogPosterior(obj, noise)
     _IN_WORKER.shape = shape
@@ -219,6 +223,8 @@ def sample(
     p0 = np.clip(p0, 1e-9, 1 - 1e-9)
     for j in undetermined:
         p0[:, j] = rng.uniform(0.0, 1.0, nwalkers)
+    # Thousands of batches of a few dozen cases each: their arrays reused, not faulted in afresh each time.
+    keep_freed_memory()
     log_post = LogPosterior(obj, noise, z_opt)
     pool = log_post.spread_over(workers) if workers > 1 else None
     try:

@@ -111,8 +111,8 @@ class FitOptions:
     cross_validate: bool = False
     data_tolerance: float = DEFAULT_TOLERANCE  # relative disagreement allowed between a test's data and its protocol
     noise: tuple[tuple[str, float], ...] = ()  # the --sample route's given noise per quantity (SI); estimated where absent
-    walkers: int | None = None  # the --sample route's walkers (default: 16 per parameter, at least 32)
-    steps: int = 200  # the --sample route's steps per walker (the first half is burn-in)
+    walkers: int | None = None  # the --sample route's walkers (default: 8 per parameter, at least 32)
+    steps: int = 400  # the --sample route's steps per walker (the first half is burn-in)
 
 
 @dataclass(frozen=True)

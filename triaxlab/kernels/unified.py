@@ -23,7 +23,7 @@ from numba import njit
 from numba.extending import register_jitable
 
 from .. import scalar
-from ..solve import rosenbrock
+from .. import rosenbrock_method as rosenbrock
 
 #: the rest-distance rate's constants, in the order of RestDistanceRate.kernel_constants
 G, GR1, GR2, LNP, TOWARD, DM, K, M0, K_MU1P, SIGMA, Q, SCALE = range(12)
@@ -348,12 +348,12 @@ def creep_tables(upper: np.ndarray, lower: np.ndarray, sums: np.ndarray, h: np.n
     return mid, half, node_h, node_t
 
 
-# --- stress control step by step (solve/rosenbrock.py, with the rate law of scalar.py) ----------------------------
+# --- stress control step by step (solve/rosenbrock.py's method, rosenbrock_method.py, with the rate law of scalar.py) ----------------------------
 # The rate law's pieces and a Rosenbrock step's arithmetic, registered for compiled code as they are: the Python
 # route runs the same functions.
 for _piece in (scalar.quasi_static_abs, scalar.rate_of, scalar.fraction_of, scalar.rate_state, scalar.jacobian_at, scalar.jacobian_of,
                scalar.jacobian_and_time_slope_of, rosenbrock.step_shift, rosenbrock.first_stage, rosenbrock.second_stage, rosenbrock.last_stage):
-    register_jitable(_piece)
+    register_jitable(error_model="numpy")(_piece)  # numpy's error model, as every kernel here
 
 #: after the rate law's constants (scalar.A0C ...), the stress history's: q = Q0 + RATE_Q t, p' held at P_HELD or
 #: on the path (DRAINED: CONFINING + q / 3; else CONFINING + 0 q), and dp'/dt
