@@ -255,6 +255,7 @@ def test_the_walkers_on_two_processes_give_the_same_chain(tmp_path):
     np.testing.assert_array_equal(one.log_prob, two.log_prob)
     np.testing.assert_array_equal(one.chain, two.chain)
     assert two.forward_runs == one.forward_runs > 12 * 8
+    assert (one.as_dict()["processes"], two.as_dict()["processes"]) == (1, 2)  # fit.json says where it ran
     assert spread.forward_runs == alone.forward_runs
 
 

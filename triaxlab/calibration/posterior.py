@@ -55,6 +55,7 @@ class Posterior:
     forward_runs: int
     wall_time_s: float
     kernels: str = "numpy"  # the inner loops the forward runs took (triaxlab.kernels)
+    processes: int = 1  # the processes the walkers were evaluated on (the chain is the same on any number)
     predictive: list[dict[str, np.ndarray]] = field(default_factory=list)  # per test: x, low, median, high
 
     def as_dict(self) -> dict[str, Any]:
@@ -67,6 +68,7 @@ class Posterior:
             "forward_runs": self.forward_runs,
             "wall_time_s": self.wall_time_s,
             "kernels": self.kernels,
+            "processes": self.processes,
             "parameters": self.summary,
             "noise": self.noise,
             "file": "posterior.h5",
@@ -105,14 +107,15 @@ class LogPosterior:
                         shape[sel] = local / max(float(np.sqrt(np.mean(err[sel] ** 2))), 1e-300)
                 self.shape[t] = np.maximum(shape, 1e-3)
         self._pool = None
-        self._workers = 1
+        #: the processes the walkers are evaluated on
+        self.processes = 1
 
     def spread_over(self, workers: int):
         """Evaluate the walkers on `workers` processes from now on (close the returned pool when done). Each walker's
         value depends on its own parameters only, so the chain is the same on any number of processes."""
         from ..pool import worker_pool
 
-        self._workers = workers
+        self.processes = workers
         self._pool = worker_pool(workers, _start_worker, (self.obj, self.noise, self.shape, kernels.in_use()))
         return self._pool
 
@@ -120,7 +123,7 @@ class LogPosterior:
         """Per z and group: the sum of squared errors in SI (inf where a run failed), and the number of compared points."""
         if self._pool is None or len(zs) < 2:
             return self._group_sse_here(zs)
-        parts = list(self._pool.map(_worker_group_sse, np.array_split(np.asarray(zs), min(self._workers, len(zs)))))
+        parts = list(self._pool.map(_worker_group_sse, np.array_split(np.asarray(zs), min(self.processes, len(zs)))))
         self.obj.evaluations += len(zs)
         for _, _, runs in parts:
             for model, n in zip(self.obj.models, runs):
@@ -245,9 +248,10 @@ def _sample(obj, log_post, p0, steps, seed, noise, progress, rng, clock) -> Post
     sampler = emcee.EnsembleSampler(nwalkers, ndim, log_post, vectorize=True, moves=moves)
     sampler.random_state = np.random.RandomState(seed).get_state()  # the moves' own generator, seeded: a run repeats
     report_every = max(steps // 20, 1)
+    where = f" on {log_post.processes} processes" if log_post.processes > 1 else ""
     for k, _ in enumerate(sampler.sample(p0, iterations=steps), start=1):
         if progress and k % report_every == 0:
-            progress(f"sampling the posterior: step {k}/{steps} ({nwalkers} walkers)")
+            progress(f"sampling the posterior: step {k}/{steps} ({nwalkers} walkers{where})")
     z_chain = sampler.get_chain()
     burn = steps // 2
     values = np.stack([np.vectorize(p.from_unit)(z_chain[..., j]) for j, p in enumerate(spec.parameters)], axis=-1)
@@ -279,6 +283,7 @@ def _sample(obj, log_post, p0, steps, seed, noise, progress, rng, clock) -> Post
         forward_runs=obj.forward_runs - runs_before,
         wall_time_s=time.perf_counter() - clock,
         kernels=kernels.in_use(),
+        processes=log_post.processes,
     )
     post.predictive = predictive_bands(obj, z_chain[burn:], rng)
     return post
