@@ -47,9 +47,8 @@ def main() -> None:
         spec = load_fit(make_problem(Path(tmp), seed=100))
         z = np.array([p.to_unit(v) for p, v in zip(spec.parameters, fit(spec).values.values())])
         alone, spread = LogPosterior(Objective(spec), {}, z), LogPosterior(Objective(spec), {}, z)
-        pool = spread.spread_over(args.workers)
         rng = np.random.default_rng(1)
-        try:
+        with spread.spread_over(args.workers):
             first = np.clip(z + 0.002 * rng.standard_normal((args.walkers, z.size)), 0.0, 1.0)
             assert np.array_equal(alone(first), spread(first)), "the processes changed a value"
             ratios, times = [], {"alone": [], "spread": []}
@@ -63,8 +62,6 @@ def main() -> None:
                     took[name] = time.perf_counter() - clock
                     times[name].append(took[name])
                 ratios.append(took["spread"] / took["alone"])
-        finally:
-            pool.shutdown()
     med = {k: statistics.median(v) * 1e3 for k, v in times.items()}
     print(f"{args.walkers} walkers a move, kernels {args.kernels}: one process {med['alone']:.1f} ms, "
           f"{args.workers} processes {med['spread']:.1f} ms (medians of {args.rounds} rounds)")

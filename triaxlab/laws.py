@@ -143,12 +143,11 @@ class ConstitutiveLaw:
         return qs, (self.quasi_static_stress(par, gamma + h, p) - self.quasi_static_stress(par, gamma - h, p)) / (2.0 * h)
 
     def quasi_static_kernel_constants(self, par: ModelParameters, n: int = 1) -> np.ndarray | None:
-        """The constants of the model's q^s a row per case (A0, stiffness scale, gamma_r2, m0, m1, gamma_r1,
-        p_ref, M), for the compiled Newton that finds where creep settles; None where the compiled kernels
-        do not run or the law's q^s is its own."""
+        """The constants of the model's q^s a row per case (model.quasi_static_constants), for the compiled Newton
+        that finds where creep settles; None where the compiled kernels do not run or the law's q^s is its own."""
         if not kernels.compiled() or type(self).quasi_static_stress is not ConstitutiveLaw.quasi_static_stress:
             return None
-        return constant_rows((par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.p_ref, par.M), (n,))
+        return constant_rows(model.quasi_static_constants(par), (n,))
 
     def viscous_stress(self, par: ModelParameters, gamma, rate, p, qs=None):
         """q^v: the part of q carried by the strain rate."""

@@ -26,8 +26,7 @@ def address_space_limit() -> int | None:
 
 
 def fits(need: int) -> bool:
-    limit = address_space_limit()
-    return limit is None or limit >= need
+    return shortfall(need) is None
 
 
 def shortfall(need: int) -> str | None:

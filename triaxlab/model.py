@@ -87,7 +87,19 @@ def quasi_static_stress(par: ModelParameters, gamma, p):
 def _quasi_static_stress_of_one(par: ModelParameters, gamma: float, p: float) -> float:
     """quasi_static_stress of one float state, inline: the same operations in the same order (the same
     bits, tested), without the calls that cost more than the arithmetic (root finders call it often)."""
-    return quasi_static_stress_of(gamma, p, par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.p_ref, par.M, par.cap_quasi_static)
+    return quasi_static_stress_of(gamma, p, *quasi_static_constants(par), par.cap_quasi_static)
+
+
+def quasi_static_constants(par: ModelParameters) -> tuple:
+    """The model's q^s constants in the order scalar.py's q^s takes them (and the compiled kernels read them):
+    A0, stiffness scale, gamma_r2, m0, m1, gamma_r1, p_ref, M."""
+    return (par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.p_ref, par.M)
+
+
+def drained_constants(par: ModelParameters) -> tuple:
+    """The constants of the drained Newton in the order scalar.drained_newton takes them (and the compiled kernels
+    read them): A0, stiffness scale, gamma_r2, m0, m1, gamma_r1, d50, rho_s, mu1, M, I0, p_ref."""
+    return (par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.d50, par.particle_density, par.mu1, par.M, par.I0, par.p_ref)
 
 
 def quasi_static_slope(par: ModelParameters, gamma, p):
@@ -110,7 +122,7 @@ def quasi_static_stress_and_slope(par: ModelParameters, gamma, p):
     quasi_static_stress and quasi_static_slope, computed inline for one float state."""
     if not (isinstance(gamma, float) and isinstance(p, float) and not par.varying):
         return quasi_static_stress(par, gamma, p), quasi_static_slope(par, gamma, p)
-    return quasi_static_stress_and_slope_of(gamma, p, par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.p_ref, par.M, par.cap_quasi_static)
+    return quasi_static_stress_and_slope_of(gamma, p, *quasi_static_constants(par), par.cap_quasi_static)
 
 
 def quasi_static_turns(par: ModelParameters, p) -> np.ndarray | tuple[float, ...]:
@@ -461,8 +473,7 @@ def _drained_stress_compiled(par: ModelParameters, sigma3, gamma: np.ndarray, ra
     """stress_at_rate's drained Newton iteration by the compiled kernel (drained_newton, sample by sample)."""
     from .kernels.unified import drained_stress
 
-    columns = (par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1, par.d50, par.particle_density,
-               par.mu1, par.M, par.I0, par.p_ref)
+    columns = drained_constants(par)
     if par.varying:  # a stacked batch's parameters, spread over its samples
         c = constant_rows(columns, gamma.shape)
     else:
@@ -479,8 +490,7 @@ def _drained_stress_compiled(par: ModelParameters, sigma3, gamma: np.ndarray, ra
 def _drained_stress_of_one(par: ModelParameters, sigma3: float, gamma: float, rate: float, q_guess: float | None) -> float:
     """stress_at_rate's drained Newton iteration for one float sample (the same bits as the arrays', tested)."""
     q = float(quasi_static_stress(par, gamma, sigma3 + 0.0 * gamma)) if q_guess is None else q_guess
-    return drained_newton(q, sigma3, gamma, rate, par.A0, par.stiffness_scale, par.gamma_r2, par.m0, par.m1, par.gamma_r1,
-                          par.d50, par.particle_density, par.mu1, par.M, par.I0, par.p_ref, par.cap_quasi_static, par.viscous)
+    return drained_newton(q, sigma3, gamma, rate, *drained_constants(par), par.cap_quasi_static, par.viscous)
 
 
 #: samples from which dropping the stopped ones pays for the copying (below it they are held)

@@ -17,25 +17,32 @@ import numpy as np
 
 from .kinematics import SQRT3
 
+def sign_of(x: float) -> float:
+    """np.sign of a float: 1, -1, or 0 (and 0 for NaN, as the comparisons give it)."""
+    return (1.0 if x > 0 else 0.0) - (1.0 if x < 0 else 0.0)
+
+
+def shear_modulus_of(g: float, p: float, A0: float, stiffness_scale: float, gamma_r2: float, m0: float, m1: float, gamma_r1: float,
+                     p_ref: float) -> float:
+    """G at |gamma| = g (model.shear_modulus), its operations in its order."""
+    m = m0 + (m1 - m0) * g / (g + gamma_r1)
+    return A0 / (1.0 + g / gamma_r2) * stiffness_scale * float(np.power(p / p_ref, m))
+
+
 def quasi_static_stress_of(gamma: float, p: float, A0: float, stiffness_scale: float, gamma_r2: float, m0: float, m1: float,
                            gamma_r1: float, p_ref: float, M: float, cap: bool) -> float:
     """q^s at one state (model.quasi_static_stress), its operations in its order."""
-    g = abs(gamma)
-    m = m0 + (m1 - m0) * g / (g + gamma_r1)
-    G = A0 / (1.0 + g / gamma_r2) * stiffness_scale * float(np.power(p / p_ref, m))
-    qs = SQRT3 * G * gamma
+    qs = SQRT3 * shear_modulus_of(abs(gamma), p, A0, stiffness_scale, gamma_r2, m0, m1, gamma_r1, p_ref) * gamma
     if not cap:
         return qs
-    return ((1.0 if gamma > 0 else 0.0) - (1.0 if gamma < 0 else 0.0)) * min(abs(qs), M * p)
+    return sign_of(gamma) * min(abs(qs), M * p)
 
 
 def quasi_static_stress_and_slope_of(gamma: float, p: float, A0: float, stiffness_scale: float, gamma_r2: float, m0: float,
                                      m1: float, gamma_r1: float, p_ref: float, M: float, cap: bool) -> tuple[float, float]:
-    """(q^s, d q^s / d gamma at fixed p') at one state (model.quasi_static_stress and quasi_static_slope), G
-    computed as quasi_static_stress_of computes it."""
+    """(q^s, d q^s / d gamma at fixed p') at one state (model.quasi_static_stress and quasi_static_slope)."""
     g = abs(gamma)
-    m = m0 + (m1 - m0) * g / (g + gamma_r1)
-    G = A0 / (1.0 + g / gamma_r2) * stiffness_scale * float(np.power(p / p_ref, m))
+    G = shear_modulus_of(g, p, A0, stiffness_scale, gamma_r2, m0, m1, gamma_r1, p_ref)
     g_r1 = g + gamma_r1
     dm = (m1 - m0) * gamma_r1 / (g_r1 * g_r1)
     slope = SQRT3 * G * (gamma_r2 / (gamma_r2 + g) + g * dm * float(np.log(p / p_ref)))
@@ -43,7 +50,7 @@ def quasi_static_stress_and_slope_of(gamma: float, p: float, A0: float, stiffnes
     if not cap:
         return qs, slope
     limit = M * p
-    return ((1.0 if gamma > 0 else 0.0) - (1.0 if gamma < 0 else 0.0)) * min(abs(qs), limit), (0.0 if SQRT3 * G * g >= limit else slope)
+    return sign_of(gamma) * min(abs(qs), limit), (0.0 if SQRT3 * G * g >= limit else slope)
 
 
 def halfway(lo: float, hi: float) -> float:
@@ -65,10 +72,10 @@ def drained_newton(q: float, sigma3: float, gamma: float, rate: float, A0: float
     """q on a drained path (p' = sigma3 + q/3) at one strain and rate, from q: the operations of
     model._DrainedResidual and of model.stress_at_rate's loop, in the same order."""
     g = abs(gamma)
-    sign_g = (1.0 if gamma > 0 else 0.0) - (1.0 if gamma < 0 else 0.0)
+    sign_g = sign_of(gamma)
     qs_factor = SQRT3 * A0 / (1.0 + g / gamma_r2) * stiffness_scale * g
     m = m0 + (m1 - m0) * g / (g + gamma_r1)
-    sign_r = (1.0 if rate > 0 else 0.0) - (1.0 if rate < 0 else 0.0)
+    sign_r = sign_of(rate)
     I_factor = abs(rate) * d50 * particle_density**0.5
     k_mu1 = SQRT3 * mu1
     q_floor = -3.0 * sigma3 * (1.0 - 1e-12)

@@ -117,7 +117,9 @@ def minimise(spec: FitSpec, progress: Progress | None = None, objective: Objecti
 
         say(f"refining {len(chosen)} starts on {workers} processes")
         with worker_pool(min(workers, len(chosen))) as pool:
-            for start, (z, cost, evaluations, runs, message) in zip(chosen, pool.map(_refine_alone, [spec] * len(chosen), [s.z0 for s in chosen], [coarse if obj is not final else None] * len(chosen), [search_tol] * len(chosen))):
+            accuracy = coarse if obj is not final else None  # the search's own choice, as refining in turn takes it
+            refined = pool.map(_refine_alone, [spec] * len(chosen), [s.z0 for s in chosen], [accuracy] * len(chosen), [search_tol] * len(chosen))
+            for start, (z, cost, evaluations, runs, message) in zip(chosen, refined):
                 start.z, start.cost, start.evaluations, start.message = z, cost, evaluations, message
                 extra_evaluations += evaluations
                 extra_runs += runs

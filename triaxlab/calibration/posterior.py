@@ -16,7 +16,8 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -110,14 +111,21 @@ class LogPosterior:
         #: the processes the walkers are evaluated on
         self.processes = 1
 
-    def spread_over(self, workers: int):
-        """Evaluate the walkers on `workers` processes from now on (close the returned pool when done). Each walker's
-        value depends on its own parameters only, so the chain is the same on any number of processes."""
+    @contextmanager
+    def spread_over(self, workers: int) -> Iterator[None]:
+        """Evaluate the walkers on `workers` processes for a with-block (in this process where workers is 1). Each
+        walker's value depends on its own parameters only, so the chain is the same on any number of processes."""
+        if workers <= 1:
+            yield
+            return
         from ..pool import worker_pool
 
-        self.processes = workers
-        self._pool = worker_pool(workers, _start_worker, (self.obj, self.noise, self.shape, kernels.in_use()))
-        return self._pool
+        with worker_pool(workers, _start_worker, (self.obj, self.noise, self.shape, kernels.in_use())) as pool:
+            self._pool, self.processes = pool, workers
+            try:
+                yield
+            finally:
+                self._pool = None
 
     def group_sse(self, zs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per z and group: the sum of squared errors in SI (inf where a run failed), and the number of compared points."""
@@ -206,7 +214,7 @@ def sample(
     their whole bounds, so that the chain cannot mistake the start for the answer. With workers > 1 each
     step's walkers are split over that many processes (the same chain, sooner).
     """
-    require_emcee()
+    emcee = require_emcee()
     clock = time.perf_counter()
     spec = obj.spec
     ndim = len(spec.parameters)
@@ -229,18 +237,6 @@ def sample(
     # Thousands of batches of a few dozen cases each: their arrays reused, not faulted in afresh each time.
     keep_freed_memory()
     log_post = LogPosterior(obj, noise, z_opt)
-    pool = log_post.spread_over(workers) if workers > 1 else None
-    try:
-        return _sample(obj, log_post, p0, steps, seed, noise, progress, rng, clock)
-    finally:
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
-
-
-def _sample(obj, log_post, p0, steps, seed, noise, progress, rng, clock) -> Posterior:
-    emcee = require_emcee()
-    spec = obj.spec
-    nwalkers, ndim = p0.shape
     runs_before = obj.forward_runs
     # Differential-evolution moves (with a snooker share), as emcee's documentation recommends for correlated
     # posteriors: on the synthetic problem R-hat 1.10 against the stretch move's 1.42 at the same cost.
@@ -248,12 +244,14 @@ def _sample(obj, log_post, p0, steps, seed, noise, progress, rng, clock) -> Post
     sampler = emcee.EnsembleSampler(nwalkers, ndim, log_post, vectorize=True, moves=moves)
     sampler.random_state = np.random.RandomState(seed).get_state()  # the moves' own generator, seeded: a run repeats
     report_every = max(steps // 20, 1)
-    where = f" on {log_post.processes} processes" if log_post.processes > 1 else ""
-    for k, _ in enumerate(sampler.sample(p0, iterations=steps), start=1):
-        if progress and k % report_every == 0:
-            progress(f"sampling the posterior: step {k}/{steps} ({nwalkers} walkers{where})")
-    z_chain = sampler.get_chain()
+    where = f" on {workers} processes" if workers > 1 else ""
     burn = steps // 2
+    with log_post.spread_over(workers):
+        for k, _ in enumerate(sampler.sample(p0, iterations=steps), start=1):
+            if progress and k % report_every == 0:
+                progress(f"sampling the posterior: step {k}/{steps} ({nwalkers} walkers{where})")
+        z_chain = sampler.get_chain()
+        noise_out = _noise_summary(obj, log_post, z_chain[burn:], noise)
     values = np.stack([np.vectorize(p.from_unit)(z_chain[..., j]) for j, p in enumerate(spec.parameters)], axis=-1)
     kept = values[burn:]
     flat = kept.reshape(-1, ndim)
@@ -270,7 +268,6 @@ def _sample(obj, log_post, p0, steps, seed, noise, progress, rng, clock) -> Post
             "rhat": rhat(kept[:, :, j]),
             "spans_prior": bool(_span_share(flat[:, j], p) > 0.8),
         }
-    noise_out = _noise_summary(obj, log_post, z_chain[burn:], noise)
     post = Posterior(
         names=[p.name for p in spec.parameters],
         units=[si_unit_of(p.name) for p in spec.parameters],

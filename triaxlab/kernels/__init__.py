@@ -27,6 +27,9 @@ from typing import Iterator
 MODES = ("numpy", "compiled", "auto")
 ENVIRONMENT = "TRIAXLAB_KERNELS"
 
+#: what to do where numba is missing
+NEEDS_NUMBA = 'the compiled kernels need numba: pip install "triaxlab[fast]"'
+
 _mode: str | None = None
 #: the decision `compiled` made, kept until `use` changes the mode (it is asked for on every evaluation)
 _decision: bool | None = None
@@ -68,7 +71,7 @@ def _decide() -> bool:
         return False
     if chosen == "compiled":
         if not available():
-            raise KernelsUnavailable('the compiled kernels need numba: pip install "triaxlab[fast]"')
+            raise KernelsUnavailable(NEEDS_NUMBA)
         broken = _load_error()
         if broken:
             raise KernelsUnavailable(f"numba is installed but does not load ({broken}); reinstall it (pip install --force-reinstall numba) or run on numpy")
@@ -103,7 +106,7 @@ def use(choice: str) -> None:
     if choice not in MODES:
         raise ValueError(f"expected one of {', '.join(MODES)}, got {choice!r}")
     if choice == "compiled" and not available():
-        raise KernelsUnavailable('the compiled kernels need numba: pip install "triaxlab[fast]"')
+        raise KernelsUnavailable(NEEDS_NUMBA)
     _set(choice)
     os.environ[ENVIRONMENT] = choice
 

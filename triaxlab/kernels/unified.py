@@ -1,8 +1,10 @@
-"""The unified law's compiled kernels: creep by quadrature at held q, and the drained Newton of strain control.
+"""The unified law's compiled kernels: creep by quadrature at held q, the drained Newton of strain control, and the
+Rosenbrock step of stress control.
 
-Each is the numpy route's own algorithm (solve/gauss_creep.py and model.py), step
-for step, sample by sample; one state's pieces (q^s and its slope, the drained Newton,
-a bracket's middle) are the numpy route's own functions, compiled as they are: the same panels halved by the same test, the same
+Each is the numpy route's own algorithm (solve/gauss_creep.py, model.py and solve/rosenbrock.py), step
+for step, sample by sample; one state's pieces (scalar.py: q^s and its slope, the drained Newton,
+a bracket's middle, the rate law of stress control; rosenbrock_method.py: a step's arithmetic) are the
+numpy route's own functions, compiled as they are: the same panels halved by the same test, the same
 Newton iterations stopped by the same tests. Sums run in a different order than
 numpy's, so results agree to rounding, not bit for bit (1e-13 relative, tested).
 The law's rate is compiled into the quadrature (a kernel passed as an argument
@@ -24,6 +26,13 @@ from numba.extending import register_jitable
 
 from .. import scalar
 from .. import rosenbrock_method as rosenbrock
+
+# One state's pieces, registered for compiled code as they are (one source for both routes; each may call the others).
+for _piece in (scalar.sign_of, scalar.shear_modulus_of, scalar.quasi_static_stress_of, scalar.quasi_static_stress_and_slope_of,
+               scalar.drained_newton, scalar.halfway, scalar.quasi_static_abs, scalar.rate_of, scalar.fraction_of, scalar.rate_state,
+               scalar.jacobian_at, scalar.jacobian_of, scalar.jacobian_and_time_slope_of,
+               rosenbrock.step_shift, rosenbrock.first_stage, rosenbrock.second_stage, rosenbrock.last_stage):
+    register_jitable(error_model="numpy")(_piece)  # numpy's error model, as every kernel here
 
 #: the rest-distance rate's constants, in the order of RestDistanceRate.kernel_constants
 G, GR1, GR2, LNP, TOWARD, DM, K, M0, K_MU1P, SIGMA, Q, SCALE = range(12)
@@ -244,19 +253,13 @@ def rest_rates_many(d: np.ndarray, owner: np.ndarray, c: np.ndarray) -> np.ndarr
     return out
 
 
-#: one state's pieces of the unified law, compiled as they are (scalar.py: one source for both routes)
-_quasi_static_stress_of = njit(cache=True, error_model="numpy")(scalar.quasi_static_stress_of)
-_quasi_static_stress_and_slope_of = njit(cache=True, error_model="numpy")(scalar.quasi_static_stress_and_slope_of)
-_drained_newton = njit(cache=True, error_model="numpy")(scalar.drained_newton)
-_halfway = njit(cache=True, error_model="numpy")(scalar.halfway)
-
 
 @njit(cache=True, error_model="numpy")
 def drained_stress(gamma: np.ndarray, rate: np.ndarray, q_guess: np.ndarray, confining: np.ndarray, c: np.ndarray, cap: bool,
                    viscous: bool) -> np.ndarray:
     """q on a drained path at each strain and rate (model.stress_at_rate): scalar.drained_newton for every
-    sample. confining is sigma3 per sample (or one for all); row s of c (or its one row) is (A0, stiffness
-    scale, gamma_r2, m0, m1, gamma_r1, d50, rho_s, mu1, M, I0, p_ref); q_guess is NaN where q^s at sigma3,
+    sample. confining is sigma3 per sample (or one for all); row s of c (or its one row) is model.drained_constants
+    (A0, stiffness scale, gamma_r2, m0, m1, gamma_r1, d50, rho_s, mu1, M, I0, p_ref); q_guess is NaN where q^s at sigma3,
     capped as the law caps it, is the start."""
     out = np.empty(gamma.size)
     per_sample = c.shape[0] > 1
@@ -266,16 +269,16 @@ def drained_stress(gamma: np.ndarray, rate: np.ndarray, q_guess: np.ndarray, con
         sigma3 = confining[s] if each_confining else confining[0]
         q = q_guess[s]
         if q != q:
-            q = _quasi_static_stress_of(gamma[s], sigma3, k[0], k[1], k[2], k[3], k[4], k[5], k[11], k[9], cap)
-        out[s] = _drained_newton(q, sigma3, gamma[s], rate[s], k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7], k[8], k[9], k[10], k[11], cap, viscous)
+            q = scalar.quasi_static_stress_of(gamma[s], sigma3, k[0], k[1], k[2], k[3], k[4], k[5], k[11], k[9], cap)
+        out[s] = scalar.drained_newton(q, sigma3, gamma[s], rate[s], k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7], k[8], k[9], k[10], k[11], cap, viscous)
     return out
 
 
 
 @njit(cache=True, error_model="numpy")
 def _qs_excess_and_slope(x: float, q: float, p: float, c: np.ndarray, cap: bool):
-    """(q^s - q, d q^s / d gamma) at strain x and p'. c = (A0, stiffness scale, gamma_r2, m0, m1, gamma_r1, p_ref, M)."""
-    qs, slope = _quasi_static_stress_and_slope_of(x, p, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], cap)
+    """(q^s - q, d q^s / d gamma) at strain x and p'. c: model.quasi_static_constants (A0, stiffness scale, gamma_r2, m0, m1, gamma_r1, p_ref, M)."""
+    qs, slope = scalar.quasi_static_stress_and_slope_of(x, p, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], cap)
     return qs - q, slope
 
 
@@ -303,7 +306,7 @@ def settling_strains(a: np.ndarray, b: np.ndarray, fa: np.ndarray, fb: np.ndarra
             else:
                 x_new = math.nan
             if not (min(lo, hi) < x_new < max(lo, hi)):
-                x_new = _halfway(lo, hi)
+                x_new = scalar.halfway(lo, hi)
             elif abs(x_new - x) <= xtol * abs(x_new):
                 root, found = x_new, True
                 break
@@ -348,12 +351,7 @@ def creep_tables(upper: np.ndarray, lower: np.ndarray, sums: np.ndarray, h: np.n
     return mid, half, node_h, node_t
 
 
-# --- stress control step by step (solve/rosenbrock.py's method, rosenbrock_method.py, with the rate law of scalar.py) ----------------------------
-# The rate law's pieces and a Rosenbrock step's arithmetic, registered for compiled code as they are: the Python
-# route runs the same functions.
-for _piece in (scalar.quasi_static_abs, scalar.rate_of, scalar.fraction_of, scalar.rate_state, scalar.jacobian_at, scalar.jacobian_of,
-               scalar.jacobian_and_time_slope_of, rosenbrock.step_shift, rosenbrock.first_stage, rosenbrock.second_stage, rosenbrock.last_stage):
-    register_jitable(error_model="numpy")(_piece)  # numpy's error model, as every kernel here
+# --- stress control step by step (solve/rosenbrock.py's method, with the rate law of scalar.py) -------------------------
 
 #: after the rate law's constants (scalar.A0C ...), the stress history's: q = Q0 + RATE_Q t, p' held at P_HELD or
 #: on the path (DRAINED: CONFINING + q / 3; else CONFINING + 0 q), and dp'/dt

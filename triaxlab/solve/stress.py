@@ -60,13 +60,10 @@ def _events(ctx: Context, stage: Stage, q_of_t, p_of_t, compiled=None) -> list[E
     events = [Event(c.reason, lambda t, y, f, c=c: c.event(_watched(c, y, f)), direction=c.direction) for c in _state_conditions(stage)]
 
     law = ctx.law.scalar(par)
+    fraction = compiled.fraction if compiled is not None else (lambda t, y: law.fraction(y, q_of_t(t), p_of_t(t)))
 
-    if compiled is not None:
-        def runaway(t, y, f):
-            return abs(compiled.fraction(t, y)) - RUNAWAY_R
-    else:
-        def runaway(t, y, f):
-            return abs(law.fraction(y, q_of_t(t), p_of_t(t))) - RUNAWAY_R
+    def runaway(t, y, f):
+        return abs(fraction(t, y)) - RUNAWAY_R
 
     events.append(Event(RUNAWAY_REASON, runaway, direction=+1))
     events.append(Event("strain limit", lambda t, y, f: abs(y) - GAMMA_LIMIT, direction=+1))
